@@ -1,0 +1,58 @@
+"""The step interface shared by all controllers: state passed in and returned, never kept on the object."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import _kernels as k
+
+
+class ControllerBase:
+    """Mixin giving every controller ``init_state`` / ``step`` over the numba kernels."""
+
+    kind: int
+    order: int
+
+    def nominal(self, x) -> tuple[float, float]:
+        """Nominal model ``(f0(x), g0(x))`` used by the law (zeros when unused)."""
+        return 0.0, 0.0
+
+    def step(self, x, reference, state, *, sample_time: float, input_limits=(-np.inf, np.inf)):
+        """One sample of the control law.
+
+        Parameters
+        ----------
+        x : array, shape (n,)
+            Measured state (plant units).
+        reference : array, shape (n + 1,)
+            ``(y_r, y_r', ..., y_r^(n))``.
+        state : array
+            Controller state from :meth:`init_state` or a previous step (not modified).
+        sample_time : float
+            Ts, s: the adaptation is integrated over it.
+        input_limits : (float, float)
+            Actuator limits; the adaptation uses the saturated input.
+
+        Returns
+        -------
+        u : float
+            Applied (saturated) input, plant input units.
+        new_state : ndarray
+            Controller state after the sample.
+        """
+        cp = self.parameters()
+        bp = self.basis_parameters()
+        cs = np.array(state, dtype=float, copy=True)
+        work = np.zeros(self.work_size())
+        xm = np.asarray(x, dtype=float).reshape(-1)
+        ref = np.asarray(reference, dtype=float).reshape(-1)
+        if xm.size != self.order or ref.size != self.order + 1:
+            raise ValueError(
+                f"x has {xm.size} and reference {ref.size} entries; allowed: {self.order} "
+                f"and {self.order + 1} for this order-{self.order} controller"
+            )
+        f0, g0 = self.nominal(xm)
+        u_cmd = k.command(self.kind, cp, bp, cs, work, xm, ref, f0, g0)
+        u = min(max(u_cmd, input_limits[0]), input_limits[1])
+        k.update(self.kind, cp, cs, work, u, float(sample_time))
+        return float(u), cs

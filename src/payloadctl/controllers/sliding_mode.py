@@ -1,0 +1,230 @@
+"""Sliding-mode control, Section IV of Beyhan et al. (2011), and the design rules of Section V."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import IntEnum
+from math import comb
+
+import numpy as np
+
+from .. import _validate as v
+from . import _kernels as k
+from ._base import ControllerBase
+
+
+class Switching(IntEnum):
+    """Switching function psi of the sliding-mode law."""
+
+    SIGN = k.SIGN  #: sgn, eq. (24), sgn(0) = +1
+    SATURATION = k.SATURATION  #: sat, eq. (27), linear inside the boundary layer
+    TANH = k.TANH  #: tanh(sigma / boundary_layer)
+
+
+@dataclass(frozen=True)
+class SlidingMode(ControllerBase):
+    """Sliding-mode controller with surface ``sigma = (d/dt + lambda)^(n-1) e``, ``e = x_d - x`` (eq. 18).
+
+    ``u = u_eq + sign(g0) k psi(sigma / boundary_layer)`` with
+    ``u_eq = (-f0 + x_d^(n) + sum_i c_i e^(i+1)) / g0`` (eqs. 22-23); for ``g0 < 0`` this is the paper's
+    ``u_eq - k sgn(sigma)``. The gain ``k`` is in plant input units (m for the arm, V for the servo).
+
+    Parameters
+    ----------
+    order : int
+        Plant order n >= 1.
+    surface_slope : float
+        lambda of eq. (18), 1/s, > 0.
+    gain : float
+        k, input units, >= 0.
+    boundary_layer : float
+        Width of the linear zone of sat/tanh, units of sigma (rad/s^(n-1) for the arm), > 0.
+    switching : Switching
+        ``Switching.SIGN``, ``SATURATION`` or ``TANH``.
+    nominal_drift, nominal_gain : float
+        Constant f0 and g0 (g0 != 0), used when ``nominal_plant`` is None.
+    nominal_plant : plant or None
+        If given, ``f0(x), g0(x)`` are this plant's ``f`` and ``g`` at ``nominal_payload``.
+    nominal_payload : float
+        Payload of the nominal model, kg.
+
+    References
+    ----------
+    Beyhan et al., CDC 2011, eqs. (18)-(27); Slotine and Li, "Applied Nonlinear Control", ch. 7.
+    """
+
+    order: int = 2
+    surface_slope: float = 10.0
+    gain: float = 10.0
+    boundary_layer: float = 10.0
+    switching: Switching = Switching.SATURATION
+    nominal_drift: float = 24.52
+    nominal_gain: float = -226.59
+    nominal_plant: object | None = None
+    nominal_payload: float = 1.175
+    kind: int = field(default=k.SLIDING_MODE, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        v.positive_int("order", self.order)
+        v.positive("surface_slope", self.surface_slope, "1/s")
+        v.nonnegative("gain", self.gain)
+        v.positive("boundary_layer", self.boundary_layer)
+        v.finite("nominal_drift", self.nominal_drift)
+        if not math.isfinite(self.nominal_gain) or self.nominal_gain == 0.0:
+            raise ValueError(f"nominal_gain={self.nominal_gain!r} is not allowed; allowed: a finite number != 0")
+        if not isinstance(self.switching, Switching):
+            try:
+                object.__setattr__(self, "switching", Switching(self.switching))
+            except ValueError:
+                raise ValueError(
+                    f"switching={self.switching!r} is not allowed; allowed: {', '.join(s.name for s in Switching)}"
+                ) from None
+        if self.nominal_plant is not None:
+            v.positive("nominal_payload", self.nominal_payload, "kg")
+            if self.nominal_plant.order != self.order:
+                raise ValueError(f"nominal_plant has order {self.nominal_plant.order}; allowed: {self.order}")
+
+    def surface(self) -> np.ndarray:
+        """Coefficients ``c_i = C(n-1, i) lambda^(n-1-i)`` of ``sigma = sum_i c_i e^(i)``."""
+        n = self.order
+        return np.array([comb(n - 1, i) * self.surface_slope ** (n - 1 - i) for i in range(n)], dtype=float)
+
+    def parameters(self) -> np.ndarray:
+        """Kernel parameter vector."""
+        model = self.nominal_plant is not None
+        nominal = self.nominal_plant.parameters() if model else np.zeros(0)
+        head = [
+            self.order,
+            self.surface_slope,
+            self.gain,
+            self.boundary_layer,
+            float(int(self.switching)),
+            self.nominal_drift,
+            self.nominal_gain,
+            1.0 if model else 0.0,
+            self.nominal_payload,
+            float(self.nominal_plant.kind) if model else -1.0,
+        ]
+        return np.concatenate([head, self.surface(), nominal])
+
+    def basis_parameters(self) -> np.ndarray:
+        """Sliding mode has no fuzzy basis: a one-element placeholder for the kernel."""
+        return np.zeros(1)
+
+    def work_size(self) -> int:
+        return 1
+
+    def init_state(self) -> np.ndarray:
+        """Sliding mode is static: an empty state."""
+        return np.zeros(0)
+
+    def nominal(self, x) -> tuple[float, float]:
+        if self.nominal_plant is None:
+            return 0.0, 0.0
+        m = self.nominal_payload
+        return self.nominal_plant.f(x, m), self.nominal_plant.g(x, m)
+
+
+def _truncate(x: float, decimals: int | None) -> float:
+    if decimals is None:
+        return x
+    s = 10.0**decimals
+    return math.trunc(x * s + math.copysign(1e-9, x)) / s
+
+
+@dataclass(frozen=True)
+class SlidingModeDesign:
+    """Result of :func:`design_sliding_mode`: nominal model, ranges and the gain bound (25).
+
+    ``f0``, ``f_min``, ``f_max``, ``F`` in units of x^(n); ``g0`` and ``g_abs_min``, ``g_abs_max`` in units of x^(n)
+    per input unit; ``beta`` dimensionless; ``u_eq`` = |f0 / g0| in input units.
+    """
+
+    f0: float
+    g0: float
+    f_min: float
+    f_max: float
+    g_abs_min: float
+    g_abs_max: float
+    F: float
+    beta: float
+    u_eq: float
+
+    @property
+    def gain_bound_intercept(self) -> float:
+        """``beta F + (beta - 1) |u_eq|``: the bound (25) at eta = 0 (mixes the paper's units as (25) does)."""
+        return self.beta * self.F + (self.beta - 1.0) * self.u_eq
+
+    @property
+    def gain_bound_slope(self) -> float:
+        """``beta``: the coefficient of eta in (25)."""
+        return self.beta
+
+    def gain_bound(self, eta: float) -> float:
+        """Lower bound (25) on k: ``beta (F + eta) + (beta - 1) |u_eq|``."""
+        return self.gain_bound_intercept + self.gain_bound_slope * eta
+
+    def controller(self, gain: float, **kwargs) -> SlidingMode:
+        """A :class:`SlidingMode` with this design's constant f0, g0 and the given gain."""
+        return SlidingMode(gain=gain, nominal_drift=self.f0, nominal_gain=self.g0, **kwargs)
+
+
+def design_sliding_mode(
+    plant,
+    payload_range=(0.35, 2.0),
+    angle_range=(math.pi / 3, 2 * math.pi / 3),
+    velocity_range=(0.0, 0.0),
+    nominal_angle=math.pi / 2,
+    nominal_payload=None,
+    decimals: int | None = None,
+    grid: int = 2001,
+) -> SlidingModeDesign:
+    """Nominal model and bound (25) of Section V from a plant and its payload and angle ranges.
+
+    Parameters
+    ----------
+    plant : DelftArm, DCServo or InputAffinePlant (order 2)
+    payload_range : (float, float)
+        Payload interval, kg.
+    angle_range : (float, float)
+        x1 interval, rad. The paper's numbers hold for [pi/3, 2pi/3] (not the stated [pi/6, 5pi/6]).
+    velocity_range : (float, float)
+        x2 interval, rad/s (matters for the servo's friction).
+    nominal_angle : float
+        x1 of the nominal model, rad.
+    nominal_payload : float or None
+        m0, kg; the midpoint of ``payload_range`` by default (the paper's 1.175 kg).
+    decimals : int or None
+        Truncate f and g values to this many decimals, as the paper does (2 reproduces its numbers).
+    grid : int
+        Grid points per range.
+    """
+    lo_m, hi_m = (float(payload_range[0]), float(payload_range[1]))
+    if not (0 < lo_m <= hi_m):
+        raise ValueError(f"payload_range={payload_range!r} is not allowed; allowed: 0 < low <= high (kg)")
+    if not angle_range[0] <= angle_range[1]:
+        raise ValueError(f"angle_range={angle_range!r} is not allowed; allowed: low <= high (rad)")
+    m0 = 0.5 * (lo_m + hi_m) if nominal_payload is None else float(nominal_payload)
+    x_nom = np.array([nominal_angle, 0.0])
+    f0 = _truncate(plant.f(x_nom, m0), decimals)
+    g0 = _truncate(plant.g(x_nom, m0), decimals)
+    fs, gs = [], []
+    for a in np.linspace(angle_range[0], angle_range[1], grid):
+        for w in np.unique(np.linspace(velocity_range[0], velocity_range[1], 3)):
+            for m in np.linspace(lo_m, hi_m, 5):
+                x = np.array([a, w])
+                fs.append(plant.f(x, m))
+                gs.append(abs(plant.g(x, m)))
+    f_min, f_max = _truncate(min(fs), decimals), _truncate(max(fs), decimals)
+    g_min, g_max = _truncate(min(gs), decimals), _truncate(max(gs), decimals)
+    if g_min <= 0:
+        raise ValueError(
+            f"angle_range={angle_range!r} includes a state where g(x) = 0; allowed: a range "
+            "with control authority everywhere"
+        )
+    F = f_max - f_min
+    beta = _truncate(math.sqrt(g_max / g_min), decimals)
+    return SlidingModeDesign(
+        f0=f0, g0=g0, f_min=f_min, f_max=f_max, g_abs_min=g_min, g_abs_max=g_max, F=F, beta=beta, u_eq=abs(f0 / g0)
+    )

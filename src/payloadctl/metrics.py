@@ -1,0 +1,141 @@
+"""The paper's performance measures, accumulated sample by sample inside the kernel (no stored trajectory).
+
+With samples ``t_k = k Ts``, ``k = 0..N``, ``T = N Ts``:
+
+- ``max_abs_error``: max_k |e_k| (rad);
+- ``iae``: (1/T) integral |e| dt by the trapezoidal rule (rad), the paper's normalised IAE;
+- ``steady_state_error``: mean |e_k| over the samples in the last 10 % of every interval between events
+  (payload change, set-point change, disturbance switch) (rad);
+- ``end_error``: mean |e_k| over the last 1 s (rad);
+- ``control_effort``: integral u^2 dt = sum u_k^2 Ts, exact for zero-order hold (m^2 s or V^2 s);
+- ``total_variation``: sum |u_k - u_(k-1)|, a chattering measure (m or V).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from ._jit import jit
+
+NAMES = ("max_abs_error", "iae", "steady_state_error", "end_error", "control_effort", "total_variation")
+# accumulator layout
+_EMAX, _IAE, _SS, _SSN, _END, _ENDN, _EFF, _TV, _UPREV, _JEV, _SIZE = range(11)
+
+
+@jit
+def accumulator():
+    """A fresh accumulator (float64 array)."""
+    return np.zeros(_SIZE)
+
+
+@jit
+def add_error(acc, k, N, Ts, ae):
+    """Account for ``|e_k|`` at sample ``k`` of ``0..N``."""
+    if ae > acc[_EMAX]:
+        acc[_EMAX] = ae
+    acc[_IAE] += ae * (0.5 * Ts if (k == 0 or k == N) else Ts)
+
+
+@jit
+def add_input(acc, k, t, ae, u, Ts, ev_end, ev_ws, end_start, tol):
+    """Account for the input ``u`` held over ``[t_k, t_k+1)`` and the window means at sample ``k < N``."""
+    acc[_EFF] += u * u * Ts
+    if k > 0:
+        acc[_TV] += abs(u - acc[_UPREV])
+    acc[_UPREV] = u
+    j = int(acc[_JEV])
+    J = ev_end.shape[0]
+    while j < J - 1 and t >= ev_end[j] - tol:
+        j += 1
+    acc[_JEV] = j
+    if t >= ev_ws[j] - tol:
+        acc[_SS] += ae
+        acc[_SSN] += 1.0
+    if k >= end_start:
+        acc[_END] += ae
+        acc[_ENDN] += 1.0
+
+
+@jit
+def finish(acc, N, Ts, out):
+    """Write the six metrics into ``out`` (shape (6,))."""
+    out[0] = acc[_EMAX]
+    out[1] = acc[_IAE] / (N * Ts)
+    out[2] = acc[_SS] / acc[_SSN] if acc[_SSN] > 0 else np.nan
+    out[3] = acc[_END] / acc[_ENDN] if acc[_ENDN] > 0 else np.nan
+    out[4] = acc[_EFF]
+    out[5] = acc[_TV]
+
+
+def windows(event_times, duration: float, fraction: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
+    """Ends of the intervals between events and the start of each interval's last ``fraction`` (s)."""
+    ev = np.unique(np.asarray([t for t in event_times if 0.0 < t < duration], dtype=float))
+    edges = np.concatenate([[0.0], ev, [duration]])
+    ends = edges[1:]
+    starts = ends - fraction * np.diff(edges)
+    return ends, starts
+
+
+def end_start_index(duration: float, sample_time: float, window: float = 1.0) -> int:
+    """First sample index of the last ``window`` seconds."""
+    N = int(round(duration / sample_time))
+    return max(0, N - int(round(window / sample_time)))
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """The performance measures of one run (see the module docstring for definitions and units)."""
+
+    max_abs_error: float
+    iae: float
+    steady_state_error: float
+    end_error: float
+    control_effort: float
+    total_variation: float
+
+    @classmethod
+    def from_array(cls, a) -> Metrics:
+        return cls(*(float(x) for x in a))
+
+    def as_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+
+def evaluate(error, u, sample_time: float, event_times=(), fraction: float = 0.1) -> Metrics:
+    """Metrics of given signals with the kernel's own accumulator.
+
+    Parameters
+    ----------
+    error : array, shape (N + 1,)
+        Tracking error at ``t_k = k * sample_time`` (rad).
+    u : array, shape (N,)
+        Input held over ``[t_k, t_k+1)`` (m or V).
+    sample_time : float
+        Ts, s.
+    event_times : sequence of float
+        Times of payload, set-point and disturbance switches (s).
+    """
+    e = np.asarray(error, dtype=float)
+    uu = np.asarray(u, dtype=float)
+    N = e.size - 1
+    if uu.size != N or N < 1:
+        raise ValueError(f"u has {uu.size} samples; allowed: len(error) - 1 = {N} >= 1")
+    T = N * sample_time
+    ends, starts = windows(event_times, T, fraction)
+    out = np.empty(len(NAMES))
+    _evaluate(e, uu, float(sample_time), ends, starts, end_start_index(T, sample_time), out)
+    return Metrics.from_array(out)
+
+
+@jit
+def _evaluate(e, u, Ts, ends, starts, end_start, out):
+    acc = accumulator()
+    N = e.shape[0] - 1
+    tol = 1e-9 * Ts
+    for k in range(N + 1):
+        add_error(acc, k, N, Ts, abs(e[k]))
+        if k < N:
+            add_input(acc, k, k * Ts, abs(e[k]), u[k], Ts, ends, starts, end_start, tol)
+    finish(acc, N, Ts, out)

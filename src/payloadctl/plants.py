@@ -1,0 +1,325 @@
+"""Plants: the Delft arm joint (eqs. 1-2), the DC servo (eq. 28) and any n-th order input-affine SISO plant.
+
+Every plant is a frozen dataclass of physical parameters (SI units) plus a pair of numba kernels shared by
+single runs and batches: ``plant_fg(kind, p, x, m)`` gives the input-affine parts ``f(x)``, ``g(x)`` of
+``x^(n) = f(x) + g(x) u`` and ``plant_accel(kind, p, x, u, m, tau)`` the highest derivative actually integrated.
+The payload ``m`` (kg) is a scheduled signal, not a parameter: it changes abruptly during a run.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _validate as v
+from ._jit import jit
+
+ARM = 0
+ARM_FULL = 1
+SERVO = 2
+GENERIC = 3
+
+
+@jit
+def plant_fg(kind, p, x, m):
+    """Input-affine parts ``(f, g)`` of ``x^(n) = f + g u`` at state ``x`` with payload ``m``."""
+    if kind == ARM or kind == ARM_FULL:
+        K, L, r, grav = p[0], p[1], p[2], p[3]
+        s = math.sin(x[0])
+        return (grav / L) * s, -(K * r / (L * L * m)) * s  # eq. (2)
+    # SERVO, eq. (28); J_eff = J + m L^2 when the payload inertia is included (model mismatch option)
+    K, b, R, J, L, grav, with_inertia = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
+    J_eff = J + with_inertia * m * L * L
+    f = -((K * K + b * R) / (R * J_eff)) * x[1] - (m * grav * L / J_eff) * math.sin(x[0])
+    return f, K / (R * J_eff)
+
+
+@jit
+def plant_accel(kind, p, x, u, m, tau):
+    """Highest state derivative ``x^(n)`` for input ``u`` (plant units) and micro-actuator torque ``tau`` (N m)."""
+    if kind == ARM_FULL:
+        K, L, r, grav = p[0], p[1], p[2], p[3]
+        # eq. (1): m L^2 phi'' + (K u r - m g L) sin(phi) = tau
+        return (tau - (K * u * r - m * grav * L) * math.sin(x[0])) / (m * L * L)
+    f, g = plant_fg(kind, p, x, m)
+    return f + g * u
+
+
+def _as_state(x, n: int) -> np.ndarray:
+    a = np.asarray(x, dtype=float).reshape(-1)
+    if a.size != n:
+        raise ValueError(f"x={x!r} has {a.size} components; allowed: a state of {n} components")
+    return a
+
+
+class _PlantBase:
+    """Methods shared by all plants; subclasses define ``kind``, ``order``, ``parameters()``."""
+
+    kind: int
+    order: int
+    input_min: float
+    input_max: float
+    default_payload: float
+    payload_range: tuple[float, float] | None = None
+
+    def parameters(self) -> np.ndarray:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def state_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Open box outside which a run is flagged as diverged (state units)."""
+        n = self.order
+        return np.full(n, -np.inf), np.full(n, np.inf)
+
+    def f(self, x, payload: float | None = None) -> float:
+        """Drift ``f(x)`` of ``x^(n) = f(x) + g(x) u`` (units of ``x^(n)``)."""
+        m = self.default_payload if payload is None else payload
+        return float(plant_fg(self.kind, self.parameters(), _as_state(x, self.order), float(m))[0])
+
+    def g(self, x, payload: float | None = None) -> float:
+        """Input gain ``g(x)`` (units of ``x^(n)`` per input unit)."""
+        m = self.default_payload if payload is None else payload
+        return float(plant_fg(self.kind, self.parameters(), _as_state(x, self.order), float(m))[1])
+
+    def derivative(self, x, u: float, payload: float | None = None, torque: float = 0.0) -> np.ndarray:
+        """State derivative ``dx/dt``, shape (n,), for input ``u`` (not saturated here)."""
+        xs = _as_state(x, self.order)
+        m = self.default_payload if payload is None else payload
+        dx = np.empty(self.order)
+        dx[:-1] = xs[1:]
+        dx[-1] = plant_accel(self.kind, self.parameters(), xs, float(u), float(m), float(torque))
+        return dx
+
+    def check_payload(self, payload: float) -> None:
+        """Raise for a non-positive or NaN payload; warn once outside the plant's design range."""
+        v.positive("payload", payload, "kg")
+        if self.payload_range is not None:
+            lo, hi = self.payload_range
+            if not lo <= payload <= hi:
+                v.warn_once(
+                    f"payload-range-{type(self).__name__}",
+                    f"payload={payload} kg is outside the paper's range [{lo}, {hi}] kg; the model still holds",
+                )
+
+
+def _check_input_range(lo: float, hi: float) -> None:
+    if not (lo < hi) or math.isnan(lo) or math.isnan(hi):
+        raise ValueError(f"input_min={lo!r}, input_max={hi!r} are not allowed; allowed: input_min < input_max")
+
+
+@dataclass(frozen=True)
+class DelftArm(_PlantBase):
+    """Macro-actuator joint of the Delft arm, eq. (2) of Beyhan et al. (2011).
+
+    ``x1' = x2``, ``x2' = (g/L) sin x1 - (K r / (L^2 m(t))) sin x1 u``.
+
+    ===========  =====================  ========  ==========================
+    symbol       meaning                unit      bounds
+    ===========  =====================  ========  ==========================
+    x1           joint angle phi        rad       run flagged outside (0, pi)
+    x2           angular velocity       rad/s     -
+    u            spring set distance    m         [input_min, input_max]
+    m            payload (scheduled)    kg        paper range [0.35, 2]
+    ===========  =====================  ========  ==========================
+
+    The input gain is negative and vanishes at x1 = 0 and pi (no authority there).
+
+    Parameters
+    ----------
+    spring_constant : float
+        K, N/m.
+    link_length : float
+        L, m.
+    spring_arm : float
+        r, m.
+    gravity : float
+        g, m/s^2.
+    input_min, input_max : float
+        Actuator limits on u, m (the paper's [2, 20] cm).
+    """
+
+    spring_constant: float = 568.0
+    link_length: float = 0.4
+    spring_arm: float = 0.075
+    gravity: float = 9.81
+    input_min: float = 0.02
+    input_max: float = 0.20
+    kind: int = field(default=ARM, init=False, repr=False)
+    order: int = field(default=2, init=False, repr=False)
+    default_payload: float = field(default=0.35, init=False, repr=False)
+    payload_range: tuple[float, float] | None = field(default=(0.35, 2.0), init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        for name in ("spring_constant", "link_length", "spring_arm", "gravity"):
+            v.positive(name, getattr(self, name))
+        _check_input_range(self.input_min, self.input_max)
+
+    def parameters(self) -> np.ndarray:
+        """Kernel parameter vector ``[K, L, r, g]``."""
+        return np.array([self.spring_constant, self.link_length, self.spring_arm, self.gravity])
+
+    def state_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The arm has fallen when x1 leaves (0, pi) rad, where the input gain vanishes."""
+        return np.array([0.0, -np.inf]), np.array([np.pi, np.inf])
+
+    def holding_input(self, payload: float) -> float:
+        """Input that holds the payload at any angle, ``u_hold = m g L / (K r)``, m."""
+        self.check_payload(payload)
+        return payload * self.gravity * self.link_length / (self.spring_constant * self.spring_arm)
+
+    def max_holdable_payload(self) -> float:
+        """Largest payload the actuator limit can hold, ``u_max K r / (g L)``, kg."""
+        return self.input_max * self.spring_constant * self.spring_arm / (self.gravity * self.link_length)
+
+
+@dataclass(frozen=True)
+class DelftArmFull(DelftArm):
+    """The full joint, eq. (1): ``m L^2 phi'' + (K u r - m g L) sin(phi) = tau``.
+
+    Same states, input u (m) and payload as :class:`DelftArm`, plus the micro-actuator torque
+    ``tau`` (N m), a scheduled signal (``simulate(..., torque=...)``), zero by default.
+    With ``tau = 0`` it is :class:`DelftArm`.
+    """
+
+    kind: int = field(default=ARM_FULL, init=False, repr=False)
+
+
+@dataclass(frozen=True)
+class DCServo(_PlantBase):
+    """DC servo of the real-time experiment, eq. (28) and Table II of Beyhan et al. (2011).
+
+    ``x2' = -((K^2 + b R)/(R J)) x2 - (m_L g L / J) sin x1 + (K/(R J)) u``.
+
+    ===========  =====================  ========  ==========================
+    symbol       meaning                unit      bounds
+    ===========  =====================  ========  ==========================
+    x1           payload angle          rad       -
+    x2           angular velocity       rad/s     -
+    u            armature voltage       V         [input_min, input_max]
+    m_L          payload (scheduled)    kg        default 0.03
+    ===========  =====================  ========  ==========================
+
+    Parameters
+    ----------
+    torque_constant : float
+        K, N m/A.
+    damping : float
+        b, kg m^2/s (the paper prints kg/s).
+    resistance : float
+        R, ohm.
+    inertia : float
+        J, rotor inertia, kg m^2.
+    payload_distance : float
+        L, m.
+    gravity : float
+        g, m/s^2.
+    include_payload_inertia : bool
+        Use ``J + m_L L^2`` in place of J (the mismatch eq. 28 leaves out).
+    input_min, input_max : float
+        Amplifier limits, V (assumed +-10 V; the paper gives none).
+    """
+
+    torque_constant: float = 0.0536
+    damping: float = 3e-6
+    resistance: float = 9.5
+    inertia: float = 1.91e-4
+    payload_distance: float = 0.042
+    gravity: float = 9.81
+    include_payload_inertia: bool = False
+    input_min: float = -10.0
+    input_max: float = 10.0
+    kind: int = field(default=SERVO, init=False, repr=False)
+    order: int = field(default=2, init=False, repr=False)
+    default_payload: float = field(default=0.03, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        for name in ("torque_constant", "resistance", "inertia", "payload_distance", "gravity"):
+            v.positive(name, getattr(self, name))
+        v.nonnegative("damping", self.damping)
+        _check_input_range(self.input_min, self.input_max)
+
+    def parameters(self) -> np.ndarray:
+        """Kernel parameter vector ``[K, b, R, J, L, g, include_payload_inertia]``."""
+        return np.array(
+            [
+                self.torque_constant,
+                self.damping,
+                self.resistance,
+                self.inertia,
+                self.payload_distance,
+                self.gravity,
+                1.0 if self.include_payload_inertia else 0.0,
+            ]
+        )
+
+
+@dataclass(frozen=True)
+class InputAffinePlant(_PlantBase):
+    """Any n-th order single-input plant in controllable form, eq. (3): ``x^(n) = f(x, m) + g(x, m) u``.
+
+    ``f`` and ``g`` are user functions of the state ``x`` (float array, shape (n,)) and the scheduled
+    payload ``m`` (float), returning floats; they are compiled with numba (they must be numba-compilable).
+    A run with such a plant compiles its own kernel once per plant object (not cached on disk).
+
+    Parameters
+    ----------
+    order : int
+        n >= 1.
+    f, g : callable
+        ``f(x, m) -> float`` and ``g(x, m) -> float``, units of ``x^(n)`` and of ``x^(n)`` per input unit.
+    input_min, input_max : float
+        Actuator limits (input units; default unbounded).
+    lower, upper : tuple of float or None
+        Open box of admissible states; a run leaving it is flagged as diverged.
+    default_payload : float
+        Payload used when none is scheduled.
+    """
+
+    order: int = 2
+    f_function: Callable | None = None
+    g_function: Callable | None = None
+    input_min: float = -np.inf
+    input_max: float = np.inf
+    lower: tuple[float, ...] | None = None
+    upper: tuple[float, ...] | None = None
+    default_payload: float = 1.0
+    kind: int = field(default=GENERIC, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        v.positive_int("order", self.order)
+        if not callable(self.f_function) or not callable(self.g_function):
+            raise ValueError("f_function and g_function must be callables f(x, m) -> float and g(x, m) -> float")
+        _check_input_range(self.input_min, self.input_max)
+        for name in ("lower", "upper"):
+            b = getattr(self, name)
+            if b is not None and len(b) != self.order:
+                raise ValueError(f"{name}={b!r} has {len(b)} entries; allowed: {self.order} (the order)")
+
+    def parameters(self) -> np.ndarray:
+        """Generic plants keep their parameters inside ``f`` and ``g``: an empty-but-one vector."""
+        return np.zeros(1)
+
+    def state_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        lo = np.full(self.order, -np.inf) if self.lower is None else np.asarray(self.lower, float)
+        hi = np.full(self.order, np.inf) if self.upper is None else np.asarray(self.upper, float)
+        return lo, hi
+
+    def f(self, x, payload: float | None = None) -> float:
+        m = self.default_payload if payload is None else payload
+        return float(self.f_function(_as_state(x, self.order), float(m)))
+
+    def g(self, x, payload: float | None = None) -> float:
+        m = self.default_payload if payload is None else payload
+        return float(self.g_function(_as_state(x, self.order), float(m)))
+
+    def derivative(self, x, u: float, payload: float | None = None, torque: float = 0.0) -> np.ndarray:
+        xs = _as_state(x, self.order)
+        dx = np.empty(self.order)
+        dx[:-1] = xs[1:]
+        dx[-1] = self.f(xs, payload) + self.g(xs, payload) * float(u)
+        return dx
+
+
+Plant = DelftArm | DCServo | InputAffinePlant

@@ -1,0 +1,6 @@
+"""Simulation engine: sampled controller with zero-order hold, RK4 plant, schedules, in-kernel metrics."""
+
+from .setup import Status as Status
+from .simulate import SimulationResult as SimulationResult
+from .simulate import integrate_open_loop as integrate_open_loop
+from .simulate import simulate as simulate

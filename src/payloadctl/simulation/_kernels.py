@@ -1,0 +1,77 @@
+"""Which compiled loop runs a plant: the cached built-in one, or the same code rebound to user plant functions.
+
+Built-in plants dispatch on an integer kind inside cached kernels. An :class:`InputAffinePlant` brings its own
+numba functions ``f(x, m)`` and ``g(x, m)``: the loop's plant-dependent functions are recreated from their own
+code objects with ``plant_fg`` / ``plant_accel`` bound to the user's functions, then compiled (once per plant,
+not cached on disk: numba cannot cache code that closes over other functions).
+"""
+
+from __future__ import annotations
+
+import types
+from types import SimpleNamespace
+
+import numba
+
+from .._jit import python_function
+from ..plants import GENERIC
+from . import _batch, _loop
+
+_BUILTIN = SimpleNamespace(
+    **{name: getattr(_loop, name) for name in _loop._PLANT_DEPENDENT}, run_batch=_batch.run_batch
+)
+_GENERIC_CACHE: dict = {}
+
+
+def _compiled(f):
+    if isinstance(f, numba.core.dispatcher.Dispatcher):
+        return f
+    return numba.njit(f)
+
+
+def _user_plant_functions(f, g):
+    fj, gj = _compiled(f), _compiled(g)
+
+    def plant_fg(kind, p, x, m):
+        return fj(x, m), gj(x, m)
+
+    def plant_accel(kind, p, x, u, m, tau):
+        return fj(x, m) + gj(x, m) * u
+
+    return numba.njit(plant_fg), numba.njit(plant_accel)
+
+
+def _rebind(functions: dict, module_globals: dict, replacements: dict, options: dict) -> dict:
+    """Recreate ``functions`` (name -> kernel) with globals where ``replacements`` override the module's."""
+    g = dict(module_globals)
+    g.update(replacements)
+    out = {}
+    for name, kernel in functions.items():
+        py = python_function(kernel)
+        fn = types.FunctionType(py.__code__, g, name, py.__defaults__, py.__closure__)
+        out[name] = numba.njit(**options.get(name, {}))(fn)
+        g[name] = out[name]
+    return out
+
+
+def kernels_for(plant) -> SimpleNamespace:
+    """Namespace with ``run_scenario``, ``_rk4_step`` and ``run_batch`` able to run ``plant``."""
+    if plant.kind != GENERIC:
+        return _BUILTIN
+    key = (plant.f_function, plant.g_function)
+    if key not in _GENERIC_CACHE:
+        fg, accel = _user_plant_functions(*key)
+        loop = _rebind(
+            {n: getattr(_loop, n) for n in _loop._PLANT_DEPENDENT},
+            vars(_loop),
+            {"plant_fg": fg, "plant_accel": accel},
+            {},
+        )
+        batch = _rebind(
+            {"run_batch": _batch.run_batch},
+            vars(_batch),
+            {"run_scenario": loop["run_scenario"]},
+            {"run_batch": {"parallel": True}},
+        )
+        _GENERIC_CACHE[key] = SimpleNamespace(**loop, **batch)
+    return _GENERIC_CACHE[key]

@@ -1,0 +1,186 @@
+"""From plant, controller and signals to the packed arrays the kernels take (``Case``), with argument checks."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import IntEnum
+from math import comb
+
+import numpy as np
+
+from .. import _validate as v
+from .. import metrics as mt
+from ..plants import ARM_FULL
+from ..schedules import Schedule, pack
+from . import _loop
+
+
+class Status(IntEnum):
+    """Outcome of a run; anything but OK means the run diverged and its metrics are NaN."""
+
+    OK = _loop.OK
+    NONFINITE_STATE = _loop.NONFINITE_STATE
+    OUT_OF_BOUNDS = _loop.OUT_OF_BOUNDS
+    ERROR_BOUND = _loop.ERROR_BOUND
+    NONFINITE_INPUT = _loop.NONFINITE_INPUT
+
+
+def status_message(status: int, time: float, state=None, bounds=None, max_error=None) -> str:
+    """Human-readable reason for a run's status."""
+    s = Status(int(status))
+    if s is Status.OK:
+        return "completed"
+    where = f"at t = {time:.4f} s"
+    if s is Status.NONFINITE_STATE:
+        return f"diverged: state became non-finite or exceeded 1e9 {where}"
+    if s is Status.NONFINITE_INPUT:
+        return f"diverged: the controller produced a non-finite input {where}"
+    if s is Status.ERROR_BOUND:
+        return f"diverged: |e| exceeded max_error = {max_error} rad {where}"
+    detail = ""
+    if state is not None and bounds is not None:
+        lo, hi = bounds
+        for i, x in enumerate(np.asarray(state)):
+            if not lo[i] < x < hi[i]:
+                detail = f": x{i + 1} = {x:.4f} left ({lo[i]:.4f}, {hi[i]:.4f})"
+                break
+    return f"diverged: state left the admissible range{detail} {where}"
+
+
+def prefilter_matrices(order: int, omega: float):
+    """Coefficients ``a_i`` of ``(s + omega)^n`` and powers ``N^j`` of the nilpotent ``A + omega I``."""
+    n = order
+    a = np.array([comb(n, i) * omega ** (n - i) for i in range(n)], dtype=float)
+    A = np.zeros((n, n))
+    A[:-1, 1:] = np.eye(n - 1)
+    A[-1, :] = -a
+    Nm = A + omega * np.eye(n)
+    powers = np.empty((n, n, n))
+    P = np.eye(n)
+    for j in range(n):
+        powers[j] = P
+        P = P @ Nm
+    return a, powers
+
+
+@dataclass
+class Case:
+    """Packed kernel inputs of one scenario (internal)."""
+
+    pkind: int
+    pp: np.ndarray
+    x0: np.ndarray
+    xlo: np.ndarray
+    xhi: np.ndarray
+    ulo: float
+    uhi: float
+    ckind: int
+    cp: np.ndarray
+    bp: np.ndarray
+    cs: np.ndarray
+    work_size: int
+    sch_t: np.ndarray
+    sch_v: np.ndarray
+    Ts: float
+    N: int
+    substeps: int
+    pf_omega: float
+    pf_a: np.ndarray
+    pf_np: np.ndarray
+    E_Ts: np.ndarray
+    noise_std: np.ndarray
+    quant: float
+    seed: int
+    max_error: float
+    ev_end: np.ndarray
+    ev_ws: np.ndarray
+    end_start: int
+    event_times: np.ndarray
+
+
+def _schedule(name, value, default) -> Schedule:
+    return Schedule.coerce(name, default if value is None else value)
+
+
+def prepare(
+    plant,
+    controller,
+    *,
+    duration=100.0,
+    sample_time=1e-3,
+    substeps=1,
+    x0=None,
+    payload=None,
+    setpoint=None,
+    output_disturbance=0.0,
+    state_disturbance=0.0,
+    torque=0.0,
+    prefilter_frequency=2.0,
+    noise_std=0.0,
+    quantization=0.0,
+    seed=0,
+    max_error=math.inf,
+    controller_state=None,
+) -> Case:
+    """Check every argument and pack one scenario (see :func:`payloadctl.simulate` for the meaning)."""
+    T = v.positive("duration", duration, "s")
+    Ts = v.positive("sample_time", sample_time, "s")
+    N = int(round(T / Ts))
+    if N < 1 or abs(N * Ts - T) > 1e-9 * T:
+        raise ValueError(
+            f"sample_time={sample_time!r} does not divide duration={duration!r}; allowed: "
+            "duration / sample_time a whole number >= 1"
+        )
+    substeps = v.positive_int("substeps", substeps)
+    n = plant.order
+    if controller.order != n:
+        raise ValueError(f"controller order {controller.order} does not match the plant order {n}; allowed: {n}")
+    x0 = np.zeros(n) if x0 is None else v.finite_array("x0", x0)
+    if x0.size != n:
+        raise ValueError(f"x0={x0.tolist()!r} has {x0.size} components; allowed: {n}")
+    pay = _schedule("payload", payload, plant.default_payload)
+    for m in pay.values:
+        plant.check_payload(m)
+    sp = _schedule("setpoint", setpoint, float(x0[0]))
+    schedules = [
+        pay,
+        sp,
+        _schedule("output_disturbance", output_disturbance, 0.0),
+        _schedule("state_disturbance", state_disturbance, 0.0),
+        _schedule("torque", torque, 0.0),
+    ]
+    if any(s.values != (0.0,) for s in schedules[4:]) and plant.kind != ARM_FULL:
+        raise ValueError("torque is not allowed for this plant; allowed: a torque schedule with DelftArmFull only")
+    sch_t, sch_v = pack(schedules)
+    omega = v.nonnegative("prefilter_frequency", prefilter_frequency, "rad/s")
+    pf_a, pf_np = prefilter_matrices(n, omega)
+    E_Ts = np.empty((n, n))
+    _loop._prefilter_transition(pf_np, omega, Ts, E_Ts)
+    ns = (
+        np.broadcast_to(np.asarray(noise_std, float), (n,)).copy()
+        if np.ndim(noise_std) == 0
+        else v.finite_array("noise_std", noise_std)
+    )
+    if ns.size != n or np.any(ns < 0) or not np.all(np.isfinite(ns)):
+        raise ValueError(f"noise_std={noise_std!r} is not allowed; allowed: {n} finite numbers >= 0")
+    quant = v.nonnegative("quantization", quantization, "rad")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**32:
+        raise ValueError(f"seed={seed!r} is not allowed; allowed: an integer in [0, 2**32)")
+    max_err = float(max_error)
+    if not max_err > 0:
+        raise ValueError(f"max_error={max_error!r} is not allowed; allowed: a number > 0 (rad) or inf")
+    events = np.unique(np.concatenate([s.switch_times(T) for s in schedules]))
+    ev_end, ev_ws = mt.windows(events, T)
+    cs = controller.init_state() if controller_state is None else np.array(controller_state, dtype=float)
+    if cs.shape != controller.init_state().shape:
+        raise ValueError(f"controller_state has shape {cs.shape}; allowed: {controller.init_state().shape}")
+    lo, hi = plant.state_bounds()
+    return Case(
+        pkind=plant.kind, pp=plant.parameters(), x0=x0.astype(float), xlo=lo, xhi=hi,
+        ulo=float(plant.input_min), uhi=float(plant.input_max),
+        ckind=controller.kind, cp=controller.parameters(), bp=controller.basis_parameters(), cs=cs,
+        work_size=controller.work_size(), sch_t=sch_t, sch_v=sch_v, Ts=Ts, N=N, substeps=substeps,
+        pf_omega=omega, pf_a=pf_a, pf_np=pf_np, E_Ts=E_Ts, noise_std=ns, quant=quant, seed=int(seed),
+        max_error=max_err, ev_end=ev_end, ev_ws=ev_ws, end_start=mt.end_start_index(T, Ts), event_times=events,
+    )  # fmt: skip

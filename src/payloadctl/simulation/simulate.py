@@ -1,0 +1,197 @@
+"""``simulate``: one closed-loop run with named result arrays, metrics and a divergence flag."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..metrics import Metrics
+from ._kernels import kernels_for
+from .setup import Case, Status, prepare, status_message
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """One run. Arrays are sampled at ``t_k = k Ts``, ``k = 0..N`` (shape (N+1,) or (N+1, n)).
+
+    Attributes
+    ----------
+    t : time, s.
+    x : plant state (rad, rad/s, ...), shape (N+1, n).
+    y : output x1, rad. ``y_ref``: filtered reference y_r, rad. ``y_measured``: what the controller saw, rad.
+    e : tracking error ``y_ref - y``, rad.
+    u_cmd, u : commanded and applied (saturated) input held over ``[t_k, t_k+1)``, plant input units
+        (m for the arm, V for the servo); the last entry repeats the held value.
+    payload : scheduled payload, kg.
+    weights : controller state (adaptive weights ``[w_f, w_g]``) per sample, or None if not recorded.
+    metrics : :class:`~payloadctl.metrics.Metrics` (NaN when the run diverged).
+    ok : False when the run diverged; ``status`` and ``message`` say why; ``diverged_at`` is the time, s.
+    controller_state : final controller state (pass it to another run to continue adapting).
+    event_times : switching times of all schedules, s.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    y_ref: np.ndarray
+    y_measured: np.ndarray
+    e: np.ndarray
+    u_cmd: np.ndarray
+    u: np.ndarray
+    payload: np.ndarray
+    weights: np.ndarray | None
+    metrics: Metrics
+    status: Status
+    message: str
+    diverged_at: float | None
+    controller_state: np.ndarray
+    event_times: np.ndarray
+
+    @property
+    def y(self) -> np.ndarray:
+        """Plant output x1, rad."""
+        return self.x[:, 0]
+
+    @property
+    def ok(self) -> bool:
+        return self.status is Status.OK
+
+
+def run_case(plant, case: Case, record_weights: bool = False) -> SimulationResult:
+    """Run a prepared case through the single-scenario kernel and wrap the outputs."""
+    N, n = case.N, case.x0.size
+    K = kernels_for(plant)
+    out_x = np.full((N + 1, n), np.nan)
+    vec = [np.full(N + 1, np.nan) for _ in range(6)]
+    out_w = np.full((N + 1, case.cs.size) if record_weights else (1, max(case.cs.size, 1)), np.nan)
+    cs = case.cs.copy()
+    work = np.zeros(case.work_size)
+    metrics = np.empty(6)
+    status, last = K.run_scenario(
+        case.pkind, case.pp, case.x0, case.xlo, case.xhi, case.ulo, case.uhi,
+        case.ckind, case.cp, case.bp, cs, work,
+        case.sch_t, case.sch_v,
+        case.Ts, case.N, case.substeps,
+        case.pf_omega, case.pf_a, case.pf_np, case.E_Ts,
+        case.noise_std, case.quant, case.seed,
+        case.max_error, case.ev_end, case.ev_ws, case.end_start,
+        True, record_weights,
+        out_x, *vec, out_w,
+        metrics,
+    )  # fmt: skip
+    status = Status(int(status))
+    t_stop = last * case.Ts
+    msg = status_message(status, t_stop, out_x[min(last, N)], (case.xlo, case.xhi), case.max_error)
+    y_ref, y_meas, e, u_cmd, u, payload = vec
+    return SimulationResult(
+        t=np.arange(N + 1) * case.Ts, x=out_x, y_ref=y_ref, y_measured=y_meas, e=e, u_cmd=u_cmd, u=u,
+        payload=payload, weights=out_w if record_weights else None, metrics=Metrics.from_array(metrics),
+        status=status, message=msg, diverged_at=None if status is Status.OK else t_stop, controller_state=cs,
+        event_times=case.event_times,
+    )  # fmt: skip
+
+
+def simulate(
+    plant,
+    controller,
+    *,
+    duration: float = 100.0,
+    sample_time: float = 1e-3,
+    substeps: int = 1,
+    x0=None,
+    payload=None,
+    setpoint=None,
+    output_disturbance=0.0,
+    state_disturbance=0.0,
+    torque=0.0,
+    prefilter_frequency: float = 2.0,
+    noise_std=0.0,
+    quantization: float = 0.0,
+    seed: int = 0,
+    max_error: float = math.inf,
+    controller_state=None,
+    record_weights: bool = False,
+) -> SimulationResult:
+    """Simulate a sampled-data closed loop: controller every ``sample_time`` with zero-order hold, plant by RK4.
+
+    Parameters
+    ----------
+    plant : DelftArm, DelftArmFull, DCServo or InputAffinePlant
+    controller : AdaptiveFuzzy or SlidingMode (same order as the plant)
+    duration : float
+        T, s; a whole number of samples.
+    sample_time : float
+        Ts, s.
+    substeps : int
+        RK4 steps per sample (a step is split at any switching time inside it, so switches are exact).
+    x0 : array, shape (n,)
+        Initial state (default zeros).
+    payload : float or Schedule
+        m(t), kg (default: the plant's ``default_payload``). Non-positive raises; outside the arm's
+        [0.35, 2] kg warns once.
+    setpoint : float or Schedule
+        Set-point r(t), rad (default x0[0]).
+    output_disturbance : float or Schedule
+        Added to the measured output, rad (the paper's +0.2 rad at 53 s).
+    state_disturbance : float or Schedule
+        Added to the highest derivative x^(n) (rad/s^2 for the arm).
+    torque : float or Schedule
+        Micro-actuator torque tau, N m (DelftArmFull only).
+    prefilter_frequency : float
+        omega_n of the critically damped order-n reference prefilter, rad/s; 0 feeds r(t) unfiltered.
+        The prefilter starts at x(0) and gives ``y_r, ..., y_r^(n)`` exactly (closed form).
+    noise_std : float or array, shape (n,)
+        Standard deviation of Gaussian sensor noise per state component (state units).
+    quantization : float
+        Encoder resolution on x1, rad (0: none).
+    seed : int
+        Noise seed; the same seed gives an identical run.
+    max_error : float
+        A run whose |e| exceeds this (rad) is flagged as diverged.
+    controller_state : array or None
+        Initial controller state (default ``controller.init_state()``).
+    record_weights : bool
+        Keep the controller state at every sample in ``result.weights``.
+
+    Returns
+    -------
+    SimulationResult
+        A diverged run is returned with ``ok = False`` and its reason in ``message``; it does not raise.
+    """
+    case = prepare(
+        plant,
+        controller,
+        duration=duration,
+        sample_time=sample_time,
+        substeps=substeps,
+        x0=x0,
+        payload=payload,
+        setpoint=setpoint,
+        output_disturbance=output_disturbance,
+        state_disturbance=state_disturbance,
+        torque=torque,
+        prefilter_frequency=prefilter_frequency,
+        noise_std=noise_std,
+        quantization=quantization,
+        seed=seed,
+        max_error=max_error,
+        controller_state=controller_state,
+    )
+    return run_case(plant, case, record_weights)
+
+
+def integrate_open_loop(plant, x0, u: float, duration: float, steps: int, payload: float | None = None) -> np.ndarray:
+    """Integrate the plant with a constant input by ``steps`` RK4 steps of the simulation's own step function.
+
+    Returns the state at ``duration`` (shape (n,)); used to verify the integrator's order.
+    """
+    K = kernels_for(plant)
+    x = np.array(x0, dtype=float)
+    m = plant.default_payload if payload is None else float(payload)
+    h = float(duration) / int(steps)
+    w = np.empty((5, x.size))
+    pp = plant.parameters()
+    for _ in range(int(steps)):
+        K._rk4_step(plant.kind, pp, x, float(u), m, 0.0, 0.0, h, w)
+    return x
