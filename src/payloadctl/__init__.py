@@ -16,8 +16,10 @@ from .plants import DelftArm as DelftArm
 from .plants import DelftArmFull as DelftArmFull
 from .plants import InputAffinePlant as InputAffinePlant
 from .schedules import Schedule as Schedule
+from .simulation import BatchResult as BatchResult
 from .simulation import SimulationResult as SimulationResult
 from .simulation import Status as Status
 from .simulation import simulate as simulate
+from .simulation import simulate_batch as simulate_batch
 
 __version__ = "0.1.0"

@@ -1,0 +1,57 @@
+"""Command-line interface: ``payloadctl <command>``. Each command lives in its own module of this package.
+
+Every command module defines ``add_parser(subparsers)``, which registers the command and sets
+``func(args) -> int``. Bad input anywhere becomes one line on stderr and exit code 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+COMMANDS = ("list", "simulate", "reproduce", "montecarlo", "sweep")
+
+
+class UsageError(ValueError):
+    """Bad command-line input: printed as one line, exit code 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, exit 2, no usage block
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="payloadctl", description="Adaptive fuzzy and sliding-mode control with varying payload")
+    from .. import __version__
+
+    parser.add_argument("--version", action="version", version=f"payloadctl {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for name in COMMANDS:
+        try:
+            module = importlib.import_module(f"{__name__}.{name}_cmd")
+        except ModuleNotFoundError as exc:  # a command not built yet
+            if exc.name != f"{__name__}.{name}_cmd":
+                raise
+            continue
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    """Entry point of the ``payloadctl`` script; returns the exit code."""
+    try:
+        args = build_parser().parse_args(argv)
+        return int(args.func(args) or 0)
+    except (UsageError, ValueError) as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        print(f"payloadctl: error: {msg}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("payloadctl: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,173 @@
+"""Scenarios as data: a plant, its controllers and every signal of a run, frozen and changeable by ``replace``.
+
+``paper_va`` and ``paper_vb`` are the paper's Sections V-A and V-B exactly as ``shared/notes/PAPER.md`` reads
+them; the timings, initial weights and the servo's nominal model are choices the paper leaves open.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .controllers import AdaptiveFuzzy, SlidingMode, Switching
+from .plants import DCServo, DelftArm
+from .schedules import Schedule
+from .simulation import SimulationResult, simulate
+
+PI = math.pi
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A reproducible closed-loop experiment.
+
+    Parameters
+    ----------
+    name, description : str
+    plant : plant object
+    controllers : tuple of (str, controller)
+        The controllers this scenario compares, by short name ("smc", "afc").
+    duration, sample_time : float
+        T and Ts, s.
+    substeps : int
+        RK4 steps per sample.
+    x0 : tuple of float
+        Initial state.
+    payload, setpoint, output_disturbance, state_disturbance : Schedule
+        Signals (kg, rad, rad, rad/s^2).
+    prefilter_frequency : float
+        omega_n of the reference prefilter, rad/s.
+    noise_std : tuple of float
+        Sensor noise per state component (state units).
+    quantization : float
+        Encoder resolution on x1, rad.
+    seed : int
+        Noise seed.
+    """
+
+    name: str
+    description: str
+    plant: object
+    controllers: tuple
+    duration: float = 100.0
+    sample_time: float = 1e-3
+    substeps: int = 1
+    x0: tuple = (0.0, 0.0)
+    payload: Schedule = field(default_factory=lambda: Schedule.constant(0.35))
+    setpoint: Schedule = field(default_factory=lambda: Schedule.constant(0.0))
+    output_disturbance: Schedule = field(default_factory=lambda: Schedule.constant(0.0))
+    state_disturbance: Schedule = field(default_factory=lambda: Schedule.constant(0.0))
+    prefilter_frequency: float = 2.0
+    noise_std: tuple = (0.0, 0.0)
+    quantization: float = 0.0
+    seed: int = 0
+
+    @property
+    def controller_names(self) -> tuple[str, ...]:
+        return tuple(name for name, _ in self.controllers)
+
+    def controller(self, name: str):
+        """The controller registered under ``name`` in this scenario."""
+        for key, c in self.controllers:
+            if key == name:
+                return c
+        raise ValueError(
+            f"controller={name!r} is not in scenario {self.name!r}; allowed: "
+            f"{', '.join(map(repr, self.controller_names))}"
+        )
+
+    def with_controller(self, name: str, controller) -> Scenario:
+        """A copy whose controller ``name`` is replaced (or added)."""
+        pairs = [(k, c) for k, c in self.controllers if k != name] + [(name, controller)]
+        order = {k: i for i, (k, _) in enumerate(self.controllers)}
+        pairs.sort(key=lambda kc: order.get(kc[0], len(order)))
+        return replace(self, controllers=tuple(pairs))
+
+    def simulation_kwargs(self) -> dict:
+        """Keyword arguments of :func:`payloadctl.simulate` for this scenario."""
+        return dict(
+            duration=self.duration,
+            sample_time=self.sample_time,
+            substeps=self.substeps,
+            x0=np.asarray(self.x0, float),
+            payload=self.payload,
+            setpoint=self.setpoint,
+            output_disturbance=self.output_disturbance,
+            state_disturbance=self.state_disturbance,
+            prefilter_frequency=self.prefilter_frequency,
+            noise_std=np.asarray(self.noise_std, float),
+            quantization=self.quantization,
+            seed=self.seed,
+        )
+
+    def simulate(self, controller: str, record_weights: bool = False) -> SimulationResult:
+        """Run this scenario with one of its controllers (by name)."""
+        return simulate(
+            self.plant, self.controller(controller), record_weights=record_weights, **self.simulation_kwargs()
+        )
+
+
+def paper_va() -> Scenario:
+    """Section V-A: the arm with varying payload and set-points (Table I, Fig. 3)."""
+    return Scenario(
+        name="paper_va",
+        description="Delft arm, payload every 10 s, set-point every 25 s, +0.2 rad output disturbance at 53 s",
+        plant=DelftArm(),
+        controllers=(
+            (
+                "smc",
+                SlidingMode(
+                    surface_slope=10.0,
+                    gain=10.0,
+                    boundary_layer=10.0,
+                    switching=Switching.SATURATION,
+                    nominal_drift=24.52,
+                    nominal_gain=-226.59,
+                ),
+            ),
+            ("afc", AdaptiveFuzzy()),
+        ),
+        x0=(PI / 2, 0.0),
+        payload=Schedule.every(10.0, [0.35, 1.6, 0.35, 0.9, 0.35, 1.2, 0.35, 0.7, 0.35, 1.8]),
+        setpoint=Schedule.every(25.0, [2 * PI / 3, PI / 3, 5 * PI / 6, PI / 2]),
+        output_disturbance=Schedule.pulse(53.0, 53.1, 0.2),
+    )
+
+
+def paper_vb() -> Scenario:
+    """Section V-B: the DC servo with its constant 30 g payload (Table III, Figs. 5-6)."""
+    servo = DCServo()
+    return Scenario(
+        name="paper_vb",
+        description="DC servo, constant 30 g payload, set-point every 20 s",
+        plant=servo,
+        controllers=(
+            (
+                "smc",
+                SlidingMode(
+                    surface_slope=15.0,
+                    gain=10.0,
+                    boundary_layer=1.0,
+                    switching=Switching.SATURATION,
+                    nominal_plant=servo,
+                    nominal_payload=0.03,
+                ),
+            ),
+            (
+                "afc",
+                AdaptiveFuzzy(
+                    feedback=(50.0, 15.0),
+                    learning_rate_f=100.0,
+                    learning_rate_g=500.0,
+                    gain_sign=1,
+                    gain_bound=1.0,
+                    initial_g_weights=20.0,
+                ),
+            ),
+        ),
+        x0=(0.0, 0.0),
+        payload=Schedule.constant(0.03),
+        setpoint=Schedule.every(20.0, [PI / 2, PI / 4, 3 * PI / 4, PI / 3, 2 * PI / 3]),
+    )

@@ -1,0 +1,148 @@
+"""Batches: many scenarios through the same single-scenario kernel in a numba parallel loop; metrics only."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from ..metrics import NAMES, Metrics
+from ._kernels import kernels_for
+from .setup import Case, Status, prepare, status_message
+
+# fields that every case of one batch must share (they are scalars or shared arrays of the kernel)
+_SHARED = ("pkind", "ckind", "work_size", "Ts", "N", "substeps", "pf_omega", "quant", "max_error", "end_start")
+_SHARED_ARRAYS = ("xlo", "xhi", "pf_a", "pf_np", "E_Ts", "noise_std")
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Per-scenario outcomes of a batch, in input order.
+
+    Attributes
+    ----------
+    metrics : ndarray, shape (S, 6)
+        Columns as :data:`payloadctl.metrics.NAMES`; NaN rows for diverged runs.
+    status : ndarray of int, shape (S,)
+        :class:`Status` codes (0 = OK).
+    diverged_at : ndarray, shape (S,)
+        Time of divergence, s (NaN when OK).
+    final_states : ndarray, shape (S, state size)
+        Controller states at the end of each run.
+    """
+
+    metrics: np.ndarray
+    status: np.ndarray
+    diverged_at: np.ndarray
+    final_states: np.ndarray
+
+    def __len__(self) -> int:
+        return self.status.shape[0]
+
+    @property
+    def ok(self) -> np.ndarray:
+        """Boolean mask of runs that did not diverge."""
+        return self.status == Status.OK
+
+    def messages(self) -> list[str]:
+        """One reason per run ("completed" or why it diverged)."""
+        return [
+            status_message(s, 0.0 if np.isnan(t) else t) for s, t in zip(self.status, self.diverged_at, strict=True)
+        ]
+
+    def run_metrics(self, i: int) -> Metrics:
+        """Metrics of run ``i``."""
+        return Metrics.from_array(self.metrics[i])
+
+    def column(self, name: str) -> np.ndarray:
+        """One metric over all runs, by name."""
+        return self.metrics[:, NAMES.index(name)]
+
+
+def _pad(rows: list[np.ndarray], fill: float) -> np.ndarray:
+    width = max(r.shape[-1] for r in rows)
+    out = np.full((len(rows),) + rows[0].shape[:-1] + (width,), fill)
+    for i, r in enumerate(rows):
+        out[i, ..., : r.shape[-1]] = r
+    return out
+
+
+def run_cases(plant, cases: Sequence[Case], threads: int | None = None) -> BatchResult:
+    """Run prepared cases (same plant kind, controller kind, grid and sensor settings) in parallel.
+
+    ``plant`` selects the kernel (it matters for :class:`InputAffinePlant` only); per-case plant
+    parameters come from the cases.
+    """
+    if len(cases) == 0:
+        raise ValueError("cases=[] is not allowed; allowed: at least one scenario")
+    c0 = cases[0]
+    for name in _SHARED:
+        if any(getattr(c, name) != getattr(c0, name) for c in cases):
+            raise ValueError(f"{name} differs between the scenarios of one batch; allowed: the same value")
+    for name in _SHARED_ARRAYS:
+        if any(not np.array_equal(getattr(c, name), getattr(c0, name)) for c in cases):
+            raise ValueError(f"{name} differs between the scenarios of one batch; allowed: the same value")
+    S, n = len(cases), c0.x0.size
+    sch_t = _pad([c.sch_t for c in cases], np.inf)
+    sch_v = np.zeros_like(sch_t)
+    for i, c in enumerate(cases):
+        L = c.sch_v.shape[1]
+        sch_v[i, :, :L] = c.sch_v
+        sch_v[i, :, L:] = c.sch_v[:, -1:]
+    cs = np.stack([c.cs for c in cases]) if c0.cs.size else np.zeros((S, 0))
+    metrics = np.empty((S, 6))
+    status = np.zeros(S, dtype=np.int64)
+    last = np.zeros(S, dtype=np.int64)
+    d1, d2 = np.zeros((S, 1)), np.zeros((S, 1, n))
+    dw = np.zeros((S, 1, max(cs.shape[1], 1)))
+    K = kernels_for(plant)
+    previous = numba.get_num_threads()
+    if threads is not None:
+        numba.set_num_threads(int(threads))
+    try:
+        K.run_batch(
+            c0.pkind, np.stack([c.pp for c in cases]), np.stack([c.x0 for c in cases]), c0.xlo, c0.xhi,
+            c0.ulo, c0.uhi,
+            c0.ckind, _pad([c.cp for c in cases], 0.0), _pad([c.bp for c in cases], 0.0), cs, c0.work_size,
+            sch_t, sch_v,
+            c0.Ts, c0.N, c0.substeps,
+            c0.pf_omega, c0.pf_a, c0.pf_np, c0.E_Ts,
+            c0.noise_std, c0.quant, np.array([c.seed for c in cases], dtype=np.int64),
+            c0.max_error, _pad([c.ev_end for c in cases], np.inf), _pad([c.ev_ws for c in cases], np.inf),
+            c0.end_start,
+            False, False,
+            d2, d1, d1, d1, d1, d1, d1, dw,
+            metrics, status, last,
+        )  # fmt: skip
+    finally:
+        numba.set_num_threads(previous)
+    diverged_at = np.where(status == Status.OK, np.nan, last * c0.Ts)
+    return BatchResult(metrics=metrics, status=status, diverged_at=diverged_at, final_states=cs)
+
+
+def simulate_batch(plant, controller, variations: Sequence[dict], threads: int | None = None, **common) -> BatchResult:
+    """Run many variations of one closed loop in parallel (metrics only, O(S) memory).
+
+    Parameters
+    ----------
+    plant, controller :
+        Defaults for every run; a variation may override them with ``plant=`` / ``controller=`` (same kinds).
+    variations : sequence of dict
+        Per-run keyword arguments of :func:`payloadctl.simulate` (payload, setpoint, x0, seed, ...).
+    threads : int or None
+        numba threads (default: all). Results do not depend on it.
+    **common :
+        Keyword arguments of :func:`payloadctl.simulate` shared by all runs.
+    """
+    cases = []
+    for var in variations:
+        kw = dict(common)
+        kw.update(var)
+        p = kw.pop("plant", plant)
+        c = kw.pop("controller", controller)
+        if p.kind != plant.kind or c.kind != controller.kind:
+            raise ValueError("a variation changes the plant or controller kind; allowed: the same kinds")
+        cases.append(prepare(p, c, **kw))
+    return run_cases(plant, cases, threads)
