@@ -121,9 +121,9 @@ class GaussianBasis:
         cs = self._per_component(self.centres, "centres")
         object.__setattr__(self, "centres", tuple(tuple(float(c) for c in cc) for cc in cs))
         ws = self.widths
-        if np.ndim(ws) == 0:
+        if not isinstance(ws, (list, tuple, np.ndarray)):
             ws = [[float(ws)] * len(cc) for cc in cs]
-        elif len(cs) == 1 and np.ndim(ws) == 1:
+        elif len(cs) == 1 and not any(isinstance(w, (list, tuple, np.ndarray)) for w in ws):
             ws = [list(ws)]
         if len(ws) != len(cs):
             raise ValueError(f"widths={self.widths!r} do not match {len(cs)} components of centres")
@@ -141,10 +141,10 @@ class GaussianBasis:
 
     @staticmethod
     def _per_component(centres, name):
-        arr = centres
-        if np.ndim(arr) == 1 or (np.ndim(arr) == 0):
-            arr = [np.atleast_1d(arr)]
-        cs = [np.asarray(c, dtype=float).reshape(-1) for c in arr]
+        seq = (list, tuple, np.ndarray)
+        items = list(centres) if isinstance(centres, seq) else [centres]
+        nested = len(items) > 0 and all(isinstance(c, seq) for c in items)
+        cs = [np.asarray(c, dtype=float).reshape(-1) for c in items] if nested else [np.asarray(items, float)]
         if len(cs) == 0 or any(c.size == 0 for c in cs):
             raise ValueError(f"{name}={centres!r} is not allowed; allowed: at least one membership per component")
         if any(not np.all(np.isfinite(c)) for c in cs):

@@ -1,0 +1,64 @@
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from payloadctl import GaussianBasis
+
+
+def _direct(basis, x):
+    grids = []
+    for comp, cc, ww in zip(basis.components, basis.centres, basis.widths, strict=True):
+        c, w = np.asarray(cc), np.asarray(ww)
+        grids.append(np.exp(-0.5 * ((x[comp] - c) / w) ** 2))
+    mu = grids[0]
+    for g in grids[1:]:
+        mu = (g[:, None] * mu[None, :]).reshape(-1)  # first component fastest
+    return mu / mu.sum() if basis.normalised else mu
+
+
+def test_paper_basis_layout():
+    b = GaussianBasis.paper()
+    assert b.size == 11
+    np.testing.assert_allclose(b.centres[0], np.arange(11) * math.pi / 10, atol=1e-15)
+    np.testing.assert_allclose(b.widths[0], math.pi / 10)
+
+
+@settings(max_examples=200, deadline=None)
+@given(x=st.floats(-3.0, 6.5), normalised=st.booleans())
+def test_recurrence_equals_direct_formula(x, normalised):
+    b = GaussianBasis.paper(normalised=normalised)
+    np.testing.assert_allclose(b([x, 0.0]), _direct(b, np.array([x, 0.0])), rtol=1e-12, atol=1e-300)
+
+
+@settings(max_examples=100, deadline=None)
+@given(x=st.floats(-50.0, 50.0))
+def test_normalised_basis_sums_to_one(x):
+    phi = GaussianBasis.paper()([x, 0.0])
+    assert phi.sum() == pytest.approx(1.0, abs=1e-12)
+    assert np.all(phi >= 0)
+
+
+@settings(max_examples=50, deadline=None)
+@given(x1=st.floats(-1, 4), x2=st.floats(-3, 3), normalised=st.booleans())
+def test_uneven_and_two_component_basis_match_direct(x1, x2, normalised):
+    b = GaussianBasis(
+        centres=[(0.0, 0.5, 2.0, 3.0), (-1.0, 0.0, 1.0)],
+        widths=[(0.4, 0.5, 0.6, 0.7), 0.8],
+        components=(0, 1),
+        normalised=normalised,
+    )
+    assert b.size == 12
+    x = np.array([x1, x2])
+    np.testing.assert_allclose(b(x), _direct(b, x), rtol=1e-12, atol=1e-300)
+
+
+def test_basis_without_memberships_is_rejected():
+    with pytest.raises(ValueError, match="centres"):
+        GaussianBasis(centres=(), widths=0.1)
+    with pytest.raises(ValueError, match="count"):
+        GaussianBasis.evenly_spaced(0, 1, 0)
+    with pytest.raises(ValueError, match="widths"):
+        GaussianBasis(centres=(0.0, 1.0), widths=-1.0)
