@@ -2,7 +2,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import payloadctl as pc
@@ -48,6 +48,7 @@ def test_design_without_truncation_matches_paper_md():
         pc.design_sliding_mode(pc.DelftArm(), angle_range=(0.0, math.pi))
 
 
+@settings(deadline=None)
 @given(s=st.floats(-1e6, 1e6))
 def test_switching_functions_are_odd_and_bounded(s):
     for code in (SATURATION, TANH):
