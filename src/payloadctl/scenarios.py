@@ -2,6 +2,19 @@
 
 ``paper_va`` and ``paper_vb`` are the paper's Sections V-A and V-B exactly as ``shared/notes/PAPER.md`` reads
 them; the timings, initial weights and the servo's nominal model are choices the paper leaves open.
+The named variants change one thing each, by ``dataclasses.replace`` on a paper scenario:
+
+================================  =====================================================================
+factory                           what differs from its paper scenario
+================================  =====================================================================
+:func:`paper_va_sgn`              SMC with sgn (eq. 24) in place of sat (eq. 27)
+:func:`paper_va_unnormalised`     AFC with un-normalised Gaussian memberships as its basis
+:func:`paper_vb_s15`              AFC with e'' + 15 e' + 50 e = 0 in place of the literal s^2 + 50 s + 15
+:func:`paper_vb_experiment`       servo with sensor noise, encoder quantisation and the payload inertia
+                                  m_L L^2 that eq. (28) (and so the SMC's nominal model) leaves out
+================================  =====================================================================
+
+Strings become scenarios only in :mod:`payloadctl.registry`.
 """
 
 from __future__ import annotations
@@ -12,11 +25,19 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .controllers import AdaptiveFuzzy, SlidingMode, Switching
+from .fuzzy import GaussianBasis
 from .plants import DCServo, DelftArm
 from .schedules import Schedule
 from .simulation import SimulationResult, simulate
 
 PI = math.pi
+
+ENCODER_RESOLUTION = 2 * PI / 4096
+"""Encoder resolution of :func:`paper_vb_experiment`, rad: 1024 lines, quadrature decoded (an assumption)."""
+
+SENSOR_NOISE_STD = (0.0, 0.02)
+"""Sensor noise of :func:`paper_vb_experiment`: none on the encoder angle beyond its quantisation, 0.02 rad/s
+on the measured velocity (an assumption; the paper gives no sensor data)."""
 
 
 @dataclass(frozen=True)
@@ -170,4 +191,51 @@ def paper_vb() -> Scenario:
         x0=(0.0, 0.0),
         payload=Schedule.constant(0.03),
         setpoint=Schedule.every(20.0, [PI / 2, PI / 4, 3 * PI / 4, PI / 3, 2 * PI / 3]),
+    )
+
+
+def _variant(base: Scenario, name: str, description: str, **controllers) -> Scenario:
+    """``base`` renamed, with the given controllers (by short name) replaced."""
+    out = replace(base, name=name, description=description)
+    for key, controller in controllers.items():
+        out = out.with_controller(key, controller)
+    return out
+
+
+def paper_va_sgn() -> Scenario:
+    """Section V-A with the SMC's switching function sgn (eq. 24): the chattering law of eq. (23)."""
+    base = paper_va()
+    smc = replace(base.controller("smc"), switching=Switching.SIGN)
+    return _variant(base, "paper_va_sgn", "paper_va with SMC switching by sgn (eq. 24) instead of sat", smc=smc)
+
+
+def paper_va_unnormalised() -> Scenario:
+    """Section V-A with the AFC's basis the raw Gaussian memberships ``mu_i`` (not divided by their sum)."""
+    base = paper_va()
+    afc = replace(base.controller("afc"), basis=GaussianBasis.paper(normalised=False))
+    return _variant(base, "paper_va_unnormalised", "paper_va with an un-normalised AFC basis (phi_i = mu_i)", afc=afc)
+
+
+def paper_vb_s15() -> Scenario:
+    """Section V-B with the AFC's error polynomial s^2 + 15 s + 50 (poles -5 and -10), PAPER.md's alternative."""
+    base = paper_vb()
+    afc = replace(base.controller("afc"), feedback=(15.0, 50.0))
+    return _variant(base, "paper_vb_s15", "paper_vb with AFC error dynamics s^2 + 15 s + 50", afc=afc)
+
+
+def paper_vb_experiment() -> Scenario:
+    """Section V-B with the non-idealities of a real-time experiment.
+
+    The plant includes the payload inertia ``m_L L^2`` (eq. 28 and the SMC's nominal model leave it out, a
+    model mismatch of 28 %); the velocity is measured with Gaussian noise (:data:`SENSOR_NOISE_STD`, rad/s);
+    the angle is quantised by an encoder (:data:`ENCODER_RESOLUTION`, rad). Seed 0.
+    """
+    base = paper_vb()
+    return replace(
+        base,
+        name="paper_vb_experiment",
+        description="paper_vb with velocity noise, encoder quantisation and the payload inertia eq. (28) omits",
+        plant=DCServo(include_payload_inertia=True),
+        noise_std=SENSOR_NOISE_STD,
+        quantization=ENCODER_RESOLUTION,
     )

@@ -1,0 +1,262 @@
+"""The one place where strings become objects: scenario, plant, controller and switching-function names.
+
+Used at the command-line and configuration edge (``payloadctl simulate``, Monte Carlo, sweeps); the library
+itself takes objects. Every lookup raises ``ValueError`` naming the bad name and the valid ones.
+
+========================  ==============================================================================
+table                     maps
+========================  ==============================================================================
+:data:`SCENARIOS`         scenario name -> factory ``() -> Scenario`` (``paper_va``, ``paper_vb``, ...)
+:data:`PLANTS`            plant name -> plant class (``arm``, ``arm_full``, ``servo``, ``input_affine``)
+:data:`CONTROLLERS`       controller short name -> controller class (``smc``, ``afc``)
+:data:`SWITCHING`         switching-function name -> :class:`~payloadctl.controllers.Switching`
+========================  ==============================================================================
+
+:func:`resolve_set` applies one ``--set KEY=VALUE`` override to a scenario; :func:`settable_keys` lists the
+keys a scenario accepts. Keys are a scenario field (``duration``, ``sample_time``, ``substeps``, ``seed``,
+``quantization``, ``prefilter_frequency``, ``noise_std``), or ``plant.<field>``, ``smc.<field>``,
+``afc.<field>`` for a numeric, boolean or switching field of the plant or a controller
+(``plant.spring_constant``, ``smc.gain``, ``smc.boundary_layer``, ``smc.switching``,
+``afc.learning_rate_f``, ``afc.feedback``, ``afc.normalised``, ...). ``plant.<field>`` changes the true
+plant only: a controller's nominal model stays as it was (that is a model mismatch, on purpose).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+
+from . import scenarios as sc
+from .controllers import AdaptiveFuzzy, SlidingMode, Switching
+from .plants import DCServo, DelftArm, DelftArmFull, InputAffinePlant
+
+SCENARIOS: dict[str, Callable[[], sc.Scenario]] = {
+    "paper_va": sc.paper_va,
+    "paper_va_sgn": sc.paper_va_sgn,
+    "paper_va_unnormalised": sc.paper_va_unnormalised,
+    "paper_vb": sc.paper_vb,
+    "paper_vb_s15": sc.paper_vb_s15,
+    "paper_vb_experiment": sc.paper_vb_experiment,
+}
+"""Scenario name -> factory returning a fresh :class:`~payloadctl.scenarios.Scenario`."""
+
+PLANTS: dict[str, type] = {
+    "arm": DelftArm,
+    "arm_full": DelftArmFull,
+    "servo": DCServo,
+    "input_affine": InputAffinePlant,
+}
+"""Plant name -> plant class."""
+
+CONTROLLERS: dict[str, type] = {"smc": SlidingMode, "afc": AdaptiveFuzzy}
+"""Controller short name -> controller class."""
+
+SWITCHING: dict[str, Switching] = {"sgn": Switching.SIGN, "sat": Switching.SATURATION, "tanh": Switching.TANH}
+"""Switching-function name -> :class:`~payloadctl.controllers.Switching`."""
+
+
+def _lookup(kind: str, name: str, table: dict):
+    if name not in table:
+        raise ValueError(f"{kind}={name!r} is not known; allowed: {', '.join(table)}")
+    return table[name]
+
+
+def scenario(name: str) -> sc.Scenario:
+    """A fresh scenario by name (see :data:`SCENARIOS`)."""
+    return _lookup("scenario", name, SCENARIOS)()
+
+
+def plant_class(name: str) -> type:
+    """A plant class by name (see :data:`PLANTS`)."""
+    return _lookup("plant", name, PLANTS)
+
+
+def controller_class(name: str) -> type:
+    """A controller class by short name (see :data:`CONTROLLERS`)."""
+    return _lookup("controller", name, CONTROLLERS)
+
+
+def switching(name: str) -> Switching:
+    """A switching function by name: ``sgn`` (eq. 24), ``sat`` (eq. 27) or ``tanh``."""
+    return _lookup("switching", name, SWITCHING)
+
+
+def _describe(fn) -> str:
+    return (fn.__doc__ or "").strip().splitlines()[0].replace("``", "")
+
+
+def descriptions() -> dict[str, dict[str, str]]:
+    """One line per registered plant, controller and scenario (what ``payloadctl list`` prints)."""
+    return {
+        "plants": {k: _describe(c) for k, c in PLANTS.items()},
+        "controllers": {k: _describe(c) for k, c in CONTROLLERS.items()},
+        "scenarios": {k: f().description for k, f in SCENARIOS.items()},
+    }
+
+
+# ---------------------------------------------------------------------------------------------- --set overrides
+def _float(text: str) -> float:
+    v = float(text)
+    if not math.isfinite(v):
+        raise ValueError
+    return v
+
+
+def _int(text: str) -> int:
+    return int(text)
+
+
+def _bool(text: str) -> bool:
+    low = text.strip().lower()
+    if low in ("1", "true", "yes", "on"):
+        return True
+    if low in ("0", "false", "no", "off"):
+        return False
+    raise ValueError
+
+
+def _floats(text: str) -> tuple[float, ...]:
+    return tuple(_float(p) for p in text.split(","))
+
+
+def _switch(text: str) -> Switching:
+    return SWITCHING[text]
+
+
+# kind of value -> (parser, what a valid value looks like)
+_PARSERS: dict[str, tuple[Callable, str]] = {
+    "float": (_float, "a finite number"),
+    "int": (_int, "an integer"),
+    "bool": (_bool, "true or false"),
+    "floats": (_floats, "comma-separated finite numbers"),
+    "switching": (_switch, " or ".join(SWITCHING)),
+}
+
+# scenario-level keys: kind, check of the parsed value, allowed range as text
+_SCENARIO_KEYS: dict[str, tuple[str, Callable, str]] = {
+    "duration": ("float", lambda v: v > 0, "a number > 0 (s), a whole number of sample_time"),
+    "sample_time": ("float", lambda v: v > 0, "a number > 0 (s) dividing duration"),
+    "substeps": ("int", lambda v: v >= 1, "an integer >= 1"),
+    "seed": ("int", lambda v: 0 <= v < 2**32, "an integer in [0, 2**32)"),
+    "quantization": ("float", lambda v: v >= 0, "a number >= 0 (rad, 0 = none)"),
+    "prefilter_frequency": ("float", lambda v: v >= 0, "a number >= 0 (rad/s, 0 = no prefilter)"),
+    "noise_std": ("floats", lambda v: all(x >= 0 for x in v), "one number >= 0 per state component"),
+}
+
+_SKIP_FIELDS = {"order", "nominal_plant", "basis", "lyapunov_q", "p_n", "kind"}
+
+
+def _field_kind(value) -> str | None:
+    if isinstance(value, Switching):
+        return "switching"
+    if isinstance(value, bool):
+        return "bool"
+    if isinstance(value, int):
+        return "int"
+    if isinstance(value, float):
+        return "float"
+    if isinstance(value, tuple) and value and all(isinstance(x, int | float) for x in value):
+        return "floats"
+    return None
+
+
+def _object_keys(prefix: str, obj) -> dict[str, str]:
+    keys = {}
+    for f in dataclasses.fields(obj):
+        if f.init and f.name not in _SKIP_FIELDS:
+            kind = _field_kind(getattr(obj, f.name))
+            if kind is not None:
+                keys[f"{prefix}.{f.name}"] = kind
+    if isinstance(obj, AdaptiveFuzzy):
+        keys[f"{prefix}.normalised"] = "bool"  # the basis' normalisation
+    return keys
+
+
+def settable_keys(scen: sc.Scenario) -> dict[str, str]:
+    """Every ``--set`` key ``scen`` accepts, mapped to its kind (``float``, ``int``, ``bool``, ``floats``, ...)."""
+    keys = {k: kind for k, (kind, _, _) in _SCENARIO_KEYS.items()}
+    keys.update(_object_keys("plant", scen.plant))
+    for name, controller in scen.controllers:
+        keys.update(_object_keys(name, controller))
+    return keys
+
+
+def _allowed(message: str) -> str:
+    """The 'allowed: ...' part of a core error message (or all of it)."""
+    return message.split("allowed:", 1)[1].strip() if "allowed:" in message else message
+
+
+def resolve_set(scen: sc.Scenario, assignment: str) -> sc.Scenario:
+    """Apply one override ``"KEY=VALUE"`` to a scenario and return the changed copy.
+
+    Parameters
+    ----------
+    scen : Scenario
+    assignment : str
+        ``KEY=VALUE`` with KEY one of :func:`settable_keys` (e.g. ``smc.gain=8``, ``duration=20``,
+        ``smc.switching=sgn``, ``afc.feedback=15,50``); values in the field's SI unit.
+
+    Returns
+    -------
+    Scenario
+        A copy; ``scen`` is unchanged.
+
+    Raises
+    ------
+    ValueError
+        For a malformed assignment, an unknown key (the message lists the valid keys) or a bad value (the
+        message names the key, the value and the allowed range).
+    """
+    key, sep, text = assignment.partition("=")
+    key, text = key.strip(), text.strip()
+    if not sep or not key:
+        raise ValueError(f"--set {assignment!r} is not allowed; allowed: KEY=VALUE")
+    keys = settable_keys(scen)
+    if key not in keys:
+        raise ValueError(f"--set key {key!r} is not known for scenario {scen.name!r}; allowed: {', '.join(keys)}")
+    kind = keys[key]
+    parse, shape = _PARSERS[kind]
+    range_text = _SCENARIO_KEYS[key][2] if key in _SCENARIO_KEYS else shape
+    try:
+        value = parse(text)
+    except (ValueError, KeyError):
+        raise ValueError(f"{key}={text!r} is not allowed; allowed: {range_text}") from None
+    try:
+        out = _apply(scen, key, value)
+    except ValueError as exc:
+        raise ValueError(f"{key}={text!r} is not allowed; allowed: {_allowed(str(exc))}") from None
+    return out
+
+
+def _apply(scen: sc.Scenario, key: str, value) -> sc.Scenario:
+    """Set ``key`` (already parsed) on a copy of ``scen``; raises ValueError for a value out of range."""
+    if key in _SCENARIO_KEYS:
+        _, ok, range_text = _SCENARIO_KEYS[key]
+        if key == "noise_std" and len(value) == 1:
+            value = value * len(scen.x0)
+        if key == "noise_std" and len(value) != len(scen.x0):
+            raise ValueError(f"allowed: {len(scen.x0)} numbers >= 0 (one per state component)")
+        if not ok(value):
+            raise ValueError(f"allowed: {range_text}")
+        out = dataclasses.replace(scen, **{key: value})
+        n = out.duration / out.sample_time
+        if key in ("duration", "sample_time") and (round(n) < 1 or abs(round(n) - n) > 1e-9 * n):
+            raise ValueError(f"allowed: {range_text}")
+        return out
+    prefix, name = key.split(".", 1)
+    if prefix == "plant":
+        return dataclasses.replace(scen, plant=dataclasses.replace(scen.plant, **{name: value}))
+    controller = scen.controller(prefix)
+    if name == "normalised":
+        changed = dataclasses.replace(controller, basis=dataclasses.replace(controller.basis, normalised=value))
+    else:
+        changed = dataclasses.replace(controller, **{name: value})
+    return scen.with_controller(prefix, changed)
+
+
+def resolve_sets(scen: sc.Scenario, assignments) -> sc.Scenario:
+    """Apply several ``KEY=VALUE`` overrides in order (see :func:`resolve_set`)."""
+    for a in assignments:
+        scen = resolve_set(scen, a)
+    return scen
