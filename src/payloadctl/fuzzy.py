@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -112,15 +113,15 @@ class GaussianBasis:
         Divide by the sum of memberships (Wang's fuzzy basis functions, default) or not.
     """
 
-    centres: tuple
-    widths: tuple
+    centres: Any
+    widths: Any
     components: tuple[int, ...] = (0,)
     normalised: bool = True
 
     def __post_init__(self) -> None:
         cs = self._per_component(self.centres, "centres")
         object.__setattr__(self, "centres", tuple(tuple(float(c) for c in cc) for cc in cs))
-        ws = self.widths
+        ws: Any = self.widths
         if not isinstance(ws, (list, tuple, np.ndarray)):
             ws = [[float(ws)] * len(cc) for cc in cs]
         elif len(cs) == 1 and not any(isinstance(w, (list, tuple, np.ndarray)) for w in ws):

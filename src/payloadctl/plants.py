@@ -9,8 +9,8 @@ The payload ``m`` (kg) is a scheduled signal, not a parameter: it changes abrupt
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -278,8 +278,8 @@ class InputAffinePlant(_PlantBase):
     """
 
     order: int = 2
-    f_function: Callable | None = None
-    g_function: Callable | None = None
+    f_function: Any = None
+    g_function: Any = None
     input_min: float = -np.inf
     input_max: float = np.inf
     lower: tuple[float, ...] | None = None

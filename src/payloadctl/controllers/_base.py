@@ -11,7 +11,18 @@ class ControllerBase:
     """Mixin giving every controller ``init_state`` / ``step`` over the numba kernels."""
 
     kind: int
-    order: int
+
+    def parameters(self) -> np.ndarray:  # pragma: no cover - every controller defines it
+        raise NotImplementedError
+
+    def basis_parameters(self) -> np.ndarray:  # pragma: no cover
+        raise NotImplementedError
+
+    def work_size(self) -> int:  # pragma: no cover
+        raise NotImplementedError
+
+    def init_state(self) -> np.ndarray:  # pragma: no cover
+        raise NotImplementedError
 
     def nominal(self, x) -> tuple[float, float]:
         """Nominal model ``(f0(x), g0(x))`` used by the law (zeros when unused)."""
@@ -46,10 +57,11 @@ class ControllerBase:
         work = np.zeros(self.work_size())
         xm = np.asarray(x, dtype=float).reshape(-1)
         ref = np.asarray(reference, dtype=float).reshape(-1)
-        if xm.size != self.order or ref.size != self.order + 1:
+        order = self.order  # type: ignore[attr-defined]
+        if xm.size != order or ref.size != order + 1:
             raise ValueError(
-                f"x has {xm.size} and reference {ref.size} entries; allowed: {self.order} "
-                f"and {self.order + 1} for this order-{self.order} controller"
+                f"x has {xm.size} and reference {ref.size} entries; allowed: {order} "
+                f"and {order + 1} for this order-{order} controller"
             )
         f0, g0 = self.nominal(xm)
         u_cmd = k.command(self.kind, cp, bp, cs, work, xm, ref, f0, g0)

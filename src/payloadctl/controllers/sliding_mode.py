@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, field
 from enum import IntEnum
 from math import comb
+from typing import Any
 
 import numpy as np
 
@@ -61,7 +62,7 @@ class SlidingMode(ControllerBase):
     switching: Switching = Switching.SATURATION
     nominal_drift: float = 24.52
     nominal_gain: float = -226.59
-    nominal_plant: object | None = None
+    nominal_plant: Any = None
     nominal_payload: float = 1.175
     kind: int = field(default=k.SLIDING_MODE, init=False, repr=False)
 
