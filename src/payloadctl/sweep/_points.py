@@ -1,0 +1,125 @@
+"""From a sweep to its points: values, seeds and the scenario and Monte Carlo distributions of each point.
+
+Point ``i`` is fully determined by the sweep and ``i``: its grid position (last axis fastest), or its random values
+drawn from ``SeedSequence(seed, spawn_key=(1, i))``, and its Monte Carlo seed from
+``SeedSequence(seed, spawn_key=(0, i))`` (``(0, 0)`` for every point with common random numbers). Neither depends
+on the chunking, the order of execution or the machine.
+"""
+
+from __future__ import annotations
+
+import functools
+import warnings
+from dataclasses import replace
+
+import numpy as np
+
+from .. import registry
+from ..montecarlo import RandomSpec, variations
+from ..simulation.setup import prepare
+from . import _fields as fl
+
+
+def scenario_names() -> tuple[str, ...]:
+    """Names of the scenarios a sweep can start from (:data:`payloadctl.registry.SCENARIOS`)."""
+    return tuple(registry.SCENARIOS)
+
+
+@functools.cache
+def base_scenario(name: str):
+    """The named scenario (frozen, so one shared copy)."""
+    return registry.scenario(name)
+
+
+def derived_seed(seed: int, stream: int, index: int) -> int:
+    """A 63-bit seed from the sweep's root ``seed``, a ``stream`` number and a point ``index``."""
+    state = np.random.SeedSequence(seed, spawn_key=(stream, index)).generate_state(1, np.uint64)
+    return int(state[0] >> np.uint64(1))
+
+
+def point_values(sweep, i: int) -> tuple:
+    """``(("<section>.<field>", value), ...)`` of point ``i``, in axis order."""
+    if not 0 <= i < sweep.points:
+        raise ValueError(f"point={i!r} is not allowed; allowed: 0 .. {sweep.points - 1}")
+    if sweep.sampling == "random":
+        rng = np.random.default_rng(np.random.SeedSequence(sweep.seed, spawn_key=(1, i)))
+        return tuple((a.key, a.sample(rng)) for a in sweep.axes)
+    out = []
+    for a in reversed(sweep.axes):
+        ticks = a.ticks()
+        i, j = divmod(i, len(ticks))
+        out.append((a.key, ticks[j]))
+    return tuple(reversed(out))
+
+
+def point_seed(sweep, i: int) -> int:
+    """Monte Carlo seed of point ``i``."""
+    return derived_seed(sweep.seed, 0, 0 if sweep.common_random_numbers else i)
+
+
+def build(sweep, values: tuple):
+    """``(scenario, spec)`` of a point: the base scenario with the fixed settings, then ``values``, applied."""
+    base = base_scenario(sweep.scenario)
+    by: dict = {s: {} for s in fl.SECTIONS}
+    for key, x in sweep.settings + tuple(values):
+        section, field = key.split(".", 1)
+        by[section][field] = x
+    plant = replace(base.plant, **by["plant"]) if by["plant"] else base.plant
+    controller = base.controller(sweep.controller)
+    if "normalised" in by["controller"]:  # the registry's key for the fuzzy basis' normalisation
+        basis = replace(controller.basis, normalised=by["controller"].pop("normalised"))
+        controller = replace(controller, basis=basis)
+    if by["controller"]:
+        controller = replace(controller, **by["controller"])
+    scenario = replace(base, plant=plant, **by["scenario"]).with_controller(sweep.controller, controller)
+    spec = RandomSpec(**by["random"])
+    plant_fields = [f for f, kind in fl.section_kinds(base, sweep.controller)["plant"].items() if kind == "float"]
+    for name in spec.perturbed_parameters:
+        if name not in plant_fields:
+            allowed = ", ".join(plant_fields)
+            raise ValueError(f"random.perturbed_parameters has {name!r}; allowed: {allowed}")
+    return scenario, spec
+
+
+def _describe(values: tuple) -> str:
+    return ", ".join(f"{k}={fl.to_json(x)!r}" for k, x in values)
+
+
+MAX_STEPS = 10**10  #: most samples one run may have (duration / sample_time)
+MAX_SWITCHES = 10**6  #: most random payload or set-point switches one run may have
+
+
+def _check_sizes(scenario, spec) -> None:
+    """Refuse runs whose sample count or random schedules would not fit in memory or time."""
+    steps = scenario.duration / scenario.sample_time
+    if not steps <= MAX_STEPS:
+        raise ValueError(f"duration / sample_time = {steps:.3g} samples; allowed: at most {MAX_STEPS:.0e}")
+    for name in ("payload_interval_low", "setpoint_interval"):
+        interval = getattr(spec, name)
+        if interval > 0 and not scenario.duration / interval <= MAX_SWITCHES:
+            raise ValueError(
+                f"duration / random.{name} = {scenario.duration / interval:.3g} switches; "
+                f"allowed: at most {MAX_SWITCHES:.0e}"
+            )
+
+
+def check_points(sweep) -> None:
+    """Build every point and pack one run of each distinct plant/scenario/distribution (ValueError if any fails)."""
+    probed: set = set()
+    for i in range(sweep.points):
+        values = point_values(sweep, i)
+        try:
+            scenario, spec = build(sweep, values)
+            _check_sizes(scenario, spec)
+            key = tuple((k, x) for k, x in values if not k.startswith("controller."))
+            if key not in probed:
+                probed.add(key)
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")  # payload-range notices: the sweep may go outside on purpose
+                    var = variations(scenario, 1, 0, spec)[0]
+                    kw = scenario.simulation_kwargs()
+                    kw.update(var)
+                    prepare(kw.pop("plant", scenario.plant), scenario.controller(sweep.controller), **kw)
+        except (ValueError, TypeError, ArithmeticError) as exc:
+            msg = " ".join(str(exc).split()) or type(exc).__name__
+            raise ValueError(f"sweep point {i} ({_describe(values)}): {msg}") from None
