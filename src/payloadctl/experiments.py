@@ -189,6 +189,8 @@ def excitation_spectrum(
     """
     T0 = v.positive("window", window, "s")
     t, phi = basis_along(result, basis, stride)
+    held = t < result.t[-1]  # sample k stands for [t_k, t_k + dt): the final record holds no interval
+    t, phi = t[held], phi[held]
     dt = t[1] - t[0] if t.size > 1 else 0.0
     W = int(round(T0 / dt)) if dt > 0 else 0
     if W < 1 or W >= t.size:

@@ -1,0 +1,113 @@
+"""``payloadctl list``, ``simulate`` and ``reproduce``, and their bad-input handling (one line, exit 2)."""
+
+import csv
+import io
+import json
+import subprocess
+import sys
+
+import pytest
+
+from payloadctl import registry
+from payloadctl.cli import main
+from payloadctl.experiments import CSV_COLUMNS
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def test_list_prints_one_line_per_entry(capsys):
+    assert main(["list"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    names = [ln.split()[1] for ln in lines]
+    assert names == [*registry.PLANTS, *registry.CONTROLLERS, *registry.SCENARIOS]
+    assert [ln.split()[0] for ln in lines] == (
+        ["plant"] * len(registry.PLANTS) + ["controller"] * 2 + ["scenario"] * len(registry.SCENARIOS)
+    )
+
+
+def test_simulate_prints_and_writes_metrics_and_figure(tmp_path, capsys):
+    out = tmp_path / "run"
+    argv = ["simulate", "--scenario", "paper_vb", "--controller", "afc", "--set", "duration=5", "--out", str(out)]
+    assert main([*argv, "--set", "afc.learning_rate_f=50"]) == 0
+    text = capsys.readouterr().out
+    assert "paper_vb / afc: completed" in text and "max_abs_error" in text
+    record = json.loads((out / "paper_vb_afc.json").read_text())
+    assert record["ok"] is True and record["overrides"] == ["duration=5", "afc.learning_rate_f=50"]
+    assert set(record["metrics"]) >= {"max_abs_error", "iae", "steady_state_error", "end_error", "control_effort"}
+    assert 0 < record["metrics"]["control_effort"] < 100  # 5 s of about 2.2 V: V^2 s
+    assert (out / "paper_vb_afc.png").read_bytes()[:8] == PNG_MAGIC
+    assert sorted(p.name for p in out.iterdir()) == ["paper_vb_afc.json", "paper_vb_afc.png"]
+
+
+def test_simulate_a_diverged_run_is_reported_with_exit_1(tmp_path, capsys):
+    argv = ["simulate", "--scenario", "paper_va", "--controller", "smc", "--set", "duration=5", "--set",
+            "smc.gain=0", "--set", "smc.nominal_drift=1000", "--out", str(tmp_path), "--no-figure"]  # fmt: skip
+    assert main(argv) == 1
+    assert "diverged" in capsys.readouterr().out
+    record = json.loads((tmp_path / "paper_va_smc.json").read_text())
+    assert record["ok"] is False and record["metrics"]["iae"] is None  # NaN -> null: valid JSON
+
+
+def test_reproduce_writes_tables_and_figures(tmp_path, capsys):
+    assert main(["reproduce", "--out", str(tmp_path)]) == 0
+    text = capsys.readouterr().out
+    assert "Table I" in text and "Table III" in text and text.count("paper ") >= 4 and "[holds]" in text
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        ["table1.csv", "table3.csv", "fig3.png", "fig5.png", "fig6.png", "adaptation.png"]
+    )
+    for name in ("table1.csv", "table3.csv"):
+        rows = list(csv.DictReader(io.StringIO((tmp_path / name).read_text())))
+        assert list(rows[0]) == list(CSV_COLUMNS)
+        assert [(r["controller"], r["source"]) for r in rows] == [
+            ("smc", "paper"),
+            ("smc", "payloadctl"),
+            ("afc", "paper"),
+            ("afc", "payloadctl"),
+        ]
+        assert all((r["end_error"] == "") == (r["source"] == "paper") for r in rows)
+    for name in ("fig3.png", "fig5.png", "fig6.png", "adaptation.png"):
+        assert (tmp_path / name).read_bytes()[:8] == PNG_MAGIC
+
+
+@pytest.mark.parametrize(
+    "argv, expected",
+    [
+        (["simulate", "--scenario", "nope", "--controller", "smc"], "scenario='nope' is not known; allowed: paper_va"),
+        (["simulate", "--scenario", "paper_va", "--controller", "pid"], "controller='pid' is not known"),
+        (["simulate", "--scenario", "paper_va", "--controller", "smc", "--set", "smc.gian=3"], "allowed: duration"),
+        (["simulate", "--scenario", "paper_va", "--controller", "smc", "--set", "smc.gain=-1"],
+         "smc.gain='-1' is not allowed; allowed: a finite number >= 0"),
+        (["simulate", "--scenario", "paper_va", "--controller", "smc", "--set", "duration=0"],
+         "duration='0' is not allowed; allowed: a number > 0"),
+        (["simulate", "--scenario", "paper_va", "--controller", "smc", "--set", "smc.switching=bang"],
+         "allowed: sgn or sat or tanh"),
+        (["simulate", "--scenario", "paper_va"], "required: --controller"),
+    ],
+)  # fmt: skip
+def test_bad_input_is_one_line_exit_2_and_writes_nothing(argv, expected, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main([*argv, "--out", str(out)]) == 2
+    captured = capsys.readouterr()
+    err = captured.err.strip()
+    assert err.startswith("payloadctl: error: ") and expected in err
+    assert "\n" not in err and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_out_that_is_a_file_is_bad_input(tmp_path, capsys):
+    target = tmp_path / "file"
+    target.write_text("keep")
+    assert main(["reproduce", "--out", str(target)]) == 2
+    assert "is not allowed; allowed: a folder" in capsys.readouterr().err
+    assert target.read_text() == "keep"
+
+
+def test_bad_input_through_the_real_entry_point():
+    proc = subprocess.run(
+        [sys.executable, "-m", "payloadctl.cli", "simulate", "--scenario", "nope", "--controller", "smc"],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.strip().count("\n") == 0 and "Traceback" not in proc.stderr
+    assert "scenario='nope'" in proc.stderr
