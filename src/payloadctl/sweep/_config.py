@@ -217,7 +217,7 @@ def _table(doc: dict, key: str, where: str) -> dict:
 def _unknown(table: dict, allowed, where: str) -> None:
     for k in table:
         if k not in allowed:
-            raise ValueError(f"unknown key {where}{k!r}; allowed: {', '.join(allowed) or 'none'}")
+            raise ValueError(f"unknown key {where + str(k)!r}; allowed: {', '.join(allowed) or 'none'}")
 
 
 def _int(key: str, x, lo: int, hi: int) -> int:

@@ -144,7 +144,7 @@ def _run_dask(sweep: Sweep, todo: list[int], scheduler, threads: int, finish) ->
         prefix = f"payloadctl-sweep-{sweep.fingerprint()[:16]}"
         futures = {client.submit(run_chunk, sweep, c, threads, key=f"{prefix}-{c}", retries=2): c for c in todo}
         failed = []
-        for future in as_completed(futures):
+        for future in as_completed(futures, loop=client.loop):
             try:
                 result = future.result()
             except Exception as exc:  # a failed task is data: the others go on, resume retries it
