@@ -218,3 +218,17 @@ def test_reproduce_raises_on_a_diverged_run():
     bad = bad.with_controller("smc", dataclasses.replace(bad.controller("smc"), gain=0.0, nominal_drift=1e3))
     with pytest.raises(RuntimeError, match="diverged"):
         ex.reproduce(va=bad)
+
+
+def test_effort_readings_scale_with_the_unit(rep):
+    r = ex.effort_readings(rep.va_results["smc"])
+    assert r["m^2 s"] == pytest.approx(rep.table1.row("smc").control_effort, rel=1e-9)
+    assert r["cm^2 s"] == pytest.approx(1e4 * r["m^2 s"], rel=1e-12)
+    assert r["m^2 per sample"] == pytest.approx(r["m^2 s"] / rep.va.sample_time, rel=1e-12)
+    assert not any(340 < value < 380 for value in r.values())  # none of them gives the paper's 361.58
+
+
+def test_markdown_table(rep):
+    lines = rep.table3.to_markdown().splitlines()
+    assert len(lines) == 6 and lines[1].count("---") == 7
+    assert lines[2].startswith("| smc | paper | 0.12 |") and "max\\|e\\|" in lines[0]

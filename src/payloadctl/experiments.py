@@ -107,14 +107,26 @@ class Table:
             out.write("\n")
         return out.getvalue()
 
-    def format(self) -> str:
-        """The table as aligned text, paper and payloadctl rows side by side per controller."""
+    def _cells(self) -> list[list[str]]:
         head = list(_HEADINGS)
         head[-1] = f"{head[-1]} ({self.effort_unit})"
         cells = [head]
         for r in self.rows:
             nums = ["-" if x is None else f"{x:.4g}" for x in astuple(r)[2:]]
             cells.append([r.controller, r.source, *nums])
+        return cells
+
+    def to_markdown(self) -> str:
+        """The table as a Markdown table (4 significant digits)."""
+        cells = self._cells()
+        lines = ["| " + " | ".join(c.replace("|", "\\|") for c in row) + " |" for row in cells]
+        lines.insert(1, "|" + "---|" * len(cells[0]))
+        return "\n".join(lines)
+
+    def format(self) -> str:
+        """The table as aligned text, paper and payloadctl rows side by side per controller."""
+        cells = self._cells()
+        head = cells[0]
         widths = [max(len(c[i]) for c in cells) for i in range(len(head))]
         lines = [f"{self.title} (scenario {self.scenario})"]
         lines += ["  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)) for row in cells]
@@ -269,6 +281,23 @@ def settling_times(result: SimulationResult, changes, tolerance: float = 1e-3) -
     return np.array(out)
 
 
+def effort_readings(result: SimulationResult) -> dict[str, float]:
+    """The arm's control effort under the unit readings one might try for the paper's 361.58.
+
+    Keys: ``m^2 s`` (integral u^2 dt, u in m: payloadctl's), ``cm^2 s`` (u in cm), ``cm s`` (integral |u| dt,
+    u in cm), ``m^2 per sample`` (sum of u_k^2 without dt), ``cm^2 per sample`` (the same with u in cm).
+    """
+    u = result.u[:-1]
+    dt = float(result.t[1] - result.t[0])
+    return {
+        "m^2 s": float(np.sum(u**2) * dt),
+        "cm^2 s": float(np.sum((100 * u) ** 2) * dt),
+        "cm s": float(np.sum(np.abs(100 * u)) * dt),
+        "m^2 per sample": float(np.sum(u**2)),
+        "cm^2 per sample": float(np.sum((100 * u) ** 2)),
+    }
+
+
 # -------------------------------------------------------------------------------------------- claims
 @dataclass(frozen=True)
 class Claim:
@@ -382,6 +411,7 @@ def evaluate_claims(rep: Reproduction) -> tuple[Claim, ...]:
             f"TV(u) SMC {tv_s:.3g} vs AFC {tv_a:.3g} m",
         )
     )
+    readings = ", ".join(f"{v:.4g} {k}" for k, v in effort_readings(rep.va_results["smc"]).items() if k != "m^2 s")
     for name, table, paper in (("va", t1, PAPER_TABLE_I), ("vb", t3, PAPER_TABLE_III)):
         ours = [table.row(r.controller).control_effort for r in paper]
         ratio = [p.control_effort / o for p, o in zip(paper, ours, strict=True)]
@@ -392,7 +422,8 @@ def evaluate_claims(rep: Reproduction) -> tuple[Claim, ...]:
                 f"{' / '.join(f'{p.control_effort:g}' for p in paper)} reproduced",
                 all(abs(r - 1.0) < EFFORT_RTOL for r in ratio),
                 f"ours {' / '.join(f'{o:.4g}' for o in ours)} {table.effort_unit}; paper / ours = "
-                f"{' / '.join(f'{r:.4g}' for r in ratio)}",
+                f"{' / '.join(f'{r:.4g}' for r in ratio)}"
+                + (f"; SMC in other units: {readings}" if name == "va" else ""),
             )
         )
     return tuple(claims)

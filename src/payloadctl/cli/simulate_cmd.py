@@ -28,6 +28,7 @@ def run(args) -> int:
     """Resolve the names, run, print the metrics, write JSON and PNG; 1 if the run diverged."""
     from .. import registry
     from .._io import write_json
+    from ..experiments import effort_unit
 
     scenario = registry.resolve_sets(registry.scenario(args.scenario), args.overrides)
     if args.controller not in scenario.controller_names:
@@ -39,7 +40,8 @@ def run(args) -> int:
     result = scenario.simulate(args.controller)
     m = result.metrics.as_dict()
     print(f"{scenario.name} / {args.controller}: {result.message}")
-    units = {"control_effort": "m^2 s or V^2 s", "total_variation": "m or V"}
+    effort = effort_unit(scenario)
+    units = {"control_effort": effort, "total_variation": effort.split("^")[0]}
     for name, value in m.items():
         print(f"  {name:<20} {value:.6g} {units.get(name, 'rad')}")
     stem = f"{scenario.name}_{args.controller}"
