@@ -99,3 +99,13 @@ def test_core_never_imports_plotting_or_cli():
         "assert not bad, bad\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_readme_reproduction_section_shows_the_committed_fig3():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "README.md").read_text()
+    section = text.split("<!-- reproduction:start -->", 1)[1].split("<!-- reproduction:end -->", 1)[0]
+    assert "![Figure 3](docs/fig3.png)" in section and "payloadctl reproduce" in section
+    assert (root / "docs" / "fig3.png").read_bytes()[:8] == PNG_MAGIC
