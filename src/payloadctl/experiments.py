@@ -358,22 +358,14 @@ def evaluate_claims(rep: Reproduction) -> tuple[Claim, ...]:
     ]
     for name, s, a in (("va", s1, a1), ("vb", s3, a3)):
         tag = "V-A" if name == "va" else "V-B"
-        claims.append(
-            Claim(
-                f"{name}_steady_state",
-                f"{tag}: AFC has the smaller steady-state error |e|ss",
-                _smaller(a.steady_state_error, s.steady_state_error),
-                _errors("|e|ss", s.steady_state_error, a.steady_state_error),
+        for key, field, label, statement in (
+            ("steady_state", "steady_state_error", "|e|ss", "the smaller steady-state error |e|ss"),
+            ("end_error", "end_error", "|e|end", "eventually the smaller error (|e|end, last 1 s)"),
+        ):
+            es, ea = getattr(s, field), getattr(a, field)
+            claims.append(
+                Claim(f"{name}_{key}", f"{tag}: AFC has {statement}", _smaller(ea, es), _errors(label, es, ea))
             )
-        )
-        claims.append(
-            Claim(
-                f"{name}_end_error",
-                f"{tag}: AFC eventually has the smaller error (|e|end, last 1 s)",
-                _smaller(a.end_error, s.end_error),
-                _errors("|e|end", s.end_error, a.end_error),
-            )
-        )
         rel = abs(a.control_effort - s.control_effort) / s.control_effort
         unit = (t1 if name == "va" else t3).effort_unit
         claims.append(

@@ -55,37 +55,45 @@ def _finish(fig: Figure, axes, title: str) -> Figure:
     return fig
 
 
+def _panels(rows: int, height: float):
+    fig = Figure(figsize=(8.0, height), layout="constrained")
+    return fig, fig.subplots(rows, 1, sharex=True)
+
+
+def _tracking(axes, scenario, results: dict) -> None:
+    """Set-point and outputs on ``axes[0]``, errors on ``axes[1]``."""
+    _setpoint(axes[0], scenario, results)
+    _lines(axes[0], results, lambda r: r.y, "angle x1 (rad)")
+    _lines(axes[1], results, lambda r: r.e, "error e (rad)")
+
+
+def _inputs_and_payload(axes, scenario, results: dict) -> None:
+    """Inputs on ``axes[0]``, the payload schedule on ``axes[1]``."""
+    _lines(axes[0], results, lambda r: r.u, f"input u ({_input_unit(scenario)})")
+    first = next(iter(results.values()))
+    axes[1].step(first.t, first.payload, where="post", color="black", linewidth=1.0, label="payload")
+    axes[1].set_ylabel("payload m (kg)")
+    axes[1].grid(True, alpha=0.3)
+
+
 def fig3(rep: Reproduction) -> Figure:
     """Fig. 3: arm with varying payload (V-A): set-point and outputs, errors, inputs, payload."""
-    fig = Figure(figsize=(8.0, 9.0), layout="constrained")
-    axes = fig.subplots(4, 1, sharex=True)
-    res = rep.va_results
-    _setpoint(axes[0], rep.va, res)
-    _lines(axes[0], res, lambda r: r.y, "angle x1 (rad)")
-    _lines(axes[1], res, lambda r: r.e, "error e (rad)")
-    _lines(axes[2], res, lambda r: r.u, f"input u ({_input_unit(rep.va)})")
-    first = next(iter(res.values()))
-    axes[3].step(first.t, first.payload, where="post", color="black", linewidth=1.0, label="payload")
-    axes[3].set_ylabel("payload m (kg)")
-    axes[3].grid(True, alpha=0.3)
+    fig, axes = _panels(4, 9.0)
+    _tracking(axes, rep.va, rep.va_results)
+    _inputs_and_payload(axes[2:], rep.va, rep.va_results)
     return _finish(fig, axes, "Fig. 3: Delft arm, varying payload (SMC dashed, AFC dotted)")
 
 
 def fig5(rep: Reproduction) -> Figure:
     """Fig. 5: DC servo (V-B): (a) set-point and outputs, (b) tracking errors."""
-    fig = Figure(figsize=(8.0, 6.0), layout="constrained")
-    axes = fig.subplots(2, 1, sharex=True)
-    res = rep.vb_results
-    _setpoint(axes[0], rep.vb, res)
-    _lines(axes[0], res, lambda r: r.y, "angle x1 (rad)")
-    _lines(axes[1], res, lambda r: r.e, "error e (rad)")
+    fig, axes = _panels(2, 6.0)
+    _tracking(axes, rep.vb, rep.vb_results)
     return _finish(fig, axes, "Fig. 5: DC servo tracking (SMC dashed, AFC dotted)")
 
 
 def fig6(rep: Reproduction) -> Figure:
     """Fig. 6: DC servo (V-B): (a) angular velocities, (b) input voltages."""
-    fig = Figure(figsize=(8.0, 6.0), layout="constrained")
-    axes = fig.subplots(2, 1, sharex=True)
+    fig, axes = _panels(2, 6.0)
     res = rep.vb_results
     _lines(axes[0], res, lambda r: r.x[:, 1], "velocity x2 (rad/s)")
     _lines(axes[1], res, lambda r: r.u, f"input u ({_input_unit(rep.vb)})")
@@ -98,8 +106,7 @@ def adaptation(rep: Reproduction, window: float = 10.0) -> Figure:
     Rows: V-A gains; V-B gains; ``lambda_min`` of the windowed integral of phi phi^T (window ``window`` s)
     for both scenarios, on a log scale (values at or below 1e-16 s are drawn at 1e-16 s).
     """
-    fig = Figure(figsize=(8.0, 8.0), layout="constrained")
-    axes = fig.subplots(3, 1, sharex=True)
+    fig, axes = _panels(3, 8.0)
     for ax, scen, res, tag in ((axes[0], rep.va, rep.va_results, "V-A"), (axes[1], rep.vb, rep.vb_results, "V-B")):
         t, g_hat, g_true = gain_estimate(res["afc"], scen, "afc")
         unit = _input_unit(scen)
@@ -123,18 +130,12 @@ def adaptation(rep: Reproduction, window: float = 10.0) -> Figure:
 
 def run_figure(scenario, controller: str, result) -> Figure:
     """One run of ``payloadctl simulate``: set-point and output, error, input, payload."""
-    fig = Figure(figsize=(8.0, 8.0), layout="constrained")
-    axes = fig.subplots(4, 1, sharex=True)
+    fig, axes = _panels(4, 8.0)
     res = {controller: result}
-    _setpoint(axes[0], scenario, res)
     s = slice(None, None, _every(result.t.size))
     axes[0].plot(result.t[s], result.y_ref[s], color="gray", linewidth=0.8, label="reference y_r")
-    _lines(axes[0], res, lambda r: r.y, "angle x1 (rad)")
-    _lines(axes[1], res, lambda r: r.e, "error e (rad)")
-    _lines(axes[2], res, lambda r: r.u, f"input u ({_input_unit(scenario)})")
-    axes[3].step(result.t, result.payload, where="post", color="black", linewidth=1.0, label="payload")
-    axes[3].set_ylabel("payload m (kg)")
-    axes[3].grid(True, alpha=0.3)
+    _tracking(axes, scenario, res)
+    _inputs_and_payload(axes[2:], scenario, res)
     status = "" if result.ok else f" [{result.message}]"
     return _finish(fig, axes, f"{scenario.name}, {controller.upper()}{status}")
 
