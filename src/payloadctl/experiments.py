@@ -359,13 +359,11 @@ def evaluate_claims(rep: Reproduction) -> tuple[Claim, ...]:
     for name, s, a in (("va", s1, a1), ("vb", s3, a3)):
         tag = "V-A" if name == "va" else "V-B"
         for key, field, label, statement in (
-            ("steady_state", "steady_state_error", "|e|ss", "the smaller steady-state error |e|ss"),
-            ("end_error", "end_error", "|e|end", "eventually the smaller error (|e|end, last 1 s)"),
+            ("steady_state", "steady_state_error", "|e|ss", "has the smaller steady-state error |e|ss"),
+            ("end_error", "end_error", "|e|end", "eventually has the smaller error (|e|end, last 1 s)"),
         ):
             es, ea = getattr(s, field), getattr(a, field)
-            claims.append(
-                Claim(f"{name}_{key}", f"{tag}: AFC has {statement}", _smaller(ea, es), _errors(label, es, ea))
-            )
+            claims.append(Claim(f"{name}_{key}", f"{tag}: AFC {statement}", _smaller(ea, es), _errors(label, es, ea)))
         rel = abs(a.control_effort - s.control_effort) / s.control_effort
         unit = (t1 if name == "va" else t3).effort_unit
         claims.append(
