@@ -14,16 +14,19 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import numba
 import numpy as np
 
 from ._jit import jit
+
+_inline = numba.njit(cache=True, nogil=True, inline="always")  # hot-path helper, inlined into the loop
 
 # header of the kernel parameter vector, then one block per input component
 _HEADER = 3  # normalised, number of inputs, number of rules
 _BLOCK = 8  # component, count, even, c0, h, sigma, q, sqrt(q)
 
 
-@jit
+@_inline
 def _memberships(bp, base, xj, normalised, mu, offset):
     """Memberships of one input component into ``mu[offset:offset+count]``."""
     count = int(bp[base + 1])
@@ -53,17 +56,17 @@ def _memberships(bp, base, xj, normalised, mu, offset):
     return count
 
 
-@jit
-def basis_eval(bp, x, mu, phi):
-    """Fill ``phi`` (shape (rules,)) with the fuzzy basis at state ``x``; ``mu`` is scratch space."""
+@_inline
+def basis_into(bp, x, mu, mu_off, phi, phi_off):
+    """``basis_eval`` writing ``phi`` from ``phi[phi_off]`` and using ``mu`` from ``mu[mu_off]`` (no array views)."""
     normalised = bp[0] == 1.0
     n_inputs = int(bp[1])
     rules = int(bp[2])
     base = _HEADER
     if n_inputs == 1:
-        _memberships(bp, base, x[int(bp[base])], normalised, phi, 0)
+        _memberships(bp, base, x[int(bp[base])], normalised, phi, phi_off)
     else:
-        offset = 0
+        offset = mu_off
         for _ in range(n_inputs):
             count = _memberships(bp, base, x[int(bp[base])], normalised, mu, offset)
             offset += count
@@ -72,22 +75,28 @@ def basis_eval(bp, x, mu, phi):
             rem = r
             val = 1.0
             base = _HEADER
-            offset = 0
+            offset = mu_off
             for _ in range(n_inputs):
                 count = int(bp[base + 1])
                 val *= mu[offset + rem % count]
                 rem //= count
                 offset += count
                 base += _BLOCK + (0 if bp[base + 2] == 1.0 else 2 * count)
-            phi[r] = val
+            phi[phi_off + r] = val
     if normalised:
         total = 0.0
         for r in range(rules):
-            total += phi[r]
+            total += phi[phi_off + r]
         if total > 0.0:
             inv = 1.0 / total
             for r in range(rules):
-                phi[r] *= inv
+                phi[phi_off + r] *= inv
+
+
+@jit
+def basis_eval(bp, x, mu, phi):
+    """Fill ``phi`` (shape (rules,)) with the fuzzy basis at state ``x``; ``mu`` is scratch space."""
+    basis_into(bp, x, mu, 0, phi, 0)
 
 
 def _even(c: np.ndarray, w: np.ndarray) -> bool:

@@ -9,8 +9,11 @@ from __future__ import annotations
 
 import math
 
-from .._jit import jit
-from ..fuzzy import basis_eval
+import numba
+
+from ..fuzzy import basis_into
+
+_inline = numba.njit(cache=True, nogil=True, inline="always")  # hot-path kernels, inlined into the loop
 
 ADAPTIVE_FUZZY = 0
 SLIDING_MODE = 1
@@ -26,7 +29,7 @@ AFC_N, AFC_GAMMA_F, AFC_GAMMA_G, AFC_LEAK, AFC_SIGN, AFC_BOUND, AFC_RULES, AFC_H
 SMC_N, SMC_LAM, SMC_K, SMC_PHI, SMC_SWITCH, SMC_F0, SMC_G0, SMC_MODEL, SMC_M0, SMC_KIND, SMC_HEAD = range(11)
 
 
-@jit
+@_inline
 def switching(code, s):
     """Switching function psi: sgn (eq. 24, sgn(0) = +1), sat (eq. 27) or tanh."""
     if code == SIGN:
@@ -36,33 +39,32 @@ def switching(code, s):
     return math.tanh(s)
 
 
-@jit
+@_inline
 def uses_nominal_model(kind, cp):
     """True when the controller needs the nominal plant model f0(x), g0(x) at each sample."""
     return kind == SLIDING_MODE and cp[SMC_MODEL] == 1.0
 
 
-@jit
+@_inline
 def command(kind, cp, bp, cs, work, xm, ref, f_nom, g_nom):
     """Commanded input from measured state ``xm`` (n,) and reference ``ref`` = (y_r, ..., y_r^(n)), (n+1,)."""
     n = int(cp[0])
     if kind == ADAPTIVE_FUZZY:
         R = int(cp[AFC_RULES])
-        lam = cp[AFC_HEAD : AFC_HEAD + n]
-        pn = cp[AFC_HEAD + n : AFC_HEAD + 2 * n]
-        phi = work[1 : 1 + R]
-        basis_eval(bp, xm, work[1 + R :], phi)
+        lam = AFC_HEAD  # lambda = [lambda_n ... lambda_1] from here, then p_n
+        pn = AFC_HEAD + n
+        basis_into(bp, xm, work, 1 + R, work, 1)  # phi = work[1 : 1 + R]
         f_hat = 0.0  # eq. (6)
         g_hat = 0.0
         for i in range(R):
-            f_hat += cs[i] * phi[i]
-            g_hat += cs[R + i] * phi[i]
+            f_hat += cs[i] * work[1 + i]
+            g_hat += cs[R + i] * work[1 + i]
         lam_e = 0.0
         e_s = 0.0
         for i in range(n):
             e_i = ref[i] - xm[i]  # e = y_r - y and its derivatives
-            lam_e += lam[n - 1 - i] * e_i  # lambda^T e, lambda = [lambda_n ... lambda_1]
-            e_s += e_i * pn[i]  # e_s = e^T p_n (eq. 12)
+            lam_e += cp[lam + n - 1 - i] * e_i  # lambda^T e, lambda = [lambda_n ... lambda_1]
+            e_s += e_i * cp[pn + i]  # e_s = e^T p_n (eq. 12)
         work[0] = e_s
         return (-f_hat + ref[n] + lam_e) / g_hat  # eq. (7), y_r^(n) for the paper's y_r
     # sliding mode, sigma = (d/dt + lambda)^(n-1) e (eq. 18), c_i = C(n-1, i) lambda^(n-1-i)
@@ -84,7 +86,7 @@ def command(kind, cp, bp, cs, work, xm, ref, f_nom, g_nom):
     return u_eq + math.copysign(k, g0) * psi  # eq. (23): the switching term opposes the sign of g0
 
 
-@jit
+@_inline
 def update(kind, cp, cs, work, u, dt):
     """Advance the controller state over one sample ``dt`` (s) with the applied input ``u``."""
     if kind != ADAPTIVE_FUZZY:
@@ -95,18 +97,16 @@ def update(kind, cp, cs, work, u, dt):
     sign, bound = cp[AFC_SIGN], cp[AFC_BOUND]
     w0 = AFC_HEAD + 2 * n
     e_s = work[0]
+    cf = -gamma_f * e_s
+    cg = -gamma_g * e_s
     for i in range(R):
         phi_i = work[1 + i]
-        dwf = -gamma_f * e_s * phi_i  # eq. (13)
-        dwg = -gamma_g * e_s * phi_i * u  # eq. (14), applied (saturated) input
+        dwf = cf * phi_i  # eq. (13)
+        dwg = cg * phi_i * u  # eq. (14), applied (saturated) input
         if leak > 0.0:  # sigma-modification towards the initial weights
             dwf -= leak * (cs[i] - cp[w0 + i])
             dwg -= leak * (cs[R + i] - cp[w0 + R + i])
         cs[i] += dt * dwf
         wg = cs[R + i] + dt * dwg
         # projection (Assumption 1): every g-weight keeps the plant's sign and |w_g,i| >= bound
-        if sign < 0.0:
-            wg = min(wg, -bound)
-        else:
-            wg = max(wg, bound)
-        cs[R + i] = wg
+        cs[R + i] = min(wg, -bound) if sign < 0.0 else max(wg, bound)

@@ -38,18 +38,24 @@ def _user_plant_functions(f, g):
     def plant_accel(kind, p, x, u, m, tau):
         return fj(x, m) + gj(x, m) * u
 
-    return numba.njit(plant_fg), numba.njit(plant_accel)
+    return numba.njit(plant_fg, inline="always"), numba.njit(plant_accel, inline="always")
 
 
 def _rebind(functions: dict, module_globals: dict, replacements: dict, options: dict) -> dict:
-    """Recreate ``functions`` (name -> kernel) with globals where ``replacements`` override the module's."""
+    """Recreate ``functions`` (name -> kernel) with globals where ``replacements`` override the module's.
+
+    Each keeps its kernel's numba options (inlining, error model), updated by ``options[name]``; in order, so a
+    later function calls the recreated earlier ones.
+    """
     g = dict(module_globals)
     g.update(replacements)
     out = {}
     for name, kernel in functions.items():
         py = python_function(kernel)
         fn = types.FunctionType(py.__code__, g, name, py.__defaults__, py.__closure__)
-        out[name] = numba.njit(**options.get(name, {}))(fn)
+        opts = {k: v for k, v in getattr(kernel, "targetoptions", {}).items() if k != "nopython"}
+        opts.update(options.get(name, {}))
+        out[name] = numba.njit(**opts)(fn)
         g[name] = out[name]
     return out
 

@@ -3,19 +3,75 @@
 ``run_scenario`` is the single-scenario kernel used by ``simulate`` and, unchanged, by the batch loop.
 Functions that call the plant (``_PLANT_DEPENDENT``) are rebuilt with user plant functions for
 :class:`~payloadctl.plants.InputAffinePlant` (same code objects, other globals); see ``_kernels.py``.
+
+Speed: every helper on the per-sample path (plant, controller, fuzzy basis, schedule, metrics) is inlined into
+``run_scenario`` (numba ``inline="always"``) and works on whole arrays with offsets, never on array views, so the
+loop does no reference counting and no allocation. ``run_scenario`` uses numba's ``error_model="numpy"``: a
+division by zero gives inf/NaN (flagged as a diverged run) instead of raising.
 """
 
 from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
+from numba.core import cgutils, types
+from numba.extending import intrinsic, overload
 
 from .. import metrics as mt
-from .._jit import jit
+from .._jit import python_function
 from ..controllers import _kernels as ctrl
 from ..plants import plant_accel, plant_fg
 from ..schedules import OUTPUT_DISTURBANCE, PAYLOAD, SETPOINT, STATE_DISTURBANCE, TORQUE
+
+jit = numba.njit(cache=True, nogil=True)
+_inline = numba.njit(cache=True, nogil=True, inline="always")
+_jit_loop = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+# the metric accumulators of ``metrics.py``, same code, inlined into the loop
+_add_error = numba.njit(nogil=True, inline="always")(python_function(mt.add_error))
+_add_input = numba.njit(nogil=True, inline="always")(python_function(mt.add_input))
+
+
+def _borrow(a):
+    """The array ``a`` without its reference count (identity in Python).
+
+    numba counts references to every array a variable holds, with an atomic operation each time an array is passed
+    to an inlined helper; on the per-sample path that costs more than the arithmetic. A borrowed array has no
+    meminfo, so those operations vanish. It is valid while ``a`` is alive: arguments are (the caller holds them),
+    arrays allocated in the kernel are kept alive to its end by :func:`_keep`.
+    """
+    return a
+
+
+@intrinsic
+def _borrow_intrinsic(typingctx, a):
+    if not isinstance(a, types.Array):
+        return None
+
+    def codegen(context, builder, signature, args):
+        src = context.make_array(a)(context, builder, value=args[0])
+        out = context.make_array(a)(context, builder)
+        out.meminfo = cgutils.get_null_value(out.meminfo.type)
+        out.parent = cgutils.get_null_value(out.parent.type)
+        for name in ("nitems", "itemsize", "data", "shape", "strides"):
+            setattr(out, name, getattr(src, name))
+        return out._getvalue()
+
+    return a(a), codegen
+
+
+@overload(_borrow, jit_options={"cache": True})
+def _borrow_overload(a):
+    return lambda a: _borrow_intrinsic(a)
+
+
+@_inline
+def _keep(owners):
+    """Use ``owners`` here, so that the arrays borrowed from them stay allocated up to this point."""
+    return len(owners)
+
 
 OK = 0
 NONFINITE_STATE = 1
@@ -26,15 +82,29 @@ NONFINITE_INPUT = 4
 _BLOWUP = 1e9  # a state component beyond this is treated as diverged
 
 
-@jit
-def _advance(sch_t, idx, c, t, tol):
-    """Move channel ``c`` to the piece holding at time ``t``."""
+@_inline
+def _refresh(sch_t, sch_v, idx, cur, nxt, c):
+    """Value ``cur[c]`` and next switching time ``nxt[c]`` (inf: none) of channel ``c`` at its piece ``idx[c]``."""
+    cur[c] = sch_v[c, idx[c]]
+    nxt[c] = sch_t[c, idx[c] + 1] if idx[c] + 1 < sch_t.shape[1] else np.inf
+
+
+@_inline
+def _advance(sch_t, sch_v, idx, cur, nxt, c, t, tol):
+    """Move channel ``c`` to the piece holding at time ``t`` and refresh ``cur[c]``, ``nxt[c]``."""
     L = sch_t.shape[1]
     while idx[c] + 1 < L and sch_t[c, idx[c] + 1] <= t + tol:
         idx[c] += 1
+    _refresh(sch_t, sch_v, idx, cur, nxt, c)
 
 
-@jit
+@_inline
+def _next_plant_switch(nxt):
+    """Earliest pending switch of the channels that act on the plant (payload, state disturbance, torque)."""
+    return min(nxt[PAYLOAD], min(nxt[STATE_DISTURBANCE], nxt[TORQUE]))
+
+
+@_inline
 def _derivative(kind, pp, x, u, m, tau, d, dx):
     """Chain-of-integrators derivative (eq. 3) with acceleration disturbance ``d``."""
     n = x.shape[0]
@@ -43,11 +113,10 @@ def _derivative(kind, pp, x, u, m, tau, d, dx):
     dx[n - 1] = plant_accel(kind, pp, x, u, m, tau) + d
 
 
-@jit
-def _rk4_step(kind, pp, x, u, m, tau, d, h, w):
-    """One classical RK4 step of size ``h`` (s), in place; ``w`` is scratch, shape (5, n)."""
+@_inline
+def _rk4(kind, pp, x, u, m, tau, d, h, xs, k1, k2, k3, k4):
+    """One classical RK4 step of size ``h`` (s), in place; ``xs``, ``k1`` .. ``k4`` are scratch, shape (n,)."""
     n = x.shape[0]
-    xs, k1, k2, k3, k4 = w[0], w[1], w[2], w[3], w[4]
     _derivative(kind, pp, x, u, m, tau, d, k1)
     for i in range(n):
         xs[i] = x[i] + 0.5 * h * k1[i]
@@ -63,40 +132,38 @@ def _rk4_step(kind, pp, x, u, m, tau, d, h, w):
 
 
 @jit
-def _next_plant_switch(sch_t, idx):
-    """Earliest pending switch of the channels that act on the plant (payload, state disturbance, torque)."""
-    L = sch_t.shape[1]
-    t = np.inf
-    for c in (PAYLOAD, STATE_DISTURBANCE, TORQUE):
-        if idx[c] + 1 < L and sch_t[c, idx[c] + 1] < t:
-            t = sch_t[c, idx[c] + 1]
-    return t
+def _rk4_step(kind, pp, x, u, m, tau, d, h, w):
+    """One classical RK4 step of size ``h`` (s), in place; ``w`` is scratch, shape (5, n)."""
+    _rk4(kind, pp, x, u, m, tau, d, h, w[0], w[1], w[2], w[3], w[4])
 
 
-@jit
-def _integrate(kind, pp, x, u, t0, t1, substeps, sch_t, sch_v, idx, tol, w):
-    """Integrate the plant from ``t0`` to ``t1`` with input ``u`` held, splitting steps at switching times."""
+@_inline
+def _integrate(kind, pp, x, u, t0, t1, substeps, sch_t, sch_v, idx, cur, nxt, tol, xs, k1, k2, k3, k4):
+    """Integrate the plant from ``t0`` to ``t1`` with input ``u`` held, splitting steps at switching times.
+
+    The plant channels are advanced only when their next switch ``nxt`` is due (one comparison per step).
+    """
     h = (t1 - t0) / substeps
     t = t0
+    t_sw = _next_plant_switch(nxt)
     for s in range(substeps):
         t_end = t1 if s == substeps - 1 else t0 + (s + 1) * h
         while True:
-            for c in (PAYLOAD, STATE_DISTURBANCE, TORQUE):
-                _advance(sch_t, idx, c, t, tol)
-            m = sch_v[PAYLOAD, idx[PAYLOAD]]
-            d = sch_v[STATE_DISTURBANCE, idx[STATE_DISTURBANCE]]
-            tau = sch_v[TORQUE, idx[TORQUE]]
-            t_sw = _next_plant_switch(sch_t, idx)
+            if t_sw <= t + tol:
+                _advance(sch_t, sch_v, idx, cur, nxt, PAYLOAD, t, tol)
+                _advance(sch_t, sch_v, idx, cur, nxt, STATE_DISTURBANCE, t, tol)
+                _advance(sch_t, sch_v, idx, cur, nxt, TORQUE, t, tol)
+                t_sw = _next_plant_switch(nxt)
             if t_sw < t_end - tol:
-                _rk4_step(kind, pp, x, u, m, tau, d, t_sw - t, w)
+                _rk4(kind, pp, x, u, cur[PAYLOAD], cur[TORQUE], cur[STATE_DISTURBANCE], t_sw - t, xs, k1, k2, k3, k4)
                 t = t_sw
             else:
-                _rk4_step(kind, pp, x, u, m, tau, d, t_end - t, w)
+                _rk4(kind, pp, x, u, cur[PAYLOAD], cur[TORQUE], cur[STATE_DISTURBANCE], t_end - t, xs, k1, k2, k3, k4)
                 t = t_end
                 break
 
 
-@jit
+@_inline
 def _prefilter_transition(pf_np, omega, tau, E):
     """``E = exp(A tau)`` of the critically damped prefilter, exact: ``e^(-omega tau) sum_j N^j tau^j / j!``."""
     n = E.shape[0]
@@ -110,7 +177,7 @@ def _prefilter_transition(pf_np, omega, tau, E):
     E *= math.exp(-omega * tau)
 
 
-@jit
+@_inline
 def _prefilter_apply(E, z, r, zt):
     """``z <- r e1 + E (z - r e1)``: exact response to a constant set-point ``r``."""
     n = z.shape[0]
@@ -123,12 +190,13 @@ def _prefilter_apply(E, z, r, zt):
         z[a] = zt[a] + (r if a == 0 else 0.0)
 
 
-@jit
+@_inline
 def _reference(pf_on, pf_a, z, r, ref):
     """``ref = (y_r, ..., y_r^(n))`` from the prefilter state ``z`` and set-point ``r``."""
     n = z.shape[0]
     if not pf_on:
-        ref[:] = 0.0
+        for i in range(n + 1):
+            ref[i] = 0.0
         ref[0] = r
         return
     top = 0.0
@@ -138,7 +206,7 @@ def _reference(pf_on, pf_a, z, r, ref):
     ref[n] = top
 
 
-@jit
+@_jit_loop
 def run_scenario(
     pkind, pp, x0, xlo, xhi, ulo, uhi,
     ckind, cp, bp, cs, work,
@@ -156,16 +224,46 @@ def run_scenario(
     ``cs`` (controller state) is advanced in place and holds the final state on return; ``metrics`` receives
     max|e|, IAE, |e|ss, |e|end, integral u^2 dt and total variation of u (NaN when the run diverged).
     """
+    # no reference counting on the per-sample path (see _borrow); arguments are held by the caller
+    pp, x0, xlo, xhi, cp, bp, cs, work = (
+        _borrow(pp),
+        _borrow(x0),
+        _borrow(xlo),
+        _borrow(xhi),
+        _borrow(cp),
+        _borrow(bp),
+        _borrow(cs),
+        _borrow(work),
+    )
+    sch_t, sch_v, pf_a, pf_np, E_Ts = _borrow(sch_t), _borrow(sch_v), _borrow(pf_a), _borrow(pf_np), _borrow(E_Ts)
+    noise_std, ev_end, ev_ws, metrics = _borrow(noise_std), _borrow(ev_end), _borrow(ev_ws), _borrow(metrics)
+    out_x, out_yref, out_ym, out_e = _borrow(out_x), _borrow(out_yref), _borrow(out_ym), _borrow(out_e)
+    out_ucmd, out_u, out_m, out_w = _borrow(out_ucmd), _borrow(out_u), _borrow(out_m), _borrow(out_w)
     n = x0.shape[0]
+    C = sch_t.shape[0]
     tol = 1e-9 * Ts
-    x = x0.copy()
-    z = x0.copy()  # prefilter state starts at x(0)
-    zt = np.empty(n)
-    E = np.empty((n, n))
-    xm = np.empty(n)
-    ref = np.empty(n + 1)
-    w = np.empty((5, n))
-    idx = np.zeros(sch_t.shape[0], dtype=np.int64)
+    vectors = np.empty((10, n + 1))  # owns x, z, zt, xm, ref, xs, k1..k4
+    channels = np.empty((2, C))  # owns cur, nxt
+    E_own = np.empty((n, n))
+    idx_own = np.zeros(C, dtype=np.int64)
+    acc_own = mt.accumulator()
+    nominal = ctrl.uses_nominal_model(ckind, cp)
+    nominal_kind = int(cp[ctrl.SMC_KIND]) if nominal else 0
+    nominal_own = cp[ctrl.SMC_HEAD + n :].copy() if nominal else np.zeros(1)
+    x, z, zt, xm = _borrow(vectors[0, :n]), _borrow(vectors[1, :n]), _borrow(vectors[2, :n]), _borrow(vectors[3, :n])
+    ref, xs, k1 = _borrow(vectors[4]), _borrow(vectors[5, :n]), _borrow(vectors[6, :n])
+    k2, k3, k4 = _borrow(vectors[7, :n]), _borrow(vectors[8, :n]), _borrow(vectors[9, :n])
+    cur, nxt = _borrow(channels[0]), _borrow(channels[1])  # value and next switching time (inf: none) per channel
+    E, idx, acc, nominal_p = _borrow(E_own), _borrow(idx_own), _borrow(acc_own), _borrow(nominal_own)
+    for i in range(n):
+        x[i] = x0[i]
+        z[i] = x0[i]  # prefilter state starts at x(0)
+    L = sch_t.shape[1]
+    for c in range(C):
+        _advance(sch_t, sch_v, idx, cur, nxt, c, 0.0, tol)
+    t_any = np.inf  # earliest pending switch of any channel
+    for c in range(C):
+        t_any = min(t_any, nxt[c])
     pf_on = pf_omega > 0.0
     noisy = False
     for i in range(n):
@@ -173,29 +271,32 @@ def run_scenario(
             noisy = True
     if noisy:
         np.random.seed(seed)
-    nominal = ctrl.uses_nominal_model(ckind, cp)
-    acc = mt.accumulator()
     u_prev = 0.0
     status = OK
     k = 0
     while True:
         t = k * Ts
-        for c in range(sch_t.shape[0]):
-            _advance(sch_t, idx, c, t, tol)
-        r = sch_v[SETPOINT, idx[SETPOINT]]
+        if t_any <= t + tol:  # a switch is due: advance every channel
+            t_any = np.inf
+            for c in range(C):
+                _advance(sch_t, sch_v, idx, cur, nxt, c, t, tol)
+                t_any = min(t_any, nxt[c])
+        r = cur[SETPOINT]
         if not pf_on:
             z[0] = r
         _reference(pf_on, pf_a, z, r, ref)
         e = ref[0] - x[0]  # true tracking error, e = y_r - y
         ae = abs(e)
-        mt.add_error(acc, k, N, Ts, ae)
+        _add_error(acc, k, N, Ts, ae)
         if record:
-            out_x[k, :] = x
+            for i in range(n):
+                out_x[k, i] = x[i]
             out_yref[k] = ref[0]
             out_e[k] = e
-            out_m[k] = sch_v[PAYLOAD, idx[PAYLOAD]]
+            out_m[k] = cur[PAYLOAD]
             if record_weights:
-                out_w[k, :] = cs
+                for i in range(cs.shape[0]):
+                    out_w[k, i] = cs[i]
         if k == N:
             if record:
                 out_ucmd[k] = out_ucmd[k - 1] if k > 0 else 0.0
@@ -207,21 +308,25 @@ def run_scenario(
             break
         # measurement: sensor noise, encoder quantisation of x1, disturbance added to the measured output
         for i in range(n):
-            xm[i] = x[i] + (np.random.normal(0.0, noise_std[i]) if noise_std[i] > 0.0 else 0.0)
+            xm[i] = x[i]
+        if noisy:
+            for i in range(n):
+                if noise_std[i] > 0.0:
+                    xm[i] += np.random.normal(0.0, noise_std[i])
         if quant > 0.0:
             xm[0] = quant * math.floor(xm[0] / quant + 0.5)
-        xm[0] += sch_v[OUTPUT_DISTURBANCE, idx[OUTPUT_DISTURBANCE]]
+        xm[0] += cur[OUTPUT_DISTURBANCE]
         f_nom = 0.0
         g_nom = 0.0
         if nominal:
-            f_nom, g_nom = plant_fg(int(cp[ctrl.SMC_KIND]), cp[ctrl.SMC_HEAD + n :], xm, cp[ctrl.SMC_M0])
+            f_nom, g_nom = plant_fg(nominal_kind, nominal_p, xm, cp[ctrl.SMC_M0])
         u_cmd = ctrl.command(ckind, cp, bp, cs, work, xm, ref, f_nom, g_nom)
         if not math.isfinite(u_cmd):
             status = NONFINITE_INPUT
             break
         u = min(max(u_cmd, ulo), uhi)  # the actuator limit, applied here only
         ctrl.update(ckind, cp, cs, work, u, Ts)
-        mt.add_input(acc, k, t, ae, u, Ts, ev_end, ev_ws, end_start, tol)
+        _add_input(acc, k, t, ae, u, Ts, ev_end, ev_ws, end_start, tol)
         u_prev = u
         if record:
             out_ym[k] = xm[0]
@@ -229,22 +334,22 @@ def run_scenario(
             out_u[k] = u
         # plant and prefilter over [t_k, t_k+1]
         t1 = (k + 1) * Ts
-        _integrate(pkind, pp, x, u, t, t1, substeps, sch_t, sch_v, idx, tol, w)
+        _integrate(pkind, pp, x, u, t, t1, substeps, sch_t, sch_v, idx, cur, nxt, tol, xs, k1, k2, k3, k4)
         if pf_on:
-            # exact prefilter, split at set-point switches inside the sample
-            tp = t
-            L = sch_t.shape[1]
-            while idx[SETPOINT] + 1 < L and sch_t[SETPOINT, idx[SETPOINT] + 1] < t1 - tol:
-                t_sw = sch_t[SETPOINT, idx[SETPOINT] + 1]
-                _prefilter_transition(pf_np, pf_omega, t_sw - tp, E)
-                _prefilter_apply(E, z, sch_v[SETPOINT, idx[SETPOINT]], zt)
-                tp = t_sw
-                idx[SETPOINT] += 1
-            if tp == t:
-                _prefilter_apply(E_Ts, z, sch_v[SETPOINT, idx[SETPOINT]], zt)
-            else:
+            if nxt[SETPOINT] < t1 - tol:
+                # exact prefilter, split at set-point switches inside the sample
+                tp = t
+                while idx[SETPOINT] + 1 < L and sch_t[SETPOINT, idx[SETPOINT] + 1] < t1 - tol:
+                    t_sw = sch_t[SETPOINT, idx[SETPOINT] + 1]
+                    _prefilter_transition(pf_np, pf_omega, t_sw - tp, E)
+                    _prefilter_apply(E, z, sch_v[SETPOINT, idx[SETPOINT]], zt)
+                    tp = t_sw
+                    idx[SETPOINT] += 1
+                _refresh(sch_t, sch_v, idx, cur, nxt, SETPOINT)
                 _prefilter_transition(pf_np, pf_omega, t1 - tp, E)
-                _prefilter_apply(E, z, sch_v[SETPOINT, idx[SETPOINT]], zt)
+                _prefilter_apply(E, z, cur[SETPOINT], zt)
+            else:
+                _prefilter_apply(E_Ts, z, cur[SETPOINT], zt)
         k += 1
         for i in range(n):
             if not math.isfinite(x[i]) or abs(x[i]) > _BLOWUP:
@@ -253,13 +358,16 @@ def run_scenario(
                 status = OUT_OF_BOUNDS
         if status != OK:
             if record:
-                out_x[k, :] = x
+                for i in range(n):
+                    out_x[k, i] = x[i]
             break
     if status == OK:
         mt.finish(acc, N, Ts, metrics)
     else:
-        metrics[:] = np.nan
+        for i in range(metrics.shape[0]):
+            metrics[i] = np.nan
+    _keep((vectors, channels, E_own, idx_own, acc_own, nominal_own))
     return status, k
 
 
-_PLANT_DEPENDENT = ("_derivative", "_rk4_step", "_integrate", "run_scenario")
+_PLANT_DEPENDENT = ("_derivative", "_rk4", "_rk4_step", "_integrate", "run_scenario")
