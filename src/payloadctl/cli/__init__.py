@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 COMMANDS = ("list", "simulate", "reproduce", "montecarlo", "sweep")
@@ -48,6 +49,10 @@ def main(argv=None) -> int:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         print(f"payloadctl: error: {msg}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into a reader that closed early (e.g. `| head`)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
     except KeyboardInterrupt:
         print("payloadctl: interrupted", file=sys.stderr)
         return 130
