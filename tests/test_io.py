@@ -33,8 +33,8 @@ def test_failed_write_leaves_nothing_and_keeps_the_old_file(tmp_path):
 
 def test_cli_survives_a_closed_pipe():
     code = "import sys; from payloadctl.cli import main; sys.exit(main(['list']))"
-    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    p.stdout.close()  # the reader goes away before the command writes
-    err = p.stderr.read().decode()
-    p.wait(timeout=60)
+    with subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE) as p:
+        p.stdout.close()  # the reader goes away before the command writes
+        err = p.stderr.read().decode()
+        p.wait(timeout=60)
     assert "Traceback" not in err
