@@ -37,4 +37,4 @@ def test_cli_survives_a_closed_pipe():
         p.stdout.close()  # the reader goes away before the command writes
         err = p.stderr.read().decode()
         p.wait(timeout=60)
-    assert "Traceback" not in err
+    assert err == ""
