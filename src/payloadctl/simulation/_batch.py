@@ -1,15 +1,21 @@
-"""The batch loop: a parallel loop over scenarios calling the single-scenario kernel ``run_scenario``."""
+"""The batch kernel: a range of scenarios through the single-scenario kernel ``run_scenario``.
+
+``run_batch`` runs scenarios ``lo .. hi-1`` one after the other with the GIL released; ``batch.py`` runs
+disjoint ranges on a pool of threads. (A numba ``prange`` over the same call measured three times slower per
+scenario than this serial loop, so the threads are Python's; the results do not depend on their number.)
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
-from .._jit import jit_parallel, prange
+from .._jit import jit
 from ._loop import run_scenario
 
 
-@jit_parallel
+@jit
 def run_batch(
+    lo, hi,
     pkind, pp, x0, xlo, xhi, ulo, uhi,
     ckind, cp, bp, cs, work_size,
     sch_t, sch_v,
@@ -21,10 +27,10 @@ def run_batch(
     out_x, out_yref, out_ym, out_e, out_ucmd, out_u, out_m, out_w,
     metrics, status, last,
 ):  # fmt: skip
-    """Run scenario ``i`` with row ``i`` of every per-scenario array; ``cs`` rows end as final states."""
-    S = pp.shape[0]
-    for i in prange(S):
-        work = np.zeros(work_size)
+    """Run scenarios ``lo <= i < hi`` with row ``i`` of every per-scenario array; ``cs`` rows end as final states."""
+    work = np.zeros(work_size)
+    for i in range(lo, hi):
+        work[:] = 0.0
         s, kk = run_scenario(
             pkind, pp[i], x0[i], xlo, xhi, ulo, uhi,
             ckind, cp[i], bp[i], cs[i], work,

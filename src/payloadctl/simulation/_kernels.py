@@ -41,18 +41,21 @@ def _user_plant_functions(f, g):
     return numba.njit(plant_fg, inline="always"), numba.njit(plant_accel, inline="always")
 
 
-def _rebind(functions: dict, module_globals: dict, replacements: dict, options: dict) -> dict:
+def _rebind(functions: dict, module_globals: dict, replacements: dict, options: dict, tag: str) -> dict:
     """Recreate ``functions`` (name -> kernel) with globals where ``replacements`` override the module's.
 
     Each keeps its kernel's numba options (inlining, error model), updated by ``options[name]``; in order, so a
-    later function calls the recreated earlier ones.
+    later function calls the recreated earlier ones. The copies are named ``<name>__<tag>``: under its own name a
+    copy would share the compiled symbol of the cached original, and a cached caller loaded later in the same
+    process could then call the copy (a user plant) in place of the built-in kernel.
     """
     g = dict(module_globals)
     g.update(replacements)
     out = {}
     for name, kernel in functions.items():
         py = python_function(kernel)
-        fn = types.FunctionType(py.__code__, g, name, py.__defaults__, py.__closure__)
+        fn = types.FunctionType(py.__code__, g, f"{name}__{tag}", py.__defaults__, py.__closure__)
+        fn.__qualname__ = f"{py.__qualname__}__{tag}"
         opts = {k: v for k, v in getattr(kernel, "targetoptions", {}).items() if k != "nopython"}
         opts.update(options.get(name, {}))
         out[name] = numba.njit(**opts)(fn)
@@ -67,17 +70,20 @@ def kernels_for(plant) -> SimpleNamespace:
     key = (plant.f_function, plant.g_function)
     if key not in _GENERIC_CACHE:
         fg, accel = _user_plant_functions(*key)
+        tag = f"user_plant_{len(_GENERIC_CACHE)}"
         loop = _rebind(
             {n: getattr(_loop, n) for n in _loop._PLANT_DEPENDENT},
             vars(_loop),
             {"plant_fg": fg, "plant_accel": accel},
             {},
+            tag,
         )
         batch = _rebind(
             {"run_batch": _batch.run_batch},
             vars(_batch),
             {"run_scenario": loop["run_scenario"]},
-            {"run_batch": {"parallel": True}},
+            {},
+            tag,
         )
         _GENERIC_CACHE[key] = SimpleNamespace(**loop, **batch)
     return _GENERIC_CACHE[key]

@@ -1,8 +1,10 @@
-"""Batches: many scenarios through the same single-scenario kernel in a numba parallel loop; metrics only."""
+"""Batches: many scenarios through the same single-scenario kernel on a pool of threads; metrics only."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numba
@@ -69,8 +71,20 @@ def _pad(rows: list[np.ndarray], fill: float) -> np.ndarray:
     return out
 
 
+def _threads(threads: int | None) -> int:
+    if threads is None:
+        return numba.get_num_threads()
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+        raise ValueError(f"threads={threads!r} is not allowed; allowed: an integer >= 1 or None (all cores)")
+    return int(threads)
+
+
 def run_cases(plant, cases: Sequence[Case], threads: int | None = None) -> BatchResult:
     """Run prepared cases (same plant kind, controller kind, grid and sensor settings) in parallel.
+
+    ``threads`` (default: numba's thread count, all cores unless ``NUMBA_NUM_THREADS`` says otherwise) run
+    disjoint ranges of cases through the GIL-free kernel; every case is independent (its noise generator is
+    seeded at its start), so the results do not depend on the number of threads.
 
     ``plant`` selects the kernel (it matters for :class:`InputAffinePlant` only); per-case plant
     parameters come from the cases.
@@ -98,26 +112,29 @@ def run_cases(plant, cases: Sequence[Case], threads: int | None = None) -> Batch
     d1, d2 = np.zeros((S, 1)), np.zeros((S, 1, n))
     dw = np.zeros((S, 1, max(cs.shape[1], 1)))
     K = kernels_for(plant)
-    previous = numba.get_num_threads()
-    if threads is not None:
-        numba.set_num_threads(int(threads))
-    try:
-        K.run_batch(
-            c0.pkind, np.stack([c.pp for c in cases]), np.stack([c.x0 for c in cases]), c0.xlo, c0.xhi,
-            c0.ulo, c0.uhi,
-            c0.ckind, _pad([c.cp for c in cases], 0.0), _pad([c.bp for c in cases], 0.0), cs, c0.work_size,
-            sch_t, sch_v,
-            c0.Ts, c0.N, c0.substeps,
-            c0.pf_omega, c0.pf_a, c0.pf_np, c0.E_Ts,
-            c0.noise_std, c0.quant, np.array([c.seed for c in cases], dtype=np.int64),
-            c0.max_error, _pad([c.ev_end for c in cases], np.inf), _pad([c.ev_ws for c in cases], np.inf),
-            c0.end_start,
-            False, False,
-            d2, d1, d1, d1, d1, d1, d1, dw,
-            metrics, status, last,
-        )  # fmt: skip
-    finally:
-        numba.set_num_threads(previous)
+    args = (
+        c0.pkind, np.stack([c.pp for c in cases]), np.stack([c.x0 for c in cases]), c0.xlo, c0.xhi,
+        c0.ulo, c0.uhi,
+        c0.ckind, _pad([c.cp for c in cases], 0.0), _pad([c.bp for c in cases], 0.0), cs, c0.work_size,
+        sch_t, sch_v,
+        c0.Ts, c0.N, c0.substeps,
+        c0.pf_omega, c0.pf_a, c0.pf_np, c0.E_Ts,
+        c0.noise_std, c0.quant, np.array([c.seed for c in cases], dtype=np.int64),
+        c0.max_error, _pad([c.ev_end for c in cases], np.inf), _pad([c.ev_ws for c in cases], np.inf),
+        c0.end_start,
+        False, False,
+        d2, d1, d1, d1, d1, d1, d1, dw,
+        metrics, status, last,
+    )  # fmt: skip
+    workers = _threads(threads)
+    if workers == 1 or S == 1:
+        K.run_batch(0, S, *args)
+    else:
+        # disjoint ranges of scenarios, handed out dynamically (runs that diverge early are short)
+        size = max(1, math.ceil(S / (8 * workers)))
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            for f in [pool.submit(K.run_batch, lo, min(lo + size, S), *args) for lo in range(0, S, size)]:
+                f.result()
     diverged_at = np.where(status == Status.OK, np.nan, last * c0.Ts)
     return BatchResult(metrics=metrics, status=status, diverged_at=diverged_at, final_states=cs)
 
