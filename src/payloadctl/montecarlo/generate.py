@@ -6,12 +6,14 @@ whatever the number of runs requested after it and whatever the number of thread
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .. import _validate as v
+from ..plants import DCServo
 from ..schedules import Schedule
 from ..simulation import BatchResult, simulate_batch
 
@@ -64,6 +66,29 @@ class RandomSpec:
         if not 0.0 <= self.parameter_spread < 1.0:
             raise ValueError(f"parameter_spread={self.parameter_spread!r} is not allowed; allowed: [0, 1)")
         v.nonnegative("noise_std", self.noise_std, "rad")
+        object.__setattr__(self, "perturbed_parameters", tuple(self.perturbed_parameters))
+
+    @classmethod
+    def for_scenario(cls, scenario, parameter_spread: float = 0.2, noise_std: float = 0.0) -> RandomSpec:
+        """Distributions that fit ``scenario``'s plant.
+
+        The arm: payloads in the paper's [0.35, 2] kg, set-points in [pi/3, 2pi/3] rad, K and r perturbed. The
+        servo: payloads in [0.01, 0.06] kg (the paper's is 0.03 kg), set-points in [pi/4, 3pi/4] rad, the torque
+        constant and rotor inertia perturbed. ``parameter_spread`` is the relative half-width (0.2 = +-20 %),
+        ``noise_std`` the sensor noise on x1 (rad).
+        """
+        if isinstance(scenario.plant, DCServo):
+            return cls(
+                payload_low=0.01,
+                payload_high=0.06,
+                setpoint_low=math.pi / 4,
+                setpoint_high=3 * math.pi / 4,
+                setpoint_interval=20.0,
+                parameter_spread=parameter_spread,
+                perturbed_parameters=("torque_constant", "inertia"),
+                noise_std=noise_std,
+            )
+        return cls(parameter_spread=parameter_spread, noise_std=noise_std)
 
 
 def _switch_times(rng, duration: float, lo: float, hi: float) -> list[float]:
@@ -86,6 +111,13 @@ def variation(scenario, spec: RandomSpec, seed_sequence: np.random.SeedSequence)
         k = max(1, math.ceil(T / spec.setpoint_interval))
         out["setpoint"] = Schedule.every(spec.setpoint_interval, rng.uniform(spec.setpoint_low, spec.setpoint_high, k))
     if spec.parameter_spread > 0:
+        fields = {f.name for f in dataclasses.fields(scenario.plant) if f.init}
+        for name in spec.perturbed_parameters:
+            if name not in fields:
+                raise ValueError(
+                    f"perturbed_parameters contains {name!r}, not a field of {type(scenario.plant).__name__}; "
+                    f"allowed: {', '.join(sorted(fields))}"
+                )
         scale = rng.uniform(1 - spec.parameter_spread, 1 + spec.parameter_spread, len(spec.perturbed_parameters))
         changes = {
             name: getattr(scenario.plant, name) * s for name, s in zip(spec.perturbed_parameters, scale, strict=True)
@@ -107,6 +139,18 @@ def variations(scenario, runs: int, seed: int, spec: RandomSpec = RandomSpec(), 
     return [variation(scenario, spec, ss) for ss in children]
 
 
+def largest_payload(variation_kwargs: dict, scenario) -> float:
+    """Largest payload of one variation's schedule (the scenario's when it has none), kg."""
+    sched = variation_kwargs.get("payload", scenario.payload)
+    return float(max(sched.values)) if isinstance(sched, Schedule) else float(sched)
+
+
+def run_variations(scenario, controller: str, runs: list[dict], threads: int | None = None) -> BatchResult:
+    """Run given variations of ``scenario`` with its controller named ``controller`` (metrics only)."""
+    common = scenario.simulation_kwargs()
+    return simulate_batch(scenario.plant, scenario.controller(controller), runs, threads=threads, **common)
+
+
 def run_montecarlo(
     scenario,
     controller: str,
@@ -116,12 +160,22 @@ def run_montecarlo(
     start: int = 0,
     threads: int | None = None,
 ) -> BatchResult:
-    """Run ``runs`` random variations of ``scenario`` with its controller ``controller`` (metrics only)."""
-    common = scenario.simulation_kwargs()
-    return simulate_batch(
-        scenario.plant,
-        scenario.controller(controller),
-        variations(scenario, runs, seed, spec, start),
-        threads=threads,
-        **common,
-    )
+    """Run random variations ``start .. start+runs-1`` of ``scenario`` with its controller ``controller``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The base experiment (duration, sample time, prefilter, disturbances are kept).
+    controller : str
+        Short name of one of the scenario's controllers ("smc", "afc").
+    runs, seed, spec, start :
+        As :func:`variations`: run ``i`` depends on ``seed`` and ``i`` only.
+    threads : int or None
+        Worker threads (default: all cores); the results do not depend on it.
+
+    Returns
+    -------
+    BatchResult
+        Metrics only, O(runs) memory; diverged runs are flagged, not raised.
+    """
+    return run_variations(scenario, controller, variations(scenario, runs, seed, spec, start), threads)

@@ -1,0 +1,71 @@
+"""A whole Monte Carlo: several controllers over the same random variations, run in chunks."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from .. import _validate as v
+from ..simulation import BatchResult
+from .generate import RandomSpec, largest_payload, run_variations, variations
+from .summary import concatenate, summarize
+from .table import concatenate_tables, runs_table
+
+
+@dataclass(frozen=True)
+class MonteCarloResult:
+    """Outcome of :func:`monte_carlo`, per controller short name.
+
+    Attributes
+    ----------
+    batches : dict[str, BatchResult]
+        All runs of each controller, in run order.
+    tables : dict[str, dict]
+        Per-run columns (:data:`payloadctl.montecarlo.table.COLUMNS`) of each controller.
+    """
+
+    batches: dict
+    tables: dict
+
+    def summaries(self, **bootstrap) -> dict[str, dict[str, float]]:
+        """:func:`summarize` of each controller's batch."""
+        return {name: summarize(b, **bootstrap) for name, b in self.batches.items()}
+
+
+def monte_carlo(
+    scenario,
+    controllers: Sequence[str],
+    runs: int,
+    seed: int,
+    spec: RandomSpec | None = None,
+    chunk: int = 500,
+    threads: int | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> MonteCarloResult:
+    """Run the same ``runs`` random variations of ``scenario`` with each of ``controllers``.
+
+    Run ``i`` is variation ``i`` of :func:`variations` with root ``seed`` for every controller (common random
+    numbers), whatever ``chunk`` and ``threads`` are. ``progress(n)`` is called after each chunk of ``n`` runs.
+    ``spec`` defaults to :meth:`RandomSpec.for_scenario`.
+    """
+    v.positive_int("runs", runs)
+    v.positive_int("chunk", chunk)
+    for name in controllers:
+        scenario.controller(name)  # raises for an unknown name before anything runs
+    spec = RandomSpec.for_scenario(scenario) if spec is None else spec
+    batches: dict[str, list[BatchResult]] = {c: [] for c in controllers}
+    tables: dict[str, list[dict]] = {c: [] for c in controllers}
+    for start in range(0, runs, chunk):
+        n = min(chunk, runs - start)
+        var = variations(scenario, n, seed, spec, start)
+        largest = [largest_payload(x, scenario) for x in var]
+        for name in controllers:
+            res = run_variations(scenario, name, var, threads)
+            batches[name].append(res)
+            tables[name].append(runs_table(name, res, var, largest, start))
+            if progress is not None:
+                progress(n)
+    return MonteCarloResult(
+        batches={c: concatenate(b) for c, b in batches.items()},
+        tables={c: concatenate_tables(t) for c, t in tables.items()},
+    )

@@ -1,0 +1,98 @@
+"""Per-run tables of a Monte Carlo (columns of equal length) and their files: Parquet, or CSV without pyarrow."""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+
+from .._io import write_with
+from ..metrics import NAMES
+from ..simulation import BatchResult
+from ..simulation.setup import Status
+
+COLUMNS = ("controller", "run", "seed", "largest_payload", "status", "diverged_at", *NAMES)
+"""Columns of a run table: run index, noise seed, largest payload (kg), status name, divergence time (s), metrics."""
+
+
+def runs_table(controller: str, result: BatchResult, runs: list[dict], largest: list[float], start: int) -> dict:
+    """Columns (name -> 1-D array) for the runs ``start .. start+len(result)-1`` of one controller."""
+    n = len(result)
+    table: dict = {
+        "controller": np.array([controller] * n, dtype=object),
+        "run": np.arange(start, start + n, dtype=np.int64),
+        "seed": np.array([int(r.get("seed", 0)) for r in runs], dtype=np.int64),
+        "largest_payload": np.asarray(largest, dtype=float),
+        "status": np.array([Status(int(s)).name for s in result.status], dtype=object),
+        "diverged_at": np.asarray(result.diverged_at, dtype=float),
+    }
+    for name in NAMES:
+        table[name] = result.column(name).astype(float)
+    return table
+
+
+def concatenate_tables(tables) -> dict:
+    """Row-wise concatenation of tables with the same columns."""
+    tables = list(tables)
+    return {k: np.concatenate([t[k] for t in tables]) for k in tables[0]}
+
+
+def has_parquet() -> bool:
+    """True when pyarrow is installed (tables are then written as Parquet)."""
+    return importlib.util.find_spec("pyarrow") is not None
+
+
+def write_table(path_stem, table: dict, fmt: str | None = None) -> Path:
+    """Write ``table`` atomically as ``<path_stem>.parquet`` (pyarrow) or ``<path_stem>.csv``; returns the path.
+
+    ``fmt`` forces "parquet" or "csv"; by default Parquet when pyarrow is installed.
+    """
+    fmt = fmt or ("parquet" if has_parquet() else "csv")
+    if fmt not in ("parquet", "csv"):
+        raise ValueError(f"fmt={fmt!r} is not allowed; allowed: 'parquet' or 'csv'")
+    path = Path(f"{path_stem}.{fmt}")
+    if fmt == "parquet":
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        arrays = {k: (v.tolist() if v.dtype == object else v) for k, v in table.items()}
+        write_with(path, lambda tmp: pq.write_table(pa.table(arrays), tmp))
+    else:
+
+        def _csv(tmp: Path) -> None:
+            with open(tmp, "w", newline="") as fh:
+                w = csv.writer(fh)
+                w.writerow(list(table))
+                for row in zip(*table.values(), strict=True):
+                    w.writerow([repr(float(x)) if isinstance(x, float | np.floating) else x for x in row])
+
+        write_with(path, _csv)
+    return path
+
+
+def read_table(path) -> dict:
+    """Read a table written by :func:`write_table` (name -> 1-D array)."""
+    path = Path(path)
+    if path.suffix == ".parquet":
+        import pyarrow.parquet as pq
+
+        t = pq.read_table(path)
+        return {
+            name: np.asarray(t.column(name).to_pylist(), dtype=object if name in ("controller", "status") else None)
+            for name in t.column_names
+        }
+    with open(path, newline="") as fh:
+        rows = list(csv.reader(fh))
+    header, body = rows[0], rows[1:]
+    out = {}
+    for j, name in enumerate(header):
+        col = [r[j] for r in body]
+        if name in ("controller", "status"):
+            out[name] = np.array(col, dtype=object)
+        elif name in ("run", "seed"):
+            out[name] = np.array([int(c) for c in col], dtype=np.int64)
+        else:
+            out[name] = np.array([float(c) for c in col], dtype=float)
+    return out
