@@ -1,0 +1,109 @@
+"""The batch engine: the same numbers as single runs, independent of threads, failures kept per member."""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings
+
+import numba
+import numpy as np
+import pytest
+
+import payloadctl as pc
+from payloadctl import scenarios
+from payloadctl.schedules import Schedule
+from payloadctl.simulation import Status, simulate, simulate_batch
+
+DURATION = 3.0
+
+
+def _common(scenario):
+    kw = scenario.simulation_kwargs()
+    kw["duration"] = DURATION
+    kw["output_disturbance"] = Schedule.pulse(1.3, 1.4, 0.2)
+    return kw
+
+
+def _members():
+    """Payload schedules with switches inside samples, set-points, a perturbed plant, noise seeds."""
+    arm = pc.DelftArm()
+    return [
+        dict(payload=Schedule((0.0, 0.7005, 2.1), (0.35, 1.6, 0.9)), seed=3),
+        dict(payload=1.2, setpoint=Schedule((0.0, 1.5), (1.2, 1.9)), seed=4),
+        dict(payload=0.5, plant=dataclasses.replace(arm, spring_constant=500.0), seed=5),
+        dict(payload=0.8, seed=6),
+        dict(payload=Schedule((0.0, 1.0), (1.8, 0.35)), seed=7),
+    ]
+
+
+@pytest.mark.parametrize("controller", ["smc", "afc"])
+def test_batch_gives_the_metrics_and_final_states_of_simulate(controller):
+    va = scenarios.paper_va()
+    common = dict(_common(va), noise_std=np.array([1e-3, 0.0]), quantization=1e-4)  # shared by a batch
+    batch = simulate_batch(va.plant, va.controller(controller), _members(), **common)
+    for i, member in enumerate(_members()):
+        kw = dict(common)
+        kw.update(member)
+        single = simulate(kw.pop("plant", va.plant), va.controller(controller), **kw)
+        assert batch.status[i] == single.status
+        np.testing.assert_allclose(batch.metrics[i], list(single.metrics.as_dict().values()), rtol=1e-12, atol=0)
+        np.testing.assert_allclose(batch.final_states[i], single.controller_state, rtol=1e-12, atol=0)
+
+
+@pytest.mark.parametrize("controller", ["smc", "afc"])
+def test_same_results_with_one_and_two_threads(controller):
+    va = scenarios.paper_va()
+    members = [dict(payload=float(m), seed=i) for i, m in enumerate(np.linspace(0.4, 1.7, 9))]
+    common = dict(_common(va), noise_std=np.array([5e-4, 0.0]))
+    one = simulate_batch(va.plant, va.controller(controller), members, threads=1, **common)
+    two = simulate_batch(va.plant, va.controller(controller), members, threads=2, **common)
+    np.testing.assert_array_equal(one.metrics, two.metrics)
+    np.testing.assert_array_equal(one.status, two.status)
+    np.testing.assert_array_equal(one.final_states, two.final_states)
+
+
+def test_a_diverging_member_is_flagged_and_the_others_are_unaffected():
+    va = scenarios.paper_va()
+    good = [dict(payload=0.5, seed=1), dict(payload=1.0, seed=2)]
+    too_heavy = dict(payload=2.5, seed=9)  # beyond the 2.17 kg the actuator can hold: the arm falls
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # 2.5 kg is outside the paper's range (warned once)
+        mixed = simulate_batch(va.plant, va.controller("smc"), [good[0], too_heavy, good[1]], threads=2, **_common(va))
+    alone = simulate_batch(va.plant, va.controller("smc"), good, **_common(va))
+    assert list(mixed.ok) == [True, False, True]
+    assert mixed.status[1] == Status.OUT_OF_BOUNDS
+    assert np.all(np.isnan(mixed.metrics[1]))
+    assert 0 < mixed.diverged_at[1] < DURATION
+    assert "left the admissible range" in mixed.messages()[1]
+    np.testing.assert_array_equal(mixed.metrics[[0, 2]], alone.metrics)
+
+
+def test_user_plant_batch_matches_simulate_and_leaves_builtin_kernels_alone():
+    @numba.njit
+    def f(x, m):
+        return -2.0 * x[0] - x[1] * m
+
+    @numba.njit
+    def g(x, m):
+        return 3.0 + 0.0 * x[0]
+
+    plant = pc.InputAffinePlant(order=2, f_function=f, g_function=g)
+    smc = pc.SlidingMode(surface_slope=5.0, gain=2.0, boundary_layer=1.0, nominal_drift=0.0, nominal_gain=3.0)
+    members = [dict(payload=1.0, setpoint=0.3), dict(payload=2.0, setpoint=-0.2)]
+    kw = dict(duration=2.0, x0=np.zeros(2))
+    batch = simulate_batch(plant, smc, members, **kw)
+    for i, m in enumerate(members):
+        single = simulate(plant, smc, **kw, **m)
+        np.testing.assert_allclose(batch.metrics[i], list(single.metrics.as_dict().values()), rtol=1e-12)
+    # the built-in arm still runs its own plant after a user plant was compiled in this process
+    va = scenarios.paper_va()
+    arm = simulate_batch(va.plant, va.controller("smc"), [dict(seed=0)], **_common(va))
+    ref = simulate(va.plant, va.controller("smc"), **_common(va))
+    np.testing.assert_allclose(arm.metrics[0], list(ref.metrics.as_dict().values()), rtol=1e-12)
+
+
+@pytest.mark.parametrize("threads", [0, -1, 1.5, True])
+def test_bad_thread_count_is_rejected(threads):
+    va = scenarios.paper_va()
+    with pytest.raises(ValueError, match="threads="):
+        simulate_batch(va.plant, va.controller("smc"), [dict(seed=0)], threads=threads, **_common(va))
