@@ -99,6 +99,10 @@ def test_resume_refuses_another_configuration(reference, tmp_path):
         run_sweep(load_sweep_text(_text(runs=4)), tmp_path, resume=True)
     report = run_sweep(sweep, tmp_path, resume=True)
     assert (report.computed, report.skipped) == (0, 3)
+    (tmp_path / "junk").mkdir()
+    (tmp_path / "junk" / "sweep.sqlite").write_text("not a database")
+    with pytest.raises(ValueError, match="is not a payloadctl sweep store"):
+        run_sweep(sweep, tmp_path / "junk", resume=True)
 
 
 def test_partial_store_resumes_to_the_same_rows(reference, tmp_path):

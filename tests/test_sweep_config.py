@@ -70,6 +70,12 @@ def test_packaged_examples_load(name, points):
     assert s.common_random_numbers
 
 
+def test_default_name_from_the_file_name():
+    text = SMALL.replace('name = "small"\n', "")
+    assert load_sweep_text(text, default_name="my sweep (2)").name == "my_sweep__2_"
+    assert load_sweep_text(text, default_name=".hidden").name == "sweep_.hidden"
+
+
 def test_switching_by_registry_name():
     s = load_sweep_text(SMALL + '\n[controller]\nswitching = "tanh"\n')
     assert dict(s.settings)["controller.switching"] is Switching.TANH
@@ -91,6 +97,7 @@ def test_random_sampling_is_deterministic_and_inside_the_range():
     "change, expected",
     [
         (("runs = 2", "rnus = 2"), "unknown key 'sweep.rnus'; allowed: name, scenario, controller, runs"),
+        (('name = "small"', 'name = ".."'), "sweep.name='..' is not allowed; allowed: ASCII letters"),
         (("runs = 2", "runs = 0"), "sweep.runs=0 is not allowed; allowed: an integer in [1, 10000000]"),
         (("runs = 2", 'runs = "2"'), "sweep.runs='2' is not allowed"),
         (("runs = 2", "runs = 2.0"), "sweep.runs=2.0 is not allowed"),

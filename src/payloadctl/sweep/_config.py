@@ -239,9 +239,15 @@ def parse_sweep(doc: dict, default_name: str = "sweep") -> Sweep:
     _unknown(doc, ("sweep",) + fl.SECTIONS + ("axes",), "")
     head = _table(doc, "sweep", "")
     _unknown(head, _SWEEP_KEYS, "sweep.")
-    name = head.get("name", default_name)
-    if not isinstance(name, str) or not name or not all(c.isalnum() or c in "-_." for c in name):
-        raise ValueError(f"sweep.name={fl.show(name)} is not allowed; allowed: letters, digits, '-', '_', '.'")
+    fallback = "".join(c if c.isascii() and (c.isalnum() or c in "-_.") else "_" for c in default_name)
+    name = head.get("name", fallback if fallback[:1].isalnum() else f"sweep_{fallback}")
+    if not (isinstance(name, str) and name[:1].isascii() and name[:1].isalnum()) or not all(
+        c.isascii() and (c.isalnum() or c in "-_.") for c in name
+    ):
+        raise ValueError(
+            f"sweep.name={fl.show(name)} is not allowed; allowed: ASCII letters, digits, '-', '_', '.', "
+            "starting with a letter or digit"
+        )
     scenario = _str("sweep.scenario", head.get("scenario", "paper_va"), scenario_names())
     controller = _str("sweep.controller", head.get("controller", "smc"), base_scenario(scenario).controller_names)
     kinds = fl.section_kinds(base_scenario(scenario), controller)

@@ -67,7 +67,16 @@ class SweepStore:
         self.path = self.folder / FILE
         if not self.path.exists():
             raise ValueError(f"no sweep store at {str(self.path)!r}; allowed: the --out folder of a sweep")
-        self._con = _connect(self.path)
+        con = sqlite3.connect(self.path, isolation_level=None, timeout=60.0)
+        try:
+            con.execute("PRAGMA synchronous = FULL")
+            con.execute("SELECT 1 FROM meta LIMIT 1")
+        except sqlite3.DatabaseError as exc:
+            con.close()
+            raise ValueError(
+                f"{str(self.path)!r} is not a payloadctl sweep store ({exc}); allowed: another --out"
+            ) from None
+        self._con = con
 
     def close(self) -> None:
         self._con.close()
