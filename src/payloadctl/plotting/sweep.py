@@ -65,8 +65,9 @@ def sweep_heatmap(table: dict, sweep, metrics=("iae_median", "divergence_rate"))
         cmap = "Reds" if rate else "viridis"
         mesh = ax.pcolormesh(np.ma.masked_invalid(z), cmap=cmap, norm=norm, edgecolors="white", linewidth=0.5)
         for (r, c), value in np.ndenumerate(z):
+            dark = math.isnan(value) or (rate and value < 0.6)  # text on a light cell
             text = "n/a" if math.isnan(value) else f"{value:.2g}"
-            ax.text(c + 0.5, r + 0.5, text, ha="center", va="center", fontsize=7, color="0.15" if rate else "w")
+            ax.text(c + 0.5, r + 0.5, text, ha="center", va="center", fontsize=7, color="0.15" if dark else "w")
         ax.set_xticks(np.arange(len(xa.ticks())) + 0.5, [_tick(x) for x in xa.ticks()], rotation=45)
         ax.set_yticks(np.arange(len(ya.ticks())) + 0.5, [_tick(y) for y in ya.ticks()])
         ax.set_xlabel(AXIS_LABELS.get(xa.key, xa.key))
