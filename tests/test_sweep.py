@@ -223,3 +223,13 @@ def test_dask_worker_killed_mid_sweep_every_row_once(cluster, tmp_path):
     local = tmp_path / "local"
     run_sweep(sweep, local)
     assert _same_rows(rows, _rows(local))
+
+
+def test_cli_on_a_scheduler_address_equals_local(reference, cluster, tmp_path):
+    sweep, rows = reference
+    cfg = tmp_path / "s.toml"
+    cfg.write_text(_text())
+    out = tmp_path / "out"
+    assert main(["sweep", str(cfg), "--out", str(out), "--scheduler", cluster.scheduler_address, "--quiet"]) == 0
+    assert _same_rows(_rows(out), rows)
+    assert (out / "heatmap.png").exists() and (out / "sweep.toml").read_text() == cfg.read_text()

@@ -73,6 +73,7 @@ class Axis:
         if self.values:
             return self.values
         lo, hi, n = self.low, self.high, self.num
+        assert lo is not None and hi is not None and n is not None, "a grid axis has values or low, high, num"
         if n == 1:
             return (lo,)
         if self.scale == "log":
@@ -86,6 +87,7 @@ class Axis:
         """One random value of this axis from the numpy Generator ``rng``."""
         if self.values:
             return self.values[int(rng.integers(len(self.values)))]
+        assert self.low is not None and self.high is not None, "a random axis has values or low, high"
         if self.scale == "log":
             return float(math.exp(rng.uniform(math.log(self.low), math.log(self.high))))
         return float(rng.uniform(self.low, self.high))
@@ -147,6 +149,7 @@ class Sweep:
     def points(self) -> int:
         """Number of points."""
         if self.sampling == "random":
+            assert self.samples is not None, "random sampling has samples"
             return self.samples
         return math.prod(len(a.ticks()) for a in self.axes)
 
@@ -290,9 +293,6 @@ def parse_sweep(doc: dict, default_name: str = "sweep") -> Sweep:
     for a in axes:
         if a.key in taken:
             raise ValueError(f"axes.{a.key} is also a fixed setting [{a.section}] {a.field}; allowed: one of the two")
-    n = math.prod(len(a.ticks()) for a in axes) if sampling == "grid" else samples
-    if n > MAX_POINTS:
-        raise ValueError(f"axes: the grid has {n} points; allowed: at most {MAX_POINTS} (split the sweep)")
     sweep = Sweep(
         name=name,
         scenario=scenario,
@@ -306,6 +306,8 @@ def parse_sweep(doc: dict, default_name: str = "sweep") -> Sweep:
         settings=tuple(settings),
         axes=tuple(axes),
     )
+    if sweep.points > MAX_POINTS:
+        raise ValueError(f"axes: the grid has {sweep.points} points; allowed: at most {MAX_POINTS} (split the sweep)")
     check_points(sweep)
     return sweep
 

@@ -20,7 +20,7 @@ from importlib import resources
 from pathlib import Path
 
 from .._io import write_json
-from ._config import load_sweep
+from ._config import load_sweep_text
 from ._execute import run_sweep
 from ._store import SweepStore
 
@@ -28,7 +28,8 @@ EXAMPLES = ("smc_boundary_layer_vs_gain", "afc_learning_rates")
 
 
 def _example(name: str):
-    return load_sweep(resources.files("payloadctl") / "examples" / f"{name}.toml")
+    text = (resources.files("payloadctl") / "examples" / f"{name}.toml").read_text()
+    return load_sweep_text(text, default_name=name, source=f"{name}.toml")
 
 
 def _warm() -> int:
