@@ -1,8 +1,8 @@
 """Sweeps over controller gains, plant parameters and scenario settings: TOML in, a resumable results store out.
 
 Every point of a sweep is a Monte Carlo batch (:func:`payloadctl.montecarlo.run_montecarlo`) summarised by
-:func:`summarize`; points are grouped in chunks, which run locally or as Dask tasks and are committed to a SQLite
-store one chunk per transaction, so that a killed sweep resumes where it stopped.
+:func:`payloadctl.montecarlo.summarize`; points are grouped in chunks, which run locally or as Dask tasks and are
+committed to a SQLite store one chunk per transaction, so that a killed sweep resumes where it stopped.
 """
 
 from ._config import MAX_POINTS as MAX_POINTS
@@ -19,4 +19,3 @@ from ._points import build as build
 from ._points import point_seed as point_seed
 from ._points import point_values as point_values
 from ._store import SweepStore as SweepStore
-from ._summary import summarize as summarize

@@ -15,16 +15,16 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..montecarlo import run_montecarlo
+from ..montecarlo import run_montecarlo, summarize
 from . import _fields as fl
 from ._config import Sweep
 from ._points import build, point_seed, point_values
 from ._store import SweepStore
-from ._summary import summarize
 
 
 def run_point(sweep: Sweep, i: int, threads: int | None = None) -> dict:
-    """Row of point ``i``: ``point``, ``seed``, the swept values and the summary metrics of its Monte Carlo."""
+    """Row of point ``i``: ``point``, ``seed``, the swept values and :func:`payloadctl.montecarlo.summarize` of its
+    Monte Carlo batch (``iae_median``, ``divergence_rate``, ...)."""
     values = point_values(sweep, i)
     scenario, spec = build(sweep, values)
     seed = point_seed(sweep, i)
