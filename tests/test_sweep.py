@@ -233,3 +233,21 @@ def test_cli_on_a_scheduler_address_equals_local(reference, cluster, tmp_path):
     assert main(["sweep", str(cfg), "--out", str(out), "--scheduler", cluster.scheduler_address, "--quiet"]) == 0
     assert _same_rows(_rows(out), rows)
     assert (out / "heatmap.png").exists() and (out / "sweep.toml").read_text() == cfg.read_text()
+
+
+def test_workers_with_another_version_are_refused():
+    from payloadctl.sweep._execute import _check_workers
+
+    class FakeClient:
+        def __init__(self, answer):
+            self.answer = answer
+
+        def run(self, fn):
+            if isinstance(self.answer, Exception):
+                raise self.answer
+            return self.answer
+
+    with pytest.raises(ValueError, match="Dask worker tcp://w:1 runs payloadctl 0.0.1, this is"):
+        _check_workers(FakeClient({"tcp://w:1": "0.0.1"}))
+    with pytest.raises(ValueError, match="cannot run payloadctl .ModuleNotFoundError: No module named 'payloadctl'"):
+        _check_workers(FakeClient(ModuleNotFoundError("No module named 'payloadctl'")))

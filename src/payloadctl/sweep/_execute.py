@@ -141,6 +141,7 @@ def _run_dask(sweep: Sweep, todo: list[int], scheduler, threads: int, finish) ->
     own = not isinstance(scheduler, Client)
     client = Client(scheduler, set_as_default=False) if own else scheduler
     try:
+        _check_workers(client)
         prefix = f"payloadctl-sweep-{sweep.fingerprint()[:16]}"
         futures = {client.submit(run_chunk, sweep, c, threads, key=f"{prefix}-{c}", retries=2): c for c in todo}
         failed = []
@@ -156,3 +157,29 @@ def _run_dask(sweep: Sweep, todo: list[int], scheduler, threads: int, finish) ->
     finally:
         if own:
             client.close()
+
+
+def _worker_version() -> str:
+    """payloadctl's version where this runs (on a Dask worker)."""
+    from .. import __version__
+
+    return __version__
+
+
+def _check_workers(client) -> None:
+    """Refuse a cluster whose workers run another payloadctl version (their rows would not match the store's)."""
+    from .. import __version__
+
+    try:
+        versions = client.run(_worker_version)
+    except Exception as exc:  # the workers cannot import payloadctl at all
+        raise ValueError(
+            f"the Dask workers cannot run payloadctl ({type(exc).__name__}: {' '.join(str(exc).split())}); "
+            f"allowed: workers with payloadctl {__version__} installed"
+        ) from None
+    other = {w: v for w, v in versions.items() if v != __version__}
+    if other:
+        w, v = next(iter(other.items()))
+        raise ValueError(
+            f"Dask worker {w} runs payloadctl {v}, this is {__version__}; allowed: the same version on every worker"
+        )
