@@ -36,8 +36,9 @@ from scipy.integrate import solve_ivp
 
 from payloadctl import scenarios
 from payloadctl.metrics import evaluate
-from payloadctl.montecarlo import RandomSpec, run_montecarlo
-from payloadctl.simulation import simulate
+from payloadctl.montecarlo import RandomSpec, run_montecarlo, variations
+from payloadctl.simulation import run_cases, simulate
+from payloadctl.simulation.setup import prepare
 
 RTOL, ATOL = 1e-8, 1e-10  # solve_ivp tolerances for (a) and (b)
 AGREEMENT = 5e-3
@@ -242,6 +243,17 @@ def _timed(fn, repeats):
     return statistics.median(times), times, out
 
 
+def _timed_cpu(fn, repeats):
+    """Median wall time and median CPU time of this process (all threads), s."""
+    wall, cpu, out = [], [], None
+    for _ in range(repeats):
+        t0, c0 = time.perf_counter(), time.process_time()
+        out = fn()
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return statistics.median(wall), statistics.median(cpu), out
+
+
 def _steps(result, N, Ts):
     done = np.where(result.ok, N, np.nan_to_num(result.diverged_at / Ts))
     return float(np.sum(done))
@@ -274,6 +286,7 @@ def main(argv=None) -> int:
     p.add_argument("--batches", default="1000,10000", help="batch sizes")
     p.add_argument("--controllers", default="smc,afc")
     p.add_argument("--json", default=None, help="write all numbers to this JSON file")
+    p.add_argument("--skip-memory", action="store_true", help="skip the peak-memory measurement")
     args = p.parse_args(argv)
 
     sc = scenarios.paper_va()
@@ -333,19 +346,33 @@ def main(argv=None) -> int:
         res["batch"] = {}
         for size in (int(s) for s in args.batches.split(",")):
             run_montecarlo(sc, name, 4, 1, RandomSpec())  # warm
-            t_batch, _, out = _timed(
+            # end to end: random variations, packing and the kernel
+            t_batch, c_batch, out = _timed_cpu(
                 lambda size=size, name=name: run_montecarlo(sc, name, size, 1, RandomSpec()), args.batch_repeats
             )
             steps = _steps(out, N, sc.sample_time)
+            # the kernel alone, on the same scenarios packed beforehand
+            cases = []
+            for v in variations(sc, size, 1, RandomSpec()):
+                kw = {**sc.simulation_kwargs(), **v}
+                cases.append(prepare(kw.pop("plant", sc.plant), sc.controller(name), **kw))
+            t_kernel, c_kernel, _ = _timed_cpu(lambda cases=cases: run_cases(sc.plant, cases), args.batch_repeats)
+            del cases
             res["batch"][str(size)] = {
                 "seconds": t_batch,
+                "cpu_seconds": c_batch,
                 "scenario_steps": steps,
                 "steps_per_second": steps / t_batch,
+                "steps_per_cpu_second": steps / c_batch,
+                "kernel_seconds": t_kernel,
+                "kernel_steps_per_second": steps / t_kernel,
+                "kernel_steps_per_cpu_second": steps / c_kernel,
                 "per_run_ms": 1e3 * t_batch / size,
                 "ratio_python-control_to_payloadctl_per_run": t_a / (t_batch / size),
                 "divergence_rate": float(1 - out.ok.mean()),
             }
-        res["peak_memory_10000_runs_MB"] = peak_memory_mb(10000, name)
+        if not args.skip_memory:
+            res["peak_memory_10000_runs_MB"] = peak_memory_mb(10000, name)
         report["results"][name] = res
         _print(name, res)
     if args.json:
@@ -372,10 +399,15 @@ def _print(name, res):
             f"scenario-steps/s, {b['per_run_ms']:.3f} ms per run, python-control / this per run = "
             f"{b['ratio_python-control_to_payloadctl_per_run']:.0f}"
         )
+        print(
+            f"      per CPU-second {b['steps_per_cpu_second']:.3g}; kernel alone {b['kernel_steps_per_second']:.3g} "
+            f"scenario-steps/s ({b['kernel_steps_per_cpu_second']:.3g} per CPU-second)"
+        )
     print("  max|e| (rad):", {k: round(v, 6) for k, v in s["max_abs_error"].items()})
     print("  IAE (rad):   ", {k: round(v, 7) for k, v in s["iae"].items()})
     print(f"  largest relative disagreement with payloadctl: {s['max_relative_disagreement']} (limit {AGREEMENT})")
-    print(f"  peak memory of 10,000 runs (fresh process, RSS): {res['peak_memory_10000_runs_MB']:.0f} MB")
+    if "peak_memory_10000_runs_MB" in res:
+        print(f"  peak memory of 10,000 runs (fresh process, RSS): {res['peak_memory_10000_runs_MB']:.0f} MB")
 
 
 if __name__ == "__main__":
