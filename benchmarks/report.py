@@ -1,0 +1,147 @@
+"""Write BENCHMARKS.md from the JSON of ``bench_closed_loop.py`` (so the page never holds hand-copied numbers).
+
+Usage::
+
+    python benchmarks/bench_closed_loop.py --json benchmarks/results.json
+    python benchmarks/report.py benchmarks/results.json BENCHMARKS.md
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+
+COMMAND = (
+    "python benchmarks/bench_closed_loop.py --repeats 7 --slow-repeats 3 --batch-repeats 3 "
+    "--json benchmarks/results.json"
+)
+
+
+def _g(x: float) -> str:
+    return f"{x:.3g}"
+
+
+def render(report: dict) -> str:
+    m = report["machine"]
+    v = m.get("versions", {})
+    lines = [
+        "# Benchmarks",
+        "",
+        "The paper's Section V-A closed loop (Delft arm, payload every 10 s, set-point every 25 s, 100 s at a 1 ms",
+        "sample time: 1e5 controller samples, one RK4 plant step each) timed four ways in one process by",
+        "`benchmarks/bench_closed_loop.py`. Every figure is a **median** of repeated runs; ratios are of medians",
+        "measured in the same process. The machine was shared with other developers while this ran, so absolute",
+        "times carry noise; the CPU-time throughput (steps per CPU-second of this process) is less affected.",
+        "",
+        f"- Machine: {m['cpu']}, {m['cores']} cores, {m['platform']}",
+        f"- Python {m['python']}, numpy {v.get('numpy')}, scipy {v.get('scipy')}, numba {v.get('numba')}, "
+        f"python-control {v.get('control')}",
+        f"- Command: `{COMMAND}`, then `python benchmarks/report.py benchmarks/results.json BENCHMARKS.md`",
+        "",
+        "(a) python-control `input_output_response` with plant and controller as `nlsys` systems and (b) SciPy",
+        "`solve_ivp` run the controller in continuous time (python-control cannot join a continuous plant to a",
+        "sampled controller): prefilter and adaptive weights are states, RK45 with rtol = 1e-8, atol = 1e-10.",
+        "(c) is `payloadctl.simulate` (sampled controller, zero-order hold, RK4, full 1 ms trajectories recorded).",
+        "(d) are `run_montecarlo` batches of random V-A scenarios (random payload schedules in [0.35, 2] kg and",
+        "set-points, `RandomSpec()`), end to end (generation, packing, kernel) and the kernel alone; a step is one",
+        "controller sample with its RK4 plant step, counted only up to a run's divergence. All methods return the",
+        "same 1 ms output grid; max|e| and IAE are computed on it with payloadctl's metric code.",
+        "",
+        "## Single run and batches",
+        "",
+        "| controller | method | median time | python-control / method |",
+        "|---|---|---:|---:|",
+    ]
+    for name, res in report["results"].items():
+        s = res["single"]
+        lines.append(
+            f"| {name.upper()} | (a) python-control `input_output_response` | {s['python-control_s']:.2f} s | 1 |"
+        )
+        lines.append(
+            f"| {name.upper()} | (b) SciPy `solve_ivp` | {s['solve_ivp_s']:.2f} s | "
+            f"{s['python-control_s'] / s['solve_ivp_s']:.2f} |"
+        )
+        lines.append(
+            f"| {name.upper()} | (c) payloadctl `simulate` | {1e3 * s['payloadctl_s']:.1f} ms | "
+            f"**{s['ratio_python-control_to_payloadctl']:.0f}** |"
+        )
+        for size, b in res["batch"].items():
+            lines.append(
+                f"| {name.upper()} | (d) payloadctl batch of {int(size):,} | {b['seconds']:.1f} s "
+                f"({b['per_run_ms']:.2f} ms per run) | {b['ratio_python-control_to_payloadctl_per_run']:.0f} per run |"
+            )
+    lines += [
+        "",
+        "## Batch throughput (scenario-steps per second)",
+        "",
+        "| controller | batch | end to end | end to end per CPU-second | kernel alone | kernel per CPU-second "
+        "| diverged |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for name, res in report["results"].items():
+        for size, b in res["batch"].items():
+            lines.append(
+                f"| {name.upper()} | {int(size):,} | {_g(b['steps_per_second'])} | {_g(b['steps_per_cpu_second'])} | "
+                f"{_g(b['kernel_steps_per_second'])} | {_g(b['kernel_steps_per_cpu_second'])} | "
+                f"{100 * b['divergence_rate']:.1f} % |"
+            )
+    lines += [
+        "",
+        "## Agreement of (a)-(c) and memory",
+        "",
+        "| controller | max\\|e\\| (a) / (b) / (c), rad | IAE (a) / (b) / (c), rad "
+        "| largest relative difference to (c) | peak RSS of 10,000 runs |",
+        "|---|---|---|---:|---:|",
+    ]
+    for name, res in report["results"].items():
+        s = res["single"]
+        e, i = s["max_abs_error"], s["iae"]
+        keys = ("python-control", "solve_ivp", "payloadctl")
+        worst = max(s["max_relative_disagreement"].values())
+        mem = res.get("peak_memory_10000_runs_MB")
+        lines.append(
+            f"| {name.upper()} | {' / '.join(f'{e[k]:.6f}' for k in keys)} | {' / '.join(f'{i[k]:.7f}' for k in keys)} "
+            f"| {worst:.1e} (limit 5e-3) | {'-' if mem is None else f'{mem:.0f} MB'} |"
+        )
+    lines += ["", "## Targets of issue 4", "", "| target | measured | met |", "|---|---|---|"]
+    for name, res in report["results"].items():
+        ratio = res["single"]["ratio_python-control_to_payloadctl"]
+        lines.append(
+            f"| {name.upper()} single run >= 1000x python-control | {ratio:.0f}x | {'yes' if ratio >= 1000 else 'no'} |"
+        )
+        goal = 2e7 if name == "afc" else 5e7
+        best = max(b["kernel_steps_per_second"] for b in res["batch"].values())
+        e2e = max(b["steps_per_second"] for b in res["batch"].values())
+        lines.append(
+            f"| {name.upper()} batch >= {goal:.0e} scenario-steps/s on 2 cores "
+            f"| {_g(e2e)} end to end, {_g(best)} kernel | {'yes' if e2e >= goal else 'no'} |"
+        )
+        mem = res.get("peak_memory_10000_runs_MB")
+        if mem is not None:
+            lines.append(
+                f"| {name.upper()} 10,000 runs < 500 MB peak | {mem:.0f} MB | {'yes' if mem < 500 else 'no'} |"
+            )
+    lines += [
+        "",
+        "Peak memory is the maximum resident set size of a fresh process that imports payloadctl and runs 10,000",
+        "Monte Carlo runs of one controller (numba, LLVM and the interpreter included); only metrics are kept,",
+        "so it grows by O(runs).",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) != 2:
+        print(__doc__)
+        return 2
+    with open(args[0]) as fh:
+        report = json.load(fh)
+    with open(args[1], "w") as fh:
+        fh.write(render(report))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
