@@ -127,7 +127,8 @@ def run_cases(plant, cases: Sequence[Case], threads: int | None = None) -> Batch
         metrics, status, last,
     )  # fmt: skip
     workers = _threads(threads)
-    if workers == 1 or S == 1:
+    # without JIT the kernel is plain Python: no parallelism, and numpy's global noise generator is shared
+    if workers == 1 or S == 1 or numba.config.DISABLE_JIT:
         K.run_batch(0, S, *args)
     else:
         # disjoint ranges of scenarios, handed out dynamically (runs that diverge early are short)
