@@ -19,6 +19,8 @@ def test_readme_example_runs_and_prints_both_controllers():
     lines = out.getvalue().strip().splitlines()
     assert [ln.split(":")[0] for ln in lines] == ["SMC", "AFC"]
     assert all("ok=True" in ln for ln in lines)
+    shown = re.search(r"```text\n(.*?)```", README.read_text().split("<!-- example-output:start -->")[1], re.S)
+    assert shown.group(1).strip().splitlines() == lines  # the README shows what the example prints
 
 
 def test_readme_names_two_setup_commands():
