@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -70,7 +71,7 @@ class Scenario:
 
     name: str
     description: str
-    plant: object
+    plant: Any
     controllers: tuple
     duration: float = 100.0
     sample_time: float = 1e-3

@@ -8,6 +8,7 @@ median of each metric, divergence rate), and the figures ``distributions.png`` a
 from __future__ import annotations
 
 import math
+from functools import partial
 
 from . import UsageError
 from ._common import json_number, output_dir
@@ -147,7 +148,7 @@ def run(args) -> int:
             ("error_vs_payload", error_against_payload(result.tables)),
         ):
             path = out / f"{stem}.png"
-            write_with(path, lambda tmp, fig=fig: fig.savefig(tmp, format="png", dpi=120))
+            write_with(path, partial(fig.savefig, format="png", dpi=120))
             written.append(path)
     print("wrote " + ", ".join(str(p) for p in written))
     return 0
