@@ -1,4 +1,4 @@
-"""The one numba decorator of the project: ``cache=True`` everywhere, plain Python under NUMBA_DISABLE_JIT=1."""
+"""The project's numba decorators, all `cache=True`; plain Python under NUMBA_DISABLE_JIT=1."""
 
 from __future__ import annotations
 
@@ -7,10 +7,11 @@ import numba
 jit = numba.njit(cache=True, nogil=True)
 """Decorator for every kernel: numba nopython mode, cached on disk, GIL released."""
 
-jit_parallel = numba.njit(cache=True, nogil=True, parallel=True)
-"""Decorator for the batch loops (``numba.prange`` over scenarios)."""
+jit_inline = numba.njit(cache=True, nogil=True, inline="always")
+"""Decorator for the per-sample helpers (plant, controller, basis, loop pieces): inlined into the loop."""
 
-prange = numba.prange
+jit_loop = numba.njit(cache=True, nogil=True, error_model="numpy")
+"""Decorator for the single-scenario loop: a division by zero gives inf/NaN (a flagged run), not an exception."""
 
 
 def python_function(f):

@@ -14,19 +14,16 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-import numba
 import numpy as np
 
-from ._jit import jit
-
-_inline = numba.njit(cache=True, nogil=True, inline="always")  # hot-path helper, inlined into the loop
+from ._jit import jit, jit_inline
 
 # header of the kernel parameter vector, then one block per input component
 _HEADER = 3  # normalised, number of inputs, number of rules
 _BLOCK = 8  # component, count, even, c0, h, sigma, q, sqrt(q)
 
 
-@_inline
+@jit_inline
 def _memberships(bp, base, xj, normalised, mu, offset):
     """Memberships of one input component into ``mu[offset:offset+count]``."""
     count = int(bp[base + 1])
@@ -56,7 +53,7 @@ def _memberships(bp, base, xj, normalised, mu, offset):
     return count
 
 
-@_inline
+@jit_inline
 def basis_into(bp, x, mu, mu_off, phi, phi_off):
     """``basis_eval`` writing ``phi`` from ``phi[phi_off]`` and using ``mu`` from ``mu[mu_off]`` (no array views)."""
     normalised = bp[0] == 1.0

@@ -12,12 +12,10 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-import numba
 import numpy as np
 
 from . import _validate as v
-
-_inline = numba.njit(cache=True, nogil=True, inline="always")  # hot-path kernels, inlined into the loop
+from ._jit import jit_inline
 
 ARM = 0
 ARM_FULL = 1
@@ -25,7 +23,7 @@ SERVO = 2
 GENERIC = 3
 
 
-@_inline
+@jit_inline
 def plant_fg(kind, p, x, m):
     """Input-affine parts ``(f, g)`` of ``x^(n) = f + g u`` at state ``x`` with payload ``m``."""
     if kind == ARM or kind == ARM_FULL:
@@ -39,7 +37,7 @@ def plant_fg(kind, p, x, m):
     return f, K / (R * J_eff)
 
 
-@_inline
+@jit_inline
 def plant_accel(kind, p, x, u, m, tau):
     """Highest state derivative ``x^(n)`` for input ``u`` (plant units) and micro-actuator torque ``tau`` (N m)."""
     if kind == ARM_FULL:

@@ -9,11 +9,8 @@ from __future__ import annotations
 
 import math
 
-import numba
-
+from .._jit import jit_inline
 from ..fuzzy import basis_into
-
-_inline = numba.njit(cache=True, nogil=True, inline="always")  # hot-path kernels, inlined into the loop
 
 ADAPTIVE_FUZZY = 0
 SLIDING_MODE = 1
@@ -29,7 +26,7 @@ AFC_N, AFC_GAMMA_F, AFC_GAMMA_G, AFC_LEAK, AFC_SIGN, AFC_BOUND, AFC_RULES, AFC_H
 SMC_N, SMC_LAM, SMC_K, SMC_PHI, SMC_SWITCH, SMC_F0, SMC_G0, SMC_MODEL, SMC_M0, SMC_KIND, SMC_HEAD = range(11)
 
 
-@_inline
+@jit_inline
 def switching(code, s):
     """Switching function psi: sgn (eq. 24, sgn(0) = +1), sat (eq. 27) or tanh."""
     if code == SIGN:
@@ -39,13 +36,13 @@ def switching(code, s):
     return math.tanh(s)
 
 
-@_inline
+@jit_inline
 def uses_nominal_model(kind, cp):
     """True when the controller needs the nominal plant model f0(x), g0(x) at each sample."""
     return kind == SLIDING_MODE and cp[SMC_MODEL] == 1.0
 
 
-@_inline
+@jit_inline
 def command(kind, cp, bp, cs, work, xm, ref, f_nom, g_nom):
     """Commanded input from measured state ``xm`` (n,) and reference ``ref`` = (y_r, ..., y_r^(n)), (n+1,)."""
     n = int(cp[0])
@@ -86,7 +83,7 @@ def command(kind, cp, bp, cs, work, xm, ref, f_nom, g_nom):
     return u_eq + math.copysign(k, g0) * psi  # eq. (23): the switching term opposes the sign of g0
 
 
-@_inline
+@jit_inline
 def update(kind, cp, cs, work, u, dt):
     """Advance the controller state over one sample ``dt`` (s) with the applied input ``u``."""
     if kind != ADAPTIVE_FUZZY:

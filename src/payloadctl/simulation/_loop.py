@@ -20,14 +20,12 @@ from numba.core import cgutils, types
 from numba.extending import intrinsic, overload
 
 from .. import metrics as mt
-from .._jit import python_function
+from .._jit import jit, python_function
+from .._jit import jit_inline as _inline
+from .._jit import jit_loop as _jit_loop
 from ..controllers import _kernels as ctrl
 from ..plants import plant_accel, plant_fg
 from ..schedules import OUTPUT_DISTURBANCE, PAYLOAD, SETPOINT, STATE_DISTURBANCE, TORQUE
-
-jit = numba.njit(cache=True, nogil=True)
-_inline = numba.njit(cache=True, nogil=True, inline="always")
-_jit_loop = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 # the metric accumulators of ``metrics.py``, same code, inlined into the loop
 _add_error = numba.njit(nogil=True, inline="always")(python_function(mt.add_error))
@@ -62,7 +60,7 @@ def _borrow_intrinsic(typingctx, a):
     return a(a), codegen
 
 
-@overload(_borrow, jit_options={"cache": True})
+@overload(_borrow, jit_options={"cache": True})  # type: ignore[typeddict-unknown-key]
 def _borrow_overload(a):
     return lambda a: _borrow_intrinsic(a)
 

@@ -128,13 +128,13 @@ def run_cases(plant, cases: Sequence[Case], threads: int | None = None) -> Batch
     )  # fmt: skip
     workers = _threads(threads)
     # without JIT the kernel is plain Python: no parallelism, and numpy's global noise generator is shared
-    if workers == 1 or S == 1 or numba.config.DISABLE_JIT:
+    if workers == 1 or S == 1 or numba.config.DISABLE_JIT:  # type: ignore[attr-defined]
         K.run_batch(0, S, *args)
     else:
         # disjoint ranges of scenarios, handed out dynamically (runs that diverge early are short)
         size = max(1, math.ceil(S / (8 * workers)))
         with ThreadPoolExecutor(max_workers=workers) as pool:
-            for f in [pool.submit(K.run_batch, lo, min(lo + size, S), *args) for lo in range(0, S, size)]:
+            for f in [pool.submit(K.run_batch, lo, min(lo + size, S), *args) for lo in range(0, S, size)]:  # type: ignore[arg-type]
                 f.result()
     diverged_at = np.where(status == Status.OK, np.nan, last * c0.Ts)
     return BatchResult(metrics=metrics, status=status, diverged_at=diverged_at, final_states=cs)
