@@ -134,7 +134,7 @@ _PARSERS: dict[str, tuple[Callable, str]] = {
 }
 
 # scenario-level keys: kind, check of the parsed value, allowed range as text
-_SCENARIO_KEYS: dict[str, tuple[str, Callable, str]] = {
+SCENARIO_KEYS: dict[str, tuple[str, Callable, str]] = {
     "duration": ("float", lambda v: v > 0, "a number > 0 (s), a whole number of sample_time"),
     "sample_time": ("float", lambda v: v > 0, "a number > 0 (s) dividing duration"),
     "substeps": ("int", lambda v: v >= 1, "an integer >= 1"),
@@ -175,7 +175,7 @@ def _object_keys(prefix: str, obj) -> dict[str, str]:
 
 def settable_keys(scen: sc.Scenario) -> dict[str, str]:
     """Every ``--set`` key ``scen`` accepts, mapped to its kind (``float``, ``int``, ``bool``, ``floats``, ...)."""
-    keys = {k: kind for k, (kind, _, _) in _SCENARIO_KEYS.items()}
+    keys = {k: kind for k, (kind, _, _) in SCENARIO_KEYS.items()}
     keys.update(_object_keys("plant", scen.plant))
     for name, controller in scen.controllers:
         keys.update(_object_keys(name, controller))
@@ -217,22 +217,26 @@ def resolve_set(scen: sc.Scenario, assignment: str) -> sc.Scenario:
         raise ValueError(f"--set key {key!r} is not known for scenario {scen.name!r}; allowed: {', '.join(keys)}")
     kind = keys[key]
     parse, shape = _PARSERS[kind]
-    range_text = _SCENARIO_KEYS[key][2] if key in _SCENARIO_KEYS else shape
+    range_text = SCENARIO_KEYS[key][2] if key in SCENARIO_KEYS else shape
     try:
         value = parse(text)
     except (ValueError, KeyError):
         raise ValueError(f"{key}={text!r} is not allowed; allowed: {range_text}") from None
     try:
-        out = _apply(scen, key, value)
+        out = apply(scen, key, value)
     except ValueError as exc:
         raise ValueError(f"{key}={text!r} is not allowed; allowed: {_allowed(str(exc))}") from None
     return out
 
 
-def _apply(scen: sc.Scenario, key: str, value) -> sc.Scenario:
-    """Set ``key`` (already parsed) on a copy of ``scen``; raises ValueError for a value out of range."""
-    if key in _SCENARIO_KEYS:
-        _, ok, range_text = _SCENARIO_KEYS[key]
+def apply(scen: sc.Scenario, key: str, value) -> sc.Scenario:
+    """Set ``key`` (a :func:`settable_keys` key, value already of its kind) on a copy of ``scen``.
+
+    Used by :func:`resolve_set` (text from the command line) and by sweeps (typed TOML values); raises
+    ValueError for a value out of range.
+    """
+    if key in SCENARIO_KEYS:
+        _, ok, range_text = SCENARIO_KEYS[key]
         if key == "noise_std" and len(value) == 1:
             value = value * len(scen.x0)
         if key == "noise_std" and len(value) != len(scen.x0):

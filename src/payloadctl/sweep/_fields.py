@@ -15,17 +15,6 @@ from .. import registry
 
 SECTIONS = ("scenario", "plant", "controller", "random")
 
-# Range checks of the scenario settings (the Scenario dataclass does not check its fields; prepare() does later)
-_SCENARIO_RANGES = {
-    "duration": (lambda x: x > 0, "a number > 0 (s)"),
-    "sample_time": (lambda x: x > 0, "a number > 0 (s)"),
-    "substeps": (lambda x: x >= 1, "an integer >= 1"),
-    "seed": (lambda x: 0 <= x < 2**32, "an integer in [0, 2**32)"),
-    "quantization": (lambda x: x >= 0, "a number >= 0 (rad)"),
-    "prefilter_frequency": (lambda x: x >= 0, "a number >= 0 (rad/s)"),
-    "noise_std": (lambda x: all(e >= 0 for e in x), "one number >= 0 per state component"),
-}
-
 
 def registry_key(section: str, field: str, controller: str) -> str:
     """The registry's key of a sweep setting (``("controller", "gain")`` -> ``"smc.gain"``)."""
@@ -104,7 +93,7 @@ def coerce(key: str, kind: str, x):
 
 def check_scenario_value(key: str, field: str, x):
     """Range check of a scenario setting ``field`` given at ``key``; returns ``x``."""
-    ok, allowed = _SCENARIO_RANGES[field]
+    _, ok, allowed = registry.SCENARIO_KEYS[field]
     if not ok(x):
         raise ValueError(f"{key}={show(x)} is not allowed; allowed: {allowed}")
     return x

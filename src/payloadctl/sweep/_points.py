@@ -64,14 +64,12 @@ def build(sweep, values: tuple):
     for key, x in sweep.settings + tuple(values):
         section, field = key.split(".", 1)
         by[section][field] = x
-    plant = replace(base.plant, **by["plant"]) if by["plant"] else base.plant
-    controller = base.controller(sweep.controller)
-    if "normalised" in by["controller"]:  # the registry's key for the fuzzy basis' normalisation
-        basis = replace(controller.basis, normalised=by["controller"].pop("normalised"))
-        controller = replace(controller, basis=basis)
-    if by["controller"]:
-        controller = replace(controller, **by["controller"])
-    scenario = replace(base, plant=plant, **by["scenario"]).with_controller(sweep.controller, controller)
+    scenario = base
+    for section in ("plant", "controller"):  # the registry's own setters, one key at a time
+        for field, x in by[section].items():
+            scenario = registry.apply(scenario, fl.registry_key(section, field, sweep.controller), x)
+    # scenario settings together: duration and sample_time are only checked against each other
+    scenario = replace(scenario, **by["scenario"])
     spec = RandomSpec(**by["random"])
     plant_fields = [f for f, kind in fl.section_kinds(base, sweep.controller)["plant"].items() if kind == "float"]
     for name in spec.perturbed_parameters:
