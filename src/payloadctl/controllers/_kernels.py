@@ -45,7 +45,7 @@ def uses_nominal_model(kind, cp):
 @jit_inline
 def command(kind, cp, bp, cs, work, xm, ref, f_nom, g_nom):
     """Commanded input from measured state ``xm`` (n,) and reference ``ref`` = (y_r, ..., y_r^(n)), (n+1,)."""
-    n = int(cp[0])
+    n = xm.shape[0]  # a compile-time constant inside the simulation loop
     if kind == ADAPTIVE_FUZZY:
         R = int(cp[AFC_RULES])
         lam = AFC_HEAD  # lambda = [lambda_n ... lambda_1] from here, then p_n

@@ -15,7 +15,7 @@ from ._loop import run_scenario
 
 @jit
 def run_batch(
-    lo, hi,
+    order, lo, hi,
     pkind, pp, x0, xlo, xhi, ulo, uhi,
     ckind, cp, bp, cs, work_size,
     sch_t, sch_v,
@@ -32,6 +32,7 @@ def run_batch(
     for i in range(lo, hi):
         work[:] = 0.0
         s, kk = run_scenario(
+            order,
             pkind, pp[i], x0[i], xlo, xhi, ulo, uhi,
             ckind, cp[i], bp[i], cs[i], work,
             sch_t[i], sch_v[i],

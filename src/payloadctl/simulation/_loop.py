@@ -71,6 +71,11 @@ def _keep(owners):
     return len(owners)
 
 
+def order_token(n: int) -> tuple:
+    """The ``order`` argument of :func:`run_scenario` for a plant of order ``n``: a tuple of ``n`` zeros."""
+    return (0.0,) * int(n)
+
+
 OK = 0
 NONFINITE_STATE = 1
 OUT_OF_BOUNDS = 2
@@ -206,6 +211,7 @@ def _reference(pf_on, pf_a, z, r, ref):
 
 @_jit_loop
 def run_scenario(
+    order,
     pkind, pp, x0, xlo, xhi, ulo, uhi,
     ckind, cp, bp, cs, work,
     sch_t, sch_v,
@@ -218,6 +224,9 @@ def run_scenario(
     metrics,
 ):  # fmt: skip
     """Run one closed-loop scenario of ``N`` samples of ``Ts`` s; returns ``(status, last_sample)``.
+
+    ``order`` is a tuple of n zeros (``order_token(n)``): its length, the plant order, is part of the compiled
+    type, so each order gets its own specialisation in which every loop over state components unrolls.
 
     ``cs`` (controller state) is advanced in place and holds the final state on return; ``metrics`` receives
     max|e|, IAE, |e|ss, |e|end, integral u^2 dt and total variation of u (NaN when the run diverged).
@@ -237,7 +246,7 @@ def run_scenario(
     noise_std, ev_end, ev_ws, metrics = _borrow(noise_std), _borrow(ev_end), _borrow(ev_ws), _borrow(metrics)
     out_x, out_yref, out_ym, out_e = _borrow(out_x), _borrow(out_yref), _borrow(out_ym), _borrow(out_e)
     out_ucmd, out_u, out_m, out_w = _borrow(out_ucmd), _borrow(out_u), _borrow(out_m), _borrow(out_w)
-    n = x0.shape[0]
+    n = len(order)  # a compile-time constant (see order_token)
     C = sch_t.shape[0]
     tol = 1e-9 * Ts
     vectors = np.empty((10, n + 1))  # owns x, z, zt, xm, ref, xs, k1..k4

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..metrics import NAMES, Metrics
 from ._kernels import kernels_for
+from ._loop import order_token
 from .setup import Case, Status, prepare, status_message
 
 # fields that every case of one batch must share (they are scalars or shared arrays of the kernel)
@@ -129,12 +130,12 @@ def run_cases(plant, cases: Sequence[Case], threads: int | None = None) -> Batch
     workers = _threads(threads)
     # without JIT the kernel is plain Python: no parallelism, and numpy's global noise generator is shared
     if workers == 1 or S == 1 or numba.config.DISABLE_JIT:  # type: ignore[attr-defined]
-        K.run_batch(0, S, *args)
+        K.run_batch(order_token(n), 0, S, *args)
     else:
         # disjoint ranges of scenarios, handed out dynamically (runs that diverge early are short)
         size = max(1, math.ceil(S / (8 * workers)))
         with ThreadPoolExecutor(max_workers=workers) as pool:
-            for f in [pool.submit(K.run_batch, lo, min(lo + size, S), *args) for lo in range(0, S, size)]:  # type: ignore[arg-type]
+            for f in [pool.submit(K.run_batch, order_token(n), lo, min(lo + size, S), *args) for lo in range(0, S, size)]:  # type: ignore[arg-type]
                 f.result()
     diverged_at = np.where(status == Status.OK, np.nan, last * c0.Ts)
     return BatchResult(metrics=metrics, status=status, diverged_at=diverged_at, final_states=cs)

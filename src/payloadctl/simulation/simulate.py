@@ -9,6 +9,7 @@ import numpy as np
 
 from ..metrics import Metrics
 from ._kernels import kernels_for
+from ._loop import order_token
 from .setup import Case, Status, prepare, status_message
 
 
@@ -69,7 +70,7 @@ def run_case(plant, case: Case, record_weights: bool = False) -> SimulationResul
     work = np.zeros(case.work_size)
     metrics = np.empty(6)
     status, last = K.run_scenario(
-        case.pkind, case.pp, case.x0, case.xlo, case.xhi, case.ulo, case.uhi,
+        order_token(n), case.pkind, case.pp, case.x0, case.xlo, case.xhi, case.ulo, case.uhi,
         case.ckind, case.cp, case.bp, cs, work,
         case.sch_t, case.sch_v,
         case.Ts, case.N, case.substeps,
