@@ -134,8 +134,9 @@ def run_cases(plant, cases: Sequence[Case], threads: int | None = None) -> Batch
     else:
         # disjoint ranges of scenarios, handed out dynamically (runs that diverge early are short)
         size = max(1, math.ceil(S / (8 * workers)))
+        token = order_token(n)
         with ThreadPoolExecutor(max_workers=workers) as pool:
-            for f in [pool.submit(K.run_batch, order_token(n), lo, min(lo + size, S), *args) for lo in range(0, S, size)]:  # type: ignore[arg-type]
+            for f in [pool.submit(K.run_batch, token, lo, min(lo + size, S), *args) for lo in range(0, S, size)]:  # type: ignore[arg-type]
                 f.result()
     diverged_at = np.where(status == Status.OK, np.nan, last * c0.Ts)
     return BatchResult(metrics=metrics, status=status, diverged_at=diverged_at, final_states=cs)
