@@ -62,7 +62,7 @@ def plant_system(
     Parameters
     ----------
     plant : DelftArm, DelftArmFull, DCServo or InputAffinePlant
-        The plant, of order n.
+        The plant, of order n (DelftArmFull with its micro-actuator torque at zero).
     payload : float, Schedule or None
         Payload m(t), kg: a constant or a piecewise-constant schedule of time (s); default the plant's
         ``default_payload``. A non-positive payload raises.
