@@ -32,3 +32,19 @@ def test_readme_names_two_setup_commands():
     assert "pytest" in blocks[1]
     ci = (README.parent / ".ci" / "run").read_text()
     assert blocks[1].strip() in ci
+
+
+def test_readme_interoperability_examples_print_what_the_readme_shows():
+    import pytest
+
+    pytest.importorskip("control")
+    pytest.importorskip("gymnasium")
+    section = README.read_text().split("## Interoperability", 1)[1].split("\n## ", 1)[0]
+    codes = re.findall(r"```python\n(.*?)```", section, re.S)
+    shown = re.findall(r"```text\n(.*?)```", section, re.S)
+    assert len(codes) == len(shown) == 2
+    for code, text in zip(codes, shown, strict=True):
+        out = io.StringIO()
+        with contextlib.redirect_stdout(out):
+            exec(compile(code, "README-interop", "exec"), {})
+        assert out.getvalue().strip().splitlines() == text.strip().splitlines()
