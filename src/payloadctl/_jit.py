@@ -10,7 +10,7 @@ jit = numba.njit(cache=True, nogil=True)
 jit_inline = numba.njit(cache=True, nogil=True, inline="always")
 """Decorator for the per-sample helpers (plant, controller, basis, loop pieces): inlined into the loop."""
 
-jit_loop = numba.njit(cache=True, nogil=True, error_model="numpy")
+jit_loop = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 """Decorator for the single-scenario loop: a division by zero gives inf/NaN (a flagged run), not an exception."""
 
 

@@ -20,7 +20,7 @@ from ._jit import jit, jit_inline
 
 # header of the kernel parameter vector, then one block per input component
 _HEADER = 3  # normalised, number of inputs, number of rules
-_BLOCK = 8  # component, count, even, c0, h, sigma, q, sqrt(q)
+_BLOCK = 10  # component, count, even, c0, h, sigma, q, sqrt(q), 1/h, h/sigma^2
 
 
 @jit_inline
@@ -29,10 +29,11 @@ def _memberships(bp, base, xj, normalised, mu, offset):
     count = int(bp[base + 1])
     if bp[base + 2] == 1.0:  # evenly spaced centres, one width: two exponentials and a recurrence
         c0, h, s, q, sq = bp[base + 3], bp[base + 4], bp[base + 5], bp[base + 6], bp[base + 7]
-        k = int(math.floor((xj - c0) / h + 0.5)) if count > 1 else 0
+        inv_h, h_s2 = bp[base + 8], bp[base + 9]  # precomputed: no division on the per-sample path
+        k = int(math.floor((xj - c0) * inv_h + 0.5)) if count > 1 else 0
         k = min(max(k, 0), count - 1)
         d = xj - (c0 + k * h)
-        arg = min(max(h * d / (s * s), -700.0), 700.0)
+        arg = min(max(h_s2 * d, -700.0), 700.0)
         E = math.exp(arg)
         # scale-free when normalised: the nearest membership is taken as 1
         mu[offset + k] = 1.0 if normalised else math.exp(-0.5 * (d / s) ** 2)
@@ -54,8 +55,12 @@ def _memberships(bp, base, xj, normalised, mu, offset):
 
 
 @jit_inline
-def basis_into(bp, x, mu, mu_off, phi, phi_off):
-    """``basis_eval`` writing ``phi`` from ``phi[phi_off]`` and using ``mu`` from ``mu[mu_off]`` (no array views)."""
+def basis_raw_into(bp, x, mu, mu_off, phi, phi_off):
+    """Unnormalised rule activations into ``phi[phi_off:]``; returns the factor that normalises them.
+
+    The factor is ``1 / sum(phi)`` for a normalised basis (1 otherwise): the controller applies it to its
+    weighted sums and to ``phi`` separately, so the sum is not on the path from the state to the input.
+    """
     normalised = bp[0] == 1.0
     n_inputs = int(bp[1])
     rules = int(bp[2])
@@ -80,14 +85,21 @@ def basis_into(bp, x, mu, mu_off, phi, phi_off):
                 offset += count
                 base += _BLOCK + (0 if bp[base + 2] == 1.0 else 2 * count)
             phi[phi_off + r] = val
-    if normalised:
-        total = 0.0
-        for r in range(rules):
-            total += phi[phi_off + r]
-        if total > 0.0:
-            inv = 1.0 / total
-            for r in range(rules):
-                phi[phi_off + r] *= inv
+    if not normalised:
+        return 1.0
+    total = 0.0
+    for r in range(rules):
+        total += phi[phi_off + r]
+    return 1.0 / total if total > 0.0 else 1.0
+
+
+@jit_inline
+def basis_into(bp, x, mu, mu_off, phi, phi_off):
+    """``basis_eval`` writing ``phi`` from ``phi[phi_off]`` and using ``mu`` from ``mu[mu_off]`` (no array views)."""
+    scale = basis_raw_into(bp, x, mu, mu_off, phi, phi_off)
+    if scale != 1.0:
+        for r in range(int(bp[2])):
+            phi[phi_off + r] *= scale
 
 
 @jit
@@ -195,6 +207,7 @@ class GaussianBasis:
             s = float(w[0])
             q = math.exp(-((h / s) ** 2))
             out += [float(comp), float(c.size), 1.0 if even else 0.0, float(c[0]), h, s, q, math.sqrt(q)]
+            out += [1.0 / h, h / (s * s)]
             if not even:
                 out += list(c) + list(w)
         return np.array(out)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 from .._jit import jit_inline
-from ..fuzzy import basis_into
+from ..fuzzy import basis_raw_into
 
 ADAPTIVE_FUZZY = 0
 SLIDING_MODE = 1
@@ -50,12 +50,17 @@ def command(kind, cp, bp, cs, work, xm, ref, f_nom, g_nom):
         R = int(cp[AFC_RULES])
         lam = AFC_HEAD  # lambda = [lambda_n ... lambda_1] from here, then p_n
         pn = AFC_HEAD + n
-        basis_into(bp, xm, work, 1 + R, work, 1)  # phi = work[1 : 1 + R]
-        f_hat = 0.0  # eq. (6)
+        scale = basis_raw_into(bp, xm, work, 1 + R, work, 1)  # unnormalised phi = work[1 : 1 + R]
+        f_hat = 0.0  # eq. (6): w^T phi, with phi = activations * scale
         g_hat = 0.0
         for i in range(R):
             f_hat += cs[i] * work[1 + i]
             g_hat += cs[R + i] * work[1 + i]
+        f_hat *= scale
+        g_hat *= scale
+        if scale != 1.0:
+            for i in range(R):
+                work[1 + i] *= scale  # the normalised phi, for the adaptation (eqs. 13-14)
         lam_e = 0.0
         e_s = 0.0
         for i in range(n):
