@@ -107,3 +107,48 @@ def test_bad_thread_count_is_rejected(threads):
     va = scenarios.paper_va()
     with pytest.raises(ValueError, match="threads="):
         simulate_batch(va.plant, va.controller("smc"), [dict(seed=0)], threads=threads, **_common(va))
+
+
+def _arm_as_user_plant(arm):
+    import math
+
+    K, L, r, grav = arm.parameters()
+
+    @numba.njit
+    def f(x, m):
+        return (grav / L) * math.sin(x[0])
+
+    @numba.njit
+    def g(x, m):
+        return -(K * r / (L * L * m)) * math.sin(x[0])
+
+    lo, hi = arm.state_bounds()
+    return pc.InputAffinePlant(
+        order=2, f_function=f, g_function=g, input_min=0.02, input_max=0.2, lower=tuple(lo), upper=tuple(hi)
+    )
+
+
+def test_a_built_in_nominal_model_stays_built_in_when_the_simulated_plant_is_a_user_plant():
+    # the SMC's nominal model is the nominal arm; the simulated plant has a 20 % stiffer spring, once as the
+    # built-in plant and once written by the user: the nominal model must stay the nominal arm in both
+    nominal = pc.DelftArm()
+    stiff = dataclasses.replace(nominal, spring_constant=1.2 * nominal.spring_constant)
+    smc = pc.SlidingMode(surface_slope=5.0, gain=0.05, boundary_layer=0.5, nominal_plant=nominal, nominal_payload=1.0)
+    kw = dict(duration=5.0, x0=np.array([np.pi / 2, 0.0]), payload=1.5, setpoint=1.8)
+    builtin = simulate(stiff, smc, **kw)
+    user = simulate(_arm_as_user_plant(stiff), smc, **kw)
+    assert builtin.ok and user.ok
+    np.testing.assert_allclose(user.x, builtin.x, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(user.u, builtin.u, rtol=0, atol=1e-12)
+
+
+def test_a_user_plant_as_nominal_model_of_another_plant_is_refused():
+    smc = pc.SlidingMode(
+        surface_slope=5.0,
+        gain=0.05,
+        boundary_layer=0.5,
+        nominal_plant=_arm_as_user_plant(pc.DelftArm()),
+        nominal_payload=1.0,
+    )
+    with pytest.raises(ValueError, match="nominal_plant"):
+        simulate(pc.DelftArm(), smc, duration=1.0, x0=np.array([np.pi / 2, 0.0]))

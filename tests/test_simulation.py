@@ -64,6 +64,30 @@ def test_gain_read_in_acceleration_units_lets_the_arm_fall():
     assert math.isnan(r.metrics.iae)
 
 
+def _finite_then_nan(a, first_nan):
+    return bool(np.all(np.isfinite(a[:first_nan])) and np.all(np.isnan(a[first_nan:])))
+
+
+def test_recorded_signals_are_nan_exactly_where_a_diverged_run_did_not_reach():
+    from payloadctl.scenarios import paper_va
+
+    sc = paper_va()
+    fell = pc.simulate(sc.plant, pc.SlidingMode(gain=10.0 / 226.59), **sc.simulation_kwargs())
+    k = int(round(fell.diverged_at / sc.sample_time))  # the state left its box at sample k
+    assert fell.status is pc.Status.OUT_OF_BOUNDS
+    assert _finite_then_nan(fell.x[:, 0], k + 1)
+    for signal in (fell.e, fell.y_ref, fell.payload, fell.u, fell.u_cmd, fell.y_measured):
+        assert _finite_then_nan(signal, k)
+    kw = dict(sc.simulation_kwargs(), max_error=0.05)
+    bounded = pc.simulate(sc.plant, sc.controller("afc"), record_weights=True, **kw)
+    k = int(round(bounded.diverged_at / sc.sample_time))  # |e| exceeded the bound at sample k
+    assert bounded.status is pc.Status.ERROR_BOUND
+    for signal in (bounded.x[:, 0], bounded.e, bounded.y_ref, bounded.payload, bounded.weights[:, 0]):
+        assert _finite_then_nan(signal, k + 1)
+    for signal in (bounded.u, bounded.u_cmd, bounded.y_measured):
+        assert _finite_then_nan(signal, k)
+
+
 def _third_order_plant():
     def f(x, m):
         return -x[0] - 0.5 * x[1] - 0.2 * x[2] + 0.3 * math.sin(x[0])

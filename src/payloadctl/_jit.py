@@ -11,7 +11,12 @@ jit_inline = numba.njit(cache=True, nogil=True, inline="always")
 """Decorator for the per-sample helpers (plant, controller, basis, loop pieces): inlined into the loop."""
 
 jit_loop = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-"""Decorator for the single-scenario loop: a division by zero gives inf/NaN (a flagged run), not an exception."""
+"""Decorator for the simulation loop: a division by zero gives inf/NaN (a flagged run), not an exception.
+
+``fastmath={"contract"}`` only lets LLVM fuse ``a * b + c`` into one fused multiply-add (rounded once, so no
+less accurate); nothing is reordered. Compiled results can then differ from ``NUMBA_DISABLE_JIT=1`` in the last
+bits (a test bounds the difference at 1e-12); a run's result does not depend on how it is called.
+"""
 
 
 def python_function(f):

@@ -24,8 +24,12 @@ from .._jit import jit, python_function
 from .._jit import jit_inline as _inline
 from .._jit import jit_loop as _jit_loop
 from ..controllers import _kernels as ctrl
-from ..plants import plant_accel, plant_fg
+from ..plants import GENERIC, plant_accel, plant_fg
 from ..schedules import OUTPUT_DISTURBANCE, PAYLOAD, SETPOINT, STATE_DISTURBANCE, TORQUE
+
+# a controller's nominal model of a built-in kind always runs the built-in kernel, also in a loop rebound to a
+# user plant's functions (where ``plant_fg`` is the user's); see setup._check_nominal_model
+_builtin_plant_fg = plant_fg
 
 # the metric accumulators of ``metrics.py``, same code, inlined into the loop
 _add_error = numba.njit(nogil=True, inline="always")(python_function(mt.add_error))
@@ -326,7 +330,10 @@ def run_scenario(
         f_nom = 0.0
         g_nom = 0.0
         if nominal:
-            f_nom, g_nom = plant_fg(nominal_kind, nominal_p, xm, cp[ctrl.SMC_M0])
+            if nominal_kind == GENERIC:  # the simulated user plant's own f and g
+                f_nom, g_nom = plant_fg(nominal_kind, nominal_p, xm, cp[ctrl.SMC_M0])
+            else:
+                f_nom, g_nom = _builtin_plant_fg(nominal_kind, nominal_p, xm, cp[ctrl.SMC_M0])
         u_cmd = ctrl.command(ckind, cp, bp, cs, work, xm, ref, f_nom, g_nom)
         if not math.isfinite(u_cmd):
             status = NONFINITE_INPUT
@@ -373,6 +380,24 @@ def run_scenario(
     else:
         for i in range(metrics.shape[0]):
             metrics[i] = np.nan
+    if record:
+        # the samples the run did not reach are NaN (the caller need not pre-fill the outputs)
+        first_sample = k if status == NONFINITE_STATE or status == OUT_OF_BOUNDS else k + 1  # y_r, e, m, weights
+        first_input = k + 1 if status == OK else k  # measured y, commanded and applied u
+        for j in range(k + 1, N + 1):
+            for i in range(n):
+                out_x[j, i] = np.nan
+        for j in range(first_sample, N + 1):
+            out_yref[j] = np.nan
+            out_e[j] = np.nan
+            out_m[j] = np.nan
+            if record_weights:
+                for i in range(cs.shape[0]):
+                    out_w[j, i] = np.nan
+        for j in range(first_input, N + 1):
+            out_ym[j] = np.nan
+            out_ucmd[j] = np.nan
+            out_u[j] = np.nan
     _keep((vectors, channels, E_own, idx_own, acc_own, nominal_own))
     return status, k
 

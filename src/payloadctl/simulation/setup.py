@@ -11,7 +11,7 @@ import numpy as np
 
 from .. import _validate as v
 from .. import metrics as mt
-from ..plants import ARM_FULL
+from ..plants import ARM_FULL, GENERIC
 from ..schedules import Schedule, pack
 from . import _loop
 
@@ -99,6 +99,23 @@ class Case:
     event_times: np.ndarray
 
 
+def _check_nominal_model(plant, controller) -> None:
+    """A user plant as a controller's nominal model must be the simulated plant's own functions.
+
+    The loop evaluates a built-in nominal model with the built-in kernels, and an :class:`InputAffinePlant`
+    nominal model with the functions the loop was compiled for, which are the simulated plant's.
+    """
+    nominal = getattr(controller, "nominal_plant", None)
+    if nominal is None or nominal.kind != GENERIC:
+        return
+    own = (nominal.f_function, nominal.g_function)
+    if plant.kind != GENERIC or own != (plant.f_function, plant.g_function):
+        raise ValueError(
+            "nominal_plant is an InputAffinePlant whose functions are not the simulated plant's; allowed: a "
+            "built-in plant (DelftArm, DelftArmFull, DCServo) or the simulated InputAffinePlant's own f and g"
+        )
+
+
 def _schedule(name, value, default) -> Schedule:
     return Schedule.coerce(name, default if value is None else value)
 
@@ -134,6 +151,7 @@ def prepare(
         )
     substeps = v.positive_int("substeps", substeps)
     n = plant.order
+    _check_nominal_model(plant, controller)
     if controller.order != n:
         raise ValueError(f"controller order {controller.order} does not match the plant order {n}; allowed: {n}")
     x0 = np.zeros(n) if x0 is None else v.finite_array("x0", x0)

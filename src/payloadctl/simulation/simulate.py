@@ -63,9 +63,10 @@ def run_case(plant, case: Case, record_weights: bool = False) -> SimulationResul
     """Run a prepared case through the single-scenario kernel and wrap the outputs."""
     N, n = case.N, case.x0.size
     K = kernels_for(plant)
-    out_x = np.full((N + 1, n), np.nan)
-    vec = [np.full(N + 1, np.nan) for _ in range(6)]
-    out_w = np.full((N + 1, case.cs.size) if record_weights else (1, max(case.cs.size, 1)), np.nan)
+    # every entry is written by the kernel (NaN after a divergence)
+    out_x = np.empty((N + 1, n))
+    vec = [np.empty(N + 1) for _ in range(6)]
+    out_w = np.empty((N + 1, case.cs.size) if record_weights else (1, max(case.cs.size, 1)))
     cs = case.cs.copy()
     work = np.zeros(case.work_size)
     metrics = np.empty(6)
