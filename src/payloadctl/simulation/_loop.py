@@ -339,6 +339,10 @@ def run_scenario(
             status = NONFINITE_INPUT
             break
         u = min(max(u_cmd, ulo), uhi)  # the actuator limit, applied here only
+        # plant over [t_k, t_k+1] first: the adaptation below does not touch the plant, and issued after the
+        # plant step it no longer stands between the input and the RK4 chain in the processor's window
+        t1 = (k + 1) * Ts
+        _integrate(pkind, pp, x, u, t, t1, substeps, sch_t, sch_v, idx, cur, nxt, tol, xs, k1, k2, k3, k4)
         ctrl.update(ckind, cp, cs, work, u, Ts)
         _add_input(acc, k, t, ae, u, Ts, ev_end, ev_ws, end_start, tol)
         u_prev = u
@@ -346,9 +350,7 @@ def run_scenario(
             out_ym[k] = xm[0]
             out_ucmd[k] = u_cmd
             out_u[k] = u
-        # plant and prefilter over [t_k, t_k+1]
-        t1 = (k + 1) * Ts
-        _integrate(pkind, pp, x, u, t, t1, substeps, sch_t, sch_v, idx, cur, nxt, tol, xs, k1, k2, k3, k4)
+        # prefilter over [t_k, t_k+1]
         if pf_on:
             if nxt[SETPOINT] < t1 - tol:
                 # exact prefilter, split at set-point switches inside the sample
