@@ -318,7 +318,8 @@ def main(argv=None) -> int:
     for name in args.controllers.split(","):
         loop = ContinuousLoop(sc, name)
         res: dict = {}
-        run_payloadctl(sc, name)  # warm (numba cache)
+        for _ in range(3):  # warm: numba cache load, allocator growth for the 1 ms outputs
+            run_payloadctl(sc, name)
         t_c, _, out_c = _timed(lambda name=name: run_payloadctl(sc, name), args.repeats)
         t_b, _, out_b = _timed(lambda loop=loop: run_scipy(loop), args.slow_repeats)
         t_a, _, out_a = _timed(lambda loop=loop: run_python_control(loop), args.slow_repeats)

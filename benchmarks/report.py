@@ -3,18 +3,21 @@
 Usage::
 
     python benchmarks/bench_closed_loop.py --json benchmarks/results.json
+    python benchmarks/bench_floor.py --json benchmarks/floor.json   # optional, read from beside results.json
     python benchmarks/report.py benchmarks/results.json BENCHMARKS.md
 """
 
 from __future__ import annotations
 
 import json
+import os
 import sys
 
 COMMAND = (
     "python benchmarks/bench_closed_loop.py --repeats 7 --slow-repeats 3 --batch-repeats 3 "
     "--json benchmarks/results.json"
 )
+FLOOR_COMMAND = "python benchmarks/bench_floor.py --repeats 7 --json benchmarks/floor.json"
 
 
 def _g(x: float) -> str:
@@ -125,23 +128,57 @@ def render(report: dict) -> str:
         "",
         "## Where the time goes",
         "",
-        "Profiled with `perf` on this machine. Before issue 4 a third of the kernel's time went to atomic reference",
-        "counting of numba arrays (views and array arguments of helper calls on every sample) and the parallel",
-        "`prange` batch ran each scenario three times slower than the same serial loop. Now every per-sample helper",
-        "is inlined, works on whole arrays with offsets and sees borrowed (not reference-counted) arrays, and the",
-        "batch hands out ranges of scenarios to threads running the GIL-free serial kernel. What remains is",
-        "latency-bound: each RK4 step of the arm calls libm `sin` four times in two dependent chains (about",
-        "45 ns of the roughly 100 ns an SMC sample takes on one core), and the adaptive controller adds the",
-        "membership recurrence, the normalisation and the two 11-term dot products, all on the dependency chain",
-        "from the measured state to the input. The SMC and AFC throughput targets would need a cheaper `sin`",
-        "(e.g. one `sin`/`cos` per step and angle addition for the stages) and two scenarios interleaved per",
-        "thread to fill the idle execution units; neither is done.",
+        "Before issue 4 a third of the kernel's time went to atomic reference counting of numba arrays and the",
+        "parallel `prange` batch ran each scenario three times slower than the same serial loop. Now every",
+        "per-sample helper is inlined and sees borrowed (not reference-counted) arrays, the batch hands out ranges",
+        "of scenarios to threads running the GIL-free kernel, the loop is compiled once per plant order (every loop",
+        "over state components unrolls), multiply-adds may fuse, and the adaptive controller keeps the basis",
+        "normalisation and two divisions off the path from the measured state to the input.",
+        "",
+        "What remains is latency: every sample waits for the previous one, and each RK4 step of the arm calls libm",
+        "`sin` four times one after the other. `benchmarks/bench_floor.py` measures the floor of this design on",
+        "the same machine (last section): even a hand-written minimal V-A sliding-mode loop (n = 2 hard-coded, no",
+        "schedules, prefilter or metrics) stays below 5e7 steps/s on 2 cores, and four independent `sin` calls",
+        "alone take most of the 40 ns per step and core that 5e7 steps/s on 2 cores allow. Running scenarios",
+        "side by side in one thread, with scalar code, was tried (each stage of a sample for all lanes, then the",
+        "next): with one lane it was 40 % slower than the present kernel, and with 2 to 32 lanes at best as fast,",
+        "with libm `sin` or the branch-free one below (LLVM did not vectorise it).",
+        "The targets need SIMD across scenarios: the minimal loop written as a structure of arrays over 16",
+        "scenarios in lock-step, with a branch-free `sin` (fdlibm's polynomials, at most 1 ulp from libm), is",
+        "vectorised by LLVM and runs several times faster per scenario-step (below). numba from PyPI has no",
+        "vector `sin` (llvmlite is built without SVML, checked with `intel-cmplr-lib-rt` installed), so that",
+        "`sin` must be the project's own. That rewrite (every kernel on (component, lane) arrays, masks for runs",
+        "that end, scalar fall-backs for samples split by a switch) is the open part of issue 4.",
         "",
         "Peak memory is the maximum resident set size of a fresh process that imports payloadctl and runs 10,000",
         "Monte Carlo runs of one controller (numba, LLVM and the interpreter included); only metrics are kept,",
         "so it grows by O(runs).",
         "",
     ]
+    floor = report.get("floor")
+    if floor:
+        lanes = floor["lane_loop_ns_per_scenario_step"]
+        smc_batches = report["results"].get("smc", {}).get("batch", {})
+        smc_ns = (
+            1e9 / max(b["kernel_steps_per_cpu_second"] for b in smc_batches.values()) if smc_batches else float("nan")
+        )
+        lines += [
+            "## The floor of the design (`benchmarks/bench_floor.py`)",
+            "",
+            f"- Command: `{FLOOR_COMMAND}`",
+            f"- libm `sin` under numba: latency {floor['sin_latency_ns']:.1f} ns, throughput "
+            f"{floor['sin_throughput_ns']:.1f} ns per call; four per RK4 step: at least "
+            f"{4 * floor['sin_throughput_ns']:.0f} ns per step and core even if they overlapped",
+            f"- minimal V-A sliding-mode loop, scalar, one scenario: {floor['scalar_loop_ns_per_step']:.1f} ns per "
+            f"step, at most {_g(2e9 / floor['scalar_loop_ns_per_step'])} scenario-steps/s on 2 cores; the full SMC "
+            f"kernel above takes {smc_ns:.1f} ns of CPU time per step, "
+            f"{smc_ns / floor['scalar_loop_ns_per_step']:.2f} times the minimal loop",
+            "- the same loop, scenarios in lock-step (structure of arrays, branch-free `sin`, at most "
+            f"{floor['branch_free_sin_max_ulp']:.0f} ulp from libm on (0, pi)): "
+            + ", ".join(f"{k} lanes {v:.1f} ns" for k, v in lanes.items())
+            + f" per scenario-step, up to {_g(2e9 / min(lanes.values()))} scenario-steps/s on 2 cores",
+            "",
+        ]
     return "\n".join(lines)
 
 
@@ -152,6 +189,10 @@ def main(argv=None) -> int:
         return 2
     with open(args[0]) as fh:
         report = json.load(fh)
+    floor_path = os.path.join(os.path.dirname(args[0]), "floor.json")
+    if os.path.exists(floor_path):
+        with open(floor_path) as fh:
+            report["floor"] = json.load(fh)
     with open(args[1], "w") as fh:
         fh.write(render(report))
     return 0
