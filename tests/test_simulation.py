@@ -266,3 +266,16 @@ def test_payload_outside_the_papers_range_warns_once():
 def test_controller_and_plant_order_must_match():
     with pytest.raises(ValueError, match="order"):
         pc.simulate(ARM, pc.SlidingMode(order=3), duration=1.0, x0=[1.0, 0.0])
+
+
+def test_recorded_signals_share_one_block_but_keep_their_values():
+    from payloadctl.scenarios import paper_va
+
+    sc = paper_va()
+    kw = dict(sc.simulation_kwargs(), duration=2.0)
+    r = pc.simulate(sc.plant, sc.controller("afc"), record_weights=True, **kw)
+    N = r.t.size - 1
+    assert np.array_equal(r.t, np.arange(N + 1) * sc.sample_time)  # t_k = k Ts exactly
+    assert r.weights.shape == (N + 1, 22) and np.array_equal(r.weights[-1], r.controller_state)
+    assert r.x.shape == (N + 1, 2) and np.all(np.isfinite(r.x)) and np.all(np.isfinite(r.u))
+    np.testing.assert_allclose(r.e, r.y_ref - r.x[:, 0], rtol=0, atol=0)

@@ -63,10 +63,19 @@ def run_case(plant, case: Case, record_weights: bool = False) -> SimulationResul
     """Run a prepared case through the single-scenario kernel and wrap the outputs."""
     N, n = case.N, case.x0.size
     K = kernels_for(plant)
-    # every entry is written by the kernel (NaN after a divergence)
-    out_x = np.empty((N + 1, n))
-    vec = [np.empty(N + 1) for _ in range(6)]
-    out_w = np.empty((N + 1, case.cs.size) if record_weights else (1, max(case.cs.size, 1)))
+    # every entry is written by the kernel (NaN after a divergence). All signals, t included, are views of one
+    # block: numpy backs a large block with huge pages, where separate arrays take a page fault every 4 KiB
+    # (3 to 5 ms per 100 s run on this machine). Keeping one signal keeps the block.
+    width = n + 7 + (case.cs.size if record_weights else 0)
+    block = np.empty((N + 1) * width)
+    t = block[(N + 1) * (width - 1) :]
+    np.multiply(np.arange(N + 1), case.Ts, out=t)  # t_k = k Ts
+    out_x = block[: (N + 1) * n].reshape(N + 1, n)
+    vec = [block[(N + 1) * (n + j) : (N + 1) * (n + j + 1)] for j in range(6)]
+    if record_weights:
+        out_w = block[(N + 1) * (n + 6) : (N + 1) * (width - 1)].reshape(N + 1, case.cs.size)
+    else:
+        out_w = np.empty((1, max(case.cs.size, 1)))
     cs = case.cs.copy()
     work = np.zeros(case.work_size)
     metrics = np.empty(6)
@@ -87,7 +96,7 @@ def run_case(plant, case: Case, record_weights: bool = False) -> SimulationResul
     msg = status_message(status, t_stop, out_x[min(last, N)], (case.xlo, case.xhi), case.max_error)
     y_ref, y_meas, e, u_cmd, u, payload = vec
     return SimulationResult(
-        t=np.arange(N + 1) * case.Ts, x=out_x, y_ref=y_ref, y_measured=y_meas, e=e, u_cmd=u_cmd, u=u,
+        t=t, x=out_x, y_ref=y_ref, y_measured=y_meas, e=e, u_cmd=u_cmd, u=u,
         payload=payload, weights=out_w if record_weights else None, metrics=Metrics.from_array(metrics),
         status=status, message=msg, diverged_at=None if status is Status.OK else t_stop, controller_state=cs,
         event_times=case.event_times,
