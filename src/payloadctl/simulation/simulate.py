@@ -31,6 +31,9 @@ class SimulationResult:
     ok : False when the run diverged; ``status`` and ``message`` say why; ``diverged_at`` is the time, s.
     controller_state : final controller state (pass it to another run to continue adapting).
     event_times : switching times of all schedules, s.
+
+    The sampled arrays (``t`` to ``weights``) are views of one memory block, so keeping one keeps them all; a
+    signal the run did not reach (after a divergence) is NaN.
     """
 
     t: np.ndarray
