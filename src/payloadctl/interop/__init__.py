@@ -20,8 +20,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..schedules import Schedule
-from ..simulation import integrate_open_loop
+from ..schedules import Schedule, pack
+from ..simulation import _loop
+from ..simulation._kernels import kernels_for
 
 if TYPE_CHECKING:
     from .control import controller_system as controller_system
@@ -50,20 +51,19 @@ def __dir__() -> list[str]:
 
 
 def _hold(plant, x, u: float, t0: float, sample_time: float, substeps: int, payload: Schedule) -> np.ndarray:
-    """State after holding ``u`` over ``[t0, t0 + sample_time]`` (s) by ``substeps`` RK4 steps of
-    :func:`~payloadctl.simulation.integrate_open_loop`, each split at the payload switches inside it, as
-    :func:`payloadctl.simulate` integrates one sample."""
-    t1 = t0 + sample_time
+    """State after holding ``u`` over ``[t0, t0 + sample_time]`` (s): the simulation loop's own plant step
+    (``substeps`` RK4 steps, each split at the payload switches inside it)."""
+    zero = Schedule.constant(0.0)
+    sch_t, sch_v = pack([payload, zero, zero, zero, zero])  # the loop's channel order, payload first
+    C = sch_t.shape[0]
+    idx, cur, nxt = np.zeros(C, dtype=np.int64), np.empty(C), np.empty(C)
     tol = 1e-9 * sample_time
-    switches = np.asarray(payload.times[1:])
-    switches = switches[(switches > t0 + tol) & (switches < t1 - tol)]
-    h = sample_time / substeps
-    t = t0
-    x = np.asarray(x, dtype=float)
-    for s in range(substeps):
-        t_end = t1 if s == substeps - 1 else t0 + (s + 1) * h
-        inside = switches[(switches > t + tol) & (switches < t_end - tol)]
-        for edge in (*inside.tolist(), t_end):
-            x = integrate_open_loop(plant, x, u, edge - t, 1, float(payload(t + tol)))
-            t = edge
+    for c in range(C):
+        _loop._advance(sch_t, sch_v, idx, cur, nxt, c, float(t0), tol)
+    x = np.array(x, dtype=float)
+    w = np.empty((5, x.size))  # RK4 scratch
+    kernels_for(plant)._integrate(
+        plant.kind, plant.parameters(), x, float(u), float(t0), float(t0) + sample_time, int(substeps),
+        sch_t, sch_v, idx, cur, nxt, tol, w[0], w[1], w[2], w[3], w[4],
+    )  # fmt: skip
     return x

@@ -71,8 +71,7 @@ def plant_system(
     sample_time : float or None
         None (default): a continuous-time system ``dx/dt = plant.derivative(x, u, m(t))``.
         A number Ts > 0 (s): the sampled plant ``x[k+1] = x(t_k + Ts)`` with u held over the sample, integrated
-        by ``substeps`` RK4 steps of :func:`~payloadctl.simulation.integrate_open_loop`, split at payload
-        switches (as :func:`payloadctl.simulate` does), with ``dt = Ts``.
+        by the simulation loop's own plant step (``substeps`` RK4 steps, split at payload switches), with ``dt = Ts``.
     substeps : int
         RK4 steps per sample when ``sample_time`` is given, >= 1.
 

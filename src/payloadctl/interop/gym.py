@@ -12,12 +12,13 @@ from typing import Any
 
 import gymnasium
 import numpy as np
-import scipy.linalg
 from gymnasium import spaces
 
 from ..montecarlo.generate import RandomSpec, variation
 from ..scenarios import Scenario, paper_va, paper_vb
 from ..schedules import Schedule
+from ..simulation import _loop
+from ..simulation.setup import prefilter_matrices
 from . import _hold
 
 ENV_IDS = ("payloadctl/DelftArm-v0", "payloadctl/DCServo-v0")
@@ -27,48 +28,45 @@ _OPTIONS = ("randomise",)
 
 
 class _Prefilter:
-    """Critically damped order-n reference prefilter ``(s + omega)^n``, exact for piecewise-constant set-points.
+    """The simulation's critically damped prefilter ``(s + omega)^n``, exact for piecewise-constant set-points.
 
-    Its state ``z = (y_r, .., y_r^(n-1))`` starts at the plant's x(0), as in :func:`payloadctl.simulate`;
+    The same kernels as :func:`payloadctl.simulate` (``setup.prefilter_matrices`` and the loop's transition,
+    update and reference functions). Its state ``z = (y_r, .., y_r^(n-1))`` starts at the plant's x(0);
     ``omega = 0`` passes the set-point through unfiltered (derivatives zero).
     """
 
     def __init__(self, order: int, omega: float, sample_time: float) -> None:
         self.order, self.omega = order, omega
-        # (s + omega)^n = s^n + a_{n-1} s^{n-1} + ... + a_0; companion matrix of the chain y_r, y_r', ...
-        self.a = np.array([math.comb(order, i) * omega ** (order - i) for i in range(order)])
-        self.A = np.zeros((order, order))
-        self.A[:-1, 1:] = np.eye(order - 1)
-        self.A[-1, :] = -self.a
+        self.a, self._powers = prefilter_matrices(order, omega)
         self.E_Ts = self.transition(sample_time)
 
     def transition(self, tau: float) -> np.ndarray:
         """``exp(A tau)`` over ``tau`` s."""
-        return scipy.linalg.expm(self.A * tau)
+        E = np.empty((self.order, self.order))
+        _loop._prefilter_transition(self._powers, self.omega, float(tau), E)
+        return E
 
     def advance(self, z: np.ndarray, r: float, E: np.ndarray) -> np.ndarray:
         """State after the transition ``E`` under the constant set-point ``r`` (rad)."""
         if self.omega == 0.0:
             return np.r_[r, np.zeros(self.order - 1)]
-        shift = np.zeros(self.order)
-        shift[0] = r
-        return shift + E @ (z - shift)
+        out = np.array(z, dtype=float)
+        _loop._prefilter_apply(E, out, float(r), np.empty(self.order))
+        return out
 
     def reference(self, z: np.ndarray, r: float) -> np.ndarray:
         """``(y_r, y_r', .., y_r^(n))`` from the state ``z`` and set-point ``r``."""
-        if self.omega == 0.0:
-            return np.r_[r, np.zeros(self.order)]
-        d = z.copy()
-        d[0] -= r
-        return np.r_[z, -self.a @ d]
+        ref = np.empty(self.order + 1)
+        _loop._reference(self.omega > 0.0, self.a, np.array(z, dtype=float), float(r), ref)
+        return ref
 
 
 class PayloadEnv(gymnasium.Env):
     """One closed-loop scenario as an episode: the agent sets the plant input every sample.
 
     An episode lasts ``scenario.duration`` s in steps of ``Ts = scenario.sample_time``; each step holds the action
-    over one sample and integrates the plant by ``scenario.substeps`` RK4 steps of
-    :func:`~payloadctl.simulation.integrate_open_loop`, split at payload switches, so that a controller closing
+    over one sample and integrates the plant with the simulation loop's own
+    plant step (``scenario.substeps`` RK4 steps, split at payload switches), so that a controller closing
     the loop through this environment reproduces :func:`payloadctl.simulate`. ``reset(seed=s)`` draws the payload
     schedule of the episode by :func:`~payloadctl.montecarlo.generate.variation` with
     ``numpy.random.SeedSequence(s)`` (and the set-points and plant parameters too if ``random_spec`` varies them);
