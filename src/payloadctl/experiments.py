@@ -15,7 +15,7 @@ from dataclasses import astuple, dataclass
 import numpy as np
 
 from . import _validate as v
-from .fuzzy import basis_eval
+from .fuzzy import basis_table
 from .scenarios import Scenario, paper_va, paper_vb
 from .simulation import SimulationResult
 
@@ -166,12 +166,7 @@ def basis_along(result: SimulationResult, basis, stride: int = 10) -> tuple[np.n
     stride = v.positive_int("stride", stride)
     idx = np.arange(0, result.t.size, stride)
     bp = basis.parameters()
-    mu = np.empty(basis.scratch_size())
-    phi = np.empty((idx.size, basis.size))
-    xs = np.ascontiguousarray(result.x[idx])
-    for j in range(idx.size):
-        basis_eval(bp, xs[j], mu, phi[j])
-    return result.t[idx], phi
+    return result.t[idx], basis_table(bp, result.x[idx])
 
 
 def excitation_spectrum(

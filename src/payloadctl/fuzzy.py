@@ -4,108 +4,178 @@ Membership ``mu_i(x_j) = exp(-((x_j - c_i)/sigma_i)^2 / 2)`` on chosen state com
 combine by the product t-norm on the full grid of rules. ``phi_i = mu_i / sum(mu)`` when normalised (default).
 
 The kernel is on the controller's hot path. With evenly spaced centres and one width per component (the paper's
-case) all memberships of a component follow from two exponentials and a recurrence: with
-``q = exp(-h^2/sigma^2)`` the ratio ``mu_{i+1}/mu_i`` is multiplied by ``q`` from one centre to the next.
+case) each membership is one branch-free exponential relative to the nearest (``even_membership``), so the
+memberships of many scenarios run side by side are computed by vectorised loops (``basis_lanes``).
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from ._elementary import exp
 from ._jit import jit, jit_inline
 
 # header of the kernel parameter vector, then one block per input component
 _HEADER = 3  # normalised, number of inputs, number of rules
-_BLOCK = 10  # component, count, even, c0, h, sigma, q, sqrt(q), 1/h, h/sigma^2
+_BLOCK = 8  # component, count, even, c0, h, sigma, 1/h, 1/(2 sigma^2)
 
 
 @jit_inline
-def _memberships(bp, base, xj, normalised, mu, offset):
-    """Memberships of one input component into ``mu[offset:offset+count]``."""
-    count = int(bp[base + 1])
-    if bp[base + 2] == 1.0:  # evenly spaced centres, one width: two exponentials and a recurrence
-        c0, h, s, q, sq = bp[base + 3], bp[base + 4], bp[base + 5], bp[base + 6], bp[base + 7]
-        inv_h, h_s2 = bp[base + 8], bp[base + 9]  # precomputed: no division on the per-sample path
-        k = int(math.floor((xj - c0) * inv_h + 0.5)) if count > 1 else 0
-        k = min(max(k, 0), count - 1)
-        d = xj - (c0 + k * h)
-        arg = min(max(h_s2 * d, -700.0), 700.0)
-        E = math.exp(arg)
-        # scale-free when normalised: the nearest membership is taken as 1
-        mu[offset + k] = 1.0 if normalised else math.exp(-0.5 * (d / s) ** 2)
-        r = E * sq  # mu_{k+1} / mu_k
-        for i in range(k, count - 1):
-            mu[offset + i + 1] = mu[offset + i] * r
-            r *= q
-        ri = sq / E  # mu_{k-1} / mu_k
-        for i in range(k, 0, -1):
-            mu[offset + i - 1] = mu[offset + i] * ri
-            ri *= q
+def even_membership(bp, base, xj, l, L, normalised, i):
+    """Membership ``i`` of an evenly spaced component (block at ``base``) at ``xj``, in lane ``l`` of ``L``.
+
+    ``mu_i = exp(-(xj - c_i)^2 / (2 sigma^2))``; when ``normalised`` it is divided by the nearest membership
+    ``mu_k`` (which is then exactly 1), as ``exp(-(d_i^2 - d_k^2) / (2 sigma^2))`` with
+    ``d_i^2 - d_k^2 = (c_k - c_i)(d_i + d_k)``: scale-free, so no membership underflows relative to the others
+    however far ``xj`` is from the centres. One branch-free ``exp`` per membership: a loop over lanes vectorises.
+    """
+    count = bp[(base + 1) * L + l]
+    c0, h, inv_h, a = bp[(base + 3) * L + l], bp[(base + 4) * L + l], bp[(base + 6) * L + l], bp[(base + 7) * L + l]
+    k = min(max(np.floor((xj - c0) * inv_h + 0.5), 0.0), count - 1.0)  # the nearest centre
+    d_k = xj - (c0 + k * h)
+    d_i = xj - (c0 + i * h)
+    arg = -a * (((k - i) * h) * (d_i + d_k)) if normalised else -a * (d_i * d_i)
+    return exp(arg)
+
+
+@jit_inline
+def _memberships(bp, base, xj, l, L, normalised, mu, offset):
+    """Memberships of one input component (value ``xj``) into rows ``offset .. offset+count`` of lane ``l``."""
+    count = int(bp[(base + 1) * L + l])
+    if bp[(base + 2) * L + l] == 1.0:  # evenly spaced centres, one width
+        for i in range(count):
+            mu[(offset + i) * L + l] = even_membership(bp, base, xj, l, L, normalised, i)
     else:
         start = base + _BLOCK
         for i in range(count):
-            c = bp[start + i]
-            s = bp[start + count + i]
-            mu[offset + i] = math.exp(-0.5 * ((xj - c) / s) ** 2)
+            c = bp[(start + i) * L + l]
+            s = bp[(start + count + i) * L + l]
+            mu[(offset + i) * L + l] = exp(-0.5 * ((xj - c) / s) ** 2)
     return count
 
 
 @jit_inline
-def basis_raw_into(bp, x, mu, mu_off, phi, phi_off):
-    """Unnormalised rule activations into ``phi[phi_off:]``; returns the factor that normalises them.
+def _pair_sum(a, off, count, l, L):
+    """Sum of rows ``off .. off+count`` of lane ``l``: even and odd rows in two chains (half the latency)."""
+    s0 = 0.0
+    s1 = 0.0
+    for r in range(0, count - 1, 2):
+        s0 += a[(off + r) * L + l]
+        s1 += a[(off + r + 1) * L + l]
+    if count % 2 == 1:
+        s0 += a[(off + count - 1) * L + l]
+    return s0 + s1
 
-    The factor is ``1 / sum(phi)`` for a normalised basis (1 otherwise): the controller applies it to its
-    weighted sums and to ``phi`` separately, so the sum is not on the path from the state to the input.
+
+@jit_inline
+def basis_raw_into(bp, x, l, L, mu, mu_off, phi, phi_off):
+    """Unnormalised rule activations of lane ``l`` of ``L`` into rows ``phi_off ..`` of ``phi``; returns the factor
+    that normalises them.
+
+    Every array is flat, entry ``j`` of lane ``l`` at ``[j * L + l]`` (with one lane: plain vectors): the basis
+    ``bp``, the state ``x``, the scratch ``mu`` and ``phi``. The factor is ``1 / sum(phi)`` for a normalised basis
+    (1 otherwise): the controller applies it to its weighted sums and to ``phi`` separately, so the sum is not on
+    the path from the state to the input.
     """
-    normalised = bp[0] == 1.0
-    n_inputs = int(bp[1])
-    rules = int(bp[2])
+    normalised = bp[l] == 1.0
+    n_inputs = int(bp[L + l])
+    rules = int(bp[2 * L + l])
     base = _HEADER
     if n_inputs == 1:
-        _memberships(bp, base, x[int(bp[base])], normalised, phi, phi_off)
+        _memberships(bp, base, x[int(bp[(base) * L + l]) * L + l], l, L, normalised, phi, phi_off)
     else:
         offset = mu_off
         for _ in range(n_inputs):
-            count = _memberships(bp, base, x[int(bp[base])], normalised, mu, offset)
+            count = _memberships(bp, base, x[int(bp[(base) * L + l]) * L + l], l, L, normalised, mu, offset)
             offset += count
-            base += _BLOCK + (0 if bp[base + 2] == 1.0 else 2 * count)
+            base += _BLOCK + (0 if bp[(base + 2) * L + l] == 1.0 else 2 * count)
         for r in range(rules):  # product t-norm over the grid, first component fastest
             rem = r
             val = 1.0
             base = _HEADER
             offset = mu_off
             for _ in range(n_inputs):
-                count = int(bp[base + 1])
-                val *= mu[offset + rem % count]
+                count = int(bp[(base + 1) * L + l])
+                val *= mu[(offset + rem % count) * L + l]
                 rem //= count
                 offset += count
-                base += _BLOCK + (0 if bp[base + 2] == 1.0 else 2 * count)
-            phi[phi_off + r] = val
+                base += _BLOCK + (0 if bp[(base + 2) * L + l] == 1.0 else 2 * count)
+            phi[(phi_off + r) * L + l] = val
     if not normalised:
         return 1.0
-    total = 0.0
-    for r in range(rules):
-        total += phi[phi_off + r]
+    total = _pair_sum(phi, phi_off, rules, l, L)
     return 1.0 / total if total > 0.0 else 1.0
 
 
 @jit_inline
-def basis_into(bp, x, mu, mu_off, phi, phi_off):
-    """``basis_eval`` writing ``phi`` from ``phi[phi_off]`` and using ``mu`` from ``mu[mu_off]`` (no array views)."""
-    scale = basis_raw_into(bp, x, mu, mu_off, phi, phi_off)
-    if scale != 1.0:
-        for r in range(int(bp[2])):
-            phi[phi_off + r] *= scale
+def basis_lanes(bp, x, L, mu, mu_off, phi, phi_off, scale, scale_off):
+    """:func:`basis_raw_into` for all ``L`` lanes; lane ``l``'s normalising factor into ``scale[scale_off + l]``.
+
+    The structure of the basis (inputs, counts, spacing) is the same in every lane. For one evenly spaced
+    input component (the paper's basis) every membership is a loop over lanes without a branch, which LLVM
+    vectorises; the sum runs in the same order as in :func:`basis_raw_into`, so the results are the same.
+    Sums run lane by lane with the accumulator in a register (across lanes it would be a chain through memory).
+    """
+    if int(bp[L]) == 1 and bp[(_HEADER + 2) * L] == 1.0:
+        normalised = bp[0] == 1.0
+        # known to be >= 0, so that LLVM drops numba's negative-index wraparound and sees consecutive lanes
+        rules = max(int(bp[2 * L]), 0)
+        comp = max(int(bp[_HEADER * L]), 0)
+        for r in range(rules):
+            for l in range(L):
+                phi[(phi_off + r) * L + l] = even_membership(bp, _HEADER, x[comp * L + l], l, L, normalised, r)
+        for l in range(L):
+            total = _pair_sum(phi, phi_off, rules, l, L)
+            scale[scale_off + l] = (1.0 / total if total > 0.0 else 1.0) if normalised else 1.0
+        return
+    for l in range(L):
+        scale[scale_off + l] = basis_raw_into(bp, x, l, L, mu, mu_off, phi, phi_off)
+
+
+def basis_structure(bp) -> tuple:
+    """What every lane of one batch must share: inputs, rules, normalisation and each block's layout."""
+    out, base = [float(bp[0]), float(bp[1]), float(bp[2])], _HEADER
+    for _ in range(int(bp[1])):
+        count = int(bp[base + 1])
+        out += [float(bp[base]), float(count), float(bp[base + 2])]
+        base += _BLOCK + (0 if bp[base + 2] == 1.0 else 2 * count)
+    return tuple(out)
 
 
 @jit
-def basis_eval(bp, x, mu, phi):
-    """Fill ``phi`` (shape (rules,)) with the fuzzy basis at state ``x``; ``mu`` is scratch space."""
-    basis_into(bp, x, mu, 0, phi, 0)
+def _basis_rows(bp, states, mu, out):
+    """``out[j] = phi(states[j])``: ``bp`` the basis parameters, ``states`` (M, n), ``out`` (M, rules)."""
+    xc = np.empty(states.shape[1])
+    phi = np.empty(out.shape[1])
+    for j in range(states.shape[0]):
+        for i in range(states.shape[1]):
+            xc[i] = states[j, i]
+        scale = basis_raw_into(bp, xc, 0, 1, mu, 0, phi, 0)
+        for r in range(out.shape[1]):
+            out[j, r] = phi[r] * scale
+
+
+def _membership_count(bp) -> int:
+    """Memberships over all input components of the basis ``bp`` (its scratch size)."""
+    total, base = 0, _HEADER
+    for _ in range(int(bp[1])):
+        count = int(bp[base + 1])
+        total += count
+        base += _BLOCK + (0 if bp[base + 2] == 1.0 else 2 * count)
+    return total
+
+
+def basis_table(bp, states) -> np.ndarray:
+    """phi at each row of ``states`` (shape (M, n), state units): shape (M, rules), for the basis ``bp``."""
+    bp = np.ascontiguousarray(bp, dtype=float)
+    states = np.ascontiguousarray(states, dtype=float)
+    out = np.empty((states.shape[0], int(bp[2])))
+    scratch = np.empty(max(_membership_count(bp), 1))
+    _basis_rows(bp, states, scratch, out)
+    return out
 
 
 def _even(c: np.ndarray, w: np.ndarray) -> bool:
@@ -205,9 +275,7 @@ class GaussianBasis:
             even = _even(c, w)
             h = float(c[1] - c[0]) if c.size > 1 else 1.0
             s = float(w[0])
-            q = math.exp(-((h / s) ** 2))
-            out += [float(comp), float(c.size), 1.0 if even else 0.0, float(c[0]), h, s, q, math.sqrt(q)]
-            out += [1.0 / h, h / (s * s)]
+            out += [float(comp), float(c.size), 1.0 if even else 0.0, float(c[0]), h, s, 1.0 / h, 0.5 / (s * s)]
             if not even:
                 out += list(c) + list(w)
         return np.array(out)
@@ -218,7 +286,4 @@ class GaussianBasis:
 
     def __call__(self, x) -> np.ndarray:
         """phi(x), shape (rules,), for one state ``x`` (shape (n,))."""
-        phi = np.empty(self.size)
-        mu = np.empty(self.scratch_size())
-        basis_eval(self.parameters(), np.asarray(x, dtype=float).reshape(-1), mu, phi)
-        return phi
+        return basis_table(self.parameters(), np.asarray(x, dtype=float).reshape(1, -1))[0]

@@ -25,48 +25,51 @@ _EMAX, _IAE, _SS, _SSN, _END, _ENDN, _EFF, _TV, _UPREV, _JEV, _SIZE = range(11)
 
 
 @jit
-def accumulator():
-    """A fresh accumulator (float64 array)."""
-    return np.zeros(_SIZE)
+def accumulator(lanes):
+    """Fresh accumulators of ``lanes`` runs side by side (float64 array, shape (fields, lanes))."""
+    return np.zeros((_SIZE, lanes))
 
 
 @jit
-def add_error(acc, k, N, Ts, ae):
-    """Account for ``|e_k|`` at sample ``k`` of ``0..N``."""
-    if ae > acc[_EMAX]:
-        acc[_EMAX] = ae
-    acc[_IAE] += ae * (0.5 * Ts if (k == 0 or k == N) else Ts)
+def add_error(acc, l, k, N, Ts, ae):
+    """Account for ``|e_k|`` of lane ``l`` at sample ``k`` of ``0..N``."""
+    if ae > acc[_EMAX, l]:
+        acc[_EMAX, l] = ae
+    acc[_IAE, l] += ae * (0.5 * Ts if (k == 0 or k == N) else Ts)
 
 
 @jit
-def add_input(acc, k, t, ae, u, Ts, ev_end, ev_ws, end_start, tol):
-    """Account for the input ``u`` held over ``[t_k, t_k+1)`` and the window means at sample ``k < N``."""
-    acc[_EFF] += u * u * Ts
+def add_input(acc, l, k, t, ae, u, Ts, ev_end, ev_ws, end_start, tol):
+    """Account for lane ``l``'s input ``u`` held over ``[t_k, t_k+1)`` and the window means at sample ``k < N``.
+
+    ``ev_end``, ``ev_ws`` are the lane's event windows (ends and starts of their last 10 %, s).
+    """
+    acc[_EFF, l] += u * u * Ts
     if k > 0:
-        acc[_TV] += abs(u - acc[_UPREV])
-    acc[_UPREV] = u
-    j = int(acc[_JEV])
+        acc[_TV, l] += abs(u - acc[_UPREV, l])
+    acc[_UPREV, l] = u
+    j = int(acc[_JEV, l])
     J = ev_end.shape[0]
     while j < J - 1 and t >= ev_end[j] - tol:
         j += 1
-    acc[_JEV] = j
+    acc[_JEV, l] = j
     if t >= ev_ws[j] - tol:
-        acc[_SS] += ae
-        acc[_SSN] += 1.0
+        acc[_SS, l] += ae
+        acc[_SSN, l] += 1.0
     if k >= end_start:
-        acc[_END] += ae
-        acc[_ENDN] += 1.0
+        acc[_END, l] += ae
+        acc[_ENDN, l] += 1.0
 
 
 @jit
-def finish(acc, N, Ts, out):
-    """Write the six metrics into ``out`` (shape (6,))."""
-    out[0] = acc[_EMAX]
-    out[1] = acc[_IAE] / (N * Ts)
-    out[2] = acc[_SS] / acc[_SSN] if acc[_SSN] > 0 else np.nan
-    out[3] = acc[_END] / acc[_ENDN] if acc[_ENDN] > 0 else np.nan
-    out[4] = acc[_EFF]
-    out[5] = acc[_TV]
+def finish(acc, l, N, Ts, out):
+    """Write lane ``l``'s six metrics into ``out`` (shape (6,))."""
+    out[0] = acc[_EMAX, l]
+    out[1] = acc[_IAE, l] / (N * Ts)
+    out[2] = acc[_SS, l] / acc[_SSN, l] if acc[_SSN, l] > 0 else np.nan
+    out[3] = acc[_END, l] / acc[_ENDN, l] if acc[_ENDN, l] > 0 else np.nan
+    out[4] = acc[_EFF, l]
+    out[5] = acc[_TV, l]
 
 
 def windows(event_times, duration: float, fraction: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
@@ -131,11 +134,11 @@ def evaluate(error, u, sample_time: float, event_times=(), fraction: float = 0.1
 
 @jit
 def _evaluate(e, u, Ts, ends, starts, end_start, out):
-    acc = accumulator()
+    acc = accumulator(1)
     N = e.shape[0] - 1
     tol = 1e-9 * Ts
     for k in range(N + 1):
-        add_error(acc, k, N, Ts, abs(e[k]))
+        add_error(acc, 0, k, N, Ts, abs(e[k]))
         if k < N:
-            add_input(acc, k, k * Ts, abs(e[k]), u[k], Ts, ends, starts, end_start, tol)
-    finish(acc, N, Ts, out)
+            add_input(acc, 0, k, k * Ts, abs(e[k]), u[k], Ts, ends, starts, end_start, tol)
+    finish(acc, 0, N, Ts, out)

@@ -1,8 +1,9 @@
 """Plants: the Delft arm joint (eqs. 1-2), the DC servo (eq. 28) and any n-th order input-affine SISO plant.
 
 Every plant is a frozen dataclass of physical parameters (SI units) plus a pair of numba kernels shared by
-single runs and batches: ``plant_fg(kind, p, x, m)`` gives the input-affine parts ``f(x)``, ``g(x)`` of
-``x^(n) = f(x) + g(x) u`` and ``plant_accel(kind, p, x, u, m, tau)`` the highest derivative actually integrated.
+single runs and batches: ``plant_fg(kind, p, x, l, m)`` gives the input-affine parts ``f(x)``, ``g(x)`` of
+``x^(n) = f(x) + g(x) u`` and ``plant_accel(kind, p, x, l, u, m, tau)`` the highest derivative actually
+integrated, in lane ``l`` of ``lanes`` scenarios run side by side (see ``plant_fg`` for the layout).
 The payload ``m`` (kg) is a scheduled signal, not a parameter: it changes abruptly during a run.
 """
 
@@ -15,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from . import _validate as v
+from ._elementary import sin
 from ._jit import jit_inline
 
 ARM = 0
@@ -24,32 +26,43 @@ GENERIC = 3
 
 
 @jit_inline
-def plant_fg(kind, p, x, m):
-    """Input-affine parts ``(f, g)`` of ``x^(n) = f + g u`` at state ``x`` with payload ``m``."""
+def plant_fg(kind, p, x, l, lanes, m):
+    """Input-affine parts ``(f, g)`` of ``x^(n) = f + g u`` in lane ``l`` of ``lanes``, payload ``m`` (kg).
+
+    The loop runs lanes of scenarios side by side, every array flat: parameter ``j`` of lane ``l`` at
+    ``p[j * lanes + l]`` and state component ``i`` at ``x[i * lanes + l]`` (with one lane, ``p`` and ``x`` are
+    the parameter vector and the state themselves). With the lane count a compile-time constant, LLVM then knows
+    that no store of one lane overlaps a load of another, and vectorises the loop over lanes.
+    Every branch reads its parameters before it calls ``sin``: in that order LLVM vectorises the loop over lanes
+    that calls this (measured; with the reads after ``sin`` it does not).
+    """
     if kind == ARM or kind == ARM_FULL:
-        K, L, r, grav = p[0], p[1], p[2], p[3]
-        s = math.sin(x[0])
+        K, L, r, grav = p[l], p[lanes + l], p[2 * lanes + l], p[3 * lanes + l]
+        s = sin(x[l])
         return (grav / L) * s, -(K * r / (L * L * m)) * s  # eq. (2)
     # SERVO, eq. (28); J_eff = J + m L^2 when the payload inertia is included (model mismatch option)
-    K, b, R, J, L, grav, with_inertia = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
+    K, b, R, J = p[l], p[lanes + l], p[2 * lanes + l], p[3 * lanes + l]
+    L, grav, with_inertia = p[4 * lanes + l], p[5 * lanes + l], p[6 * lanes + l]
+    x2 = x[lanes + l]
+    s = sin(x[l])
     J_eff = J + with_inertia * m * L * L
-    f = -((K * K + b * R) / (R * J_eff)) * x[1] - (m * grav * L / J_eff) * math.sin(x[0])
-    return f, K / (R * J_eff)
+    return -((K * K + b * R) / (R * J_eff)) * x2 - (m * grav * L / J_eff) * s, K / (R * J_eff)
 
 
 @jit_inline
-def plant_accel(kind, p, x, u, m, tau):
-    """Highest state derivative ``x^(n)`` for input ``u`` (plant units) and micro-actuator torque ``tau`` (N m)."""
+def plant_accel(kind, p, x, l, lanes, u, m, tau):
+    """Highest state derivative ``x^(n)`` in lane ``l`` for input ``u`` (plant units), torque ``tau`` (N m)."""
     if kind == ARM_FULL:
-        K, L, r, grav = p[0], p[1], p[2], p[3]
+        K, L, r, grav = p[l], p[lanes + l], p[2 * lanes + l], p[3 * lanes + l]
+        s = sin(x[l])
         # eq. (1): m L^2 phi'' + (K u r - m g L) sin(phi) = tau
-        return (tau - (K * u * r - m * grav * L) * math.sin(x[0])) / (m * L * L)
-    f, g = plant_fg(kind, p, x, m)
+        return (tau - (K * u * r - m * grav * L) * s) / (m * L * L)
+    f, g = plant_fg(kind, p, x, l, lanes, m)
     return f + g * u
 
 
 def _as_state(x, n: int) -> np.ndarray:
-    a = np.asarray(x, dtype=float).reshape(-1)
+    a = np.ascontiguousarray(x, dtype=float).reshape(-1)
     if a.size != n:
         raise ValueError(f"x={x!r} has {a.size} components; allowed: a state of {n} components")
     return a
@@ -76,12 +89,12 @@ class _PlantBase:
     def f(self, x, payload: float | None = None) -> float:
         """Drift ``f(x)`` of ``x^(n) = f(x) + g(x) u`` (units of ``x^(n)``)."""
         m = self.default_payload if payload is None else payload
-        return float(plant_fg(self.kind, self.parameters(), _as_state(x, self.order), float(m))[0])
+        return float(plant_fg(self.kind, self.parameters(), _as_state(x, self.order), 0, 1, float(m))[0])
 
     def g(self, x, payload: float | None = None) -> float:
         """Input gain ``g(x)`` (units of ``x^(n)`` per input unit)."""
         m = self.default_payload if payload is None else payload
-        return float(plant_fg(self.kind, self.parameters(), _as_state(x, self.order), float(m))[1])
+        return float(plant_fg(self.kind, self.parameters(), _as_state(x, self.order), 0, 1, float(m))[1])
 
     def derivative(self, x, u: float, payload: float | None = None, torque: float = 0.0) -> np.ndarray:
         """State derivative ``dx/dt``, shape (n,), for input ``u`` (not saturated here)."""
@@ -89,7 +102,7 @@ class _PlantBase:
         m = self.default_payload if payload is None else payload
         dx = np.empty(self.order)
         dx[:-1] = xs[1:]
-        dx[-1] = plant_accel(self.kind, self.parameters(), xs, float(u), float(m), float(torque))
+        dx[-1] = plant_accel(self.kind, self.parameters(), xs, 0, 1, float(u), float(m), float(torque))
         return dx
 
     def check_payload(self, payload: float) -> None:

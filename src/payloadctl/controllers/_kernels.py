@@ -1,8 +1,10 @@
 """Controller kernels: one ``command`` and one ``update`` per control law, dispatched on an integer kind.
 
-Shared by single runs and batches. Parameter vectors ``cp`` are packed by the dataclasses in
-``adaptive_fuzzy.py`` and ``sliding_mode.py``; the controller state ``cs`` (adaptive weights) is an array that
-the caller owns and passes in; ``work`` is per-run scratch space (basis values, e_s).
+Shared by single runs and batches. The loop runs lanes of scenarios side by side and every array is flat, entry
+``j`` of lane ``l`` at ``[j * L + l]``; with one lane the arrays are the plain vectors. Parameter vectors ``cp``
+are packed by the dataclasses in ``adaptive_fuzzy.py`` and ``sliding_mode.py``; the controller state ``cs``
+(adaptive weights) is an array that the caller owns and passes in; ``work`` is per-run scratch space (e_s, basis
+values).
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ from __future__ import annotations
 import math
 
 from .._jit import jit_inline
-from ..fuzzy import basis_raw_into
+from ..fuzzy import basis_lanes
 
 ADAPTIVE_FUZZY = 0
 SLIDING_MODE = 1
@@ -38,77 +40,110 @@ def switching(code, s):
 
 @jit_inline
 def uses_nominal_model(kind, cp):
-    """True when the controller needs the nominal plant model f0(x), g0(x) at each sample."""
+    """True when the controller needs the nominal plant model f0(x), g0(x) at each sample (lane 0 decides)."""
     return kind == SLIDING_MODE and cp[SMC_MODEL] == 1.0
 
 
 @jit_inline
-def command(kind, cp, bp, cs, work, xm, ref, f_nom, g_nom):
-    """Commanded input from measured state ``xm`` (n,) and reference ``ref`` = (y_r, ..., y_r^(n)), (n+1,)."""
-    n = xm.shape[0]  # a compile-time constant inside the simulation loop
-    if kind == ADAPTIVE_FUZZY:
-        R = int(cp[AFC_RULES])
-        lam = AFC_HEAD  # lambda = [lambda_n ... lambda_1] from here, then p_n
-        pn = AFC_HEAD + n
-        scale = basis_raw_into(bp, xm, work, 1 + R, work, 1)  # unnormalised phi = work[1 : 1 + R]
-        f_hat = 0.0  # eq. (6): w^T phi, with phi = activations * scale
-        g_hat = 0.0
-        for i in range(R):
-            f_hat += cs[i] * work[1 + i]
-            g_hat += cs[R + i] * work[1 + i]
-        f_hat *= scale
-        g_hat *= scale
-        if scale != 1.0:
-            for i in range(R):
-                work[1 + i] *= scale  # the normalised phi, for the adaptation (eqs. 13-14)
-        lam_e = 0.0
-        e_s = 0.0
-        for i in range(n):
-            e_i = ref[i] - xm[i]  # e = y_r - y and its derivatives
-            lam_e += cp[lam + n - 1 - i] * e_i  # lambda^T e, lambda = [lambda_n ... lambda_1]
-            e_s += e_i * cp[pn + i]  # e_s = e^T p_n (eq. 12)
-        work[0] = e_s
-        return (-f_hat + ref[n] + lam_e) / g_hat  # eq. (7), y_r^(n) for the paper's y_r
-    # sliding mode, sigma = (d/dt + lambda)^(n-1) e (eq. 18), c_i = C(n-1, i) lambda^(n-1-i)
-    k, boundary, code = cp[SMC_K], cp[SMC_PHI], int(cp[SMC_SWITCH])
-    if cp[SMC_MODEL] == 1.0:
+def _sliding_mode(cp, xm, ref, f_nom, g_nom, l, L, n):
+    """Sliding-mode input of lane ``l``; sigma = (d/dt + lambda)^(n-1) e (eq. 18), c_i = C(n-1, i) lambda^(n-1-i)."""
+    k, boundary, code = cp[SMC_K * L + l], cp[SMC_PHI * L + l], int(cp[SMC_SWITCH * L + l])
+    if cp[SMC_MODEL * L + l] == 1.0:
         f0, g0 = f_nom, g_nom
     else:
-        f0, g0 = cp[SMC_F0], cp[SMC_G0]
+        f0, g0 = cp[SMC_F0 * L + l], cp[SMC_G0 * L + l]
     sigma = 0.0
     lam_de = 0.0
     for i in range(n):
-        c_i = cp[SMC_HEAD + i]
-        e_i = ref[i] - xm[i]
+        c_i = cp[(SMC_HEAD + i) * L + l]
+        e_i = ref[i * L + l] - xm[i * L + l]
         sigma += c_i * e_i
         if i >= 1:
-            lam_de += cp[SMC_HEAD + i - 1] * e_i
-    u_eq = (-f0 + ref[n] + lam_de) / g0  # eq. (22) for e = x_d - x
+            lam_de += cp[(SMC_HEAD + i - 1) * L + l] * e_i
+    u_eq = (-f0 + ref[n * L + l] + lam_de) / g0  # eq. (22) for e = x_d - x
     psi = switching(code, sigma if code == SIGN else sigma / boundary)
     return u_eq + math.copysign(k, g0) * psi  # eq. (23): the switching term opposes the sign of g0
 
 
 @jit_inline
-def update(kind, cp, cs, work, u, dt):
-    """Advance the controller state over one sample ``dt`` (s) with the applied input ``u``."""
+def command(kind, cp, bp, cs, work, sums, xm, ref, f_nom, g_nom, u_out, L, n):
+    """Commanded inputs ``u_out[l]`` of all ``L`` lanes from their measured states and references.
+
+    Every array is flat, entry ``j`` of lane ``l`` at ``[j * L + l]`` (with one lane: the plain vectors):
+    parameters ``cp``, basis ``bp``, controller state ``cs``, scratch ``work`` (e_s, phi, memberships) and
+    ``sums`` (3 L: the weighted sums and the normalising factor); ``xm`` is the measured state and ``ref``
+    ``(y_r, ..., y_r^(n))``; ``f_nom``, ``g_nom`` (L,) the nominal model when the law uses one. ``L`` and the
+    order ``n`` are compile-time constants in the simulation loop: the loops over lanes without a branch
+    (the weighted sums, the normalisation) are vectorised.
+    """
+    if kind == ADAPTIVE_FUZZY:
+        R = max(int(cp[AFC_RULES * L]), 0)  # the same in every lane; >= 0 lets LLVM vectorise (see basis_lanes)
+        lam = AFC_HEAD  # lambda = [lambda_n ... lambda_1] from here, then p_n
+        pn = AFC_HEAD + n
+        # unnormalised phi into work rows 1 .. R, the factor that normalises it into sums[2L:3L]
+        basis_lanes(bp, xm, L, work, 1 + R, work, 1, sums, 2 * L)
+        for l in range(L):
+            # eq. (6): w^T phi, with phi = activations * factor; lane by lane in registers, even and odd rules in
+            # two chains each (half the latency of one)
+            f0, f1, g0, g1 = 0.0, 0.0, 0.0, 0.0
+            for i in range(0, R - 1, 2):
+                p0, p1 = work[(1 + i) * L + l], work[(2 + i) * L + l]
+                f0 += cs[i * L + l] * p0
+                f1 += cs[(i + 1) * L + l] * p1
+                g0 += cs[(R + i) * L + l] * p0
+                g1 += cs[(R + i + 1) * L + l] * p1
+            if R % 2 == 1:
+                p0 = work[R * L + l]
+                f0 += cs[(R - 1) * L + l] * p0
+                g0 += cs[(2 * R - 1) * L + l] * p0
+            sums[l] = f0 + f1
+            sums[L + l] = g0 + g1
+        for i in range(R):
+            for l in range(L):
+                work[(1 + i) * L + l] *= sums[2 * L + l]  # the normalised phi, for the adaptation (eqs. 13-14)
+        for l in range(L):
+            f_hat = sums[l] * sums[2 * L + l]
+            g_hat = sums[L + l] * sums[2 * L + l]
+            lam_e = 0.0
+            e_s = 0.0
+            for i in range(n):
+                e_i = ref[i * L + l] - xm[i * L + l]  # e = y_r - y and its derivatives
+                lam_e += cp[(lam + n - 1 - i) * L + l] * e_i  # lambda^T e, lambda = [lambda_n ... lambda_1]
+                e_s += e_i * cp[(pn + i) * L + l]  # e_s = e^T p_n (eq. 12)
+            work[l] = e_s
+            u_out[l] = (-f_hat + ref[n * L + l] + lam_e) / g_hat  # eq. (7), y_r^(n) for the paper's y_r
+        return
+    for l in range(L):
+        u_out[l] = _sliding_mode(cp, xm, ref, f_nom[l], g_nom[l], l, L, n)
+
+
+@jit_inline
+def update(kind, cp, cs, work, u, dt, L, n):
+    """Advance the controller states ``cs`` of all ``L`` lanes over one sample ``dt`` (s), applied inputs ``u``.
+
+    The loop over lanes has no branch (the projection is a select) and is vectorised.
+    """
     if kind != ADAPTIVE_FUZZY:
         return
-    n = int(cp[0])
-    R = int(cp[AFC_RULES])
-    gamma_f, gamma_g, leak = cp[AFC_GAMMA_F], cp[AFC_GAMMA_G], cp[AFC_LEAK]
-    sign, bound = cp[AFC_SIGN], cp[AFC_BOUND]
+    R = max(int(cp[AFC_RULES * L]), 0)
     w0 = AFC_HEAD + 2 * n
-    e_s = work[0]
-    cf = -gamma_f * e_s
-    cg = -gamma_g * e_s
     for i in range(R):
-        phi_i = work[1 + i]
-        dwf = cf * phi_i  # eq. (13)
-        dwg = cg * phi_i * u  # eq. (14), applied (saturated) input
-        if leak > 0.0:  # sigma-modification towards the initial weights
-            dwf -= leak * (cs[i] - cp[w0 + i])
-            dwg -= leak * (cs[R + i] - cp[w0 + R + i])
-        cs[i] += dt * dwf
-        wg = cs[R + i] + dt * dwg
-        # projection (Assumption 1): every g-weight keeps the plant's sign and |w_g,i| >= bound
-        cs[R + i] = min(wg, -bound) if sign < 0.0 else max(wg, bound)
+        # the f- and g-weights in loops of their own: each writes one row of cs, so the lanes vectorise
+        for l in range(L):
+            # every load before the branch: a load only under a condition stops LLVM from vectorising
+            gamma_f, leak, e_s = cp[AFC_GAMMA_F * L + l], cp[AFC_LEAK * L + l], work[l]
+            w, w_init = cs[i * L + l], cp[(w0 + i) * L + l]
+            dwf = -gamma_f * e_s * work[(1 + i) * L + l]  # eq. (13)
+            if leak > 0.0:  # sigma-modification towards the initial weights
+                dwf -= leak * (w - w_init)
+            cs[i * L + l] = w + dt * dwf
+        for l in range(L):
+            gamma_g, leak, e_s = cp[AFC_GAMMA_G * L + l], cp[AFC_LEAK * L + l], work[l]
+            sign, bound = cp[AFC_SIGN * L + l], cp[AFC_BOUND * L + l]
+            w, w_init = cs[(R + i) * L + l], cp[(w0 + R + i) * L + l]
+            dwg = -gamma_g * e_s * work[(1 + i) * L + l] * u[l]  # eq. (14), applied (saturated) input
+            if leak > 0.0:
+                dwg -= leak * (w - w_init)
+            wg = w + dt * dwg
+            # projection (Assumption 1): every g-weight keeps the plant's sign and |w_g,i| >= bound
+            cs[(R + i) * L + l] = min(wg, -bound) if sign < 0.0 else max(wg, bound)

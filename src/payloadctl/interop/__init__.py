@@ -58,12 +58,10 @@ def _hold(plant, x, u: float, t0: float, sample_time: float, substeps: int, payl
     C = sch_t.shape[0]
     idx, cur, nxt = np.zeros(C, dtype=np.int64), np.empty(C), np.empty(C)
     tol = 1e-9 * sample_time
-    for c in range(C):
-        _loop._advance(sch_t, sch_v, idx, cur, nxt, c, float(t0), tol)
+    _loop.advance_channels(sch_t, sch_v, idx, cur, nxt, float(t0), tol)
     x = np.array(x, dtype=float)
-    w = np.empty((5, x.size))  # RK4 scratch
-    kernels_for(plant)._integrate(
+    kernels_for(plant).integrate_sample(
         plant.kind, plant.parameters(), x, float(u), float(t0), float(t0) + sample_time, int(substeps),
-        sch_t, sch_v, idx, cur, nxt, tol, w[0], w[1], w[2], w[3], w[4],
+        sch_t, sch_v, idx, cur, nxt, tol,
     )  # fmt: skip
     return x

@@ -51,13 +51,14 @@ class _Prefilter:
         if self.omega == 0.0:
             return np.r_[r, np.zeros(self.order - 1)]
         out = np.array(z, dtype=float)
-        _loop._prefilter_apply(E, out, float(r), np.empty(self.order))
+        _loop._prefilter_apply(E, out, float(r), np.empty(self.order), 0, 1, self.order)  # lane 0 of 1
         return out
 
     def reference(self, z: np.ndarray, r: float) -> np.ndarray:
         """``(y_r, y_r', .., y_r^(n))`` from the state ``z`` and set-point ``r``."""
         ref = np.empty(self.order + 1)
-        _loop._reference(self.omega > 0.0, self.a, np.array(z, dtype=float), float(r), ref)
+        zc = np.array(z, dtype=float)
+        _loop._reference(self.omega > 0.0, self.a, zc, float(r), ref, 0, 1, self.order)  # lane 0 of 1
         return ref
 
 

@@ -15,11 +15,9 @@ import numba
 
 from .._jit import python_function
 from ..plants import GENERIC
-from . import _batch, _loop
+from . import _loop
 
-_BUILTIN = SimpleNamespace(
-    **{name: getattr(_loop, name) for name in _loop._PLANT_DEPENDENT}, run_batch=_batch.run_batch
-)
+_BUILTIN = SimpleNamespace(**{name: getattr(_loop, name) for name in _loop._PLANT_DEPENDENT})
 _GENERIC_CACHE: dict = {}
 
 
@@ -32,11 +30,13 @@ def _compiled(f):
 def _user_plant_functions(f, g):
     fj, gj = _compiled(f), _compiled(g)
 
-    def plant_fg(kind, p, x, m):
-        return fj(x, m), gj(x, m)
+    def plant_fg(kind, p, x, l, lanes, m):
+        xl = x[l::lanes]  # lane l's state
+        return fj(xl, m), gj(xl, m)
 
-    def plant_accel(kind, p, x, u, m, tau):
-        return fj(x, m) + gj(x, m) * u
+    def plant_accel(kind, p, x, l, lanes, u, m, tau):
+        xl = x[l::lanes]
+        return fj(xl, m) + gj(xl, m) * u
 
     return numba.njit(plant_fg, inline="always"), numba.njit(plant_accel, inline="always")
 
@@ -64,7 +64,7 @@ def _rebind(functions: dict, module_globals: dict, replacements: dict, options: 
 
 
 def kernels_for(plant) -> SimpleNamespace:
-    """Namespace with ``run_scenario``, ``_rk4_step`` and ``run_batch`` able to run ``plant``."""
+    """Namespace with ``run_lanes``, ``integrate_sample`` and ``_rk4_step`` able to run ``plant``."""
     if plant.kind != GENERIC:
         return _BUILTIN
     key = (plant.f_function, plant.g_function)
@@ -78,12 +78,5 @@ def kernels_for(plant) -> SimpleNamespace:
             {},
             tag,
         )
-        batch = _rebind(
-            {"run_batch": _batch.run_batch},
-            vars(_batch),
-            {"run_scenario": loop["run_scenario"]},
-            {},
-            tag,
-        )
-        _GENERIC_CACHE[key] = SimpleNamespace(**loop, **batch)
+        _GENERIC_CACHE[key] = SimpleNamespace(**loop)
     return _GENERIC_CACHE[key]

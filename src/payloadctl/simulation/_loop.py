@@ -1,12 +1,17 @@
 """The one integration loop: sampled controller with zero-order hold, RK4 plant, in-kernel metrics.
 
-``run_scenario`` is the single-scenario kernel used by ``simulate`` and, unchanged, by the batch loop.
-Functions that call the plant (``_PLANT_DEPENDENT``) are rebuilt with user plant functions for
-:class:`~payloadctl.plants.InputAffinePlant` (same code objects, other globals); see ``_kernels.py``.
+``run_lanes`` is the one kernel: ``simulate`` runs it with one lane, a batch with ``lanes`` scenarios side by
+side in every thread, in lock-step (structure of arrays: every state, parameter and signal is an array laid
+out (component, lane)). The steps that are the same for every lane (RK4 through the plant, the prefilter, the
+metrics) are loops over lanes that LLVM vectorises; events that differ between lanes (a switch inside a sample,
+a run that ends) are handled lane by lane with the same helpers. A lane whose run has ended goes on computing
+unused values until its group of lanes ends. Functions that call the plant (``_PLANT_DEPENDENT``) are rebuilt
+with user plant functions for :class:`~payloadctl.plants.InputAffinePlant` (same code objects, other globals);
+see ``_kernels.py``.
 
 Speed: every helper on the per-sample path (plant, controller, fuzzy basis, schedule, metrics) is inlined into
-``run_scenario`` (numba ``inline="always"``) and works on whole arrays with offsets, never on array views, so the
-loop does no reference counting and no allocation. ``run_scenario`` uses numba's ``error_model="numpy"``: a
+``run_lanes`` (numba ``inline="always"``) and works on whole arrays with indices, never on array views, so the
+loop does no reference counting and no allocation. ``run_lanes`` uses numba's ``error_model="numpy"``: a
 division by zero gives inf/NaN (flagged as a diverged run) instead of raising.
 """
 
@@ -76,8 +81,18 @@ def _keep(owners):
 
 
 def order_token(n: int) -> tuple:
-    """The ``order`` argument of :func:`run_scenario` for a plant of order ``n``: a tuple of ``n`` zeros."""
+    """The ``order`` argument of :func:`run_lanes` for a plant of order ``n``: a tuple of ``n`` zeros."""
     return (0.0,) * int(n)
+
+
+def kind_token(kind: int) -> tuple:
+    """The ``plant`` argument of :func:`run_lanes` for a plant kind: a tuple of ``kind + 1`` zeros."""
+    return (0.0,) * (int(kind) + 1)
+
+
+def lanes_token(lanes: int) -> tuple:
+    """The ``lanes`` argument of :func:`run_lanes`: a tuple of ``lanes`` zeros (the count is compiled in)."""
+    return (0.0,) * int(lanes)
 
 
 OK = 0
@@ -90,84 +105,172 @@ _BLOWUP = 1e9  # a state component beyond this is treated as diverged
 
 
 @_inline
-def _refresh(sch_t, sch_v, idx, cur, nxt, c):
-    """Value ``cur[c]`` and next switching time ``nxt[c]`` (inf: none) of channel ``c`` at its piece ``idx[c]``."""
-    cur[c] = sch_v[c, idx[c]]
-    nxt[c] = sch_t[c, idx[c] + 1] if idx[c] + 1 < sch_t.shape[1] else np.inf
+def _refresh(sch_t, sch_v, s, idx, cur, nxt, c, l):
+    """Value ``cur[c * L + l]`` and next switching time ``nxt[c, l]`` (inf: none) of channel ``c`` of scenario ``s``."""
+    j = idx[c, l]
+    cur[c * idx.shape[1] + l] = sch_v[s, c, j]  # cur is flat (channel, lane)
+    nxt[c, l] = sch_t[s, c, j + 1] if j + 1 < sch_t.shape[2] else np.inf
 
 
 @_inline
-def _advance(sch_t, sch_v, idx, cur, nxt, c, t, tol):
-    """Move channel ``c`` to the piece holding at time ``t`` and refresh ``cur[c]``, ``nxt[c]``."""
-    L = sch_t.shape[1]
-    while idx[c] + 1 < L and sch_t[c, idx[c] + 1] <= t + tol:
-        idx[c] += 1
-    _refresh(sch_t, sch_v, idx, cur, nxt, c)
-
-
-@_inline
-def _next_plant_switch(nxt):
-    """Earliest pending switch of the channels that act on the plant (payload, state disturbance, torque)."""
-    return min(nxt[PAYLOAD], min(nxt[STATE_DISTURBANCE], nxt[TORQUE]))
-
-
-@_inline
-def _derivative(kind, pp, x, u, m, tau, d, dx):
-    """Chain-of-integrators derivative (eq. 3) with acceleration disturbance ``d``."""
-    n = x.shape[0]
-    for i in range(n - 1):
-        dx[i] = x[i + 1]
-    dx[n - 1] = plant_accel(kind, pp, x, u, m, tau) + d
-
-
-@_inline
-def _rk4(kind, pp, x, u, m, tau, d, h, xs, k1, k2, k3, k4):
-    """One classical RK4 step of size ``h`` (s), in place; ``xs``, ``k1`` .. ``k4`` are scratch, shape (n,)."""
-    n = x.shape[0]
-    _derivative(kind, pp, x, u, m, tau, d, k1)
-    for i in range(n):
-        xs[i] = x[i] + 0.5 * h * k1[i]
-    _derivative(kind, pp, xs, u, m, tau, d, k2)
-    for i in range(n):
-        xs[i] = x[i] + 0.5 * h * k2[i]
-    _derivative(kind, pp, xs, u, m, tau, d, k3)
-    for i in range(n):
-        xs[i] = x[i] + h * k3[i]
-    _derivative(kind, pp, xs, u, m, tau, d, k4)
-    for i in range(n):
-        x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+def _advance(sch_t, sch_v, s, idx, cur, nxt, c, l, t, tol):
+    """Move lane ``l``'s channel ``c`` (schedules of scenario ``s``) to the piece holding at time ``t``."""
+    L = sch_t.shape[2]
+    while idx[c, l] + 1 < L and sch_t[s, c, idx[c, l] + 1] <= t + tol:
+        idx[c, l] += 1
+    _refresh(sch_t, sch_v, s, idx, cur, nxt, c, l)
 
 
 @jit
-def _rk4_step(kind, pp, x, u, m, tau, d, h, w):
-    """One classical RK4 step of size ``h`` (s), in place; ``w`` is scratch, shape (5, n)."""
-    _rk4(kind, pp, x, u, m, tau, d, h, w[0], w[1], w[2], w[3], w[4])
+def _advance_all(sch_t, sch_v, s, idx, cur, nxt, l, t, tol):
+    """Move every channel of lane ``l`` to the piece holding at ``t``; returns the earliest pending switch."""
+    t_any = np.inf
+    for c in range(sch_t.shape[1]):
+        _advance(sch_t, sch_v, s, idx, cur, nxt, c, l, t, tol)
+        t_any = min(t_any, nxt[c, l])
+    return t_any
 
 
 @_inline
-def _integrate(kind, pp, x, u, t0, t1, substeps, sch_t, sch_v, idx, cur, nxt, tol, xs, k1, k2, k3, k4):
-    """Integrate the plant from ``t0`` to ``t1`` with input ``u`` held, splitting steps at switching times.
+def _next_plant_switch(nxt, l):
+    """Earliest pending switch of the channels that act on the plant (payload, state disturbance, torque)."""
+    return min(nxt[PAYLOAD, l], min(nxt[STATE_DISTURBANCE, l], nxt[TORQUE, l]))
+
+
+@_inline
+def _rk4(kind, pp, x, u, cur, hh, xs, k, ks, lo, hi, L, n):
+    """One classical RK4 step of size ``hh[l]`` (s) for lanes ``lo <= l < hi`` of ``L``, in place.
+
+    ``x`` is flat (component ``i`` of lane ``l`` at ``i * L + l``: LLVM then knows that the components of a lane
+    do not overlap, and vectorises the loop over lanes); ``u`` (input) and ``hh`` have shape (L,); the payload,
+    torque and disturbance are ``cur``'s; ``xs`` and ``k`` (the stage's point and derivative) are scratch of the
+    shape of ``x``, ``ks`` accumulates k1 + 2 k2 + 2 k3 + k4. The four stages are one loop, so the plant is
+    inlined once. ``kind``, ``L`` and ``n`` are compile-time constants in the loop (see ``run_lanes``): the
+    loops over components unroll, and the loop over lanes has a straight body, which LLVM vectorises.
+    """
+    for l in range(lo, hi):
+        m, tau, d, h = cur[PAYLOAD * L + l], cur[TORQUE * L + l], cur[STATE_DISTURBANCE * L + l], hh[l]
+        for i in range(n):
+            xs[i * L + l] = x[i * L + l]
+            ks[i * L + l] = 0.0
+        for stage in range(4):
+            # the chain-of-integrators derivative (eq. 3) at the stage's point, with acceleration disturbance d
+            for i in range(n - 1):
+                k[i * L + l] = xs[(i + 1) * L + l]
+            k[(n - 1) * L + l] = plant_accel(kind, pp, xs, l, L, u[l], m, tau) + d
+            w = 2.0 if stage == 1 or stage == 2 else 1.0  # k1 + 2 k2 + 2 k3 + k4
+            c = h if stage == 2 else 0.5 * h  # the next stage's point: x + c k
+            for i in range(n):
+                ks[i * L + l] += w * k[i * L + l]
+                xs[i * L + l] = x[i * L + l] + c * k[i * L + l]
+        for i in range(n):
+            x[i * L + l] += (h / 6.0) * ks[i * L + l]
+
+
+@_jit_loop
+def _rk4_lanes(plant, order, lanes, pp, x, u, cur, hh, xs, k, ks):
+    """One RK4 step of every lane (see ``_rk4``), compiled on its own so that LLVM vectorises it across lanes.
+
+    ``plant``, ``order`` and ``lanes`` are the tokens of ``run_lanes``: kind, n and L are constants here.
+    """
+    _rk4(len(plant) - 1, pp, x, u, cur, hh, xs, k, ks, 0, len(lanes), len(lanes), len(order))
+
+
+@jit
+def _rk4_step(kind, pp, x, u, m, tau, d, h):
+    """One classical RK4 step of size ``h`` (s) of one state ``x`` (n,), in place (the loop's own step)."""
+    ws = np.empty((3, x.shape[0]))
+    cur = np.zeros(5)  # the schedule channels of schedules.py; the plant reads three
+    cur[PAYLOAD], cur[STATE_DISTURBANCE], cur[TORQUE] = m, d, tau
+    uh = np.array([u, h])
+    _rk4(kind, pp, x, uh[0:1], cur, uh[1:2], ws[0], ws[1], ws[2], 0, 1, 1, x.shape[0])
+
+
+@jit
+def _integrate_lane(kind, pp, x, u, t0, t1, substeps, sch_t, sch_v, s, idx, cur, nxt, tol, xs, k, ks, hh, l, L, n):
+    """Integrate lane ``l`` of ``L`` from ``t0`` to ``t1`` with input ``u[l]`` held, splitting steps at switching times.
 
     The plant channels are advanced only when their next switch ``nxt`` is due (one comparison per step).
     """
     h = (t1 - t0) / substeps
     t = t0
-    t_sw = _next_plant_switch(nxt)
-    for s in range(substeps):
-        t_end = t1 if s == substeps - 1 else t0 + (s + 1) * h
+    t_sw = _next_plant_switch(nxt, l)
+    for j in range(substeps):
+        t_end = t1 if j == substeps - 1 else t0 + (j + 1) * h
         while True:
             if t_sw <= t + tol:
-                _advance(sch_t, sch_v, idx, cur, nxt, PAYLOAD, t, tol)
-                _advance(sch_t, sch_v, idx, cur, nxt, STATE_DISTURBANCE, t, tol)
-                _advance(sch_t, sch_v, idx, cur, nxt, TORQUE, t, tol)
-                t_sw = _next_plant_switch(nxt)
-            if t_sw < t_end - tol:
-                _rk4(kind, pp, x, u, cur[PAYLOAD], cur[TORQUE], cur[STATE_DISTURBANCE], t_sw - t, xs, k1, k2, k3, k4)
-                t = t_sw
-            else:
-                _rk4(kind, pp, x, u, cur[PAYLOAD], cur[TORQUE], cur[STATE_DISTURBANCE], t_end - t, xs, k1, k2, k3, k4)
-                t = t_end
+                _advance(sch_t, sch_v, s, idx, cur, nxt, PAYLOAD, l, t, tol)
+                _advance(sch_t, sch_v, s, idx, cur, nxt, STATE_DISTURBANCE, l, t, tol)
+                _advance(sch_t, sch_v, s, idx, cur, nxt, TORQUE, l, t, tol)
+                t_sw = _next_plant_switch(nxt, l)
+            stop = t_sw if t_sw < t_end - tol else t_end  # a switch inside the step splits it
+            hh[l] = stop - t
+            _rk4(kind, pp, x, u, cur, hh, xs, k, ks, l, l + 1, L, n)
+            t = stop
+            if stop == t_end:
                 break
+
+
+@_inline
+def _integrate(plant, order, lanes, pp, x, u, t0, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xs, k, ks,
+               hh, xsave, split):  # fmt: skip
+    """Integrate every lane from ``t0`` to ``t1`` with its input ``u[l]`` held.
+
+    All lanes take the same RK4 steps, a loop over lanes; a lane with a plant switch before ``t1`` is then
+    integrated again from its saved state on its own, its steps split at the switching times.
+    """
+    kind, n, L = len(plant) - 1, len(order), len(lanes)
+    any_split = False
+    for l in range(L):
+        split[l] = _next_plant_switch(nxt, l) < t1 - tol
+        any_split = any_split or split[l]
+    if any_split:
+        for j in range(x.shape[0]):
+            xsave[j] = x[j]
+    h = (t1 - t0) / substeps
+    t = t0
+    for j in range(substeps):
+        t_end = t1 if j == substeps - 1 else t0 + (j + 1) * h
+        for l in range(L):
+            hh[l] = t_end - t
+        _rk4(kind, pp, x, u, cur, hh, xs, k, ks, 0, L, L, n)
+        t = t_end
+    if any_split:
+        for l in range(L):
+            if split[l]:
+                for j in range(l, x.shape[0], L):
+                    x[j] = xsave[j]
+                _integrate_lane(
+                    kind, pp, x, u, t0, t1, substeps, sch_t, sch_v, sid[l], idx, cur, nxt, tol, xs, k, ks, hh, l, L, n
+                )
+
+
+@jit
+def integrate_sample(kind, pp, x, u, t0, t1, substeps, sch_t, sch_v, idx, cur, nxt, tol):
+    """One scenario's plant from ``t0`` to ``t1`` (s) with ``u`` held, exactly as in the loop; in place.
+
+    ``x`` (n,), ``pp`` (parameters,), ``sch_t``/``sch_v`` (channels, pieces); ``idx``, ``cur``, ``nxt`` (channels,)
+    are the schedule position, value and next switching time, advanced in place.
+    """
+    C = sch_t.shape[0]
+    w = np.empty((3, x.shape[0]))
+    hh = np.empty(1)
+    uu = np.full(1, u)
+    _integrate_lane(
+        kind, pp, x, uu, t0, t1, substeps,
+        sch_t.reshape((1, C, sch_t.shape[1])), sch_v.reshape((1, C, sch_v.shape[1])), 0,
+        idx.reshape((C, 1)), cur, nxt.reshape((C, 1)), tol, w[0], w[1], w[2], hh, 0, 1, x.shape[0],
+    )  # fmt: skip
+
+
+@jit
+def advance_channels(sch_t, sch_v, idx, cur, nxt, t, tol):
+    """Move every channel of one scenario's schedules (channels, pieces) to the piece holding at ``t`` (s)."""
+    C = sch_t.shape[0]
+    ti, tv = sch_t.reshape((1, C, sch_t.shape[1])), sch_v.reshape((1, C, sch_v.shape[1]))
+    ix, nx = idx.reshape((C, 1)), nxt.reshape((C, 1))
+    for c in range(C):
+        _advance(ti, tv, 0, ix, cur, nx, c, 0, t, tol)
 
 
 @_inline
@@ -185,58 +288,137 @@ def _prefilter_transition(pf_np, omega, tau, E):
 
 
 @_inline
-def _prefilter_apply(E, z, r, zt):
-    """``z <- r e1 + E (z - r e1)``: exact response to a constant set-point ``r``."""
-    n = z.shape[0]
+def _prefilter_apply(E, z, r, zt, l, L, n):
+    """``z <- r e1 + E (z - r e1)`` in lane ``l`` of ``L`` (flat ``z``): the exact response to a set-point ``r``."""
     for a in range(n):
         acc = 0.0
         for b in range(n):
-            acc += E[a, b] * (z[b] - (r if b == 0 else 0.0))
-        zt[a] = acc
+            acc += E[a, b] * (z[b * L + l] - (r if b == 0 else 0.0))
+        zt[a * L + l] = acc
     for a in range(n):
-        z[a] = zt[a] + (r if a == 0 else 0.0)
+        z[a * L + l] = zt[a * L + l] + (r if a == 0 else 0.0)
 
 
 @_inline
-def _reference(pf_on, pf_a, z, r, ref):
-    """``ref = (y_r, ..., y_r^(n))`` from the prefilter state ``z`` and set-point ``r``."""
-    n = z.shape[0]
+def _reference(pf_on, pf_a, z, r, ref, l, L, n):
+    """Lane ``l``'s ``(y_r, ..., y_r^(n))`` into flat ``ref`` from the prefilter state ``z`` and set-point ``r``."""
     if not pf_on:
         for i in range(n + 1):
-            ref[i] = 0.0
-        ref[0] = r
+            ref[i * L + l] = 0.0
+        ref[l] = r
         return
     top = 0.0
     for i in range(n):
-        ref[i] = z[i]
-        top -= pf_a[i] * (z[i] - (r if i == 0 else 0.0))
-    ref[n] = top
+        ref[i * L + l] = z[i * L + l]
+        top -= pf_a[i] * (z[i * L + l] - (r if i == 0 else 0.0))
+    ref[n * L + l] = top
+
+
+@_inline
+def _prefilter_step(pf_np, pf_omega, E_Ts, E, z, zt, zsave, sch_t, sch_v, sid, idx, cur, nxt, t, t1, tol, L, n):
+    """Every lane's prefilter over ``[t, t1]``; a lane with a set-point switch inside is split at it, exactly."""
+    any_split = False
+    for l in range(L):
+        any_split = any_split or nxt[SETPOINT, l] < t1 - tol
+    if any_split:
+        for j in range(z.shape[0]):
+            zsave[j] = z[j]
+    for l in range(L):
+        _prefilter_apply(E_Ts, z, cur[SETPOINT * L + l], zt, l, L, n)
+    if not any_split:
+        return
+    _prefilter_split(pf_np, pf_omega, E, z, zt, zsave, sch_t, sch_v, sid, idx, cur, nxt, t, t1, tol)
+
+
+@jit
+def _prefilter_split(pf_np, pf_omega, E, z, zt, zsave, sch_t, sch_v, sid, idx, cur, nxt, t, t1, tol):
+    """The prefilter of the lanes with a set-point switch inside ``[t, t1]``, from their saved states, exactly."""
+    L = nxt.shape[1]
+    n = E.shape[0]
+    Ls = sch_t.shape[2]
+    for l in range(L):
+        if nxt[SETPOINT, l] < t1 - tol:
+            s = sid[l]
+            for j in range(l, z.shape[0], L):
+                z[j] = zsave[j]
+            tp = t
+            while idx[SETPOINT, l] + 1 < Ls and sch_t[s, SETPOINT, idx[SETPOINT, l] + 1] < t1 - tol:
+                t_sw = sch_t[s, SETPOINT, idx[SETPOINT, l] + 1]
+                _prefilter_transition(pf_np, pf_omega, t_sw - tp, E)
+                _prefilter_apply(E, z, sch_v[s, SETPOINT, idx[SETPOINT, l]], zt, l, L, n)
+                tp = t_sw
+                idx[SETPOINT, l] += 1
+            _refresh(sch_t, sch_v, s, idx, cur, nxt, SETPOINT, l)
+            _prefilter_transition(pf_np, pf_omega, t1 - tp, E)
+            _prefilter_apply(E, z, cur[SETPOINT * L + l], zt, l, L, n)
+
+
+@_inline
+def _state_status(x, xlo, xhi, l, L, n):
+    """OK, or why lane ``l``'s state (flat ``x``) has left the admissible set."""
+    st = OK
+    for i in range(n):
+        xi = x[i * L + l]
+        if not math.isfinite(xi) or abs(xi) > _BLOWUP:
+            st = NONFINITE_STATE
+        elif xi <= xlo[i] or xi >= xhi[i]:
+            st = OUT_OF_BOUNDS
+    return st
+
+
+@jit
+def _fill_unreached(record, record_weights, st, k, s, N, out_x, out_yref, out_ym, out_e, out_ucmd, out_u, out_m,
+                    out_w):  # fmt: skip
+    """NaN where the run of scenario ``s``, ended at sample ``k`` with status ``st``, did not reach."""
+    if not record:
+        return
+    first_sample = k if st == NONFINITE_STATE or st == OUT_OF_BOUNDS else k + 1  # y_r, e, m, weights
+    first_input = k + 1 if st == OK else k  # measured y, commanded and applied u
+    for j in range(k + 1, N + 1):
+        for i in range(out_x.shape[2]):
+            out_x[s, j, i] = np.nan
+    for j in range(first_sample, N + 1):
+        out_yref[s, j] = np.nan
+        out_e[s, j] = np.nan
+        out_m[s, j] = np.nan
+        if record_weights:
+            for i in range(out_w.shape[2]):
+                out_w[s, j, i] = np.nan
+    for j in range(first_input, N + 1):
+        out_ym[s, j] = np.nan
+        out_ucmd[s, j] = np.nan
+        out_u[s, j] = np.nan
 
 
 @_jit_loop
-def run_scenario(
-    order,
-    pkind, pp, x0, xlo, xhi, ulo, uhi,
-    ckind, cp, bp, cs, work,
+def run_lanes(
+    order, lanes, lo, hi,
+    plant, pp, x0, xlo, xhi, ulo, uhi,
+    ckind, cp, bp, cs, work_size,
     sch_t, sch_v,
     Ts, N, substeps,
     pf_omega, pf_a, pf_np, E_Ts,
-    noise_std, quant, seed,
+    noise_std, quant, seeds,
     max_error, ev_end, ev_ws, end_start,
     record, record_weights,
     out_x, out_yref, out_ym, out_e, out_ucmd, out_u, out_m, out_w,
-    metrics,
+    metrics, status, last,
 ):  # fmt: skip
-    """Run one closed-loop scenario of ``N`` samples of ``Ts`` s; returns ``(status, last_sample)``.
+    """Run scenarios ``lo <= s < hi``, ``len(lanes)`` at a time side by side, each ``N`` samples of ``Ts`` s.
 
-    ``order`` is a tuple of n zeros (``order_token(n)``): its length, the plant order, is part of the compiled
-    type, so each order gets its own specialisation in which every loop over state components unrolls.
-
-    ``cs`` (controller state) is advanced in place and holds the final state on return; ``metrics`` receives
-    max|e|, IAE, |e|ss, |e|end, integral u^2 dt and total variation of u (NaN when the run diverged).
+    ``order``, ``lanes`` and ``plant`` are tuples of zeros (``order_token(n)``, ``lanes_token(L)``,
+    ``kind_token(kind)``): their lengths, the plant order, the number of lanes and the plant kind, are part of the
+    compiled type. So every loop over state components unrolls, every loop over lanes has a fixed length, and
+    the plant's branches on its kind are resolved at compile time: the RK4 step is a straight loop over lanes,
+    which LLVM vectorises. Row ``s`` of every per-scenario array (``pp``, ``x0``, ``cp``,
+    ``bp``, ``cs``, ``sch_t``, ``sch_v``, ``seeds``, ``ev_end``, ``ev_ws``, the outputs, ``metrics``,
+    ``status``, ``last``) belongs to scenario ``s``. ``cs[s]`` ends as the final controller state;
+    ``metrics[s]`` receives max|e|, IAE, |e|ss, |e|end, integral u^2 dt and total variation of u (NaN when the
+    run diverged), ``status[s]`` why it ended and ``last[s]`` the sample where it did. Sensor noise needs one lane
+    (numpy's generator is one stream, seeded at the start of each run).
     """
     # no reference counting on the per-sample path (see _borrow); arguments are held by the caller
-    pp, x0, xlo, xhi, cp, bp, cs, work = (
+    pp, x0, xlo, xhi, cp, bp, cs = (
         _borrow(pp),
         _borrow(x0),
         _borrow(xlo),
@@ -244,164 +426,257 @@ def run_scenario(
         _borrow(cp),
         _borrow(bp),
         _borrow(cs),
-        _borrow(work),
     )
     sch_t, sch_v, pf_a, pf_np, E_Ts = _borrow(sch_t), _borrow(sch_v), _borrow(pf_a), _borrow(pf_np), _borrow(E_Ts)
-    noise_std, ev_end, ev_ws, metrics = _borrow(noise_std), _borrow(ev_end), _borrow(ev_ws), _borrow(metrics)
+    noise_std, seeds, ev_end, ev_ws = _borrow(noise_std), _borrow(seeds), _borrow(ev_end), _borrow(ev_ws)
     out_x, out_yref, out_ym, out_e = _borrow(out_x), _borrow(out_yref), _borrow(out_ym), _borrow(out_e)
     out_ucmd, out_u, out_m, out_w = _borrow(out_ucmd), _borrow(out_u), _borrow(out_m), _borrow(out_w)
-    n = len(order)  # a compile-time constant (see order_token)
-    C = sch_t.shape[0]
+    metrics, status, last = _borrow(metrics), _borrow(status), _borrow(last)
+    n = len(order)  # compile-time constants (see order_token, lanes_token, kind_token)
+    L = len(lanes)
+    C = sch_t.shape[1]
+    Ns = cs.shape[1]
     tol = 1e-9 * Ts
-    vectors = np.empty((10, n + 1))  # owns x, z, zt, xm, ref, xs, k1..k4
-    channels = np.empty((2, C))  # owns cur, nxt
+    nominal = ckind == ctrl.SLIDING_MODE and cp[lo, ctrl.SMC_MODEL] == 1.0  # the same in every scenario
+    nominal_kind = int(cp[lo, ctrl.SMC_KIND]) if nominal else 0
+    Pn = cp.shape[1] - (ctrl.SMC_HEAD + n) if nominal else 1
+    # lane arrays, (component, lane); each its own allocation
+    # states are flat, component i of lane l at i * L + l (see _rk4)
+    x_own, z_own, zt_own, xm_own = np.empty(n * L), np.empty(n * L), np.empty(n * L), np.empty(n * L)
+    xs_own, k1_own, k2_own = np.empty(n * L), np.empty(n * L), np.empty(n * L)
+    xsave_own, ref_own = np.empty(n * L), np.empty((n + 1) * L)
+    pp_own, cp_own, bp_own = np.empty(pp.shape[1] * L), np.empty(cp.shape[1] * L), np.empty(bp.shape[1] * L)
+    cs_own, work_own, nom_own = np.empty(max(Ns, 1) * L), np.empty(work_size * L), np.empty(Pn * L)
+    sums_own = np.empty(3 * L)
+    cur_own, nxt_own, idx_own = np.empty(C * L), np.empty((C, L)), np.zeros((C, L), dtype=np.int64)
+    acc_own, lane_own = mt.accumulator(L), np.empty((9, L))
+    sid_own, live_own, split_own = np.zeros(L, dtype=np.int64), np.zeros(L, dtype=np.bool_), np.zeros(L, dtype=np.bool_)
     E_own = np.empty((n, n))
-    idx_own = np.zeros(C, dtype=np.int64)
-    acc_own = mt.accumulator()
-    nominal = ctrl.uses_nominal_model(ckind, cp)
-    nominal_kind = int(cp[ctrl.SMC_KIND]) if nominal else 0
-    nominal_own = cp[ctrl.SMC_HEAD + n :].copy() if nominal else np.zeros(1)
-    x, z, zt, xm = _borrow(vectors[0, :n]), _borrow(vectors[1, :n]), _borrow(vectors[2, :n]), _borrow(vectors[3, :n])
-    ref, xs, k1 = _borrow(vectors[4]), _borrow(vectors[5, :n]), _borrow(vectors[6, :n])
-    k2, k3, k4 = _borrow(vectors[7, :n]), _borrow(vectors[8, :n]), _borrow(vectors[9, :n])
-    cur, nxt = _borrow(channels[0]), _borrow(channels[1])  # value and next switching time (inf: none) per channel
-    E, idx, acc, nominal_p = _borrow(E_own), _borrow(idx_own), _borrow(acc_own), _borrow(nominal_own)
-    for i in range(n):
-        x[i] = x0[i]
-        z[i] = x0[i]  # prefilter state starts at x(0)
-    L = sch_t.shape[1]
-    for c in range(C):
-        _advance(sch_t, sch_v, idx, cur, nxt, c, 0.0, tol)
-    t_any = np.inf  # earliest pending switch of any channel
-    for c in range(C):
-        t_any = min(t_any, nxt[c])
+    x, z, zt, xm, xs = _borrow(x_own), _borrow(z_own), _borrow(zt_own), _borrow(xm_own), _borrow(xs_own)
+    k1, k2 = _borrow(k1_own), _borrow(k2_own)
+    xsave, ref, ppl, cpl, bpl = _borrow(xsave_own), _borrow(ref_own), _borrow(pp_own), _borrow(cp_own), _borrow(bp_own)
+    csl, work, nomp, sums = _borrow(cs_own), _borrow(work_own), _borrow(nom_own), _borrow(sums_own)
+    cur, nxt, idx, acc = _borrow(cur_own), _borrow(nxt_own), _borrow(idx_own), _borrow(acc_own)
+    sid, live, split, E = _borrow(sid_own), _borrow(live_own), _borrow(split_own), _borrow(E_own)
+    # per-lane scalars: applied and commanded input, |e|, e, step size, earliest switch, nominal f and g
+    uu, ucmd, ael, el = _borrow(lane_own[0]), _borrow(lane_own[1]), _borrow(lane_own[2]), _borrow(lane_own[3])
+    hh, t_any, fnom, gnom = _borrow(lane_own[4]), _borrow(lane_own[5]), _borrow(lane_own[6]), _borrow(lane_own[7])
     pf_on = pf_omega > 0.0
     noisy = False
     for i in range(n):
         if noise_std[i] > 0.0:
             noisy = True
-    if noisy:
-        np.random.seed(seed)
-    u_prev = 0.0
-    status = OK
-    k = 0
-    while True:
-        t = k * Ts
-        if t_any <= t + tol:  # a switch is due: advance every channel
-            t_any = np.inf
+    for g0 in range(lo, hi, L):
+        used = min(L, hi - g0)
+        for l in range(L):
+            # lanes past the last scenario repeat it, and are never written back
+            s = g0 + min(l, used - 1)
+            sid[l] = s
+            live[l] = l < used
+            for i in range(pp.shape[1]):
+                ppl[i * L + l] = pp[s, i]
+            for i in range(cp.shape[1]):
+                cpl[i * L + l] = cp[s, i]
+            for i in range(bp.shape[1]):
+                bpl[i * L + l] = bp[s, i]
+            for i in range(Ns):
+                csl[i * L + l] = cs[s, i]
+            for i in range(work_size):
+                work[i * L + l] = 0.0
+            if nominal:
+                for i in range(Pn):
+                    nomp[i * L + l] = cp[s, ctrl.SMC_HEAD + n + i]
+            for i in range(n):
+                x[i * L + l] = x0[s, i]
+                z[i * L + l] = x0[s, i]  # prefilter state starts at x(0)
+            for i in range(acc.shape[0]):
+                acc[i, l] = 0.0
             for c in range(C):
-                _advance(sch_t, sch_v, idx, cur, nxt, c, t, tol)
-                t_any = min(t_any, nxt[c])
-        r = cur[SETPOINT]
-        if not pf_on:
-            z[0] = r
-        _reference(pf_on, pf_a, z, r, ref)
-        e = ref[0] - x[0]  # true tracking error, e = y_r - y
-        ae = abs(e)
-        _add_error(acc, k, N, Ts, ae)
-        if record:
-            for i in range(n):
-                out_x[k, i] = x[i]
-            out_yref[k] = ref[0]
-            out_e[k] = e
-            out_m[k] = cur[PAYLOAD]
-            if record_weights:
-                for i in range(cs.shape[0]):
-                    out_w[k, i] = cs[i]
-        if k == N:
-            if record:
-                out_ucmd[k] = out_ucmd[k - 1] if k > 0 else 0.0
-                out_u[k] = u_prev
-                out_ym[k] = out_ym[k - 1] if k > 0 else x[0]
-            break
-        if ae > max_error:
-            status = ERROR_BOUND
-            break
-        # measurement: sensor noise, encoder quantisation of x1, disturbance added to the measured output
-        for i in range(n):
-            xm[i] = x[i]
+                idx[c, l] = 0
+            t_any[l] = _advance_all(sch_t, sch_v, s, idx, cur, nxt, l, 0.0, tol)  # earliest pending switch
+            uu[l] = 0.0
         if noisy:
-            for i in range(n):
-                if noise_std[i] > 0.0:
-                    xm[i] += np.random.normal(0.0, noise_std[i])
-        if quant > 0.0:
-            xm[0] = quant * math.floor(xm[0] / quant + 0.5)
-        xm[0] += cur[OUTPUT_DISTURBANCE]
-        f_nom = 0.0
-        g_nom = 0.0
-        if nominal:
-            if nominal_kind == GENERIC:  # the simulated user plant's own f and g
-                f_nom, g_nom = plant_fg(nominal_kind, nominal_p, xm, cp[ctrl.SMC_M0])
-            else:
-                f_nom, g_nom = _builtin_plant_fg(nominal_kind, nominal_p, xm, cp[ctrl.SMC_M0])
-        u_cmd = ctrl.command(ckind, cp, bp, cs, work, xm, ref, f_nom, g_nom)
-        if not math.isfinite(u_cmd):
-            status = NONFINITE_INPUT
-            break
-        u = min(max(u_cmd, ulo), uhi)  # the actuator limit, applied here only
-        # plant over [t_k, t_k+1] first: the adaptation below does not touch the plant, and issued after the
-        # plant step it no longer stands between the input and the RK4 chain in the processor's window
-        t1 = (k + 1) * Ts
-        _integrate(pkind, pp, x, u, t, t1, substeps, sch_t, sch_v, idx, cur, nxt, tol, xs, k1, k2, k3, k4)
-        ctrl.update(ckind, cp, cs, work, u, Ts)
-        _add_input(acc, k, t, ae, u, Ts, ev_end, ev_ws, end_start, tol)
-        u_prev = u
-        if record:
-            out_ym[k] = xm[0]
-            out_ucmd[k] = u_cmd
-            out_u[k] = u
-        # prefilter over [t_k, t_k+1]
-        if pf_on:
-            if nxt[SETPOINT] < t1 - tol:
-                # exact prefilter, split at set-point switches inside the sample
-                tp = t
-                while idx[SETPOINT] + 1 < L and sch_t[SETPOINT, idx[SETPOINT] + 1] < t1 - tol:
-                    t_sw = sch_t[SETPOINT, idx[SETPOINT] + 1]
-                    _prefilter_transition(pf_np, pf_omega, t_sw - tp, E)
-                    _prefilter_apply(E, z, sch_v[SETPOINT, idx[SETPOINT]], zt)
-                    tp = t_sw
-                    idx[SETPOINT] += 1
-                _refresh(sch_t, sch_v, idx, cur, nxt, SETPOINT)
-                _prefilter_transition(pf_np, pf_omega, t1 - tp, E)
-                _prefilter_apply(E, z, cur[SETPOINT], zt)
-            else:
-                _prefilter_apply(E_Ts, z, cur[SETPOINT], zt)
-        k += 1
-        for i in range(n):
-            if not math.isfinite(x[i]) or abs(x[i]) > _BLOWUP:
-                status = NONFINITE_STATE
-            elif x[i] <= xlo[i] or x[i] >= xhi[i]:
-                status = OUT_OF_BOUNDS
-        if status != OK:
+            np.random.seed(seeds[g0])
+        k = 0
+        while True:
+            t = k * Ts
+            for l in range(L):
+                if t_any[l] <= t + tol:  # a switch is due: advance every channel of this lane
+                    t_any[l] = _advance_all(sch_t, sch_v, sid[l], idx, cur, nxt, l, t, tol)
+            for l in range(L):
+                r = cur[SETPOINT * L + l]
+                if not pf_on:
+                    z[l] = r
+                _reference(pf_on, pf_a, z, r, ref, l, L, n)
+                el[l] = ref[l] - x[l]  # true tracking error, e = y_r - y
+                ael[l] = abs(el[l])
+                _add_error(acc, l, k, N, Ts, ael[l])
             if record:
-                for i in range(n):
-                    out_x[k, i] = x[i]
-            break
-    if status == OK:
-        mt.finish(acc, N, Ts, metrics)
-    else:
-        for i in range(metrics.shape[0]):
-            metrics[i] = np.nan
-    if record:
-        # the samples the run did not reach are NaN (the caller need not pre-fill the outputs)
-        first_sample = k if status == NONFINITE_STATE or status == OUT_OF_BOUNDS else k + 1  # y_r, e, m, weights
-        first_input = k + 1 if status == OK else k  # measured y, commanded and applied u
-        for j in range(k + 1, N + 1):
-            for i in range(n):
-                out_x[j, i] = np.nan
-        for j in range(first_sample, N + 1):
-            out_yref[j] = np.nan
-            out_e[j] = np.nan
-            out_m[j] = np.nan
-            if record_weights:
-                for i in range(cs.shape[0]):
-                    out_w[j, i] = np.nan
-        for j in range(first_input, N + 1):
-            out_ym[j] = np.nan
-            out_ucmd[j] = np.nan
-            out_u[j] = np.nan
-    _keep((vectors, channels, E_own, idx_own, acc_own, nominal_own))
-    return status, k
+                for l in range(L):
+                    if live[l]:
+                        s = sid[l]
+                        for i in range(n):
+                            out_x[s, k, i] = x[i * L + l]
+                        out_yref[s, k] = ref[l]
+                        out_e[s, k] = el[l]
+                        out_m[s, k] = cur[PAYLOAD * L + l]
+                        if record_weights:
+                            for i in range(Ns):
+                                out_w[s, k, i] = csl[i * L + l]
+            if k == N:
+                if record:
+                    for l in range(L):
+                        if live[l]:
+                            s = sid[l]
+                            out_ucmd[s, k] = out_ucmd[s, k - 1] if k > 0 else 0.0
+                            out_u[s, k] = uu[l]
+                            out_ym[s, k] = out_ym[s, k - 1] if k > 0 else x[l]
+                break
+            for l in range(L):
+                if live[l] and ael[l] > max_error:
+                    live[l] = False
+                    _retire(sid[l], l, L, ERROR_BOUND, k, csl, cs, metrics, status, last)
+                    _fill_unreached(
+                        record,
+                        record_weights,
+                        ERROR_BOUND,
+                        k,
+                        sid[l],
+                        N,
+                        out_x,
+                        out_yref,
+                        out_ym,
+                        out_e,
+                        out_ucmd,
+                        out_u,
+                        out_m,
+                        out_w,
+                    )
+            # measurement: sensor noise, encoder quantisation of x1, disturbance added to the measured output
+            for j in range(n * L):
+                xm[j] = x[j]
+            if noisy:
+                for l in range(L):
+                    for i in range(n):
+                        if noise_std[i] > 0.0:
+                            xm[i * L + l] += np.random.normal(0.0, noise_std[i])
+            if quant > 0.0:
+                for l in range(L):
+                    xm[l] = quant * math.floor(xm[l] / quant + 0.5)
+            for l in range(L):
+                xm[l] += cur[OUTPUT_DISTURBANCE * L + l]
+            if nominal:
+                for l in range(L):
+                    if nominal_kind == GENERIC:  # the simulated user plant's own f and g
+                        fnom[l], gnom[l] = plant_fg(nominal_kind, nomp, xm, l, L, cpl[ctrl.SMC_M0 * L + l])
+                    else:
+                        fnom[l], gnom[l] = _builtin_plant_fg(nominal_kind, nomp, xm, l, L, cpl[ctrl.SMC_M0 * L + l])
+            else:
+                for l in range(L):
+                    fnom[l] = 0.0
+                    gnom[l] = 0.0
+            ctrl.command(ckind, cpl, bpl, csl, work, sums, xm, ref, fnom, gnom, ucmd, L, n)
+            for l in range(L):
+                if live[l] and not math.isfinite(ucmd[l]):
+                    live[l] = False
+                    _retire(sid[l], l, L, NONFINITE_INPUT, k, csl, cs, metrics, status, last)
+                    _fill_unreached(
+                        record,
+                        record_weights,
+                        NONFINITE_INPUT,
+                        k,
+                        sid[l],
+                        N,
+                        out_x,
+                        out_yref,
+                        out_ym,
+                        out_e,
+                        out_ucmd,
+                        out_u,
+                        out_m,
+                        out_w,
+                    )
+            for l in range(L):
+                uu[l] = min(max(ucmd[l], ulo), uhi)  # the actuator limit, applied here only
+            # plant over [t_k, t_k+1] first: the adaptation below does not touch the plant, and issued after the
+            # plant step it no longer stands between the input and the RK4 chain in the processor's window
+            t1 = (k + 1) * Ts
+            _integrate(
+                plant, order, lanes, ppl, x, uu, t, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xs, k1, k2, hh,
+                xsave, split,
+            )  # fmt: skip
+            ctrl.update(ckind, cpl, csl, work, uu, Ts, L, n)
+            for l in range(L):
+                s = sid[l]
+                _add_input(acc, l, k, t, ael[l], uu[l], Ts, ev_end[s], ev_ws[s], end_start, tol)
+            if record:
+                for l in range(L):
+                    if live[l]:
+                        s = sid[l]
+                        out_ym[s, k] = xm[l]
+                        out_ucmd[s, k] = ucmd[l]
+                        out_u[s, k] = uu[l]
+            # prefilter over [t_k, t_k+1]
+            if pf_on:
+                _prefilter_step(
+                    pf_np, pf_omega, E_Ts, E, z, zt, xsave, sch_t, sch_v, sid, idx, cur, nxt, t, t1, tol, L, n
+                )
+            k += 1
+            any_live = False
+            for l in range(L):
+                if live[l]:
+                    st = _state_status(x, xlo, xhi, l, L, n)
+                    if st != OK:
+                        live[l] = False
+                        s = sid[l]
+                        if record:
+                            for i in range(n):
+                                out_x[s, k, i] = x[i * L + l]
+                        _retire(s, l, L, st, k, csl, cs, metrics, status, last)
+                        _fill_unreached(
+                            record,
+                            record_weights,
+                            st,
+                            k,
+                            s,
+                            N,
+                            out_x,
+                            out_yref,
+                            out_ym,
+                            out_e,
+                            out_ucmd,
+                            out_u,
+                            out_m,
+                            out_w,
+                        )
+                    any_live = any_live or live[l]
+            if not any_live:
+                break
+        for l in range(L):
+            if live[l]:  # completed
+                s = sid[l]
+                mt.finish(acc, l, N, Ts, metrics[s])
+                for i in range(Ns):
+                    cs[s, i] = csl[i * L + l]
+                status[s] = OK
+                last[s] = k
+                _fill_unreached(
+                    record, record_weights, OK, k, s, N, out_x, out_yref, out_ym, out_e, out_ucmd, out_u, out_m, out_w
+                )
+    _keep((x_own, z_own, zt_own, xm_own, xs_own, k1_own, k2_own, xsave_own, ref_own))
+    _keep((pp_own, cp_own, bp_own, cs_own, work_own, nom_own, sums_own, cur_own, nxt_own, idx_own, acc_own, lane_own))
+    _keep((sid_own, live_own, split_own, E_own))
 
 
-_PLANT_DEPENDENT = ("_derivative", "_rk4", "_rk4_step", "_integrate", "run_scenario")
+@jit
+def _retire(s, l, L, st, k, csl, cs, metrics, status, last):
+    """Scenario ``s`` in lane ``l`` of ``L`` ended at sample ``k`` with status ``st``: write its outcome."""
+    for i in range(cs.shape[1]):
+        cs[s, i] = csl[i * L + l]
+    for i in range(metrics.shape[1]):
+        metrics[s, i] = np.nan
+    status[s] = st
+    last[s] = k
+
+
+_PLANT_DEPENDENT = ("_rk4", "_rk4_lanes", "_rk4_step", "_integrate_lane", "_integrate", "integrate_sample", "run_lanes")

@@ -10,14 +10,18 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from ..controllers import _kernels as ctrl
+from ..fuzzy import basis_structure
 from ..metrics import NAMES, Metrics
 from ._kernels import kernels_for
-from ._loop import order_token
+from ._loop import kind_token, lanes_token, order_token
 from .setup import Case, Status, prepare, status_message
 
 # fields that every case of one batch must share (they are scalars or shared arrays of the kernel)
 _SHARED = ("pkind", "ckind", "work_size", "Ts", "N", "substeps", "pf_omega", "quant", "max_error", "end_start")
 _SHARED_ARRAYS = ("xlo", "xhi", "pf_a", "pf_np", "E_Ts", "noise_std")
+LANES = 32
+"""Scenarios a thread runs side by side (SIMD across scenarios); noisy batches run one (one noise stream)."""
 
 
 @dataclass(frozen=True)
@@ -99,6 +103,12 @@ def run_cases(plant, cases: Sequence[Case], threads: int | None = None) -> Batch
     for name in _SHARED_ARRAYS:
         if any(not np.array_equal(getattr(c, name), getattr(c0, name)) for c in cases):
             raise ValueError(f"{name} differs between the scenarios of one batch; allowed: the same value")
+    if c0.ckind == ctrl.SLIDING_MODE:
+        for j, name in ((ctrl.SMC_MODEL, "the nominal model"), (ctrl.SMC_KIND, "the nominal plant kind")):
+            if any(c.cp[j] != c0.cp[j] for c in cases):
+                raise ValueError(f"{name} differs between the scenarios of one batch; allowed: the same")
+    if c0.ckind == ctrl.ADAPTIVE_FUZZY and any(basis_structure(c.bp) != basis_structure(c0.bp) for c in cases):
+        raise ValueError("the fuzzy basis layout differs between the scenarios of one batch; allowed: the same")
     S, n = len(cases), c0.x0.size
     sch_t = _pad([c.sch_t for c in cases], np.inf)
     sch_v = np.zeros_like(sch_t)
@@ -110,11 +120,11 @@ def run_cases(plant, cases: Sequence[Case], threads: int | None = None) -> Batch
     metrics = np.empty((S, 6))
     status = np.zeros(S, dtype=np.int64)
     last = np.zeros(S, dtype=np.int64)
-    d1, d2 = np.zeros((S, 1)), np.zeros((S, 1, n))
-    dw = np.zeros((S, 1, max(cs.shape[1], 1)))
+    d1, d2 = np.zeros((1, 1)), np.zeros((1, 1, n))  # no trajectories are recorded
+    dw = np.zeros((1, 1, max(cs.shape[1], 1)))
     K = kernels_for(plant)
     args = (
-        c0.pkind, np.stack([c.pp for c in cases]), np.stack([c.x0 for c in cases]), c0.xlo, c0.xhi,
+        kind_token(c0.pkind), np.stack([c.pp for c in cases]), np.stack([c.x0 for c in cases]), c0.xlo, c0.xhi,
         c0.ulo, c0.uhi,
         c0.ckind, _pad([c.cp for c in cases], 0.0), _pad([c.bp for c in cases], 0.0), cs, c0.work_size,
         sch_t, sch_v,
@@ -128,15 +138,17 @@ def run_cases(plant, cases: Sequence[Case], threads: int | None = None) -> Batch
         metrics, status, last,
     )  # fmt: skip
     workers = _threads(threads)
+    lanes = 1 if np.any(c0.noise_std > 0.0) else LANES
+    order, lanes_t = order_token(n), lanes_token(lanes)
     # without JIT the kernel is plain Python: no parallelism, and numpy's global noise generator is shared
-    if workers == 1 or S == 1 or numba.config.DISABLE_JIT:  # type: ignore[attr-defined]
-        K.run_batch(order_token(n), 0, S, *args)
+    if workers == 1 or S <= lanes or numba.config.DISABLE_JIT:  # type: ignore[attr-defined]
+        K.run_lanes(order, lanes_t, 0, S, *args)
     else:
-        # disjoint ranges of scenarios, handed out dynamically (runs that diverge early are short)
-        size = max(1, math.ceil(S / (8 * workers)))
-        token = order_token(n)
+        # disjoint ranges of whole lane groups, handed out dynamically (runs that diverge early are short)
+        size = lanes * max(1, math.ceil(S / (8 * workers * lanes)))
         with ThreadPoolExecutor(max_workers=workers) as pool:
-            for f in [pool.submit(K.run_batch, token, lo, min(lo + size, S), *args) for lo in range(0, S, size)]:  # type: ignore[arg-type]
+            jobs = [pool.submit(K.run_lanes, order, lanes_t, lo, min(lo + size, S), *args) for lo in range(0, S, size)]  # type: ignore[arg-type]
+            for f in jobs:
                 f.result()
     diverged_at = np.where(status == Status.OK, np.nan, last * c0.Ts)
     return BatchResult(metrics=metrics, status=status, diverged_at=diverged_at, final_states=cs)

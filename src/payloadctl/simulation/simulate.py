@@ -9,7 +9,7 @@ import numpy as np
 
 from ..metrics import Metrics
 from ._kernels import kernels_for
-from ._loop import order_token
+from ._loop import kind_token, lanes_token, order_token
 from .setup import Case, Status, prepare, status_message
 
 
@@ -73,28 +73,35 @@ def run_case(plant, case: Case, record_weights: bool = False) -> SimulationResul
     block = np.empty((N + 1) * width)
     t = block[(N + 1) * (width - 1) :]
     np.multiply(np.arange(N + 1), case.Ts, out=t)  # t_k = k Ts
-    out_x = block[: (N + 1) * n].reshape(N + 1, n)
-    vec = [block[(N + 1) * (n + j) : (N + 1) * (n + j + 1)] for j in range(6)]
+    # the kernel's per-scenario arrays have a leading scenario axis: here of length one
+    out_x = block[: (N + 1) * n].reshape(1, N + 1, n)
+    vec = [block[(N + 1) * (n + j) : (N + 1) * (n + j + 1)].reshape(1, N + 1) for j in range(6)]
     if record_weights:
-        out_w = block[(N + 1) * (n + 6) : (N + 1) * (width - 1)].reshape(N + 1, case.cs.size)
+        out_w = block[(N + 1) * (n + 6) : (N + 1) * (width - 1)].reshape(1, N + 1, case.cs.size)
     else:
-        out_w = np.empty((1, max(case.cs.size, 1)))
-    cs = case.cs.copy()
-    work = np.zeros(case.work_size)
-    metrics = np.empty(6)
-    status, last = K.run_scenario(
-        order_token(n), case.pkind, case.pp, case.x0, case.xlo, case.xhi, case.ulo, case.uhi,
-        case.ckind, case.cp, case.bp, cs, work,
-        case.sch_t, case.sch_v,
+        out_w = np.empty((1, 1, max(case.cs.size, 1)))
+    cs = case.cs.copy().reshape(1, -1)
+    metrics = np.empty((1, 6))
+    status_a, last_a = np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
+    K.run_lanes(
+        order_token(n), lanes_token(1), 0, 1,
+        kind_token(case.pkind), case.pp[None], case.x0[None], case.xlo, case.xhi, case.ulo, case.uhi,
+        case.ckind, case.cp[None], case.bp[None], cs, case.work_size,
+        case.sch_t[None], case.sch_v[None],
         case.Ts, case.N, case.substeps,
         case.pf_omega, case.pf_a, case.pf_np, case.E_Ts,
-        case.noise_std, case.quant, case.seed,
-        case.max_error, case.ev_end, case.ev_ws, case.end_start,
+        case.noise_std, case.quant, np.array([case.seed], dtype=np.int64),
+        case.max_error, case.ev_end[None], case.ev_ws[None], case.end_start,
         True, record_weights,
         out_x, *vec, out_w,
-        metrics,
+        metrics, status_a, last_a,
     )  # fmt: skip
-    status = Status(int(status))
+    status, last = Status(int(status_a[0])), int(last_a[0])
+    out_x = out_x[0]
+    vec = [a[0] for a in vec]
+    out_w = out_w[0]
+    metrics = metrics[0]
+    cs = cs[0]
     t_stop = last * case.Ts
     msg = status_message(status, t_stop, out_x[min(last, N)], (case.xlo, case.xhi), case.max_error)
     y_ref, y_meas, e, u_cmd, u, payload = vec
@@ -204,8 +211,7 @@ def integrate_open_loop(plant, x0, u: float, duration: float, steps: int, payloa
     x = np.array(x0, dtype=float)
     m = plant.default_payload if payload is None else float(payload)
     h = float(duration) / int(steps)
-    w = np.empty((5, x.size))
     pp = plant.parameters()
     for _ in range(int(steps)):
-        K._rk4_step(plant.kind, pp, x, float(u), m, 0.0, 0.0, h, w)
+        K._rk4_step(plant.kind, pp, x, float(u), m, 0.0, 0.0, h)
     return x
