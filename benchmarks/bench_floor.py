@@ -9,12 +9,12 @@ four times, one after the other. This script measures, in one process:
 2. the smallest loop that still is paper V-A with sliding mode (eq. 2, boundary-layer SMC, RK4, a running
    sum of |e|), hand-written for n = 2, run scalar, one scenario: the floor of a one-scenario-per-thread
    design;
-3. the same loop over ``lanes`` scenarios in lock-step, structure of arrays, with a branch-free sin (fdlibm's
-   kernels after a two-term Cody-Waite reduction) so that LLVM vectorises across scenarios; and the accuracy of
-   that sin against numpy over the arm's (0, pi).
+3. the same loop over ``lanes`` scenarios in lock-step, structure of arrays, with the package's branch-free
+   ``sin`` (``payloadctl._elementary``) so that LLVM vectorises across scenarios; and the accuracy and latency of
+   that ``sin``.
 
-Nothing here is used by the package: it measures the headroom of the design, for the decision recorded in
-BENCHMARKS.md. Usage::
+It measures the headroom of the design behind the lane kernel (``run_lanes``), recorded in BENCHMARKS.md.
+Usage::
 
     python benchmarks/bench_floor.py [--repeats 7] [--json benchmarks/floor.json]
 """
@@ -30,30 +30,17 @@ import time
 import numba
 import numpy as np
 
-# fdlibm __kernel_sin / __kernel_cos coefficients (|y| <= pi/4), and pi/2 split for the reduction
-S1, S2, S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
-S4, S5, S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
-C1, C2, C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
-C4, C5, C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
-TWO_OVER_PI = 6.36619772367581382433e-01
-PIO2_1, PIO2_2, PIO2_2T = 1.57079632673412561417e00, 6.07710050630396597660e-11, 2.02226624879595063154e-21
+from payloadctl import _elementary
+
+branch_free_sin = _elementary.sin  # the package's own (fdlibm's polynomials, selects in place of branches)
 
 
-@numba.njit(inline="always")
-def branch_free_sin(x):
-    """sin x for |x| < 1e5 without branches (selects only), so that a loop over scenarios vectorises."""
-    k = math.floor(x * TWO_OVER_PI + 0.5)
-    t = x - k * PIO2_1
-    w = k * PIO2_2
-    r = t - w
-    w = k * PIO2_2T - ((t - r) - w)
-    y = r - w
-    z = y * y
-    s = y + z * y * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))))
-    c = 1.0 - (0.5 * z - z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6))))))
-    q = int(k)
-    v = c if (q & 1) else s
-    return -v if (q & 2) else v
+@numba.njit
+def own_sin_latency(n):
+    x = 0.5
+    for _ in range(n):
+        x = branch_free_sin(x + 0.7)
+    return x
 
 
 @numba.njit
@@ -168,6 +155,9 @@ def main() -> None:
     thr = _median_time(sin_throughput, args.repeats, n, a) / n
     out.update(sin_latency_ns=lat * 1e9, sin_throughput_ns=thr * 1e9)
     print(f"math.sin under numba: latency {lat * 1e9:.2f} ns, throughput {thr * 1e9:.2f} ns per call")
+    own = _median_time(own_sin_latency, args.repeats, n) / n
+    out["own_sin_latency_ns"] = own * 1e9
+    print(f"payloadctl's branch-free sin: latency {own * 1e9:.2f} ns")
     print(f"  4 sin per RK4 step: >= {4 * thr * 1e9:.1f} ns per step and core even when overlapped")
     x = np.random.default_rng(1).uniform(0.0, math.pi, 2_000_000)
     ref = np.sin(x)

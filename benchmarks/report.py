@@ -135,20 +135,25 @@ def render(report: dict) -> str:
         "over state components unrolls), multiply-adds may fuse, and the adaptive controller keeps the basis",
         "normalisation and two divisions off the path from the measured state to the input.",
         "",
-        "What remains is latency: every sample waits for the previous one, and each RK4 step of the arm calls libm",
-        "`sin` four times one after the other. `benchmarks/bench_floor.py` measures the floor of this design on",
-        "the same machine (last section): even a hand-written minimal V-A sliding-mode loop (n = 2 hard-coded, no",
-        "schedules, prefilter or metrics) stays below 5e7 steps/s on 2 cores, and four independent `sin` calls",
-        "alone take most of the 40 ns per step and core that 5e7 steps/s on 2 cores allow. Running scenarios",
-        "side by side in one thread, with scalar code, was tried (each stage of a sample for all lanes, then the",
-        "next): with one lane it was 40 % slower than the present kernel, and with 2 to 32 lanes at best as fast,",
-        "with libm `sin` or the branch-free one below (LLVM did not vectorise it).",
-        "The targets need SIMD across scenarios: the minimal loop written as a structure of arrays over 16",
-        "scenarios in lock-step, with a branch-free `sin` (fdlibm's polynomials, at most 1 ulp from libm), is",
-        "vectorised by LLVM and runs several times faster per scenario-step (below). numba from PyPI has no",
-        "vector `sin` (llvmlite is built without SVML, checked with `intel-cmplr-lib-rt` installed), so that",
-        "`sin` must be the project's own. That rewrite (every kernel on (component, lane) arrays, masks for runs",
-        "that end, scalar fall-backs for samples split by a switch) is the open part of issue 4.",
+        "One scenario is latency-bound: every sample waits for the previous one, and each RK4 step of the arm",
+        "evaluates `sin` four times one after the other. `benchmarks/bench_floor.py` measures that floor on the",
+        "same machine (last section): a hand-written minimal V-A sliding-mode loop, one scenario per thread, stays",
+        "below 5e7 steps/s on 2 cores. So the kernel (`run_lanes`) runs scenarios side by side in lock-step, 32",
+        "per thread in a batch and one in `simulate`: every state, parameter and signal is a flat array",
+        "(component i of lane l at i * L + l) and the lane count, plant order and plant kind are compile-time",
+        "constants, so LLVM vectorises the RK4 step, the fuzzy memberships and the adaptation across lanes",
+        "(AVX-512, 8 doubles). numba from PyPI has no vector `sin` or `exp` (llvmlite is built without SVML), so",
+        "both are the project's own, branch-free (`payloadctl._elementary`: fdlibm's polynomials, Estrin's",
+        "scheme, at most 1-2 ulp from libm, and as fast as libm from argument to result). Each membership is one",
+        "such `exp` relative to the nearest centre. Events that differ between lanes (a switch inside a sample, a",
+        "run that ends) are handled lane by lane with the same helpers; a lane whose run has ended idles until",
+        "its group ends. Noisy batches run one lane per group (numpy's generator is one stream).",
+        "",
+        "What LLVM needs to vectorise a loop over lanes, found by measurement: indices it can prove non-negative",
+        "(numba's negative-index wraparound otherwise makes the access non-consecutive), no array-writing helper",
+        "inlined into the loop body, every load before the first branch or `sin`, and the compile-time lane",
+        "count in the index (with a 2-D (component, lane) array of run-time stride it finds an unknown",
+        "dependence between components). Sums over the rules stay lane by lane, in registers.",
         "",
         "Peak memory is the maximum resident set size of a fresh process that imports payloadctl and runs 10,000",
         "Monte Carlo runs of one controller (numba, LLVM and the interpreter included); only metrics are kept,",
@@ -169,11 +174,12 @@ def render(report: dict) -> str:
             f"- libm `sin` under numba: latency {floor['sin_latency_ns']:.1f} ns, throughput "
             f"{floor['sin_throughput_ns']:.1f} ns per call; four per RK4 step: at least "
             f"{4 * floor['sin_throughput_ns']:.0f} ns per step and core even if they overlapped",
+            f"- the package's branch-free `sin`: latency {floor.get('own_sin_latency_ns', float('nan')):.1f} ns",
             f"- minimal V-A sliding-mode loop, scalar, one scenario: {floor['scalar_loop_ns_per_step']:.1f} ns per "
             f"step, at most {_g(2e9 / floor['scalar_loop_ns_per_step'])} scenario-steps/s on 2 cores; the full SMC "
             f"kernel above takes {smc_ns:.1f} ns of CPU time per step, "
             f"{smc_ns / floor['scalar_loop_ns_per_step']:.2f} times the minimal loop",
-            "- the same loop, scenarios in lock-step (structure of arrays, branch-free `sin`, at most "
+            "- the same loop, scenarios in lock-step (structure of arrays, the branch-free `sin`, at most "
             f"{floor['branch_free_sin_max_ulp']:.0f} ulp from libm on (0, pi)): "
             + ", ".join(f"{k} lanes {v:.1f} ns" for k, v in lanes.items())
             + f" per scenario-step, up to {_g(2e9 / min(lanes.values()))} scenario-steps/s on 2 cores",

@@ -1,4 +1,4 @@
-"""Batches: many scenarios through the same single-scenario kernel on a pool of threads; metrics only."""
+"""Batches: many scenarios through the same kernel as single runs, side by side in lanes, on a pool of threads."""
 
 from __future__ import annotations
 
@@ -88,8 +88,11 @@ def run_cases(plant, cases: Sequence[Case], threads: int | None = None) -> Batch
     """Run prepared cases (same plant kind, controller kind, grid and sensor settings) in parallel.
 
     ``threads`` (default: numba's thread count, all cores unless ``NUMBA_NUM_THREADS`` says otherwise) run
-    disjoint ranges of cases through the GIL-free kernel; every case is independent (its noise generator is
-    seeded at its start), so the results do not depend on the number of threads.
+    disjoint ranges of cases through the GIL-free kernel, :data:`LANES` cases side by side in each (vectorised
+    across cases). Every case is independent (its noise generator is seeded at its start; a noisy batch runs one
+    case per lane group), so the results do not depend on the number of threads, and they agree with
+    :func:`~payloadctl.simulate` to 1e-12 (tested). Besides the grid and sensor settings, the cases share the
+    controller's structure: whether a sliding-mode controller uses a nominal model, and the fuzzy basis layout.
 
     ``plant`` selects the kernel (it matters for :class:`InputAffinePlant` only); per-case plant
     parameters come from the cases.

@@ -63,7 +63,7 @@ class SimulationResult:
 
 
 def run_case(plant, case: Case, record_weights: bool = False) -> SimulationResult:
-    """Run a prepared case through the single-scenario kernel and wrap the outputs."""
+    """Run a prepared case through the loop kernel (one lane) and wrap the outputs."""
     N, n = case.N, case.x0.size
     K = kernels_for(plant)
     # every entry is written by the kernel (NaN after a divergence). All signals, t included, are views of one

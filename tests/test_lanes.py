@@ -1,0 +1,97 @@
+"""Batches run scenarios side by side in lanes: the same numbers as single runs, whatever the grouping."""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings
+
+import numpy as np
+import pytest
+
+import payloadctl as pc
+from payloadctl import scenarios
+from payloadctl.schedules import Schedule
+from payloadctl.simulation import Status, batch, simulate, simulate_batch
+
+DURATION = 2.0
+
+
+def _common(scenario):
+    kw = scenario.simulation_kwargs()
+    kw["duration"] = DURATION
+    kw["output_disturbance"] = Schedule.pulse(1.3, 1.4, 0.2)
+    kw["quantization"] = 1e-4
+    return kw
+
+
+def _members(count=40):
+    """More members than one group of lanes: switches inside samples at different times in different lanes
+    (payload and set-point), perturbed plants, and one member that falls (it ends early, mid-group)."""
+    arm = pc.DelftArm()
+    rng = np.random.default_rng(7)
+    out = []
+    for i in range(count):
+        t_sw = 0.3 + 1.4 * rng.random()  # almost never on a sample
+        m = dict(payload=Schedule((0.0, t_sw), (float(rng.uniform(0.35, 2.0)), float(rng.uniform(0.35, 2.0)))))
+        if i % 3 == 0:
+            m["setpoint"] = Schedule((0.0, float(0.2 + rng.random())), (1.2, float(rng.uniform(1.0, 2.0))))
+        if i % 4 == 1:
+            m["plant"] = dataclasses.replace(arm, spring_constant=float(rng.uniform(400.0, 600.0)))
+        out.append(m)
+    out[5] = dict(payload=2.5)  # beyond the 2.17 kg the actuator can hold: the arm falls
+    return out
+
+
+def _single(scenario, controller, member):
+    kw = dict(_common(scenario))
+    kw.update(member)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # 2.5 kg is outside the paper's range
+        return simulate(kw.pop("plant", scenario.plant), scenario.controller(controller), **kw)
+
+
+@pytest.mark.parametrize("controller", ["smc", "afc"])
+def test_lanes_give_the_metrics_states_and_ends_of_simulate(controller):
+    va = scenarios.paper_va()
+    members = _members()
+    assert len(members) > batch.LANES  # two groups, the second partly filled
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        out = simulate_batch(va.plant, va.controller(controller), members, threads=2, **_common(va))
+    assert out.status[5] == Status.OUT_OF_BOUNDS and out.ok.sum() > len(members) // 2
+    for i, member in enumerate(members):
+        single = _single(va, controller, member)
+        assert out.status[i] == single.status, i
+        if single.ok:
+            np.testing.assert_allclose(out.metrics[i], list(single.metrics.as_dict().values()), rtol=1e-12, atol=0)
+        else:
+            assert np.all(np.isnan(out.metrics[i]))
+            assert out.diverged_at[i] == pytest.approx(single.diverged_at, abs=1e-12)
+        np.testing.assert_allclose(out.final_states[i], single.controller_state, rtol=1e-12, atol=0)
+
+
+def test_lane_results_do_not_depend_on_threads_or_on_the_lane_count(monkeypatch):
+    va = scenarios.paper_va()
+    members = _members(70)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        two = simulate_batch(va.plant, va.controller("afc"), members, threads=2, **_common(va))
+        one = simulate_batch(va.plant, va.controller("afc"), members, threads=1, **_common(va))
+        monkeypatch.setattr(batch, "LANES", 1)  # one lane: the single-run kernel
+        solo = simulate_batch(va.plant, va.controller("afc"), members, threads=2, **_common(va))
+    np.testing.assert_array_equal(one.metrics, two.metrics)
+    np.testing.assert_array_equal(one.final_states, two.final_states)
+    np.testing.assert_array_equal(one.status, solo.status)
+    np.testing.assert_allclose(one.metrics, solo.metrics, rtol=1e-12, atol=0)
+
+
+def test_a_batch_mixing_nominal_models_or_basis_layouts_is_refused():
+    va = scenarios.paper_va()
+    smc = va.controller("smc")
+    with_model = dataclasses.replace(smc, nominal_plant=va.plant)
+    with pytest.raises(ValueError, match="nominal model differs"):
+        simulate_batch(va.plant, smc, [dict(), dict(controller=with_model)], **_common(va))
+    afc = va.controller("afc")
+    finer = dataclasses.replace(afc, basis=pc.GaussianBasis.evenly_spaced(0.0, np.pi, 11, np.pi / 10, 1))
+    with pytest.raises(ValueError, match="fuzzy basis layout differs"):
+        simulate_batch(va.plant, afc, [dict(), dict(controller=finer)], **_common(va))
