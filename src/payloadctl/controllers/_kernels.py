@@ -70,11 +70,11 @@ def command(kind, cp, bp, cs, work, sums, xm, ref, f_nom, g_nom, u_out, L, n):
     """Commanded inputs ``u_out[l]`` of all ``L`` lanes from their measured states and references.
 
     Every array is flat, entry ``j`` of lane ``l`` at ``[j * L + l]`` (with one lane: the plain vectors):
-    parameters ``cp``, basis ``bp``, controller state ``cs``, scratch ``work`` (e_s, phi, memberships) and
-    ``sums`` (3 L: the weighted sums and the normalising factor); ``xm`` is the measured state and ``ref``
-    ``(y_r, ..., y_r^(n))``; ``f_nom``, ``g_nom`` (L,) the nominal model when the law uses one. ``L`` and the
-    order ``n`` are compile-time constants in the simulation loop: the loops over lanes without a branch
-    (the weighted sums, the normalisation) are vectorised.
+    parameters ``cp``, basis ``bp``, controller state ``cs``, scratch ``work`` (e_s, the unnormalised phi,
+    memberships) and ``sums`` (3 L: the weighted sums, then the normalising factor, which :func:`update`
+    reads); ``xm`` is the measured state and ``ref`` ``(y_r, ..., y_r^(n))``; ``f_nom``, ``g_nom`` (L,) the
+    nominal model when the law uses one. ``L`` and the order ``n`` are compile-time constants in the simulation
+    loop: the memberships are computed by vectorised loops over lanes, the weighted sums lane by lane.
     """
     if kind == ADAPTIVE_FUZZY:
         R = max(int(cp[AFC_RULES * L]), 0)  # the same in every lane; >= 0 lets LLVM vectorise (see basis_lanes)
@@ -98,9 +98,6 @@ def command(kind, cp, bp, cs, work, sums, xm, ref, f_nom, g_nom, u_out, L, n):
                 g0 += cs[(2 * R - 1) * L + l] * p0
             sums[l] = f0 + f1
             sums[L + l] = g0 + g1
-        for i in range(R):
-            for l in range(L):
-                work[(1 + i) * L + l] *= sums[2 * L + l]  # the normalised phi, for the adaptation (eqs. 13-14)
         for l in range(L):
             f_hat = sums[l] * sums[2 * L + l]
             g_hat = sums[L + l] * sums[2 * L + l]
@@ -118,30 +115,34 @@ def command(kind, cp, bp, cs, work, sums, xm, ref, f_nom, g_nom, u_out, L, n):
 
 
 @jit_inline
-def update(kind, cp, cs, work, u, dt, L, n):
+def update(kind, cp, cs, work, sums, u, dt, L, n):
     """Advance the controller states ``cs`` of all ``L`` lanes over one sample ``dt`` (s), applied inputs ``u``.
 
-    The loop over lanes has no branch (the projection is a select) and is vectorised.
+    ``work`` holds e_s and the unnormalised phi of :func:`command`, ``sums[2L:3L]`` the factors that normalise
+    phi (applied here, to one coefficient per lane, not to every phi). The loops over lanes have no branch (the
+    projection is a select) and are vectorised.
     """
     if kind != ADAPTIVE_FUZZY:
         return
     R = max(int(cp[AFC_RULES * L]), 0)
     w0 = AFC_HEAD + 2 * n
+    for l in range(L):
+        c = work[l] * sums[2 * L + l]  # e_s times the normalising factor
+        sums[l] = -cp[AFC_GAMMA_F * L + l] * c  # eq. (13): dw_f,i = -gamma_f e_s phi_i
+        sums[L + l] = -cp[AFC_GAMMA_G * L + l] * c * u[l]  # eq. (14), with the applied (saturated) input
     for i in range(R):
-        # the f- and g-weights in loops of their own: each writes one row of cs, so the lanes vectorise
+        # the f- and g-weights in loops of their own: each writes one row of cs, so the lanes vectorise; every
+        # load comes before the branch (a load under a condition stops LLVM from vectorising)
         for l in range(L):
-            # every load before the branch: a load only under a condition stops LLVM from vectorising
-            gamma_f, leak, e_s = cp[AFC_GAMMA_F * L + l], cp[AFC_LEAK * L + l], work[l]
-            w, w_init = cs[i * L + l], cp[(w0 + i) * L + l]
-            dwf = -gamma_f * e_s * work[(1 + i) * L + l]  # eq. (13)
+            leak, w, w_init = cp[AFC_LEAK * L + l], cs[i * L + l], cp[(w0 + i) * L + l]
+            dwf = sums[l] * work[(1 + i) * L + l]
             if leak > 0.0:  # sigma-modification towards the initial weights
                 dwf -= leak * (w - w_init)
             cs[i * L + l] = w + dt * dwf
         for l in range(L):
-            gamma_g, leak, e_s = cp[AFC_GAMMA_G * L + l], cp[AFC_LEAK * L + l], work[l]
+            leak, w, w_init = cp[AFC_LEAK * L + l], cs[(R + i) * L + l], cp[(w0 + R + i) * L + l]
             sign, bound = cp[AFC_SIGN * L + l], cp[AFC_BOUND * L + l]
-            w, w_init = cs[(R + i) * L + l], cp[(w0 + R + i) * L + l]
-            dwg = -gamma_g * e_s * work[(1 + i) * L + l] * u[l]  # eq. (14), applied (saturated) input
+            dwg = sums[L + l] * work[(1 + i) * L + l]
             if leak > 0.0:
                 dwg -= leak * (w - w_init)
             wg = w + dt * dwg

@@ -605,7 +605,7 @@ def run_lanes(
                 plant, order, lanes, ppl, x, uu, t, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xs, k1, k2, hh,
                 xsave, split,
             )  # fmt: skip
-            ctrl.update(ckind, cpl, csl, work, uu, Ts, L, n)
+            ctrl.update(ckind, cpl, csl, work, sums, uu, Ts, L, n)
             for l in range(L):
                 s = sid[l]
                 _add_input(acc, l, k, t, ael[l], uu[l], Ts, ev_end[s], ev_ws[s], end_start, tol)
