@@ -24,7 +24,7 @@ def _common(scenario):
     return kw
 
 
-def _members(count=40):
+def _members(count=43):
     """More members than one group of lanes: switches inside samples at different times in different lanes
     (payload and set-point), perturbed plants, and one member that falls (it ends early, mid-group)."""
     arm = pc.DelftArm()
@@ -54,7 +54,8 @@ def _single(scenario, controller, member):
 def test_lanes_give_the_metrics_states_and_ends_of_simulate(controller):
     va = scenarios.paper_va()
     members = _members()
-    assert len(members) > batch.LANES  # two groups, the second partly filled
+    # fewer than 2 LANES: the small lane count, and its last group part-filled
+    assert len(members) < 2 * batch.LANES and len(members) % batch.SMALL_LANES != 0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         out = simulate_batch(va.plant, va.controller(controller), members, threads=2, **_common(va))
@@ -73,6 +74,7 @@ def test_lanes_give_the_metrics_states_and_ends_of_simulate(controller):
 def test_lane_results_do_not_depend_on_threads_or_on_the_lane_count(monkeypatch):
     va = scenarios.paper_va()
     members = _members(70)
+    assert len(members) >= 2 * batch.LANES and len(members) % batch.LANES != 0  # the large lane count
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         two = simulate_batch(va.plant, va.controller("afc"), members, threads=2, **_common(va))

@@ -21,7 +21,10 @@ from .setup import Case, Status, prepare, status_message
 _SHARED = ("pkind", "ckind", "work_size", "Ts", "N", "substeps", "pf_omega", "quant", "max_error", "end_start")
 _SHARED_ARRAYS = ("xlo", "xhi", "pf_a", "pf_np", "E_Ts", "noise_std")
 LANES = 32
-"""Scenarios a thread runs side by side (SIMD across scenarios); noisy batches run one (one noise stream)."""
+"""Scenarios a thread runs side by side (SIMD across scenarios) in a large batch. A batch of fewer than
+``2 * LANES`` runs 8 (the vector width of AVX-512 in doubles), so that few lanes idle; a noisy batch runs one
+(numpy's generator is one stream)."""
+SMALL_LANES = 8
 
 
 @dataclass(frozen=True)
@@ -141,7 +144,7 @@ def run_cases(plant, cases: Sequence[Case], threads: int | None = None) -> Batch
         metrics, status, last,
     )  # fmt: skip
     workers = _threads(threads)
-    lanes = 1 if np.any(c0.noise_std > 0.0) else LANES
+    lanes = 1 if np.any(c0.noise_std > 0.0) else (LANES if S >= 2 * LANES else min(SMALL_LANES, LANES))
     order, lanes_t = order_token(n), lanes_token(lanes)
     # without JIT the kernel is plain Python: no parallelism, and numpy's global noise generator is shared
     if workers == 1 or S <= lanes or numba.config.DISABLE_JIT:  # type: ignore[attr-defined]
