@@ -432,6 +432,7 @@ def run_lanes(
     out_x, out_yref, out_ym, out_e = _borrow(out_x), _borrow(out_yref), _borrow(out_ym), _borrow(out_e)
     out_ucmd, out_u, out_m, out_w = _borrow(out_ucmd), _borrow(out_u), _borrow(out_m), _borrow(out_w)
     metrics, status, last = _borrow(metrics), _borrow(status), _borrow(last)
+    outs = (out_x, out_yref, out_ym, out_e, out_ucmd, out_u, out_m, out_w)
     n = len(order)  # compile-time constants (see order_token, lanes_token, kind_token)
     L = len(lanes)
     C = sch_t.shape[1]
@@ -535,22 +536,8 @@ def run_lanes(
             for l in range(L):
                 if live[l] and ael[l] > max_error:
                     live[l] = False
-                    _retire(sid[l], l, L, ERROR_BOUND, k, csl, cs, metrics, status, last)
-                    _fill_unreached(
-                        record,
-                        record_weights,
-                        ERROR_BOUND,
-                        k,
-                        sid[l],
-                        N,
-                        out_x,
-                        out_yref,
-                        out_ym,
-                        out_e,
-                        out_ucmd,
-                        out_u,
-                        out_m,
-                        out_w,
+                    _retire(
+                        sid[l], l, L, ERROR_BOUND, k, csl, cs, metrics, status, last, record, record_weights, N, outs
                     )
             # measurement: sensor noise, encoder quantisation of x1, disturbance added to the measured output
             for j in range(n * L):
@@ -579,22 +566,21 @@ def run_lanes(
             for l in range(L):
                 if live[l] and not math.isfinite(ucmd[l]):
                     live[l] = False
-                    _retire(sid[l], l, L, NONFINITE_INPUT, k, csl, cs, metrics, status, last)
-                    _fill_unreached(
-                        record,
-                        record_weights,
+                    _retire(
+                        sid[l],
+                        l,
+                        L,
                         NONFINITE_INPUT,
                         k,
-                        sid[l],
+                        csl,
+                        cs,
+                        metrics,
+                        status,
+                        last,
+                        record,
+                        record_weights,
                         N,
-                        out_x,
-                        out_yref,
-                        out_ym,
-                        out_e,
-                        out_ucmd,
-                        out_u,
-                        out_m,
-                        out_w,
+                        outs,
                     )
             for l in range(L):
                 uu[l] = min(max(ucmd[l], ulo), uhi)  # the actuator limit, applied here only
@@ -632,23 +618,7 @@ def run_lanes(
                         if record:
                             for i in range(n):
                                 out_x[s, k, i] = x[i * L + l]
-                        _retire(s, l, L, st, k, csl, cs, metrics, status, last)
-                        _fill_unreached(
-                            record,
-                            record_weights,
-                            st,
-                            k,
-                            s,
-                            N,
-                            out_x,
-                            out_yref,
-                            out_ym,
-                            out_e,
-                            out_ucmd,
-                            out_u,
-                            out_m,
-                            out_w,
-                        )
+                        _retire(s, l, L, st, k, csl, cs, metrics, status, last, record, record_weights, N, outs)
                     any_live = any_live or live[l]
             if not any_live:
                 break
@@ -660,23 +630,23 @@ def run_lanes(
                     cs[s, i] = csl[i * L + l]
                 status[s] = OK
                 last[s] = k
-                _fill_unreached(
-                    record, record_weights, OK, k, s, N, out_x, out_yref, out_ym, out_e, out_ucmd, out_u, out_m, out_w
-                )
+                _fill_unreached(record, record_weights, OK, k, s, N, *outs)
     _keep((x_own, z_own, zt_own, xm_own, xs_own, k1_own, k2_own, xsave_own, ref_own))
     _keep((pp_own, cp_own, bp_own, cs_own, work_own, nom_own, sums_own, cur_own, nxt_own, idx_own, acc_own, lane_own))
     _keep((sid_own, live_own, split_own, E_own))
 
 
 @jit
-def _retire(s, l, L, st, k, csl, cs, metrics, status, last):
-    """Scenario ``s`` in lane ``l`` of ``L`` ended at sample ``k`` with status ``st``: write its outcome."""
+def _retire(s, l, L, st, k, csl, cs, metrics, status, last, record, record_weights, N, outs):
+    """Scenario ``s`` in lane ``l`` of ``L`` diverged at sample ``k`` with status ``st``: write its outcome (NaN
+    metrics, final controller state) and NaN where its recorded signals ``outs`` were not reached."""
     for i in range(cs.shape[1]):
         cs[s, i] = csl[i * L + l]
     for i in range(metrics.shape[1]):
         metrics[s, i] = np.nan
     status[s] = st
     last[s] = k
+    _fill_unreached(record, record_weights, st, k, s, N, *outs)
 
 
 _PLANT_DEPENDENT = ("_rk4", "_rk4_lanes", "_rk4_step", "_integrate_lane", "_integrate", "integrate_sample", "run_lanes")
