@@ -39,12 +39,6 @@ def switching(code, s):
 
 
 @jit_inline
-def uses_nominal_model(kind, cp):
-    """True when the controller needs the nominal plant model f0(x), g0(x) at each sample (lane 0 decides)."""
-    return kind == SLIDING_MODE and cp[SMC_MODEL] == 1.0
-
-
-@jit_inline
 def _sliding_mode(cp, xm, ref, f_nom, g_nom, l, L, n):
     """Sliding-mode input of lane ``l``; sigma = (d/dt + lambda)^(n-1) e (eq. 18), c_i = C(n-1, i) lambda^(n-1-i)."""
     k, boundary, code = cp[SMC_K * L + l], cp[SMC_PHI * L + l], int(cp[SMC_SWITCH * L + l])

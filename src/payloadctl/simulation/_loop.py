@@ -167,15 +167,6 @@ def _rk4(kind, pp, x, u, cur, hh, xs, k, ks, lo, hi, L, n):
             x[i * L + l] += (h / 6.0) * ks[i * L + l]
 
 
-@_jit_loop
-def _rk4_lanes(plant, order, lanes, pp, x, u, cur, hh, xs, k, ks):
-    """One RK4 step of every lane (see ``_rk4``), compiled on its own so that LLVM vectorises it across lanes.
-
-    ``plant``, ``order`` and ``lanes`` are the tokens of ``run_lanes``: kind, n and L are constants here.
-    """
-    _rk4(len(plant) - 1, pp, x, u, cur, hh, xs, k, ks, 0, len(lanes), len(lanes), len(order))
-
-
 @jit
 def _rk4_step(kind, pp, x, u, m, tau, d, h):
     """One classical RK4 step of size ``h`` (s) of one state ``x`` (n,), in place (the loop's own step)."""
@@ -649,4 +640,4 @@ def _retire(s, l, L, st, k, csl, cs, metrics, status, last, record, record_weigh
     _fill_unreached(record, record_weights, st, k, s, N, *outs)
 
 
-_PLANT_DEPENDENT = ("_rk4", "_rk4_lanes", "_rk4_step", "_integrate_lane", "_integrate", "integrate_sample", "run_lanes")
+_PLANT_DEPENDENT = ("_rk4", "_rk4_step", "_integrate_lane", "_integrate", "integrate_sample", "run_lanes")
