@@ -1,9 +1,9 @@
 """The one integration loop: sampled controller with zero-order hold, RK4 plant, in-kernel metrics.
 
 ``run_lanes`` is the one kernel: ``simulate`` runs it with one lane, a batch with ``lanes`` scenarios side by
-side in every thread, in lock-step (structure of arrays: every state, parameter and signal is an array laid
-out (component, lane)). The steps that are the same for every lane (RK4 through the plant, the prefilter, the
-metrics) are loops over lanes that LLVM vectorises; events that differ between lanes (a switch inside a sample,
+side in every thread, in lock-step (structure of arrays: every state, parameter and signal is a flat array,
+component ``i`` of lane ``l`` at ``i * L + l``). The steps that are the same for every lane (RK4 through the
+plant, the fuzzy memberships, the adaptation) are loops over lanes that LLVM vectorises; events that differ between lanes (a switch inside a sample,
 a run that ends) are handled lane by lane with the same helpers. A lane whose run has ended goes on computing
 unused values until its group of lanes ends. Functions that call the plant (``_PLANT_DEPENDENT``) are rebuilt
 with user plant functions for :class:`~payloadctl.plants.InputAffinePlant` (same code objects, other globals);
@@ -432,8 +432,8 @@ def run_lanes(
     nominal = ckind == ctrl.SLIDING_MODE and cp[lo, ctrl.SMC_MODEL] == 1.0  # the same in every scenario
     nominal_kind = int(cp[lo, ctrl.SMC_KIND]) if nominal else 0
     Pn = cp.shape[1] - (ctrl.SMC_HEAD + n) if nominal else 1
-    # lane arrays, (component, lane); each its own allocation
-    # states are flat, component i of lane l at i * L + l (see _rk4)
+    # lane arrays, each its own allocation; flat, component i of lane l at i * L + l (see _rk4), except the
+    # schedule positions and next switching times and the per-lane scalars, which no vectorised loop writes
     x_own, z_own, zt_own, xm_own = np.empty(n * L), np.empty(n * L), np.empty(n * L), np.empty(n * L)
     xs_own, k1_own, k2_own = np.empty(n * L), np.empty(n * L), np.empty(n * L)
     xsave_own, ref_own = np.empty(n * L), np.empty((n + 1) * L)
