@@ -358,27 +358,19 @@ def _state_status(x, xlo, xhi, l, L, n):
 
 
 @jit
-def _fill_unreached(record, record_weights, st, k, s, N, out_x, out_yref, out_ym, out_e, out_ucmd, out_u, out_m,
-                    out_w):  # fmt: skip
+def _fill_unreached(record, record_weights, st, k, s, out_x, out_yref, out_ym, out_e, out_ucmd, out_u, out_m, out_w):
     """NaN where the run of scenario ``s``, ended at sample ``k`` with status ``st``, did not reach."""
     if not record:
         return
     first_sample = k if st == NONFINITE_STATE or st == OUT_OF_BOUNDS else k + 1  # y_r, e, m, weights
     first_input = k + 1 if st == OK else k  # measured y, commanded and applied u
-    for j in range(k + 1, N + 1):
-        for i in range(out_x.shape[2]):
-            out_x[s, j, i] = np.nan
-    for j in range(first_sample, N + 1):
-        out_yref[s, j] = np.nan
-        out_e[s, j] = np.nan
-        out_m[s, j] = np.nan
-        if record_weights:
-            for i in range(out_w.shape[2]):
-                out_w[s, j, i] = np.nan
-    for j in range(first_input, N + 1):
-        out_ym[s, j] = np.nan
-        out_ucmd[s, j] = np.nan
-        out_u[s, j] = np.nan
+    out_x[s, k + 1 :, :] = np.nan
+    for out in (out_yref, out_e, out_m):
+        out[s, first_sample:] = np.nan
+    if record_weights:
+        out_w[s, first_sample:, :] = np.nan
+    for out in (out_ym, out_ucmd, out_u):
+        out[s, first_input:] = np.nan
 
 
 @_jit_loop
@@ -527,9 +519,7 @@ def run_lanes(
             for l in range(L):
                 if live[l] and ael[l] > max_error:
                     live[l] = False
-                    _retire(
-                        sid[l], l, L, ERROR_BOUND, k, csl, cs, metrics, status, last, record, record_weights, N, outs
-                    )
+                    _retire(sid[l], l, L, ERROR_BOUND, k, csl, cs, metrics, status, last, record, record_weights, outs)
             # measurement: sensor noise, encoder quantisation of x1, disturbance added to the measured output
             for j in range(n * L):
                 xm[j] = x[j]
@@ -558,20 +548,7 @@ def run_lanes(
                 if live[l] and not math.isfinite(ucmd[l]):
                     live[l] = False
                     _retire(
-                        sid[l],
-                        l,
-                        L,
-                        NONFINITE_INPUT,
-                        k,
-                        csl,
-                        cs,
-                        metrics,
-                        status,
-                        last,
-                        record,
-                        record_weights,
-                        N,
-                        outs,
+                        sid[l], l, L, NONFINITE_INPUT, k, csl, cs, metrics, status, last, record, record_weights, outs
                     )
             for l in range(L):
                 uu[l] = min(max(ucmd[l], ulo), uhi)  # the actuator limit, applied here only
@@ -609,7 +586,7 @@ def run_lanes(
                         if record:
                             for i in range(n):
                                 out_x[s, k, i] = x[i * L + l]
-                        _retire(s, l, L, st, k, csl, cs, metrics, status, last, record, record_weights, N, outs)
+                        _retire(s, l, L, st, k, csl, cs, metrics, status, last, record, record_weights, outs)
                     any_live = any_live or live[l]
             if not any_live:
                 break
@@ -621,14 +598,14 @@ def run_lanes(
                     cs[s, i] = csl[i * L + l]
                 status[s] = OK
                 last[s] = k
-                _fill_unreached(record, record_weights, OK, k, s, N, *outs)
+                _fill_unreached(record, record_weights, OK, k, s, *outs)
     _keep((x_own, z_own, zt_own, xm_own, xs_own, k1_own, k2_own, xsave_own, ref_own))
     _keep((pp_own, cp_own, bp_own, cs_own, work_own, nom_own, sums_own, cur_own, nxt_own, idx_own, acc_own, lane_own))
     _keep((sid_own, live_own, split_own, E_own))
 
 
 @jit
-def _retire(s, l, L, st, k, csl, cs, metrics, status, last, record, record_weights, N, outs):
+def _retire(s, l, L, st, k, csl, cs, metrics, status, last, record, record_weights, outs):
     """Scenario ``s`` in lane ``l`` of ``L`` diverged at sample ``k`` with status ``st``: write its outcome (NaN
     metrics, final controller state) and NaN where its recorded signals ``outs`` were not reached."""
     for i in range(cs.shape[1]):
@@ -637,7 +614,7 @@ def _retire(s, l, L, st, k, csl, cs, metrics, status, last, record, record_weigh
         metrics[s, i] = np.nan
     status[s] = st
     last[s] = k
-    _fill_unreached(record, record_weights, st, k, s, N, *outs)
+    _fill_unreached(record, record_weights, st, k, s, *outs)
 
 
 _PLANT_DEPENDENT = ("_rk4", "_rk4_step", "_integrate_lane", "_integrate", "integrate_sample", "run_lanes")
