@@ -24,6 +24,36 @@ _BLOCK = 8  # component, count, even, c0, h, sigma, 1/h, 1/(2 sigma^2)
 
 
 @jit_inline
+def _even_params(bp, base, xj, l, L):
+    """``(k, d_k, c0, h, a)`` of an evenly spaced component (block at ``base``) at ``xj`` in lane ``l``: the nearest
+    centre ``k``, ``d_k = xj - c_k``, the first centre, the spacing and ``a = 1 / (2 sigma^2)``."""
+    count, c0, h = bp[(base + 1) * L + l], bp[(base + 3) * L + l], bp[(base + 4) * L + l]
+    inv_h, a = bp[(base + 6) * L + l], bp[(base + 7) * L + l]
+    k = min(max(np.floor((xj - c0) * inv_h + 0.5), 0.0), count - 1.0)
+    return k, xj - (c0 + k * h), c0, h, a
+
+
+@jit_inline
+def even_value(xj, c0, h, a, k, d_k, normalised, i):
+    """Membership ``i`` from the values of :func:`_even_params` (see :func:`even_membership`)."""
+    d_i = xj - (c0 + i * h)
+    arg = -a * (((k - i) * h) * (d_i + d_k)) if normalised else -a * (d_i * d_i)
+    return exp(arg)
+
+
+@jit_inline
+def single_even(bp, L):
+    """Whether the basis (the same layout in all ``L`` lanes) has one input component, evenly spaced."""
+    return int(bp[L]) == 1 and bp[(_HEADER + 2) * L] == 1.0
+
+
+@jit_inline
+def divisor(total, normalised):
+    """What the activations are divided by, from their sum ``total``: the sum (1 when it is 0, or not normalised)."""
+    return (total if total > 0.0 else 1.0) if normalised else 1.0
+
+
+@jit_inline
 def even_membership(bp, base, xj, l, L, normalised, i):
     """Membership ``i`` of an evenly spaced component (block at ``base``) at ``xj``, in lane ``l`` of ``L``.
 
@@ -32,13 +62,8 @@ def even_membership(bp, base, xj, l, L, normalised, i):
     ``d_i^2 - d_k^2 = (c_k - c_i)(d_i + d_k)``: scale-free, so no membership underflows relative to the others
     however far ``xj`` is from the centres. One branch-free ``exp`` per membership: a loop over lanes vectorises.
     """
-    count = bp[(base + 1) * L + l]
-    c0, h, inv_h, a = bp[(base + 3) * L + l], bp[(base + 4) * L + l], bp[(base + 6) * L + l], bp[(base + 7) * L + l]
-    k = min(max(np.floor((xj - c0) * inv_h + 0.5), 0.0), count - 1.0)  # the nearest centre
-    d_k = xj - (c0 + k * h)
-    d_i = xj - (c0 + i * h)
-    arg = -a * (((k - i) * h) * (d_i + d_k)) if normalised else -a * (d_i * d_i)
-    return exp(arg)
+    k, d_k, c0, h, a = _even_params(bp, base, xj, l, L)
+    return even_value(xj, c0, h, a, k, d_k, normalised, i)
 
 
 @jit_inline
@@ -72,13 +97,12 @@ def _pair_sum(a, off, count, l, L):
 
 @jit_inline
 def basis_raw_into(bp, x, l, L, mu, mu_off, phi, phi_off):
-    """Unnormalised rule activations of lane ``l`` of ``L`` into rows ``phi_off ..`` of ``phi``; returns the factor
-    that normalises them.
+    """Unnormalised rule activations of lane ``l`` of ``L`` into rows ``phi_off ..`` of ``phi``; returns their
+    :func:`divisor` (phi = activations / divisor).
 
     Every array is flat, entry ``j`` of lane ``l`` at ``[j * L + l]`` (with one lane: plain vectors): the basis
-    ``bp``, the state ``x``, the scratch ``mu`` and ``phi``. The factor is ``1 / sum(phi)`` for a normalised basis
-    (1 otherwise): the controller applies it to its weighted sums and to ``phi`` separately, so the sum is not on
-    the path from the state to the input.
+    ``bp``, the state ``x``, the scratch ``mu`` and ``phi``. The controller divides its weighted sums by the
+    divisor, not every phi, so the division is off the path from the state to the input.
     """
     normalised = bp[l] == 1.0
     n_inputs = int(bp[L + l])
@@ -104,35 +128,38 @@ def basis_raw_into(bp, x, l, L, mu, mu_off, phi, phi_off):
                 offset += count
                 base += _BLOCK + (0 if bp[(base + 2) * L + l] == 1.0 else 2 * count)
             phi[(phi_off + r) * L + l] = val
-    if not normalised:
-        return 1.0
-    total = _pair_sum(phi, phi_off, rules, l, L)
-    return 1.0 / total if total > 0.0 else 1.0
+    return divisor(_pair_sum(phi, phi_off, rules, l, L) if normalised else 1.0, normalised)
 
 
 @jit_inline
-def basis_lanes(bp, x, L, mu, mu_off, phi, phi_off, scale, scale_off):
-    """:func:`basis_raw_into` for all ``L`` lanes; lane ``l``'s normalising factor into ``scale[scale_off + l]``.
+def basis_lanes(bp, x, L, mu, mu_off, phi, phi_off):
+    """:func:`basis_raw_into` for all ``L`` lanes, without the normalising sums (the caller forms them).
 
     The structure of the basis (inputs, counts, spacing) is the same in every lane. For one evenly spaced
     input component (the paper's basis) every membership is a loop over lanes without a branch, which LLVM
-    vectorises; the sum runs in the same order as in :func:`basis_raw_into`, so the results are the same.
-    Sums run lane by lane with the accumulator in a register (across lanes it would be a chain through memory).
+    vectorises.
     """
-    if int(bp[L]) == 1 and bp[(_HEADER + 2) * L] == 1.0:
+    if single_even(bp, L):
         normalised = bp[0] == 1.0
         # known to be >= 0, so that LLVM drops numba's negative-index wraparound and sees consecutive lanes
         rules = max(int(bp[2 * L]), 0)
         comp = max(int(bp[_HEADER * L]), 0)
+        if L == 1:
+            # one lane (a single run): the nearest centre once, then a loop over rules with its values in
+            # registers (no load, so LLVM vectorises it), the same arithmetic as the loop over lanes below. The
+            # rule count is rounded up to a multiple of 8, so that no rule is left to a scalar remainder loop (the
+            # rows past the last rule are scratch: see AdaptiveFuzzy.work_size)
+            xj = x[comp]
+            k, d_k, c0, h, a = _even_params(bp, _HEADER, xj, 0, 1)
+            for r in range((rules + 7) // 8 * 8):
+                phi[phi_off + r] = even_value(xj, c0, h, a, k, d_k, normalised, r)
+            return
         for r in range(rules):
             for l in range(L):
                 phi[(phi_off + r) * L + l] = even_membership(bp, _HEADER, x[comp * L + l], l, L, normalised, r)
-        for l in range(L):
-            total = _pair_sum(phi, phi_off, rules, l, L)
-            scale[scale_off + l] = (1.0 / total if total > 0.0 else 1.0) if normalised else 1.0
         return
     for l in range(L):
-        scale[scale_off + l] = basis_raw_into(bp, x, l, L, mu, mu_off, phi, phi_off)
+        basis_raw_into(bp, x, l, L, mu, mu_off, phi, phi_off)
 
 
 def basis_structure(bp) -> tuple:
@@ -153,9 +180,9 @@ def _basis_rows(bp, states, mu, out):
     for j in range(states.shape[0]):
         for i in range(states.shape[1]):
             xc[i] = states[j, i]
-        scale = basis_raw_into(bp, xc, 0, 1, mu, 0, phi, 0)
+        total = basis_raw_into(bp, xc, 0, 1, mu, 0, phi, 0)
         for r in range(out.shape[1]):
-            out[j, r] = phi[r] * scale
+            out[j, r] = phi[r] / total
 
 
 def _membership_count(bp) -> int:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 from .._jit import jit_inline
-from ..fuzzy import basis_lanes
+from ..fuzzy import basis_lanes, divisor
 
 ADAPTIVE_FUZZY = 0
 SLIDING_MODE = 1
@@ -65,36 +65,40 @@ def command(kind, cp, bp, cs, work, sums, xm, ref, f_nom, g_nom, u_out, L, n):
 
     Every array is flat, entry ``j`` of lane ``l`` at ``[j * L + l]`` (with one lane: the plain vectors):
     parameters ``cp``, basis ``bp``, controller state ``cs``, scratch ``work`` (e_s, the unnormalised phi,
-    memberships) and ``sums`` (3 L: the weighted sums, then the normalising factor, which :func:`update`
+    memberships) and ``sums`` (3 L: the weighted sums F and G, then the divisor S of phi, which :func:`update`
     reads); ``xm`` is the measured state and ``ref`` ``(y_r, ..., y_r^(n))``; ``f_nom``, ``g_nom`` (L,) the
     nominal model when the law uses one. ``L`` and the order ``n`` are compile-time constants in the simulation
-    loop: the memberships are computed by vectorised loops over lanes, the weighted sums lane by lane.
+    loop: the memberships are computed by vectorised loops (over lanes; with one lane, over rules), the weighted
+    sums lane by lane.
     """
     if kind == ADAPTIVE_FUZZY:
         R = max(int(cp[AFC_RULES * L]), 0)  # the same in every lane; >= 0 lets LLVM vectorise (see basis_lanes)
         lam = AFC_HEAD  # lambda = [lambda_n ... lambda_1] from here, then p_n
         pn = AFC_HEAD + n
-        # unnormalised phi into work rows 1 .. R, the factor that normalises it into sums[2L:3L]
-        basis_lanes(bp, xm, L, work, 1 + R, work, 1, sums, 2 * L)
+        # the activations a of all lanes into work rows 1 .. R, in vectorised loops
+        basis_lanes(bp, xm, L, work, 1 + R, work, 1)
+        normalised = bp[0] == 1.0
         for l in range(L):
-            # eq. (6): w^T phi, with phi = activations * factor; lane by lane in registers, even and odd rules in
-            # two chains each (half the latency of one)
-            f0, f1, g0, g1 = 0.0, 0.0, 0.0, 0.0
+            # eq. (6): F = w_f^T a, G = w_g^T a and S = sum(a) (phi = a / S), lane by lane in registers, even and
+            # odd rules in two chains each (half the latency of one)
+            s0, s1, f0, f1, g0, g1 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
             for i in range(0, R - 1, 2):
                 p0, p1 = work[(1 + i) * L + l], work[(2 + i) * L + l]
+                s0 += p0
+                s1 += p1
                 f0 += cs[i * L + l] * p0
                 f1 += cs[(i + 1) * L + l] * p1
                 g0 += cs[(R + i) * L + l] * p0
                 g1 += cs[(R + i + 1) * L + l] * p1
             if R % 2 == 1:
                 p0 = work[R * L + l]
+                s0 += p0
                 f0 += cs[(R - 1) * L + l] * p0
                 g0 += cs[(2 * R - 1) * L + l] * p0
             sums[l] = f0 + f1
             sums[L + l] = g0 + g1
+            sums[2 * L + l] = divisor(s0 + s1, normalised)  # s0 + s1: the order of fuzzy._pair_sum
         for l in range(L):
-            f_hat = sums[l] * sums[2 * L + l]
-            g_hat = sums[L + l] * sums[2 * L + l]
             lam_e = 0.0
             e_s = 0.0
             for i in range(n):
@@ -102,43 +106,63 @@ def command(kind, cp, bp, cs, work, sums, xm, ref, f_nom, g_nom, u_out, L, n):
                 lam_e += cp[(lam + n - 1 - i) * L + l] * e_i  # lambda^T e, lambda = [lambda_n ... lambda_1]
                 e_s += e_i * cp[(pn + i) * L + l]  # e_s = e^T p_n (eq. 12)
             work[l] = e_s
-            u_out[l] = (-f_hat + ref[n * L + l] + lam_e) / g_hat  # eq. (7), y_r^(n) for the paper's y_r
+            # eq. (7), y_r^(n) for the paper's y_r: u = (-f_hat + v) / g_hat with f_hat = F / S, g_hat = G / S for
+            # the weighted sums F, G and the activations' sum S; as (v S - F) / G it waits for one division, not two
+            u_out[l] = ((ref[n * L + l] + lam_e) * sums[2 * L + l] - sums[l]) / sums[L + l]
         return
     for l in range(L):
         u_out[l] = _sliding_mode(cp, xm, ref, f_nom[l], g_nom[l], l, L, n)
 
 
 @jit_inline
+def _weight_step(w, w_init, dw, leak, dt):
+    """One explicit Euler step of a weight: ``dw`` (eqs. 13-14) plus the sigma-modification towards ``w_init``."""
+    if leak > 0.0:
+        dw -= leak * (w - w_init)
+    return w + dt * dw
+
+
+@jit_inline
+def _project(w, sign, bound):
+    """Projection (Assumption 1): a g-weight keeps the plant's sign and ``|w| >= bound``."""
+    return min(w, -bound) if sign < 0.0 else max(w, bound)
+
+
+@jit_inline
 def update(kind, cp, cs, work, sums, u, dt, L, n):
     """Advance the controller states ``cs`` of all ``L`` lanes over one sample ``dt`` (s), applied inputs ``u``.
 
-    ``work`` holds e_s and the unnormalised phi of :func:`command`, ``sums[2L:3L]`` the factors that normalise
-    phi (applied here, to one coefficient per lane, not to every phi). The loops over lanes have no branch (the
-    projection is a select) and are vectorised.
+    ``work`` holds e_s and the unnormalised phi of :func:`command`, ``sums[2L:3L]`` their divisors (applied here,
+    to one coefficient per lane, not to every phi). The loops over lanes (with one lane: over rules) have no
+    branch (the projection is a select) and are vectorised.
     """
     if kind != ADAPTIVE_FUZZY:
         return
     R = max(int(cp[AFC_RULES * L]), 0)
     w0 = AFC_HEAD + 2 * n
     for l in range(L):
-        c = work[l] * sums[2 * L + l]  # e_s times the normalising factor
+        c = work[l] / sums[2 * L + l]  # e_s over the activations' sum (phi = activations / sum)
         sums[l] = -cp[AFC_GAMMA_F * L + l] * c  # eq. (13): dw_f,i = -gamma_f e_s phi_i
         sums[L + l] = -cp[AFC_GAMMA_G * L + l] * c * u[l]  # eq. (14), with the applied (saturated) input
+    if L == 1:
+        # one lane (a single run): the lane's parameters in registers, then loops over the rules, which LLVM
+        # vectorises; the same arithmetic as the loops over lanes below
+        leak, sign, bound = cp[AFC_LEAK], cp[AFC_SIGN], cp[AFC_BOUND]
+        cf, cg = sums[0], sums[1]
+        for i in range(R):
+            cs[i] = _weight_step(cs[i], cp[w0 + i], cf * work[1 + i], leak, dt)
+        for i in range(R):
+            wg = _weight_step(cs[R + i], cp[w0 + R + i], cg * work[1 + i], leak, dt)
+            cs[R + i] = _project(wg, sign, bound)
+        return
     for i in range(R):
         # the f- and g-weights in loops of their own: each writes one row of cs, so the lanes vectorise; every
         # load comes before the branch (a load under a condition stops LLVM from vectorising)
         for l in range(L):
             leak, w, w_init = cp[AFC_LEAK * L + l], cs[i * L + l], cp[(w0 + i) * L + l]
-            dwf = sums[l] * work[(1 + i) * L + l]
-            if leak > 0.0:  # sigma-modification towards the initial weights
-                dwf -= leak * (w - w_init)
-            cs[i * L + l] = w + dt * dwf
+            cs[i * L + l] = _weight_step(w, w_init, sums[l] * work[(1 + i) * L + l], leak, dt)
         for l in range(L):
             leak, w, w_init = cp[AFC_LEAK * L + l], cs[(R + i) * L + l], cp[(w0 + R + i) * L + l]
             sign, bound = cp[AFC_SIGN * L + l], cp[AFC_BOUND * L + l]
-            dwg = sums[L + l] * work[(1 + i) * L + l]
-            if leak > 0.0:
-                dwg -= leak * (w - w_init)
-            wg = w + dt * dwg
-            # projection (Assumption 1): every g-weight keeps the plant's sign and |w_g,i| >= bound
-            cs[(R + i) * L + l] = min(wg, -bound) if sign < 0.0 else max(wg, bound)
+            wg = _weight_step(w, w_init, sums[L + l] * work[(1 + i) * L + l], leak, dt)
+            cs[(R + i) * L + l] = _project(wg, sign, bound)

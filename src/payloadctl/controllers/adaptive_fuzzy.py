@@ -158,8 +158,8 @@ class AdaptiveFuzzy(ControllerBase):
         return self.basis.parameters()
 
     def work_size(self) -> int:
-        """Scratch length: e_s, phi, memberships."""
-        return 1 + self.basis.size + self.basis.scratch_size()
+        """Scratch length: e_s, phi, memberships, and 7 spare rows (a single run rounds the rules up to 8)."""
+        return 1 + self.basis.size + self.basis.scratch_size() + 7
 
     def init_state(self) -> np.ndarray:
         """Initial controller state ``[w_f, w_g]``, shape (2 * rules,)."""

@@ -23,6 +23,7 @@ import numba
 import numpy as np
 from numba.core import cgutils, types
 from numba.extending import intrinsic, overload
+from numba.np.arrayobj import populate_array
 
 from .. import metrics as mt
 from .._jit import jit, python_function
@@ -30,7 +31,7 @@ from .._jit import jit_inline as _inline
 from .._jit import jit_loop as _jit_loop
 from ..controllers import _kernels as ctrl
 from ..plants import GENERIC, plant_accel, plant_fg
-from ..schedules import OUTPUT_DISTURBANCE, PAYLOAD, SETPOINT, STATE_DISTURBANCE, TORQUE
+from ..schedules import CHANNELS, OUTPUT_DISTURBANCE, PAYLOAD, SETPOINT, STATE_DISTURBANCE, TORQUE
 
 # a controller's nominal model of a built-in kind always runs the built-in kernel, also in a loop rebound to a
 # user plant's functions (where ``plant_fg`` is the user's); see setup._check_nominal_model
@@ -74,6 +75,38 @@ def _borrow_overload(a):
     return lambda a: _borrow_intrinsic(a)
 
 
+def _stack(rows, lanes):
+    """A float array of ``len(rows) * len(lanes)`` entries on the stack of the compiled kernel (uninitialised).
+
+    ``rows`` and ``lanes`` are tuples (tokens), so the size is a compile-time constant. LLVM knows that such an
+    array overlaps no other, and keeps it in registers where every index is a constant (one lane): a single run's
+    RK4 step then passes no value through memory (half the time of heap scratch, measured). Plain numpy in Python.
+    """
+    return np.empty(len(rows) * len(lanes))
+
+
+@intrinsic
+def _stack_intrinsic(typingctx, rows, lanes):
+    if not (isinstance(rows, types.BaseTuple) and isinstance(lanes, types.BaseTuple)):
+        return None
+    size = len(rows) * len(lanes)
+    arrty = types.Array(types.float64, 1, "C")
+
+    def codegen(context, builder, signature, args):
+        intp = context.get_value_type(types.intp)
+        data = cgutils.alloca_once(builder, context.get_value_type(types.float64), size=max(size, 1))
+        out = context.make_array(arrty)(context, builder)
+        populate_array(out, data=data, shape=[intp(size)], strides=[intp(8)], itemsize=intp(8), meminfo=None)
+        return out._getvalue()
+
+    return arrty(rows, lanes), codegen
+
+
+@overload(_stack, jit_options={"cache": True})  # type: ignore[typeddict-unknown-key]
+def _stack_overload(rows, lanes):
+    return lambda rows, lanes: _stack_intrinsic(rows, lanes)
+
+
 @_inline
 def _keep(owners):
     """Use ``owners`` here, so that the arrays borrowed from them stay allocated up to this point."""
@@ -100,6 +133,8 @@ NONFINITE_STATE = 1
 OUT_OF_BOUNDS = 2
 ERROR_BOUND = 3
 NONFINITE_INPUT = 4
+
+_CHANNEL_ROWS = (0.0,) * len(CHANNELS)  # a token: one row of lane values per schedule channel
 
 _BLOWUP = 1e9  # a state component beyond this is treated as diverged
 
@@ -418,33 +453,32 @@ def run_lanes(
     outs = (out_x, out_yref, out_ym, out_e, out_ucmd, out_u, out_m, out_w)
     n = len(order)  # compile-time constants (see order_token, lanes_token, kind_token)
     L = len(lanes)
-    C = sch_t.shape[1]
     Ns = cs.shape[1]
     tol = 1e-9 * Ts
     nominal = ckind == ctrl.SLIDING_MODE and cp[lo, ctrl.SMC_MODEL] == 1.0  # the same in every scenario
     nominal_kind = int(cp[lo, ctrl.SMC_KIND]) if nominal else 0
     Pn = cp.shape[1] - (ctrl.SMC_HEAD + n) if nominal else 1
-    # lane arrays, each its own allocation; flat, component i of lane l at i * L + l (see _rk4), except the
-    # schedule positions and next switching times and the per-lane scalars, which no vectorised loop writes
-    x_own, z_own, zt_own, xm_own = np.empty(n * L), np.empty(n * L), np.empty(n * L), np.empty(n * L)
-    xs_own, k1_own, k2_own = np.empty(n * L), np.empty(n * L), np.empty(n * L)
-    xsave_own, ref_own = np.empty(n * L), np.empty((n + 1) * L)
+    # lane arrays: flat, component i of lane l at i * L + l (see _rk4). Those of a compile-time size are on the
+    # stack (see _stack); the others, and the schedule positions and next switching times, which no vectorised
+    # loop writes, are allocations of their own
+    row = (0.0,)
+    x, z, zt, xm = _stack(order, lanes), _stack(order, lanes), _stack(order, lanes), _stack(order, lanes)
+    xs, k1, k2, xsave = _stack(order, lanes), _stack(order, lanes), _stack(order, lanes), _stack(order, lanes)
+    ref, sums, cur = _stack(order + row, lanes), _stack((0.0, 0.0, 0.0), lanes), _stack(_CHANNEL_ROWS, lanes)
+    # per-lane scalars: applied and commanded input, |e|, e, step size, earliest switch, nominal f and g
+    uu, ucmd, ael, el = _stack(row, lanes), _stack(row, lanes), _stack(row, lanes), _stack(row, lanes)
+    hh, t_any, fnom, gnom = _stack(row, lanes), _stack(row, lanes), _stack(row, lanes), _stack(row, lanes)
+    C = len(_CHANNEL_ROWS)
     pp_own, cp_own, bp_own = np.empty(pp.shape[1] * L), np.empty(cp.shape[1] * L), np.empty(bp.shape[1] * L)
     cs_own, work_own, nom_own = np.empty(max(Ns, 1) * L), np.empty(work_size * L), np.empty(Pn * L)
-    sums_own = np.empty(3 * L)
-    cur_own, nxt_own, idx_own = np.empty(C * L), np.empty((C, L)), np.zeros((C, L), dtype=np.int64)
-    acc_own, lane_own = mt.accumulator(L), np.empty((9, L))
+    nxt_own, idx_own = np.empty((C, L)), np.zeros((C, L), dtype=np.int64)
+    acc_own = mt.accumulator(L)
     sid_own, live_own, split_own = np.zeros(L, dtype=np.int64), np.zeros(L, dtype=np.bool_), np.zeros(L, dtype=np.bool_)
     E_own = np.empty((n, n))
-    x, z, zt, xm, xs = _borrow(x_own), _borrow(z_own), _borrow(zt_own), _borrow(xm_own), _borrow(xs_own)
-    k1, k2 = _borrow(k1_own), _borrow(k2_own)
-    xsave, ref, ppl, cpl, bpl = _borrow(xsave_own), _borrow(ref_own), _borrow(pp_own), _borrow(cp_own), _borrow(bp_own)
-    csl, work, nomp, sums = _borrow(cs_own), _borrow(work_own), _borrow(nom_own), _borrow(sums_own)
-    cur, nxt, idx, acc = _borrow(cur_own), _borrow(nxt_own), _borrow(idx_own), _borrow(acc_own)
+    ppl, cpl, bpl = _borrow(pp_own), _borrow(cp_own), _borrow(bp_own)
+    csl, work, nomp = _borrow(cs_own), _borrow(work_own), _borrow(nom_own)
+    nxt, idx, acc = _borrow(nxt_own), _borrow(idx_own), _borrow(acc_own)
     sid, live, split, E = _borrow(sid_own), _borrow(live_own), _borrow(split_own), _borrow(E_own)
-    # per-lane scalars: applied and commanded input, |e|, e, step size, earliest switch, nominal f and g
-    uu, ucmd, ael, el = _borrow(lane_own[0]), _borrow(lane_own[1]), _borrow(lane_own[2]), _borrow(lane_own[3])
-    hh, t_any, fnom, gnom = _borrow(lane_own[4]), _borrow(lane_own[5]), _borrow(lane_own[6]), _borrow(lane_own[7])
     pf_on = pf_omega > 0.0
     noisy = False
     for i in range(n):
@@ -599,8 +633,7 @@ def run_lanes(
                 status[s] = OK
                 last[s] = k
                 _fill_unreached(record, record_weights, OK, k, s, *outs)
-    _keep((x_own, z_own, zt_own, xm_own, xs_own, k1_own, k2_own, xsave_own, ref_own))
-    _keep((pp_own, cp_own, bp_own, cs_own, work_own, nom_own, sums_own, cur_own, nxt_own, idx_own, acc_own, lane_own))
+    _keep((pp_own, cp_own, bp_own, cs_own, work_own, nom_own, nxt_own, idx_own, acc_own))
     _keep((sid_own, live_own, split_own, E_own))
 
 
