@@ -67,7 +67,7 @@ class ControllerBase:
         # the kernels' flat lane layout with one lane is the plain vectors
         u_cmd = np.empty(1)
         xm, ref = np.ascontiguousarray(xm), np.ascontiguousarray(ref)
-        sums = np.empty(3)
+        sums = np.empty(k.SUM_ROWS)
         k.command(self.kind, cp, bp, cs, work, sums, xm, ref, np.array([f0]), np.array([g0]), u_cmd, 1, order)
         u = min(max(float(u_cmd[0]), input_limits[0]), input_limits[1])
         k.update(self.kind, cp, cs, work, sums, np.array([u]), float(sample_time), 1, order)

@@ -17,6 +17,8 @@ from ..fuzzy import basis_lanes, divisor
 ADAPTIVE_FUZZY = 0
 SLIDING_MODE = 1
 
+SUM_ROWS = 6  # rows of lane values in the ``sums`` scratch of command and update
+
 # switching functions of the sliding-mode controller
 SIGN = 0
 SATURATION = 1
@@ -65,11 +67,11 @@ def command(kind, cp, bp, cs, work, sums, xm, ref, f_nom, g_nom, u_out, L, n):
 
     Every array is flat, entry ``j`` of lane ``l`` at ``[j * L + l]`` (with one lane: the plain vectors):
     parameters ``cp``, basis ``bp``, controller state ``cs``, scratch ``work`` (e_s, the unnormalised phi,
-    memberships) and ``sums`` (3 L: the weighted sums F and G, then the divisor S of phi, which :func:`update`
-    reads); ``xm`` is the measured state and ``ref`` ``(y_r, ..., y_r^(n))``; ``f_nom``, ``g_nom`` (L,) the
-    nominal model when the law uses one. ``L`` and the order ``n`` are compile-time constants in the simulation
-    loop: the memberships are computed by vectorised loops (over lanes; with one lane, over rules), the weighted
-    sums lane by lane.
+    memberships) and ``sums`` (``SUM_ROWS`` rows of ``L``: it ends with the weighted sums F and G, then the
+    divisor S of phi, which :func:`update` reads); ``xm`` is the measured state and ``ref``
+    ``(y_r, ..., y_r^(n))``; ``f_nom``, ``g_nom`` (L,) the nominal model when the law uses one. ``L`` and the
+    order ``n`` are compile-time constants in the simulation loop: the memberships and the weighted sums are
+    computed by vectorised loops (over lanes; with one lane, the memberships over rules).
     """
     if kind == ADAPTIVE_FUZZY:
         R = max(int(cp[AFC_RULES * L]), 0)  # the same in every lane; >= 0 lets LLVM vectorise (see basis_lanes)
@@ -78,26 +80,31 @@ def command(kind, cp, bp, cs, work, sums, xm, ref, f_nom, g_nom, u_out, L, n):
         # the activations a of all lanes into work rows 1 .. R, in vectorised loops
         basis_lanes(bp, xm, L, work, 1 + R, work, 1)
         normalised = bp[0] == 1.0
-        for l in range(L):
-            # eq. (6): F = w_f^T a, G = w_g^T a and S = sum(a) (phi = a / S), lane by lane in registers, even and
-            # odd rules in two chains each (half the latency of one)
-            s0, s1, f0, f1, g0, g1 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-            for i in range(0, R - 1, 2):
+        # eq. (6): F = w_f^T a, G = w_g^T a and S = sum(a) (phi = a / S) for every lane, even and odd rules in
+        # two chains each (half the latency of one), accumulated in rows of sums: 0, 1 for F, 2, 3 for G, 4, 5 for
+        # S. The loops over lanes vectorise; with one lane (a single run) sums is in registers (see run_lanes)
+        for j in range(SUM_ROWS * L):
+            sums[j] = 0.0
+        for i in range(0, R - 1, 2):
+            for l in range(L):
                 p0, p1 = work[(1 + i) * L + l], work[(2 + i) * L + l]
-                s0 += p0
-                s1 += p1
-                f0 += cs[i * L + l] * p0
-                f1 += cs[(i + 1) * L + l] * p1
-                g0 += cs[(R + i) * L + l] * p0
-                g1 += cs[(R + i + 1) * L + l] * p1
-            if R % 2 == 1:
+                sums[l] += cs[i * L + l] * p0
+                sums[L + l] += cs[(i + 1) * L + l] * p1
+                sums[2 * L + l] += cs[(R + i) * L + l] * p0
+                sums[3 * L + l] += cs[(R + i + 1) * L + l] * p1
+                sums[4 * L + l] += p0
+                sums[5 * L + l] += p1
+        if R % 2 == 1:
+            for l in range(L):
                 p0 = work[R * L + l]
-                s0 += p0
-                f0 += cs[(R - 1) * L + l] * p0
-                g0 += cs[(2 * R - 1) * L + l] * p0
-            sums[l] = f0 + f1
-            sums[L + l] = g0 + g1
-            sums[2 * L + l] = divisor(s0 + s1, normalised)  # s0 + s1: the order of fuzzy._pair_sum
+                sums[l] += cs[(R - 1) * L + l] * p0
+                sums[2 * L + l] += cs[(2 * R - 1) * L + l] * p0
+                sums[4 * L + l] += p0
+        for l in range(L):
+            f, g, total = sums[l] + sums[L + l], sums[2 * L + l] + sums[3 * L + l], sums[4 * L + l] + sums[5 * L + l]
+            sums[l] = f
+            sums[L + l] = g
+            sums[2 * L + l] = divisor(total, normalised)  # the order of fuzzy._pair_sum
         for l in range(L):
             lam_e = 0.0
             e_s = 0.0

@@ -134,7 +134,8 @@ OUT_OF_BOUNDS = 2
 ERROR_BOUND = 3
 NONFINITE_INPUT = 4
 
-_CHANNEL_ROWS = (0.0,) * len(CHANNELS)  # a token: one row of lane values per schedule channel
+_CHANNEL_ROWS = (0.0,) * len(CHANNELS)  # tokens: one row of lane values per schedule channel, per controller sum
+_SUM_ROWS = (0.0,) * ctrl.SUM_ROWS
 
 _BLOWUP = 1e9  # a state component beyond this is treated as diverged
 
@@ -464,7 +465,7 @@ def run_lanes(
     row = (0.0,)
     x, z, zt, xm = _stack(order, lanes), _stack(order, lanes), _stack(order, lanes), _stack(order, lanes)
     xs, k1, k2, xsave = _stack(order, lanes), _stack(order, lanes), _stack(order, lanes), _stack(order, lanes)
-    ref, sums, cur = _stack(order + row, lanes), _stack((0.0, 0.0, 0.0), lanes), _stack(_CHANNEL_ROWS, lanes)
+    ref, sums, cur = _stack(order + row, lanes), _stack(_SUM_ROWS, lanes), _stack(_CHANNEL_ROWS, lanes)
     # per-lane scalars: applied and commanded input, |e|, e, step size, earliest switch, nominal f and g
     uu, ucmd, ael, el = _stack(row, lanes), _stack(row, lanes), _stack(row, lanes), _stack(row, lanes)
     hh, t_any, fnom, gnom = _stack(row, lanes), _stack(row, lanes), _stack(row, lanes), _stack(row, lanes)
