@@ -157,10 +157,9 @@ def update(kind, cp, cs, work, sums, u, dt, L, n):
         leak, sign, bound = cp[AFC_LEAK], cp[AFC_SIGN], cp[AFC_BOUND]
         cf, cg = sums[0], sums[1]
         for i in range(R):
-            cs[i] = _weight_step(cs[i], cp[w0 + i], cf * work[1 + i], leak, dt)
-        for i in range(R):
-            wg = _weight_step(cs[R + i], cp[w0 + R + i], cg * work[1 + i], leak, dt)
-            cs[R + i] = _project(wg, sign, bound)
+            p = work[1 + i]
+            cs[i] = _weight_step(cs[i], cp[w0 + i], cf * p, leak, dt)
+            cs[R + i] = _project(_weight_step(cs[R + i], cp[w0 + R + i], cg * p, leak, dt), sign, bound)
         return
     for i in range(R):
         # the f- and g-weights in loops of their own: each writes one row of cs, so the lanes vectorise; every
