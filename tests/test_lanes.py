@@ -47,7 +47,8 @@ def _single(scenario, controller, member):
     kw.update(member)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # 2.5 kg is outside the paper's range
-        return simulate(kw.pop("plant", scenario.plant), scenario.controller(controller), **kw)
+        ctrl = scenario.controller(controller) if isinstance(controller, str) else controller
+        return simulate(kw.pop("plant", scenario.plant), ctrl, **kw)
 
 
 @pytest.mark.parametrize("controller", ["smc", "afc"])
@@ -97,3 +98,31 @@ def test_a_batch_mixing_nominal_models_or_basis_layouts_is_refused():
     finer = dataclasses.replace(afc, basis=pc.GaussianBasis.evenly_spaced(0.0, np.pi, 11, np.pi / 10, 1))
     with pytest.raises(ValueError, match="fuzzy basis layout differs"):
         simulate_batch(va.plant, afc, [dict(), dict(controller=finer)], **_common(va))
+
+
+_BASES = {
+    "3 even": pc.GaussianBasis.evenly_spaced(0.0, np.pi, 3),
+    "9 even, not normalised": pc.GaussianBasis.evenly_spaced(0.0, np.pi, 9, np.pi / 8, normalised=False),
+    "17 even": pc.GaussianBasis.evenly_spaced(0.0, np.pi, 17),
+    "5 uneven": pc.GaussianBasis(centres=(0.0, 0.5, 1.5, 2.0, 3.0), widths=(0.4, 0.5, 0.6, 0.5, 0.4)),
+    "3 x 4 on x1, x2": pc.GaussianBasis(
+        centres=((0.0, 1.5, 3.0), (-2.0, -0.5, 0.5, 2.0)), widths=(1.0, 1.0), components=(0, 1)
+    ),
+}
+
+
+@pytest.mark.parametrize("name", list(_BASES))
+def test_single_runs_equal_lanes_for_any_basis(name):
+    """A single run computes the memberships and the adaptation by loops over rules (the rule count rounded up to
+    8 for an evenly spaced basis), a batch by loops over lanes: the same numbers, for counts below, between and
+    above multiples of 8, and for the general basis kernel."""
+    va = scenarios.paper_va()
+    afc = dataclasses.replace(va.controller("afc"), basis=_BASES[name])
+    members = _members(10)[:4] + _members(10)[6:]  # no falling member
+    out = simulate_batch(va.plant, afc, members, threads=2, **_common(va))
+    assert out.ok.all()
+    for i, member in enumerate(members):
+        single = _single(va, afc, member)
+        np.testing.assert_allclose(out.metrics[i], list(single.metrics.as_dict().values()), rtol=1e-12, atol=0)
+        np.testing.assert_allclose(out.final_states[i], single.controller_state, rtol=1e-12, atol=0)
+        assert not np.allclose(single.controller_state, afc.init_state())  # the weights did adapt
