@@ -11,6 +11,7 @@ memberships of many scenarios run side by side are computed by vectorised loops 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -162,14 +163,19 @@ def basis_lanes(bp, x, L, mu, mu_off, phi, phi_off):
         basis_raw_into(bp, x, l, L, mu, mu_off, phi, phi_off)
 
 
+def _blocks(bp) -> list[tuple[int, int, float]]:
+    """``(component, count, even)`` of each input component's block of the basis parameters ``bp``."""
+    out, base = [], _HEADER
+    for _ in range(int(bp[1])):
+        count, even = int(bp[base + 1]), float(bp[base + 2])
+        out.append((int(bp[base]), count, even))
+        base += _BLOCK + (0 if even == 1.0 else 2 * count)
+    return out
+
+
 def basis_structure(bp) -> tuple:
     """What every lane of one batch must share: inputs, rules, normalisation and each block's layout."""
-    out, base = [float(bp[0]), float(bp[1]), float(bp[2])], _HEADER
-    for _ in range(int(bp[1])):
-        count = int(bp[base + 1])
-        out += [float(bp[base]), float(count), float(bp[base + 2])]
-        base += _BLOCK + (0 if bp[base + 2] == 1.0 else 2 * count)
-    return tuple(out)
+    return (float(bp[0]), float(bp[1]), float(bp[2]), *(float(v) for block in _blocks(bp) for v in block))
 
 
 @jit
@@ -185,22 +191,12 @@ def _basis_rows(bp, states, mu, out):
             out[j, r] = phi[r] / total
 
 
-def _membership_count(bp) -> int:
-    """Memberships over all input components of the basis ``bp`` (its scratch size)."""
-    total, base = 0, _HEADER
-    for _ in range(int(bp[1])):
-        count = int(bp[base + 1])
-        total += count
-        base += _BLOCK + (0 if bp[base + 2] == 1.0 else 2 * count)
-    return total
-
-
 def basis_table(bp, states) -> np.ndarray:
     """phi at each row of ``states`` (shape (M, n), state units): shape (M, rules), for the basis ``bp``."""
     bp = np.ascontiguousarray(bp, dtype=float)
     states = np.ascontiguousarray(states, dtype=float)
     out = np.empty((states.shape[0], int(bp[2])))
-    scratch = np.empty(max(_membership_count(bp), 1))
+    scratch = np.empty(max(sum(count for _, count, _ in _blocks(bp)), 1))  # every component's memberships
     _basis_rows(bp, states, scratch, out)
     return out
 
@@ -289,13 +285,17 @@ class GaussianBasis:
         """The paper's basis: 11 memberships on x1, centres 0, pi/10, ..., pi rad, sigma = pi/10 rad."""
         return cls.evenly_spaced(0.0, np.pi, 11, np.pi / 10, 0, normalised)
 
-    @property
+    @cached_property
     def size(self) -> int:
         """Number of rules (basis functions)."""
         return int(np.prod([len(c) for c in self.centres]))
 
     def parameters(self) -> np.ndarray:
-        """Kernel parameter vector (header, then one block per component)."""
+        """Kernel parameter vector (header, then one block per component); a copy of the one computed once."""
+        return self._parameters.copy()
+
+    @cached_property
+    def _parameters(self) -> np.ndarray:
         out = [1.0 if self.normalised else 0.0, float(len(self.centres)), float(self.size)]
         for comp, cc, ww in zip(self.components, self.centres, self.widths, strict=True):
             c, w = np.asarray(cc), np.asarray(ww)

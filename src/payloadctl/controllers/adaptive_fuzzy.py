@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg
@@ -141,7 +142,12 @@ class AdaptiveFuzzy(ControllerBase):
         return np.broadcast_to(np.asarray(w, float), (self.basis.size,)).copy()
 
     def parameters(self) -> np.ndarray:
-        """Kernel parameter vector."""
+        """Kernel parameter vector (a copy of the one computed once per controller)."""
+        return self._parameters.copy()
+
+    @cached_property
+    def _parameters(self) -> np.ndarray:
+        # computed once: a Monte Carlo batch prepares every run with the same controller
         head = [
             self.order,
             self.learning_rate_f,
@@ -151,7 +157,7 @@ class AdaptiveFuzzy(ControllerBase):
             self.gain_bound,
             self.basis.size,
         ]
-        return np.concatenate([head, self.feedback, self.pn(), self.init_state()])
+        return np.concatenate([head, self.feedback, self.pn(), self._init_state])
 
     def basis_parameters(self) -> np.ndarray:
         """Kernel parameter vector of the fuzzy basis."""
@@ -162,7 +168,11 @@ class AdaptiveFuzzy(ControllerBase):
         return 1 + self.basis.size + self.basis.scratch_size() + 7
 
     def init_state(self) -> np.ndarray:
-        """Initial controller state ``[w_f, w_g]``, shape (2 * rules,)."""
+        """Initial controller state ``[w_f, w_g]``, shape (2 * rules,) (a copy of the one computed once)."""
+        return self._init_state.copy()
+
+    @cached_property
+    def _init_state(self) -> np.ndarray:
         return np.concatenate([self._weights(self.initial_f_weights), self._weights(self.initial_g_weights)])
 
     def split_state(self, state) -> tuple[np.ndarray, np.ndarray]:
