@@ -35,7 +35,7 @@ def _even_params(bp, base, xj, l, L):
 
 
 @jit_inline
-def even_value(xj, c0, h, a, k, d_k, normalised, i):
+def _even_value(xj, c0, h, a, k, d_k, normalised, i):
     """Membership ``i`` from the values of :func:`_even_params` (see :func:`even_membership`)."""
     d_i = xj - (c0 + i * h)
     arg = -a * (((k - i) * h) * (d_i + d_k)) if normalised else -a * (d_i * d_i)
@@ -64,7 +64,7 @@ def even_membership(bp, base, xj, l, L, normalised, i):
     however far ``xj`` is from the centres. One branch-free ``exp`` per membership: a loop over lanes vectorises.
     """
     k, d_k, c0, h, a = _even_params(bp, base, xj, l, L)
-    return even_value(xj, c0, h, a, k, d_k, normalised, i)
+    return _even_value(xj, c0, h, a, k, d_k, normalised, i)
 
 
 @jit_inline
@@ -153,7 +153,7 @@ def basis_lanes(bp, x, L, mu, mu_off, phi, phi_off):
             xj = x[comp]
             k, d_k, c0, h, a = _even_params(bp, _HEADER, xj, 0, 1)
             for r in range((rules + 7) // 8 * 8):
-                phi[phi_off + r] = even_value(xj, c0, h, a, k, d_k, normalised, r)
+                phi[phi_off + r] = _even_value(xj, c0, h, a, k, d_k, normalised, r)
             return
         for r in range(rules):
             for l in range(L):

@@ -152,8 +152,8 @@ def update(kind, cp, cs, work, sums, u, dt, L, n):
         sums[l] = -cp[AFC_GAMMA_F * L + l] * c  # eq. (13): dw_f,i = -gamma_f e_s phi_i
         sums[L + l] = -cp[AFC_GAMMA_G * L + l] * c * u[l]  # eq. (14), with the applied (saturated) input
     if L == 1:
-        # one lane (a single run): the lane's parameters in registers, then loops over the rules, which LLVM
-        # vectorises; the same arithmetic as the loops over lanes below
+        # one lane (a single run): the lane's parameters in registers, then one loop over the rules for both
+        # weights, which LLVM vectorises; the same arithmetic as the loops over lanes below
         leak, sign, bound = cp[AFC_LEAK], cp[AFC_SIGN], cp[AFC_BOUND]
         cf, cg = sums[0], sums[1]
         for i in range(R):

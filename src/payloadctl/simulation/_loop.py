@@ -470,6 +470,8 @@ def run_lanes(
     uu, ucmd, ael, el = _stack(row, lanes), _stack(row, lanes), _stack(row, lanes), _stack(row, lanes)
     hh, t_any, fnom, gnom = _stack(row, lanes), _stack(row, lanes), _stack(row, lanes), _stack(row, lanes)
     C = len(_CHANNEL_ROWS)
+    if sch_t.shape[1] != C:  # cur holds C rows of lanes (schedules.pack writes every channel)
+        raise ValueError("sch_t must have one row per channel of schedules.CHANNELS")
     pp_own, cp_own, bp_own = np.empty(pp.shape[1] * L), np.empty(cp.shape[1] * L), np.empty(bp.shape[1] * L)
     cs_own, work_own, nom_own = np.empty(max(Ns, 1) * L), np.empty(work_size * L), np.empty(Pn * L)
     nxt_own, idx_own = np.empty((C, L)), np.zeros((C, L), dtype=np.int64)
