@@ -62,3 +62,19 @@ def test_basis_without_memberships_is_rejected():
         GaussianBasis.evenly_spaced(0, 1, 0)
     with pytest.raises(ValueError, match="widths"):
         GaussianBasis(centres=(0.0, 1.0), widths=-1.0)
+
+
+@pytest.mark.parametrize("normalised", [True, False])
+@pytest.mark.parametrize("x1", [-40.0, -0.5, 0.0, 0.7, 1.6, np.pi, 3.5, 6.0, 40.0])
+def test_the_two_exponential_recurrence_gives_the_memberships_of_one_exponential_each(x1, normalised):
+    """The kernel's memberships of an evenly spaced basis follow from two exponentials and a recurrence; states so
+    far from the centres that it would leave the range of doubles (|x1| = 40, 6 rad) take one exp each."""
+    from payloadctl.fuzzy import basis_lanes
+
+    b = GaussianBasis.paper(normalised=normalised)
+    R = b.size
+    work = np.full(2 * R, np.nan)
+    basis_lanes(b.parameters(), np.array([x1, 0.0]), 1, work, R, work, 0, np.zeros(4))
+    activations = work[:R]
+    phi = activations / activations.sum() if normalised else activations
+    np.testing.assert_allclose(phi, b(np.array([x1, 0.0])), rtol=2e-14, atol=0)

@@ -4,8 +4,10 @@ Membership ``mu_i(x_j) = exp(-((x_j - c_i)/sigma_i)^2 / 2)`` on chosen state com
 combine by the product t-norm on the full grid of rules. ``phi_i = mu_i / sum(mu)`` when normalised (default).
 
 The kernel is on the controller's hot path. With evenly spaced centres and one width per component (the paper's
-case) each membership is one branch-free exponential relative to the nearest (``even_membership``), so the
-memberships of many scenarios run side by side are computed by vectorised loops (``basis_lanes``).
+case) the memberships of one input follow from two exponentials and a recurrence over the rules
+(``_recurrence_start``), computed for many scenarios side by side by vectorised loops (``basis_lanes``); a state
+so far from the centres that the recurrence would leave the range of doubles takes one branch-free exponential
+per membership, relative to the nearest centre (``even_membership``).
 """
 
 from __future__ import annotations
@@ -133,27 +135,51 @@ def basis_raw_into(bp, x, l, L, mu, mu_off, phi, phi_off):
 
 
 @jit_inline
-def basis_lanes(bp, x, L, mu, mu_off, phi, phi_off):
+def _recurrence_start(bp, xj, l, L, normalised):
+    """Lane ``l``'s start of the two-exponential recurrence over the rules of an evenly spaced component.
+
+    With ``arg_i`` the exponent of membership ``i`` (as in :func:`_even_value`), ``arg_(i+1) - arg_i =
+    2 a h d_i - a h^2`` for ``d_i = xj - c_i``: so ``mu_(i+1) = mu_i rho_i`` and ``rho_(i+1) = rho_i gamma`` with
+    ``mu_0 = exp(arg_0)``, ``rho_0 = exp(2 a h d_0 - a h^2)`` and ``gamma = exp(-2 a h^2)``. Returns
+    ``(mu_0, rho_0, gamma, lowest)``, ``lowest`` the smaller exponent of the first and the last membership: no
+    value on the way under- or overflows when it is above -700 (the exponents are a concave function of ``i``).
+    """
+    k, d_k, c0, h, a = _even_params(bp, _HEADER, xj, l, L)
+    last = bp[(_HEADER + 1) * L + l] - 1.0
+    d_0, d_last = xj - c0, xj - (c0 + last * h)
+    arg_0 = -a * ((k * h) * (d_0 + d_k)) if normalised else -a * (d_0 * d_0)
+    arg_last = -a * (((k - last) * h) * (d_last + d_k)) if normalised else -a * (d_last * d_last)
+    return exp(arg_0), exp(2.0 * a * h * d_0 - a * h * h), exp(-2.0 * a * h * h), min(arg_0, arg_last)
+
+
+@jit_inline
+def basis_lanes(bp, x, L, mu, mu_off, phi, phi_off, scratch):
     """:func:`basis_raw_into` for all ``L`` lanes, without the normalising sums (the caller forms them).
 
-    The structure of the basis (inputs, counts, spacing) is the same in every lane. For one evenly spaced
-    input component (the paper's basis) every membership is a loop over lanes without a branch, which LLVM
-    vectorises.
+    The structure of the basis (inputs, counts, spacing) is the same in every lane. For one evenly spaced input
+    component (the paper's basis) the memberships follow from two exponentials per lane and a recurrence over the
+    rules (:func:`_recurrence_start`), loops over lanes that LLVM vectorises; ``scratch`` holds 4 rows of ``L``
+    (best an array no other overlaps). A group of lanes where any lane's state lies so far from the centres that
+    the recurrence would leave the range of doubles takes one ``exp`` per membership instead.
     """
     if single_even(bp, L):
         normalised = bp[0] == 1.0
         # known to be >= 0, so that LLVM drops numba's negative-index wraparound and sees consecutive lanes
         rules = max(int(bp[2 * L]), 0)
         comp = max(int(bp[_HEADER * L]), 0)
-        if L == 1:
-            # one lane (a single run): the nearest centre once, then a loop over rules with its values in
-            # registers (no load, so LLVM vectorises it), the same arithmetic as the loop over lanes below. The
-            # rule count is rounded up to a multiple of 8, so that no rule is left to a scalar remainder loop (the
-            # rows past the last rule are scratch: see AdaptiveFuzzy.work_size)
-            xj = x[comp]
-            k, d_k, c0, h, a = _even_params(bp, _HEADER, xj, 0, 1)
-            for r in range((rules + 7) // 8 * 8):
-                phi[phi_off + r] = _even_value(xj, c0, h, a, k, d_k, normalised, r)
+        for l in range(L):
+            m0, rho0, gamma, lowest = _recurrence_start(bp, x[comp * L + l], l, L, normalised)
+            scratch[l], scratch[L + l], scratch[2 * L + l], scratch[3 * L + l] = m0, rho0, gamma, lowest
+        safe = True
+        for l in range(L):
+            safe = safe and scratch[3 * L + l] > -700.0
+        if safe:
+            for r in range(rules):
+                for l in range(L):
+                    m, rho = scratch[l], scratch[L + l]
+                    phi[(phi_off + r) * L + l] = m
+                    scratch[l] = m * rho
+                    scratch[L + l] = rho * scratch[2 * L + l]
             return
         for r in range(rules):
             for l in range(L):

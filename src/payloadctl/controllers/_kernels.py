@@ -77,8 +77,8 @@ def command(kind, cp, bp, cs, work, sums, xm, ref, f_nom, g_nom, u_out, L, n):
         R = max(int(cp[AFC_RULES * L]), 0)  # the same in every lane; >= 0 lets LLVM vectorise (see basis_lanes)
         lam = AFC_HEAD  # lambda = [lambda_n ... lambda_1] from here, then p_n
         pn = AFC_HEAD + n
-        # the activations a of all lanes into work rows 1 .. R, in vectorised loops
-        basis_lanes(bp, xm, L, work, 1 + R, work, 1)
+        # the activations a of all lanes into work rows 1 .. R, in vectorised loops (sums, zeroed below, as scratch)
+        basis_lanes(bp, xm, L, work, 1 + R, work, 1, sums)
         normalised = bp[0] == 1.0
         # eq. (6): F = w_f^T a, G = w_g^T a and S = sum(a) (phi = a / S) for every lane, even and odd rules in
         # two chains each (half the latency of one), accumulated in rows of sums: 0, 1 for F, 2, 3 for G, 4, 5 for

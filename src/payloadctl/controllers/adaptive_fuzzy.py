@@ -164,8 +164,8 @@ class AdaptiveFuzzy(ControllerBase):
         return self.basis.parameters()
 
     def work_size(self) -> int:
-        """Scratch length: e_s, phi, memberships, and 7 spare rows (a single run rounds the rules up to 8)."""
-        return 1 + self.basis.size + self.basis.scratch_size() + 7
+        """Scratch length: e_s, phi, memberships."""
+        return 1 + self.basis.size + self.basis.scratch_size()
 
     def init_state(self) -> np.ndarray:
         """Initial controller state ``[w_f, w_g]``, shape (2 * rules,) (a copy of the one computed once)."""
