@@ -23,7 +23,7 @@ from ._jit import jit, jit_inline
 
 # header of the kernel parameter vector, then one block per input component
 _HEADER = 3  # normalised, number of inputs, number of rules
-_BLOCK = 8  # component, count, even, c0, h, sigma, 1/h, 1/(2 sigma^2)
+_BLOCK = 9  # component, count, even, c0, h, sigma, 1/h, a = 1/(2 sigma^2), gamma = exp(-2 a h^2)
 
 
 @jit_inline
@@ -140,7 +140,7 @@ def _recurrence_start(bp, xj, l, L, normalised):
 
     With ``arg_i`` the exponent of membership ``i`` (as in :func:`_even_value`), ``arg_(i+1) - arg_i =
     2 a h d_i - a h^2`` for ``d_i = xj - c_i``: so ``mu_(i+1) = mu_i rho_i`` and ``rho_(i+1) = rho_i gamma`` with
-    ``mu_0 = exp(arg_0)``, ``rho_0 = exp(2 a h d_0 - a h^2)`` and ``gamma = exp(-2 a h^2)``. Returns
+    ``mu_0 = exp(arg_0)``, ``rho_0 = exp(2 a h d_0 - a h^2)`` and ``gamma = exp(-2 a h^2)`` (in the block). Returns
     ``(mu_0, rho_0, gamma, lowest)``, ``lowest`` the smaller exponent of the first and the last membership: no
     value on the way under- or overflows when it is above -700 (the exponents are a concave function of ``i``).
     """
@@ -149,7 +149,7 @@ def _recurrence_start(bp, xj, l, L, normalised):
     d_0, d_last = xj - c0, xj - (c0 + last * h)
     arg_0 = -a * ((k * h) * (d_0 + d_k)) if normalised else -a * (d_0 * d_0)
     arg_last = -a * (((k - last) * h) * (d_last + d_k)) if normalised else -a * (d_last * d_last)
-    return exp(arg_0), exp(2.0 * a * h * d_0 - a * h * h), exp(-2.0 * a * h * h), min(arg_0, arg_last)
+    return exp(arg_0), exp(2.0 * a * h * d_0 - a * h * h), bp[(_HEADER + 8) * L + l], min(arg_0, arg_last)
 
 
 @jit_inline
@@ -328,7 +328,9 @@ class GaussianBasis:
             even = _even(c, w)
             h = float(c[1] - c[0]) if c.size > 1 else 1.0
             s = float(w[0])
-            out += [float(comp), float(c.size), 1.0 if even else 0.0, float(c[0]), h, s, 1.0 / h, 0.5 / (s * s)]
+            a = 0.5 / (s * s)
+            gamma = float(exp(-2.0 * a * h * h))  # the recurrence's factor (_recurrence_start), the kernel's exp
+            out += [float(comp), float(c.size), 1.0 if even else 0.0, float(c[0]), h, s, 1.0 / h, a, gamma]
             if not even:
                 out += list(c) + list(w)
         return np.array(out)
