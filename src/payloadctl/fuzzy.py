@@ -37,11 +37,16 @@ def _even_params(bp, base, xj, l, L):
 
 
 @jit_inline
+def _even_arg(xj, c0, h, a, k, d_k, normalised, i):
+    """Exponent of membership ``i`` from the values of :func:`_even_params` (see :func:`even_membership`)."""
+    d_i = xj - (c0 + i * h)
+    return -a * (((k - i) * h) * (d_i + d_k)) if normalised else -a * (d_i * d_i)
+
+
+@jit_inline
 def _even_value(xj, c0, h, a, k, d_k, normalised, i):
     """Membership ``i`` from the values of :func:`_even_params` (see :func:`even_membership`)."""
-    d_i = xj - (c0 + i * h)
-    arg = -a * (((k - i) * h) * (d_i + d_k)) if normalised else -a * (d_i * d_i)
-    return exp(arg)
+    return exp(_even_arg(xj, c0, h, a, k, d_k, normalised, i))
 
 
 @jit_inline
@@ -138,17 +143,16 @@ def basis_raw_into(bp, x, l, L, mu, mu_off, phi, phi_off):
 def _recurrence_start(bp, xj, l, L, normalised):
     """Lane ``l``'s start of the two-exponential recurrence over the rules of an evenly spaced component.
 
-    With ``arg_i`` the exponent of membership ``i`` (as in :func:`_even_value`), ``arg_(i+1) - arg_i =
+    With ``arg_i`` the exponent of membership ``i`` (:func:`_even_arg`), ``arg_(i+1) - arg_i =
     2 a h d_i - a h^2`` for ``d_i = xj - c_i``: so ``mu_(i+1) = mu_i rho_i`` and ``rho_(i+1) = rho_i gamma`` with
     ``mu_0 = exp(arg_0)``, ``rho_0 = exp(2 a h d_0 - a h^2)`` and ``gamma = exp(-2 a h^2)`` (in the block). Returns
     ``(mu_0, rho_0, gamma, lowest)``, ``lowest`` the smaller exponent of the first and the last membership: no
     value on the way under- or overflows when it is above -700 (the exponents are a concave function of ``i``).
     """
     k, d_k, c0, h, a = _even_params(bp, _HEADER, xj, l, L)
-    last = bp[(_HEADER + 1) * L + l] - 1.0
-    d_0, d_last = xj - c0, xj - (c0 + last * h)
-    arg_0 = -a * ((k * h) * (d_0 + d_k)) if normalised else -a * (d_0 * d_0)
-    arg_last = -a * (((k - last) * h) * (d_last + d_k)) if normalised else -a * (d_last * d_last)
+    arg_0 = _even_arg(xj, c0, h, a, k, d_k, normalised, 0.0)
+    arg_last = _even_arg(xj, c0, h, a, k, d_k, normalised, bp[(_HEADER + 1) * L + l] - 1.0)
+    d_0 = xj - c0
     return exp(arg_0), exp(2.0 * a * h * d_0 - a * h * h), bp[(_HEADER + 8) * L + l], min(arg_0, arg_last)
 
 
