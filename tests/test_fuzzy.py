@@ -78,3 +78,28 @@ def test_the_two_exponential_recurrence_gives_the_memberships_of_one_exponential
     activations = work[:R]
     phi = activations / activations.sum() if normalised else activations
     np.testing.assert_allclose(phi, b(np.array([x1, 0.0])), rtol=2e-14, atol=0)
+
+
+def test_a_basis_of_more_rules_than_the_kernels_loop_over_is_rejected():
+    from payloadctl._jit import MAX_ROWS
+
+    three = [tuple(float(c) for c in range(300))] * 3  # 2.7e7 rules > 2**24
+    with pytest.raises(ValueError, match=f"centres give 27000000 rules; allowed: at most {MAX_ROWS}"):
+        GaussianBasis(centres=three, widths=1.0, components=(0, 1, 2))
+    assert (
+        GaussianBasis(centres=[tuple(float(c) for c in range(256))] * 3, widths=1.0, components=(0, 1, 2)).size
+        == 256**3
+    )
+
+
+def test_row_counts_are_clamped_to_what_the_kernels_index():
+    from payloadctl._jit import MAX_ROWS, row_count
+
+    assert [row_count(v) for v in (-3.0, 0.0, 11.0, 11.9, float(MAX_ROWS), 2.0**40)] == [
+        0,
+        0,
+        11,
+        11,
+        MAX_ROWS,
+        MAX_ROWS,
+    ]

@@ -22,3 +22,20 @@ bits (a test bounds the difference at 1e-12); a run's result does not depend on 
 def python_function(f):
     """The plain-Python function behind a kernel (the kernel itself when JIT is disabled)."""
     return getattr(f, "py_func", f)
+
+
+MAX_ROWS = 1 << 24
+"""Largest count of rows (rules, memberships) a kernel loops over; :class:`~payloadctl.fuzzy.GaussianBasis` refuses
+more rules."""
+
+
+@jit_inline
+def row_count(value):
+    """A count stored in a float parameter vector, as an integer clamped to ``[0, MAX_ROWS]``.
+
+    numba wraps negative indices around, and LLVM keeps that select unless it can prove an index ``i * L + l``
+    non-negative. For a loop counter below a bounded count it can (no product overflows), and the loops over lanes
+    then load consecutive lanes; without the bound they gather lane by lane (measured: the adaptation alone 2.5
+    times as slow, the AFC batch 1.5 times).
+    """
+    return min(max(int(value), 0), MAX_ROWS)

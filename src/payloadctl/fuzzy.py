@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from ._elementary import exp
-from ._jit import jit, jit_inline
+from ._jit import MAX_ROWS, jit, jit_inline, row_count
 
 # header of the kernel parameter vector, then one block per input component
 _HEADER = 3  # normalised, number of inputs, number of rules
@@ -95,9 +95,9 @@ def _pair_sum(a, off, count, l, L):
     """Sum of rows ``off .. off+count`` of lane ``l``: even and odd rows in two chains (half the latency)."""
     s0 = 0.0
     s1 = 0.0
-    for r in range(0, count - 1, 2):
-        s0 += a[(off + r) * L + l]
-        s1 += a[(off + r + 1) * L + l]
+    for q in range(count // 2):
+        s0 += a[(off + 2 * q) * L + l]
+        s1 += a[(off + 2 * q + 1) * L + l]
     if count % 2 == 1:
         s0 += a[(off + count - 1) * L + l]
     return s0 + s1
@@ -168,9 +168,9 @@ def basis_lanes(bp, x, L, mu, mu_off, phi, phi_off, scratch):
     """
     if single_even(bp, L):
         normalised = bp[0] == 1.0
-        # known to be >= 0, so that LLVM drops numba's negative-index wraparound and sees consecutive lanes
-        rules = max(int(bp[2 * L]), 0)
-        comp = max(int(bp[_HEADER * L]), 0)
+        # bounded counts, so that LLVM drops numba's negative-index wraparound and sees consecutive lanes
+        rules = row_count(bp[2 * L])
+        comp = row_count(bp[_HEADER * L])
         for l in range(L):
             m0, rho0, gamma, lowest = _recurrence_start(bp, x[comp * L + l], l, L, normalised)
             scratch[l], scratch[L + l], scratch[2 * L + l], scratch[3 * L + l] = m0, rho0, gamma, lowest
@@ -245,7 +245,8 @@ class GaussianBasis:
     Parameters
     ----------
     centres : sequence of float, or sequence of sequences
-        Membership centres per component (state units, e.g. rad).
+        Membership centres per component (state units, e.g. rad). The rules are the full grid: at most
+        ``2**24`` of them (the product of the counts).
     widths : float or sequence
         Standard deviations sigma (state units), one per membership or one per component.
     components : tuple of int
@@ -280,6 +281,9 @@ class GaussianBasis:
         if len(comps) != len(cs) or any(c < 0 for c in comps):
             raise ValueError(f"components={self.components!r} is not allowed; allowed: {len(cs)} indices >= 0")
         object.__setattr__(self, "components", comps)
+        rules = int(np.prod([len(c) for c in cs], dtype=object))
+        if rules > MAX_ROWS:
+            raise ValueError(f"centres give {rules} rules; allowed: at most {MAX_ROWS} (the product of the counts)")
 
     @staticmethod
     def _per_component(centres, name):

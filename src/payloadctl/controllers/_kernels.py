@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from .._jit import jit_inline
+from .._jit import jit_inline, row_count
 from ..fuzzy import basis_lanes, divisor
 
 ADAPTIVE_FUZZY = 0
@@ -74,7 +74,7 @@ def command(kind, cp, bp, cs, work, sums, xm, ref, f_nom, g_nom, u_out, L, n):
     computed by vectorised loops (over lanes; with one lane, the memberships over rules).
     """
     if kind == ADAPTIVE_FUZZY:
-        R = max(int(cp[AFC_RULES * L]), 0)  # the same in every lane; >= 0 lets LLVM vectorise (see basis_lanes)
+        R = row_count(cp[AFC_RULES * L])  # the same in every lane; bounded, so the loops over lanes vectorise
         lam = AFC_HEAD  # lambda = [lambda_n ... lambda_1] from here, then p_n
         pn = AFC_HEAD + n
         # the activations a of all lanes into work rows 1 .. R, in vectorised loops (sums, zeroed below, as scratch)
@@ -85,7 +85,8 @@ def command(kind, cp, bp, cs, work, sums, xm, ref, f_nom, g_nom, u_out, L, n):
         # S. The loops over lanes vectorise; with one lane (a single run) sums is in registers (see run_lanes)
         for j in range(SUM_ROWS * L):
             sums[j] = 0.0
-        for i in range(0, R - 1, 2):
+        for q in range(R // 2):  # not range(0, R - 1, 2): LLVM bounds this counter, so no index can be negative
+            i = 2 * q
             for l in range(L):
                 p0, p1 = work[(1 + i) * L + l], work[(2 + i) * L + l]
                 sums[l] += cs[i * L + l] * p0
@@ -145,7 +146,7 @@ def update(kind, cp, cs, work, sums, u, dt, L, n):
     """
     if kind != ADAPTIVE_FUZZY:
         return
-    R = max(int(cp[AFC_RULES * L]), 0)
+    R = row_count(cp[AFC_RULES * L])
     w0 = AFC_HEAD + 2 * n
     for l in range(L):
         c = work[l] / sums[2 * L + l]  # e_s over the activations' sum (phi = activations / sum)
