@@ -8,7 +8,18 @@ jit = numba.njit(cache=True, nogil=True)
 """Decorator for every kernel: numba nopython mode, cached on disk, GIL released."""
 
 jit_inline = numba.njit(cache=True, nogil=True, inline="always")
-"""Decorator for the per-sample helpers (plant, controller, basis, loop pieces): inlined into the loop."""
+"""Decorator for the per-sample helpers (plant, controller, loop pieces): inlined into the loop by numba."""
+
+jit_leaf = numba.njit(cache=True, nogil=True, forceinline=True)
+"""Decorator for the fuzzy basis kernels: compiled on their own, then inlined into the loop by LLVM.
+
+``forceinline`` marks the compiled function ``alwaysinline``, so it is still inlined (no call, constants such as
+the lane count propagate into it), but numba does not copy its IR into every caller. Measured with the paper's
+basis, against ``inline="always"``: the AFC batch of 1,000 runs at 36-39 in place of 55-63 ns of CPU time per
+scenario-step (the same results, bitwise), and the first compilation of a loop kernel takes 25 s in place of
+35 s. The plant, the controller laws and the loop pieces stay with numba's inlining: with ``forceinline`` on
+them the sliding-mode batch ran 15-25 % slower.
+"""
 
 jit_loop = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 """Decorator for the simulation loop: a division by zero gives inf/NaN (a flagged run), not an exception.

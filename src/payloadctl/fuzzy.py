@@ -19,14 +19,14 @@ from typing import Any
 import numpy as np
 
 from ._elementary import exp
-from ._jit import MAX_ROWS, jit, jit_inline, row_count
+from ._jit import MAX_ROWS, jit, jit_leaf, row_count
 
 # header of the kernel parameter vector, then one block per input component
 _HEADER = 3  # normalised, number of inputs, number of rules
 _BLOCK = 9  # component, count, even, c0, h, sigma, 1/h, a = 1/(2 sigma^2), gamma = exp(-2 a h^2)
 
 
-@jit_inline
+@jit_leaf
 def _even_params(bp, base, xj, l, L):
     """``(k, d_k, c0, h, a)`` of an evenly spaced component (block at ``base``) at ``xj`` in lane ``l``: the nearest
     centre ``k``, ``d_k = xj - c_k``, the first centre, the spacing and ``a = 1 / (2 sigma^2)``."""
@@ -36,32 +36,32 @@ def _even_params(bp, base, xj, l, L):
     return k, xj - (c0 + k * h), c0, h, a
 
 
-@jit_inline
+@jit_leaf
 def _even_arg(xj, c0, h, a, k, d_k, normalised, i):
     """Exponent of membership ``i`` from the values of :func:`_even_params` (see :func:`even_membership`)."""
     d_i = xj - (c0 + i * h)
     return -a * (((k - i) * h) * (d_i + d_k)) if normalised else -a * (d_i * d_i)
 
 
-@jit_inline
+@jit_leaf
 def _even_value(xj, c0, h, a, k, d_k, normalised, i):
     """Membership ``i`` from the values of :func:`_even_params` (see :func:`even_membership`)."""
     return exp(_even_arg(xj, c0, h, a, k, d_k, normalised, i))
 
 
-@jit_inline
+@jit_leaf
 def single_even(bp, L):
     """Whether the basis (the same layout in all ``L`` lanes) has one input component, evenly spaced."""
     return int(bp[L]) == 1 and bp[(_HEADER + 2) * L] == 1.0
 
 
-@jit_inline
+@jit_leaf
 def divisor(total, normalised):
     """What the activations are divided by, from their sum ``total``: the sum (1 when it is 0, or not normalised)."""
     return (total if total > 0.0 else 1.0) if normalised else 1.0
 
 
-@jit_inline
+@jit_leaf
 def even_membership(bp, base, xj, l, L, normalised, i):
     """Membership ``i`` of an evenly spaced component (block at ``base``) at ``xj``, in lane ``l`` of ``L``.
 
@@ -74,7 +74,7 @@ def even_membership(bp, base, xj, l, L, normalised, i):
     return _even_value(xj, c0, h, a, k, d_k, normalised, i)
 
 
-@jit_inline
+@jit_leaf
 def _memberships(bp, base, xj, l, L, normalised, mu, offset):
     """Memberships of one input component (value ``xj``) into rows ``offset .. offset+count`` of lane ``l``."""
     count = int(bp[(base + 1) * L + l])
@@ -90,7 +90,7 @@ def _memberships(bp, base, xj, l, L, normalised, mu, offset):
     return count
 
 
-@jit_inline
+@jit_leaf
 def _pair_sum(a, off, count, l, L):
     """Sum of rows ``off .. off+count`` of lane ``l``: even and odd rows in two chains (half the latency)."""
     s0 = 0.0
@@ -103,7 +103,7 @@ def _pair_sum(a, off, count, l, L):
     return s0 + s1
 
 
-@jit_inline
+@jit_leaf
 def basis_raw_into(bp, x, l, L, mu, mu_off, phi, phi_off):
     """Unnormalised rule activations of lane ``l`` of ``L`` into rows ``phi_off ..`` of ``phi``; returns their
     :func:`divisor` (phi = activations / divisor).
@@ -139,7 +139,7 @@ def basis_raw_into(bp, x, l, L, mu, mu_off, phi, phi_off):
     return divisor(_pair_sum(phi, phi_off, rules, l, L) if normalised else 1.0, normalised)
 
 
-@jit_inline
+@jit_leaf
 def _recurrence_start(bp, xj, l, L, normalised):
     """Lane ``l``'s start of the two-exponential recurrence over the rules of an evenly spaced component.
 
@@ -156,7 +156,7 @@ def _recurrence_start(bp, xj, l, L, normalised):
     return exp(arg_0), exp(2.0 * a * h * d_0 - a * h * h), bp[(_HEADER + 8) * L + l], min(arg_0, arg_last)
 
 
-@jit_inline
+@jit_leaf
 def basis_lanes(bp, x, L, mu, mu_off, phi, phi_off, scratch):
     """:func:`basis_raw_into` for all ``L`` lanes, without the normalising sums (the caller forms them).
 

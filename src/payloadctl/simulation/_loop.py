@@ -10,9 +10,10 @@ with user plant functions for :class:`~payloadctl.plants.InputAffinePlant` (same
 see ``_kernels.py``.
 
 Speed: every helper on the per-sample path (plant, controller, fuzzy basis, schedule, metrics) is inlined into
-``run_lanes`` (numba ``inline="always"``) and works on whole arrays with indices, never on array views, so the
-loop does no reference counting and no allocation. ``run_lanes`` uses numba's ``error_model="numpy"``: a
-division by zero gives inf/NaN (flagged as a diverged run) instead of raising.
+``run_lanes`` (by numba, ``inline="always"``; the fuzzy basis by LLVM, see ``_jit.jit_leaf``) and works on
+whole arrays with indices, never on array views, so the loop does no reference counting and no allocation.
+``run_lanes`` uses numba's ``error_model="numpy"``: a division by zero gives inf/NaN (flagged as a diverged
+run) instead of raising.
 """
 
 from __future__ import annotations
