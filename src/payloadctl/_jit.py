@@ -1,4 +1,5 @@
-"""The project's numba decorators, all `cache=True`; plain Python under NUMBA_DISABLE_JIT=1."""
+"""The project's numba decorators, all `cache=True` (plain Python under NUMBA_DISABLE_JIT=1), and ``row_count``,
+how every kernel reads a count from a float parameter vector."""
 
 from __future__ import annotations
 

@@ -77,7 +77,7 @@ def even_membership(bp, base, xj, l, L, normalised, i):
 @jit_leaf
 def _memberships(bp, base, xj, l, L, normalised, mu, offset):
     """Memberships of one input component (value ``xj``) into rows ``offset .. offset+count`` of lane ``l``."""
-    count = int(bp[(base + 1) * L + l])
+    count = row_count(bp[(base + 1) * L + l])
     if bp[(base + 2) * L + l] == 1.0:  # evenly spaced centres, one width
         for i in range(count):
             mu[(offset + i) * L + l] = even_membership(bp, base, xj, l, L, normalised, i)
@@ -113,15 +113,15 @@ def basis_raw_into(bp, x, l, L, mu, mu_off, phi, phi_off):
     divisor, not every phi, so the division is off the path from the state to the input.
     """
     normalised = bp[l] == 1.0
-    n_inputs = int(bp[L + l])
-    rules = int(bp[2 * L + l])
+    n_inputs = row_count(bp[L + l])
+    rules = row_count(bp[2 * L + l])
     base = _HEADER
     if n_inputs == 1:
-        _memberships(bp, base, x[int(bp[(base) * L + l]) * L + l], l, L, normalised, phi, phi_off)
+        _memberships(bp, base, x[row_count(bp[base * L + l]) * L + l], l, L, normalised, phi, phi_off)
     else:
         offset = mu_off
         for _ in range(n_inputs):
-            count = _memberships(bp, base, x[int(bp[(base) * L + l]) * L + l], l, L, normalised, mu, offset)
+            count = _memberships(bp, base, x[row_count(bp[base * L + l]) * L + l], l, L, normalised, mu, offset)
             offset += count
             base += _BLOCK + (0 if bp[(base + 2) * L + l] == 1.0 else 2 * count)
         for r in range(rules):  # product t-norm over the grid, first component fastest
@@ -130,7 +130,7 @@ def basis_raw_into(bp, x, l, L, mu, mu_off, phi, phi_off):
             base = _HEADER
             offset = mu_off
             for _ in range(n_inputs):
-                count = int(bp[(base + 1) * L + l])
+                count = row_count(bp[(base + 1) * L + l])
                 val *= mu[(offset + rem % count) * L + l]
                 rem //= count
                 offset += count
