@@ -12,6 +12,7 @@ per membership, relative to the nearest centre (``even_membership``).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
@@ -281,9 +282,8 @@ class GaussianBasis:
         if len(comps) != len(cs) or any(c < 0 for c in comps):
             raise ValueError(f"components={self.components!r} is not allowed; allowed: {len(cs)} indices >= 0")
         object.__setattr__(self, "components", comps)
-        rules = int(np.prod([len(c) for c in cs], dtype=object))
-        if rules > MAX_ROWS:
-            raise ValueError(f"centres give {rules} rules; allowed: at most {MAX_ROWS} (the product of the counts)")
+        if self.size > MAX_ROWS:
+            raise ValueError(f"centres give {self.size} rules; allowed: at most {MAX_ROWS} (the product of the counts)")
 
     @staticmethod
     def _per_component(centres, name):
@@ -322,7 +322,7 @@ class GaussianBasis:
     @cached_property
     def size(self) -> int:
         """Number of rules (basis functions)."""
-        return int(np.prod([len(c) for c in self.centres]))
+        return math.prod(len(c) for c in self.centres)  # exact for any grid (np.prod could overflow int64)
 
     def parameters(self) -> np.ndarray:
         """Kernel parameter vector (header, then one block per component); a copy of the one computed once."""

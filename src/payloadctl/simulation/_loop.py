@@ -135,7 +135,8 @@ OUT_OF_BOUNDS = 2
 ERROR_BOUND = 3
 NONFINITE_INPUT = 4
 
-_CHANNEL_ROWS = (0.0,) * len(CHANNELS)  # tokens: one row of lane values per schedule channel, per controller sum
+# tokens of _stack: one row of lane values per schedule channel, and per row of the controller's sums
+_CHANNEL_ROWS = (0.0,) * len(CHANNELS)
 _SUM_ROWS = (0.0,) * ctrl.SUM_ROWS
 
 _BLOWUP = 1e9  # a state component beyond this is treated as diverged
