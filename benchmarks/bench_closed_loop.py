@@ -357,7 +357,7 @@ def main(argv=None) -> int:
             for v in variations(sc, size, 1, RandomSpec()):
                 kw = {**sc.simulation_kwargs(), **v}
                 cases.append(prepare(kw.pop("plant", sc.plant), sc.controller(name), **kw))
-            t_kernel, c_kernel, _ = _timed_cpu(lambda cases=cases: run_cases(sc.plant, cases), args.batch_repeats)
+            t_kernel, c_kernel, _ = _timed_cpu(lambda cases=cases: run_cases(cases), args.batch_repeats)
             del cases
             res["batch"][str(size)] = {
                 "seconds": t_batch,

@@ -7,14 +7,14 @@ from hypothesis import strategies as st
 
 import payloadctl as pc
 from payloadctl.controllers import feedback_from_poles, lyapunov_p
-from payloadctl.controllers._kernels import SATURATION, SIGN, TANH, switching
+from payloadctl.controllers.sliding_mode import SATURATION, SIGN, TANH, switching
 
 
 def test_lyapunov_p_for_the_papers_q():
     P = lyapunov_p((20.0, 100.0), (2000.0, 20.0))
     np.testing.assert_allclose(P, [[300.0, 10.0], [10.0, 1.0]], rtol=1e-12)
     np.testing.assert_allclose(pc.AdaptiveFuzzy().pn(), [10.0, 1.0], rtol=1e-12)
-    # Q = I gives a very different p_n (PAPER.md)
+    # Q = I gives a very different p_n (see docs/paper.rst)
     assert not np.allclose(lyapunov_p((20.0, 100.0), (1.0, 1.0))[:, -1], [10.0, 1.0], rtol=0.5)
 
 

@@ -88,16 +88,22 @@ def test_lane_results_do_not_depend_on_threads_or_on_the_lane_count(monkeypatch)
     np.testing.assert_allclose(one.metrics, solo.metrics, rtol=1e-12, atol=0)
 
 
-def test_a_batch_mixing_nominal_models_or_basis_layouts_is_refused():
+def test_a_batch_mixing_nominal_models_or_basis_layouts_gives_each_run_its_own_result():
+    """Runs whose laws, models or basis layouts differ cannot share one kernel call: the batch groups them and
+    every run gets exactly what simulate gives it."""
     va = scenarios.paper_va()
     smc = va.controller("smc")
     with_model = dataclasses.replace(smc, nominal_plant=va.plant)
-    with pytest.raises(ValueError, match="nominal model differs"):
-        simulate_batch(va.plant, smc, [dict(), dict(controller=with_model)], **_common(va))
     afc = va.controller("afc")
     finer = dataclasses.replace(afc, basis=pc.GaussianBasis.evenly_spaced(0.0, np.pi, 11, np.pi / 10, 1))
-    with pytest.raises(ValueError, match="fuzzy basis layout differs"):
-        simulate_batch(va.plant, afc, [dict(), dict(controller=finer)], **_common(va))
+    variations = [dict(), dict(controller=with_model), dict(controller=afc), dict(controller=finer), dict()]
+    batch = simulate_batch(va.plant, smc, variations, **_common(va))
+    for i, var in enumerate(variations):
+        single = simulate(va.plant, var.get("controller", smc), **_common(va))
+        np.testing.assert_allclose(batch.metrics[i], single.metrics.as_array(), rtol=1e-12, atol=1e-15)
+        cs = single.controller_state
+        np.testing.assert_allclose(batch.final_states[i, : cs.size], cs, rtol=1e-12, atol=1e-12)
+        assert np.all(np.isnan(batch.final_states[i, cs.size :]))
 
 
 _BASES = {

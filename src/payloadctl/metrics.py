@@ -102,6 +102,10 @@ class Metrics:
     def from_array(cls, a) -> Metrics:
         return cls(*(float(x) for x in a))
 
+    def as_array(self) -> np.ndarray:
+        """The measures in the order of :data:`NAMES`, shape (len(NAMES),)."""
+        return np.array([getattr(self, name) for name in NAMES])
+
     def as_dict(self) -> dict[str, float]:
         return asdict(self)
 

@@ -1,7 +1,7 @@
 """Scenarios as data: a plant, its controllers and every signal of a run, frozen and changeable by ``replace``.
 
-``paper_va`` and ``paper_vb`` are the paper's Sections V-A and V-B exactly as ``shared/notes/PAPER.md`` reads
-them; the timings, initial weights and the servo's nominal model are choices the paper leaves open.
+``paper_va`` and ``paper_vb`` are the paper's Sections V-A and V-B exactly as the project reads them (docs/paper.rst);
+the timings, initial weights and the servo's nominal model are choices the paper leaves open.
 The named variants change one thing each, by ``dataclasses.replace`` on a paper scenario:
 
 ================================  =====================================================================
@@ -218,7 +218,7 @@ def paper_va_unnormalised() -> Scenario:
 
 
 def paper_vb_s15() -> Scenario:
-    """Section V-B with the AFC's error polynomial s^2 + 15 s + 50 (poles -5 and -10), PAPER.md's alternative."""
+    """Section V-B with the AFC's error polynomial s^2 + 15 s + 50 (poles -5 and -10), the reading's alternative."""
     base = paper_vb()
     afc = replace(base.controller("afc"), feedback=(15.0, 50.0))
     return _variant(base, "paper_vb_s15", "paper_vb with AFC error dynamics s^2 + 15 s + 50", afc=afc)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -9,9 +10,15 @@ import numpy as np
 import scipy.linalg
 
 from .. import _validate as v
-from ..fuzzy import GaussianBasis
-from . import _kernels as k
+from .._jit import jit_inline, row_count
+from ..fuzzy import GaussianBasis, basis_lanes, basis_structure, divisor
 from ._base import ControllerBase
+
+# parameter layout of parameters(): a head, then lambda = [lambda_n ... lambda_1], p_n, the initial weights
+AFC_N, AFC_GAMMA_F, AFC_GAMMA_G, AFC_LEAK, AFC_SIGN, AFC_BOUND, AFC_RULES, AFC_HEAD = range(8)
+_SUM_ROWS = 6
+SCRATCH_ROWS = (0.0,) * _SUM_ROWS
+"""Rows of lane values in the loop's ``sums`` scratch: even and odd chains of F, G and S (see :func:`command`)."""
 
 
 def companion(feedback) -> np.ndarray:
@@ -92,7 +99,6 @@ class AdaptiveFuzzy(ControllerBase):
     initial_f_weights: float | tuple = 0.0
     initial_g_weights: float | tuple = -226.59
     leakage: float = 0.0
-    kind: int = field(default=k.ADAPTIVE_FUZZY, init=False, repr=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "feedback", tuple(v.finite_array("feedback", self.feedback).tolist()))
@@ -130,6 +136,15 @@ class AdaptiveFuzzy(ControllerBase):
         """The plant order n this controller is built for."""
         return len(self.feedback)
 
+    @property
+    def kernels(self):
+        """The module holding this law's loop kernels (``command``, ``update``, ``model_payload``)."""
+        return sys.modules[__name__]
+
+    def model_plant(self):
+        """The AFC uses no model of the plant: None."""
+        return None
+
     def p_matrix(self) -> np.ndarray:
         """P of the Lyapunov equation (11) for ``lyapunov_q``."""
         return lyapunov_p(self.feedback, self.lyapunov_q)
@@ -159,6 +174,10 @@ class AdaptiveFuzzy(ControllerBase):
         ]
         return np.concatenate([head, self.feedback, self.pn(), self._init_state])
 
+    def layout(self) -> tuple:
+        """The fuzzy basis layout (inputs, rules, normalisation, blocks): runs of one kernel call share it."""
+        return basis_structure(self.basis.parameters())
+
     def basis_parameters(self) -> np.ndarray:
         """Kernel parameter vector of the fuzzy basis."""
         return self.basis.parameters()
@@ -180,3 +199,118 @@ class AdaptiveFuzzy(ControllerBase):
         s = np.asarray(state)
         R = self.basis.size
         return s[..., :R], s[..., R:]
+
+
+# ------------------------------------------------------------------------------------------- loop kernels
+@jit_inline
+def command(cp, bp, cs, work, sums, xm, ref, model, u_out, L, n):
+    """Commanded inputs ``u_out[l]`` of all ``L`` lanes from their measured states and references (eqs. 6-7).
+
+    Every array is flat, entry ``j`` of lane ``l`` at ``[j * L + l]`` (with one lane: the plain vectors):
+    parameters ``cp``, basis ``bp``, controller state ``cs``, scratch ``work`` (e_s, the unnormalised phi,
+    memberships) and ``sums`` (:data:`SCRATCH_ROWS` rows of ``L``: it ends with the weighted sums F and G, then
+    the divisor S of phi, which :func:`update` reads); ``xm`` is the measured state and ``ref``
+    ``(y_r, ..., y_r^(n))``; ``model`` is unused (the AFC learns f and g instead). ``L`` and the order ``n`` are
+    compile-time constants in the simulation loop: the memberships and the weighted sums are computed by
+    vectorised loops (over lanes; with one lane, the memberships over rules).
+    """
+    R = row_count(cp[AFC_RULES * L])  # the same in every lane; bounded, so the loops over lanes vectorise
+    lam = AFC_HEAD  # lambda = [lambda_n ... lambda_1] from here, then p_n
+    pn = AFC_HEAD + n
+    # the activations a of all lanes into work rows 1 .. R, in vectorised loops (sums, zeroed below, as scratch)
+    basis_lanes(bp, xm, L, work, 1 + R, work, 1, sums)
+    normalised = bp[0] == 1.0
+    # eq. (6): F = w_f^T a, G = w_g^T a and S = sum(a) (phi = a / S) for every lane, even and odd rules in
+    # two chains each (half the latency of one), accumulated in rows of sums: 0, 1 for F, 2, 3 for G, 4, 5 for
+    # S. The loops over lanes vectorise; with one lane (a single run) sums is in registers (see run_lanes)
+    for j in range(_SUM_ROWS * L):
+        sums[j] = 0.0
+    for q in range(R // 2):  # not range(0, R - 1, 2): LLVM bounds this counter, so no index can be negative
+        i = 2 * q
+        for l in range(L):
+            p0, p1 = work[(1 + i) * L + l], work[(2 + i) * L + l]
+            sums[l] += cs[i * L + l] * p0
+            sums[L + l] += cs[(i + 1) * L + l] * p1
+            sums[2 * L + l] += cs[(R + i) * L + l] * p0
+            sums[3 * L + l] += cs[(R + i + 1) * L + l] * p1
+            sums[4 * L + l] += p0
+            sums[5 * L + l] += p1
+    if R % 2 == 1:
+        for l in range(L):
+            p0 = work[R * L + l]
+            sums[l] += cs[(R - 1) * L + l] * p0
+            sums[2 * L + l] += cs[(2 * R - 1) * L + l] * p0
+            sums[4 * L + l] += p0
+    for l in range(L):
+        f, g, total = sums[l] + sums[L + l], sums[2 * L + l] + sums[3 * L + l], sums[4 * L + l] + sums[5 * L + l]
+        sums[l] = f
+        sums[L + l] = g
+        sums[2 * L + l] = divisor(total, normalised)  # the order of fuzzy._pair_sum
+    for l in range(L):
+        lam_e = 0.0
+        e_s = 0.0
+        for i in range(n):
+            e_i = ref[i * L + l] - xm[i * L + l]  # e = y_r - y and its derivatives
+            lam_e += cp[(lam + n - 1 - i) * L + l] * e_i  # lambda^T e, lambda = [lambda_n ... lambda_1]
+            e_s += e_i * cp[(pn + i) * L + l]  # e_s = e^T p_n (eq. 12)
+        work[l] = e_s
+        # eq. (7), y_r^(n) for the paper's y_r: u = (-f_hat + v) / g_hat with f_hat = F / S, g_hat = G / S for
+        # the weighted sums F, G and the activations' sum S; as (v S - F) / G it waits for one division, not two
+        u_out[l] = ((ref[n * L + l] + lam_e) * sums[2 * L + l] - sums[l]) / sums[L + l]
+
+
+@jit_inline
+def _weight_step(w, w_init, dw, leak, dt):
+    """One explicit Euler step of a weight: ``dw`` (eqs. 13-14) plus the sigma-modification towards ``w_init``."""
+    if leak > 0.0:
+        dw -= leak * (w - w_init)
+    return w + dt * dw
+
+
+@jit_inline
+def _project(w, sign, bound):
+    """Projection (Assumption 1): a g-weight keeps the plant's sign and ``|w| >= bound``."""
+    return min(w, -bound) if sign < 0.0 else max(w, bound)
+
+
+@jit_inline
+def update(cp, cs, work, sums, xm, ref, model, u, dt, L, n):
+    """Advance the controller states ``cs`` of all ``L`` lanes over one sample ``dt`` (s), applied inputs ``u``.
+
+    ``work`` holds e_s and the unnormalised phi of :func:`command`, ``sums[2L:3L]`` their divisors (applied here,
+    to one coefficient per lane, not to every phi). The loops over lanes (with one lane: over rules) have no
+    branch (the projection is a select) and are vectorised.
+    """
+    R = row_count(cp[AFC_RULES * L])
+    w0 = AFC_HEAD + 2 * n
+    for l in range(L):
+        c = work[l] / sums[2 * L + l]  # e_s over the activations' sum (phi = activations / sum)
+        sums[l] = -cp[AFC_GAMMA_F * L + l] * c  # eq. (13): dw_f,i = -gamma_f e_s phi_i
+        sums[L + l] = -cp[AFC_GAMMA_G * L + l] * c * u[l]  # eq. (14), with the applied (saturated) input
+    if L == 1:
+        # one lane (a single run): the lane's parameters in registers, then one loop over the rules for both
+        # weights, which LLVM vectorises; the same arithmetic as the loops over lanes below
+        leak, sign, bound = cp[AFC_LEAK], cp[AFC_SIGN], cp[AFC_BOUND]
+        cf, cg = sums[0], sums[1]
+        for i in range(R):
+            p = work[1 + i]
+            cs[i] = _weight_step(cs[i], cp[w0 + i], cf * p, leak, dt)
+            cs[R + i] = _project(_weight_step(cs[R + i], cp[w0 + R + i], cg * p, leak, dt), sign, bound)
+        return
+    for i in range(R):
+        # the f- and g-weights in loops of their own: each writes one row of cs, so the lanes vectorise; every
+        # load comes before the branch (a load under a condition stops LLVM from vectorising)
+        for l in range(L):
+            leak, w, w_init = cp[AFC_LEAK * L + l], cs[i * L + l], cp[(w0 + i) * L + l]
+            cs[i * L + l] = _weight_step(w, w_init, sums[l] * work[(1 + i) * L + l], leak, dt)
+        for l in range(L):
+            leak, w, w_init = cp[AFC_LEAK * L + l], cs[(R + i) * L + l], cp[(w0 + R + i) * L + l]
+            sign, bound = cp[AFC_SIGN * L + l], cp[AFC_BOUND * L + l]
+            wg = _weight_step(w, w_init, sums[L + l] * work[(1 + i) * L + l], leak, dt)
+            cs[(R + i) * L + l] = _project(wg, sign, bound)
+
+
+@jit_inline
+def model_payload(cp, cs, m_true, l, L):
+    """The AFC evaluates no model: the true payload (unused), kg."""
+    return m_true

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+import sys
+from dataclasses import dataclass
 from enum import IntEnum
 from math import comb
 from typing import Any
@@ -11,16 +12,26 @@ from typing import Any
 import numpy as np
 
 from .. import _validate as v
-from . import _kernels as k
+from .._jit import jit_inline
 from ._base import ControllerBase
+
+# switching functions psi (the values of :class:`Switching`)
+SIGN = 0
+SATURATION = 1
+TANH = 2
+
+# parameter layout of parameters(): a head, then the surface coefficients c_0 .. c_(n-1)
+SMC_N, SMC_LAM, SMC_K, SMC_PHI, SMC_SWITCH, SMC_F0, SMC_G0, SMC_MODEL, SMC_M0, SMC_HEAD = range(10)
+SCRATCH_ROWS = (0.0,)
+"""Rows of lane values in the loop's ``sums`` scratch (the law uses none; the loop allocates at least one)."""
 
 
 class Switching(IntEnum):
     """Switching function psi of the sliding-mode law."""
 
-    SIGN = k.SIGN  #: sgn, eq. (24), sgn(0) = +1
-    SATURATION = k.SATURATION  #: sat, eq. (27), linear inside the boundary layer
-    TANH = k.TANH  #: tanh(sigma / boundary_layer)
+    SIGN = SIGN  #: sgn, eq. (24), sgn(0) = +1
+    SATURATION = SATURATION  #: sat, eq. (27), linear inside the boundary layer
+    TANH = TANH  #: tanh(sigma / boundary_layer)
 
 
 @dataclass(frozen=True)
@@ -64,7 +75,6 @@ class SlidingMode(ControllerBase):
     nominal_gain: float = -226.59
     nominal_plant: Any = None
     nominal_payload: float = 1.175
-    kind: int = field(default=k.SLIDING_MODE, init=False, repr=False)
 
     def __post_init__(self) -> None:
         v.positive_int("order", self.order)
@@ -91,10 +101,18 @@ class SlidingMode(ControllerBase):
         n = self.order
         return np.array([comb(n - 1, i) * self.surface_slope ** (n - 1 - i) for i in range(n)], dtype=float)
 
+    @property
+    def kernels(self):
+        """The module holding this law's loop kernels (``command``, ``update``, ``model_payload``)."""
+        return sys.modules[__name__]
+
+    def model_plant(self):
+        """The nominal plant whose ``f``, ``g`` at ``nominal_payload`` replace f0, g0 (None: the constants)."""
+        return self.nominal_plant
+
     def parameters(self) -> np.ndarray:
         """Kernel parameter vector."""
         model = self.nominal_plant is not None
-        nominal = self.nominal_plant.parameters() if model else np.zeros(0)
         head = [
             self.order,
             self.surface_slope,
@@ -105,9 +123,8 @@ class SlidingMode(ControllerBase):
             self.nominal_gain,
             1.0 if model else 0.0,
             self.nominal_payload,
-            float(self.nominal_plant.kind) if model else -1.0,
         ]
-        return np.concatenate([head, self.surface(), nominal])
+        return np.concatenate([head, self.surface()])
 
     def basis_parameters(self) -> np.ndarray:
         """Sliding mode has no fuzzy basis: a one-element placeholder for the kernel."""
@@ -119,12 +136,6 @@ class SlidingMode(ControllerBase):
     def init_state(self) -> np.ndarray:
         """Sliding mode is static: an empty state."""
         return np.zeros(0)
-
-    def nominal(self, x) -> tuple[float, float]:
-        if self.nominal_plant is None:
-            return 0.0, 0.0
-        m = self.nominal_payload
-        return self.nominal_plant.f(x, m), self.nominal_plant.g(x, m)
 
 
 def _truncate(x: float, decimals: int | None) -> float:
@@ -229,3 +240,58 @@ def design_sliding_mode(
     return SlidingModeDesign(
         f0=f0, g0=g0, f_min=f_min, f_max=f_max, g_abs_min=g_min, g_abs_max=g_max, F=F, beta=beta, u_eq=abs(f0 / g0)
     )
+
+
+# ------------------------------------------------------------------------------------------- loop kernels
+@jit_inline
+def switching(code, s):
+    """Switching function psi: sgn (eq. 24, sgn(0) = +1), sat (eq. 27) or tanh."""
+    if code == SIGN:
+        return 1.0 if s >= 0.0 else -1.0
+    if code == SATURATION:
+        return min(max(s, -1.0), 1.0)
+    return math.tanh(s)
+
+
+@jit_inline
+def _sliding_mode(cp, xm, ref, f_model, g_model, l, L, n):
+    """Sliding-mode input of lane ``l``; sigma = (d/dt + lambda)^(n-1) e (eq. 18), c_i = C(n-1, i) lambda^(n-1-i)."""
+    k, boundary, code = cp[SMC_K * L + l], cp[SMC_PHI * L + l], int(cp[SMC_SWITCH * L + l])
+    if cp[SMC_MODEL * L + l] == 1.0:
+        f0, g0 = f_model, g_model
+    else:
+        f0, g0 = cp[SMC_F0 * L + l], cp[SMC_G0 * L + l]
+    sigma = 0.0
+    lam_de = 0.0
+    for i in range(n):
+        c_i = cp[(SMC_HEAD + i) * L + l]
+        e_i = ref[i * L + l] - xm[i * L + l]
+        sigma += c_i * e_i
+        if i >= 1:
+            lam_de += cp[(SMC_HEAD + i - 1) * L + l] * e_i
+    u_eq = (-f0 + ref[n * L + l] + lam_de) / g0  # eq. (22) for e = x_d - x
+    psi = switching(code, sigma if code == SIGN else sigma / boundary)
+    return u_eq + math.copysign(k, g0) * psi  # eq. (23): the switching term opposes the sign of g0
+
+
+@jit_inline
+def command(cp, bp, cs, work, sums, xm, ref, model, u_out, L, n):
+    """Sliding-mode inputs ``u_out[l]`` of all ``L`` lanes (eqs. 18-27).
+
+    Flat lane arrays as in the loop (entry ``j`` of lane ``l`` at ``[j * L + l]``); ``model`` rows 0 and 1 hold
+    the nominal plant's f and g at the measured state and ``nominal_payload`` when the law uses a model.
+    """
+    for l in range(L):
+        u_out[l] = _sliding_mode(cp, xm, ref, model[l], model[L + l], l, L, n)
+
+
+@jit_inline
+def update(cp, cs, work, sums, xm, ref, model, u, dt, L, n):
+    """The sliding-mode law is static: nothing to advance."""
+    return
+
+
+@jit_inline
+def model_payload(cp, cs, m_true, l, L):
+    """Payload at which the nominal model is evaluated: ``nominal_payload``, kg."""
+    return cp[SMC_M0 * L + l]

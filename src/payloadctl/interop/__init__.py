@@ -22,7 +22,7 @@ import numpy as np
 
 from ..schedules import Schedule, pack
 from ..simulation import _loop
-from ..simulation._kernels import kernels_for
+from ..simulation._kernels import plant_kernels
 
 if TYPE_CHECKING:
     from .control import controller_system as controller_system
@@ -60,7 +60,7 @@ def _hold(plant, x, u: float, t0: float, sample_time: float, substeps: int, payl
     tol = 1e-9 * sample_time
     _loop.advance_channels(sch_t, sch_v, idx, cur, nxt, float(t0), tol)
     x = np.array(x, dtype=float)
-    kernels_for(plant).integrate_sample(
+    plant_kernels(plant).integrate_sample(
         plant.kind, plant.parameters(), x, float(u), float(t0), float(t0) + sample_time, int(substeps),
         sch_t, sch_v, idx, cur, nxt, tol,
     )  # fmt: skip

@@ -8,7 +8,9 @@ not cached on disk: numba cannot cache code that closes over other functions).
 
 from __future__ import annotations
 
+import hashlib
 import types
+from pathlib import Path
 from types import SimpleNamespace
 
 import numba
@@ -17,8 +19,11 @@ from .._jit import python_function
 from ..plants import GENERIC
 from . import _loop
 
-_BUILTIN = SimpleNamespace(**{name: getattr(_loop, name) for name in _loop._PLANT_DEPENDENT})
-_GENERIC_CACHE: dict = {}
+_BUILTIN = SimpleNamespace(
+    **{name: getattr(_loop, name) for name in _loop._PLANT_DEPENDENT if name not in _loop._LAW_DEPENDENT}
+)
+_CACHE: dict = {}
+_PLANT_CACHE: dict = {}
 
 
 def _compiled(f):
@@ -63,20 +68,58 @@ def _rebind(functions: dict, module_globals: dict, replacements: dict, options: 
     return out
 
 
-def kernels_for(plant) -> SimpleNamespace:
-    """Namespace with ``run_lanes``, ``integrate_sample`` and ``_rk4_step`` able to run ``plant``."""
+def _law_tag(law) -> str:
+    """A name for the law's compiled loop: its module's name and a digest of its source (a changed law gets a
+    fresh cache entry; numba checks only the loop module's own source for staleness)."""
+    name = law.__name__.rsplit(".", 1)[-1]
+    path = getattr(law, "__file__", None)
+    digest = hashlib.sha1(Path(path).read_bytes()).hexdigest()[:10] if path else "nosource"
+    return f"{name}_{digest}"
+
+
+def kernels_for(plant, law) -> SimpleNamespace:
+    """Namespace with ``run_lanes``, ``integrate_sample`` and ``_rk4_step`` able to run ``plant`` under ``law``.
+
+    ``law`` is a control law's kernel module (``controller.kernels``): ``run_lanes`` is compiled against it, once
+    per law (cached on disk for built-in plants), so a new law needs no change to the loop and no law's code
+    is compiled into another's loop.
+    """
     if plant.kind != GENERIC:
-        return _BUILTIN
-    key = (plant.f_function, plant.g_function)
-    if key not in _GENERIC_CACHE:
-        fg, accel = _user_plant_functions(*key)
-        tag = f"user_plant_{len(_GENERIC_CACHE)}"
+        key = (None, law)
+        if key not in _CACHE:
+            tag = _law_tag(law)
+            names = {n: getattr(_loop, n) for n in _loop._LAW_DEPENDENT}
+            loop = _rebind(names, vars(_loop), {"law": law}, {}, tag)
+            _CACHE[key] = SimpleNamespace(**{**vars(_BUILTIN), **loop})
+        return _CACHE[key]
+    fg = (plant.f_function, plant.g_function)
+    key = (fg, law)
+    if key not in _CACHE:
+        plant_fg, accel = _user_plant_functions(*fg)
+        tag = f"user_plant_{len(_CACHE)}_{_law_tag(law)}"
         loop = _rebind(
             {n: getattr(_loop, n) for n in _loop._PLANT_DEPENDENT},
             vars(_loop),
-            {"plant_fg": fg, "plant_accel": accel},
+            {"plant_fg": plant_fg, "plant_accel": accel, "law": law},
             {},
             tag,
         )
-        _GENERIC_CACHE[key] = SimpleNamespace(**loop)
-    return _GENERIC_CACHE[key]
+        _CACHE[key] = SimpleNamespace(**loop)
+    return _CACHE[key]
+
+
+def plant_kernels(plant) -> SimpleNamespace:
+    """Namespace with the plant-only kernels (``integrate_sample``, ``_rk4_step``, ...) for ``plant``: those need
+    no control law (the simulated servo, the Gymnasium environment, the integrator's order test)."""
+    if plant.kind != GENERIC:
+        return _BUILTIN
+    fg = (plant.f_function, plant.g_function)
+    if fg not in _PLANT_CACHE:
+        plant_fg, accel = _user_plant_functions(*fg)
+        names = {n: getattr(_loop, n) for n in _loop._PLANT_DEPENDENT if n not in _loop._LAW_DEPENDENT}
+        _PLANT_CACHE[fg] = SimpleNamespace(
+            **_rebind(
+                names, vars(_loop), {"plant_fg": plant_fg, "plant_accel": accel}, {}, f"user_plant_{len(_PLANT_CACHE)}"
+            )
+        )
+    return _PLANT_CACHE[fg]

@@ -30,7 +30,6 @@ from .. import metrics as mt
 from .._jit import jit, python_function
 from .._jit import jit_inline as _inline
 from .._jit import jit_loop as _jit_loop
-from ..controllers import _kernels as ctrl
 from ..plants import GENERIC, plant_accel, plant_fg
 from ..schedules import CHANNELS, OUTPUT_DISTURBANCE, PAYLOAD, SETPOINT, STATE_DISTURBANCE, TORQUE
 
@@ -135,9 +134,13 @@ OUT_OF_BOUNDS = 2
 ERROR_BOUND = 3
 NONFINITE_INPUT = 4
 
-# tokens of _stack: one row of lane values per schedule channel, and per row of the controller's sums
+# tokens of _stack: one row of lane values per schedule channel, and per row of the law's model (f, g, df/dm, dg/dm)
 _CHANNEL_ROWS = (0.0,) * len(CHANNELS)
-_SUM_ROWS = (0.0,) * ctrl.SUM_ROWS
+_MODEL_ROWS = (0.0,) * 4
+
+law = None
+"""The control law's module (``command``, ``update``, ``model_payload``, ``SCRATCH_ROWS``): ``run_lanes`` is
+compiled against each law's module in turn (``_kernels.kernels_for``), never against this placeholder."""
 
 _BLOWUP = 1e9  # a state component beyond this is treated as diverged
 
@@ -412,34 +415,40 @@ def _fill_unreached(record, record_weights, st, k, s, out_x, out_yref, out_ym, o
 
 
 @_jit_loop
-def run_lanes(
-    order, lanes, lo, hi,
-    plant, pp, x0, xlo, xhi, ulo, uhi,
-    ckind, cp, bp, cs, work_size,
-    sch_t, sch_v,
-    Ts, N, substeps,
-    pf_omega, pf_a, pf_np, E_Ts,
-    noise_std, quant, seeds,
-    max_error, ev_end, ev_ws, end_start,
-    record, record_weights,
-    out_x, out_yref, out_ym, out_e, out_ucmd, out_u, out_m, out_w,
-    metrics, status, last,
-):  # fmt: skip
+def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
     """Run scenarios ``lo <= s < hi``, ``len(lanes)`` at a time side by side, each ``N`` samples of ``Ts`` s.
 
-    ``order``, ``lanes`` and ``plant`` are tuples of zeros (``order_token(n)``, ``lanes_token(L)``,
+    The arguments come in one tuple per concern, each packed in one place (``setup.pack_*``):
+
+    - ``plant = (kind, pp, x0, xlo, xhi, ulo, uhi)``: ``kind_token(kind)``, parameters, initial states, the
+      admissible state box and the actuator limits;
+    - ``controller = (cp, bp, cs, work_size, model_kind, mp)``: the law's parameters, basis, states (in: initial,
+      out: final), scratch rows, and its model plant's kind (-1: none) and parameters;
+    - ``signals = (sch_t, sch_v, noise_std, quant, seeds)``: packed schedules, sensor noise and quantisation;
+    - ``grid = (Ts, N, substeps, pf_omega, pf_a, pf_np, E_Ts, max_error, ev_end, ev_ws, end_start)``: sampling,
+      prefilter, error bound and metric windows;
+    - ``outputs = (record, record_weights, out_x, out_yref, out_ym, out_e, out_ucmd, out_u, out_m, out_w,
+      metrics, status, last)``.
+
+    ``order``, ``lanes`` and the plant kind are tuples of zeros (``order_token(n)``, ``lanes_token(L)``,
     ``kind_token(kind)``): their lengths, the plant order, the number of lanes and the plant kind, are part of the
     compiled type. So every loop over state components unrolls, every loop over lanes has a fixed length, and
     the plant's branches on its kind are resolved at compile time: the RK4 step is a straight loop over lanes,
-    which LLVM vectorises. Row ``s`` of every per-scenario array (``pp``, ``x0``, ``cp``,
-    ``bp``, ``cs``, ``sch_t``, ``sch_v``, ``seeds``, ``ev_end``, ``ev_ws``, the outputs, ``metrics``,
-    ``status``, ``last``) belongs to scenario ``s``. ``cs[s]`` ends as the final controller state;
-    ``metrics[s]`` receives max|e|, IAE, |e|ss, |e|end, integral u^2 dt and total variation of u (NaN when the
-    run diverged), ``status[s]`` why it ended and ``last[s]`` the sample where it did. Sensor noise needs one lane
+    which LLVM vectorises. The control law is the module ``law`` this function is compiled against (see
+    ``_kernels.kernels_for``). Row ``s`` of every per-scenario array belongs to scenario ``s``. ``cs[s]`` ends as
+    the final controller state; ``metrics[s]`` receives the metrics of ``metrics.NAMES`` (NaN when the run
+    diverged), ``status[s]`` why it ended and ``last[s]`` the sample where it did. Sensor noise needs one lane
     (numpy's generator is one stream, seeded at the start of each run).
     """
+    kind_t, pp, x0, xlo, xhi, ulo, uhi = plant
+    cp, bp, cs, work_size, model_kind, mp = controller
+    sch_t, sch_v, noise_std, quant, seeds = signals
+    Ts, N, substeps, pf_omega, pf_a, pf_np, E_Ts, max_error, ev_end, ev_ws, end_start = grid
+    record, record_weights, out_x, out_yref, out_ym, out_e, out_ucmd, out_u, out_m, out_w, metrics, status, last = (
+        outputs
+    )
     # no reference counting on the per-sample path (see _borrow); arguments are held by the caller
-    pp, x0, xlo, xhi, cp, bp, cs = (
+    pp, x0, xlo, xhi, cp, bp, cs, mp = (
         _borrow(pp),
         _borrow(x0),
         _borrow(xlo),
@@ -447,6 +456,7 @@ def run_lanes(
         _borrow(cp),
         _borrow(bp),
         _borrow(cs),
+        _borrow(mp),
     )
     sch_t, sch_v, pf_a, pf_np, E_Ts = _borrow(sch_t), _borrow(sch_v), _borrow(pf_a), _borrow(pf_np), _borrow(E_Ts)
     noise_std, seeds, ev_end, ev_ws = _borrow(noise_std), _borrow(seeds), _borrow(ev_end), _borrow(ev_ws)
@@ -458,32 +468,34 @@ def run_lanes(
     L = len(lanes)
     Ns = cs.shape[1]
     tol = 1e-9 * Ts
-    nominal = ckind == ctrl.SLIDING_MODE and cp[lo, ctrl.SMC_MODEL] == 1.0  # the same in every scenario
-    nominal_kind = int(cp[lo, ctrl.SMC_KIND]) if nominal else 0
-    Pn = cp.shape[1] - (ctrl.SMC_HEAD + n) if nominal else 1
+    uses_model = model_kind >= 0  # the same in every scenario of a call
+    Pm = mp.shape[1]
     # lane arrays: flat, component i of lane l at i * L + l (see _rk4). Those of a compile-time size are on the
     # stack (see _stack); the others, and the schedule positions and next switching times, which no vectorised
     # loop writes, are allocations of their own
     row = (0.0,)
     x, z, zt, xm = _stack(order, lanes), _stack(order, lanes), _stack(order, lanes), _stack(order, lanes)
     xs, k1, k2, xsave = _stack(order, lanes), _stack(order, lanes), _stack(order, lanes), _stack(order, lanes)
-    ref, sums, cur = _stack(order + row, lanes), _stack(_SUM_ROWS, lanes), _stack(_CHANNEL_ROWS, lanes)
-    # per-lane scalars: applied and commanded input, |e|, e, step size, earliest switch, nominal f and g
+    ref, sums, cur = _stack(order + row, lanes), _stack(law.SCRATCH_ROWS, lanes), _stack(_CHANNEL_ROWS, lanes)
+    model = _stack(_MODEL_ROWS, lanes)
+    # per-lane scalars: applied and commanded input, |e|, e, step size, earliest switch
     uu, ucmd, ael, el = _stack(row, lanes), _stack(row, lanes), _stack(row, lanes), _stack(row, lanes)
-    hh, t_any, fnom, gnom = _stack(row, lanes), _stack(row, lanes), _stack(row, lanes), _stack(row, lanes)
+    hh, t_any = _stack(row, lanes), _stack(row, lanes)
     C = len(_CHANNEL_ROWS)
     if sch_t.shape[1] != C:  # cur holds C rows of lanes (schedules.pack writes every channel)
         raise ValueError("sch_t must have one row per channel of schedules.CHANNELS")
     pp_own, cp_own, bp_own = np.empty(pp.shape[1] * L), np.empty(cp.shape[1] * L), np.empty(bp.shape[1] * L)
-    cs_own, work_own, nom_own = np.empty(max(Ns, 1) * L), np.empty(work_size * L), np.empty(Pn * L)
+    cs_own, work_own, mp_own = np.empty(max(Ns, 1) * L), np.empty(work_size * L), np.empty(max(Pm, 1) * L)
     nxt_own, idx_own = np.empty((C, L)), np.zeros((C, L), dtype=np.int64)
     acc_own = mt.accumulator(L)
     sid_own, live_own, split_own = np.zeros(L, dtype=np.int64), np.zeros(L, dtype=np.bool_), np.zeros(L, dtype=np.bool_)
     E_own = np.empty((n, n))
     ppl, cpl, bpl = _borrow(pp_own), _borrow(cp_own), _borrow(bp_own)
-    csl, work, nomp = _borrow(cs_own), _borrow(work_own), _borrow(nom_own)
+    csl, work, mpl = _borrow(cs_own), _borrow(work_own), _borrow(mp_own)
     nxt, idx, acc = _borrow(nxt_own), _borrow(idx_own), _borrow(acc_own)
     sid, live, split, E = _borrow(sid_own), _borrow(live_own), _borrow(split_own), _borrow(E_own)
+    for j in range(len(_MODEL_ROWS) * L):
+        model[j] = 0.0  # stays zero for a law without a model
     pf_on = pf_omega > 0.0
     noisy = False
     for i in range(n):
@@ -506,9 +518,8 @@ def run_lanes(
                 csl[i * L + l] = cs[s, i]
             for i in range(work_size):
                 work[i * L + l] = 0.0
-            if nominal:
-                for i in range(Pn):
-                    nomp[i * L + l] = cp[s, ctrl.SMC_HEAD + n + i]
+            for i in range(Pm):
+                mpl[i * L + l] = mp[s, i]
             for i in range(n):
                 x[i * L + l] = x0[s, i]
                 z[i * L + l] = x0[s, i]  # prefilter state starts at x(0)
@@ -572,17 +583,9 @@ def run_lanes(
                     xm[l] = quant * math.floor(xm[l] / quant + 0.5)
             for l in range(L):
                 xm[l] += cur[OUTPUT_DISTURBANCE * L + l]
-            if nominal:
-                for l in range(L):
-                    if nominal_kind == GENERIC:  # the simulated user plant's own f and g
-                        fnom[l], gnom[l] = plant_fg(nominal_kind, nomp, xm, l, L, cpl[ctrl.SMC_M0 * L + l])
-                    else:
-                        fnom[l], gnom[l] = _builtin_plant_fg(nominal_kind, nomp, xm, l, L, cpl[ctrl.SMC_M0 * L + l])
-            else:
-                for l in range(L):
-                    fnom[l] = 0.0
-                    gnom[l] = 0.0
-            ctrl.command(ckind, cpl, bpl, csl, work, sums, xm, ref, fnom, gnom, ucmd, L, n)
+            if uses_model:
+                _model(model_kind, mpl, csl, cpl, cur, xm, model, L)
+            law.command(cpl, bpl, csl, work, sums, xm, ref, model, ucmd, L, n)
             for l in range(L):
                 if live[l] and not math.isfinite(ucmd[l]):
                     live[l] = False
@@ -595,10 +598,10 @@ def run_lanes(
             # plant step it no longer stands between the input and the RK4 chain in the processor's window
             t1 = (k + 1) * Ts
             _integrate(
-                plant, order, lanes, ppl, x, uu, t, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xs, k1, k2, hh,
-                xsave, split,
+                kind_t, order, lanes, ppl, x, uu, t, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xs, k1, k2,
+                hh, xsave, split,
             )  # fmt: skip
-            ctrl.update(ckind, cpl, csl, work, sums, uu, Ts, L, n)
+            law.update(cpl, csl, work, sums, xm, ref, model, uu, Ts, L, n)
             for l in range(L):
                 s = sid[l]
                 _add_input(acc, l, k, t, ael[l], uu[l], Ts, ev_end[s], ev_ws[s], end_start, tol)
@@ -638,8 +641,27 @@ def run_lanes(
                 status[s] = OK
                 last[s] = k
                 _fill_unreached(record, record_weights, OK, k, s, *outs)
-    _keep((pp_own, cp_own, bp_own, cs_own, work_own, nom_own, nxt_own, idx_own, acc_own))
+    _keep((pp_own, cp_own, bp_own, cs_own, work_own, mp_own, nxt_own, idx_own, acc_own))
     _keep((sid_own, live_own, split_own, E_own))
+
+
+@_inline
+def _model(model_kind, mpl, csl, cpl, cur, xm, model, L):
+    """The law's model rows for every lane: f, g, df/dm, dg/dm of its model plant at the measured state ``xm``
+    and the payload the law asks for (``law.model_payload``); df/dm, dg/dm by a forward difference."""
+    for l in range(L):
+        m = law.model_payload(cpl, csl, cur[PAYLOAD * L + l], l, L)
+        dm = 1e-6 * max(m, 1e-3)  # controllers._base.model_step
+        if model_kind == GENERIC:  # the simulated user plant's own f and g
+            f, g = plant_fg(model_kind, mpl, xm, l, L, m)
+            f2, g2 = plant_fg(model_kind, mpl, xm, l, L, m + dm)
+        else:
+            f, g = _builtin_plant_fg(model_kind, mpl, xm, l, L, m)
+            f2, g2 = _builtin_plant_fg(model_kind, mpl, xm, l, L, m + dm)
+        model[l] = f
+        model[L + l] = g
+        model[2 * L + l] = (f2 - f) / dm
+        model[3 * L + l] = (g2 - g) / dm
 
 
 @jit
@@ -655,4 +677,5 @@ def _retire(s, l, L, st, k, csl, cs, metrics, status, last, record, record_weigh
     _fill_unreached(record, record_weights, st, k, s, *outs)
 
 
-_PLANT_DEPENDENT = ("_rk4", "_rk4_step", "_integrate_lane", "_integrate", "integrate_sample", "run_lanes")
+_PLANT_DEPENDENT = ("_rk4", "_rk4_step", "_integrate_lane", "_integrate", "integrate_sample", "_model", "run_lanes")
+_LAW_DEPENDENT = ("_model", "run_lanes")

@@ -68,6 +68,7 @@ def prefilter_matrices(order: int, omega: float):
 class Case:
     """Packed kernel inputs of one scenario (internal)."""
 
+    plant: object
     pkind: int
     pp: np.ndarray
     x0: np.ndarray
@@ -75,11 +76,14 @@ class Case:
     xhi: np.ndarray
     ulo: float
     uhi: float
-    ckind: int
+    law: object
     cp: np.ndarray
     bp: np.ndarray
     cs: np.ndarray
     work_size: int
+    layout: tuple
+    model_kind: int
+    mp: np.ndarray
     sch_t: np.ndarray
     sch_v: np.ndarray
     Ts: float
@@ -100,19 +104,20 @@ class Case:
 
 
 def _check_nominal_model(plant, controller) -> None:
-    """A user plant as a controller's nominal model must be the simulated plant's own functions.
+    """A user plant as a controller's model must be the simulated plant's own functions.
 
-    The loop evaluates a built-in nominal model with the built-in kernels, and an :class:`InputAffinePlant`
-    nominal model with the functions the loop was compiled for, which are the simulated plant's.
+    The loop evaluates a built-in model plant with the built-in kernels, and an :class:`InputAffinePlant`
+    model with the functions the loop was compiled for, which are the simulated plant's.
     """
-    nominal = getattr(controller, "nominal_plant", None)
+    nominal = controller.model_plant()
     if nominal is None or nominal.kind != GENERIC:
         return
     own = (nominal.f_function, nominal.g_function)
     if plant.kind != GENERIC or own != (plant.f_function, plant.g_function):
         raise ValueError(
-            "nominal_plant is an InputAffinePlant whose functions are not the simulated plant's; allowed: a "
-            "built-in plant (DelftArm, DelftArmFull, DCServo) or the simulated InputAffinePlant's own f and g"
+            "nominal_plant (the controller's model plant) is an InputAffinePlant whose functions are not the "
+            "simulated plant's; "
+            "allowed: a built-in plant (DelftArm, DelftArmFull, DCServo) or the simulated plant's own f and g"
         )
 
 
@@ -194,11 +199,14 @@ def prepare(
     if cs.shape != controller.init_state().shape:
         raise ValueError(f"controller_state has shape {cs.shape}; allowed: {controller.init_state().shape}")
     lo, hi = plant.state_bounds()
+    model = controller.model_plant()
     return Case(
-        pkind=plant.kind, pp=plant.parameters(), x0=x0.astype(float), xlo=lo, xhi=hi,
+        plant=plant, pkind=plant.kind, pp=plant.parameters(), x0=x0.astype(float), xlo=lo, xhi=hi,
         ulo=float(plant.input_min), uhi=float(plant.input_max),
-        ckind=controller.kind, cp=controller.parameters(), bp=controller.basis_parameters(), cs=cs,
-        work_size=controller.work_size(), sch_t=sch_t, sch_v=sch_v, Ts=Ts, N=N, substeps=substeps,
+        law=controller.kernels, cp=controller.parameters(), bp=controller.basis_parameters(), cs=cs,
+        work_size=controller.work_size(), layout=controller.layout(),
+        model_kind=-1 if model is None else int(model.kind), mp=np.zeros(0) if model is None else model.parameters(),
+        sch_t=sch_t, sch_v=sch_v, Ts=Ts, N=N, substeps=substeps,
         pf_omega=omega, pf_a=pf_a, pf_np=pf_np, E_Ts=E_Ts, noise_std=ns, quant=quant, seed=int(seed),
         max_error=max_err, ev_end=ev_end, ev_ws=ev_ws, end_start=mt.end_start_index(T, Ts), event_times=events,
     )  # fmt: skip

@@ -7,9 +7,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..metrics import Metrics
-from ._kernels import kernels_for
-from ._loop import kind_token, lanes_token, order_token
+from ..metrics import NAMES, Metrics
+from ._kernels import kernels_for, plant_kernels
+from ._loop import lanes_token, order_token
+from ._pack import controller_arguments, grid_arguments, outcome_arrays, plant_arguments, signal_arguments
 from .setup import Case, Status, prepare, status_message
 
 
@@ -65,7 +66,7 @@ class SimulationResult:
 def run_case(plant, case: Case, record_weights: bool = False) -> SimulationResult:
     """Run a prepared case through the loop kernel (one lane) and wrap the outputs."""
     N, n = case.N, case.x0.size
-    K = kernels_for(plant)
+    K = kernels_for(plant, case.law)
     # every entry is written by the kernel (NaN after a divergence). All signals, t included, are views of one
     # block: numpy backs a large block with huge pages, where separate arrays take a page fault every 4 KiB
     # (3 to 5 ms per 100 s run on this machine). Keeping one signal keeps the block.
@@ -80,22 +81,15 @@ def run_case(plant, case: Case, record_weights: bool = False) -> SimulationResul
         out_w = block[(N + 1) * (n + 6) : (N + 1) * (width - 1)].reshape(1, N + 1, case.cs.size)
     else:
         out_w = np.empty((1, 1, max(case.cs.size, 1)))
-    cs = case.cs.copy().reshape(1, -1)
-    metrics = np.empty((1, 6))
-    status_a, last_a = np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
+    cases = [case]
+    controller = controller_arguments(cases)
+    metrics, status_a, last_a = outcome_arrays(1, len(NAMES))
+    outputs = (True, record_weights, out_x, *vec, out_w, metrics, status_a, last_a)
     K.run_lanes(
         order_token(n), lanes_token(1), 0, 1,
-        kind_token(case.pkind), case.pp[None], case.x0[None], case.xlo, case.xhi, case.ulo, case.uhi,
-        case.ckind, case.cp[None], case.bp[None], cs, case.work_size,
-        case.sch_t[None], case.sch_v[None],
-        case.Ts, case.N, case.substeps,
-        case.pf_omega, case.pf_a, case.pf_np, case.E_Ts,
-        case.noise_std, case.quant, np.array([case.seed], dtype=np.int64),
-        case.max_error, case.ev_end[None], case.ev_ws[None], case.end_start,
-        True, record_weights,
-        out_x, *vec, out_w,
-        metrics, status_a, last_a,
+        plant_arguments(cases), controller, signal_arguments(cases), grid_arguments(cases), outputs,
     )  # fmt: skip
+    cs = controller[2]
     status, last = Status(int(status_a[0])), int(last_a[0])
     out_x = out_x[0]
     vec = [a[0] for a in vec]
@@ -207,7 +201,7 @@ def integrate_open_loop(plant, x0, u: float, duration: float, steps: int, payloa
 
     Returns the state at ``duration`` (shape (n,)); used to verify the integrator's order.
     """
-    K = kernels_for(plant)
+    K = plant_kernels(plant)
     x = np.array(x0, dtype=float)
     m = plant.default_payload if payload is None else float(payload)
     h = float(duration) / int(steps)
