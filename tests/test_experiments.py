@@ -9,6 +9,7 @@ import csv
 import dataclasses
 import io
 import math
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -17,6 +18,7 @@ import pytest
 from payloadctl import experiments as ex
 from payloadctl.scenarios import paper_va
 
+DATA = Path(__file__).parent / "data"
 RTOL = 0.05  # bands on our own numbers: loose enough for a re-optimised kernel, tight enough for units/signs
 
 
@@ -53,13 +55,22 @@ def test_tables_pair_paper_and_payloadctl_rows(rep):
 
 def test_table_i_regression(rep):
     smc, afc = rep.table1.row("smc"), rep.table1.row("afc")
-    assert smc.max_abs_error == pytest.approx(0.0994, rel=RTOL)
-    assert smc.iae == pytest.approx(5.67e-3, rel=RTOL)
-    assert smc.steady_state_error == pytest.approx(5.53e-3, rel=RTOL)
-    assert afc.max_abs_error == pytest.approx(0.234, rel=RTOL)
-    assert afc.iae == pytest.approx(31.1e-3, rel=RTOL)
-    assert afc.steady_state_error == pytest.approx(8.50e-3, rel=RTOL)
+    # the paper's convention: e of the measured output, which carries the +0.2 rad pulse at 53 s, so the SMC's
+    # max|e| is the pulse itself (the paper's 0.19 rad)
+    assert smc.max_abs_error == pytest.approx(0.2003, rel=RTOL)
+    assert smc.iae == pytest.approx(5.83e-3, rel=RTOL)
+    assert afc.max_abs_error == pytest.approx(0.272, rel=RTOL)
+    assert afc.iae == pytest.approx(31.3e-3, rel=RTOL)
+    # the plant's own output: the error as the undisturbed state moved
+    assert smc.max_abs_state_error == pytest.approx(0.0994, rel=RTOL)
+    assert smc.iae_state == pytest.approx(5.67e-3, rel=RTOL)
+    assert smc.steady_state_error_state == pytest.approx(5.53e-3, rel=RTOL)
+    assert afc.max_abs_state_error == pytest.approx(0.234, rel=RTOL)
+    assert afc.iae_state == pytest.approx(31.1e-3, rel=RTOL)
+    assert afc.steady_state_error_state == pytest.approx(8.50e-3, rel=RTOL)
     assert afc.end_error == pytest.approx(0.78e-3, rel=0.2)
+    # the pulse lasts 0.1 s of 100: it raises IAE by at most 0.2 * 0.1 / 100 rad
+    assert 0 <= smc.iae - smc.iae_state <= 0.2 * 0.1 / 100 + 1e-12
 
 
 def test_table_iii_regression(rep):
@@ -67,8 +78,31 @@ def test_table_iii_regression(rep):
     # the SMC's nominal model is the exact servo: tracking to micro-radians, error at the numerical floor
     assert smc.max_abs_error < 1e-4 and smc.iae < 1e-5
     assert smc.steady_state_error < ex.ERROR_FLOOR and afc.steady_state_error < ex.ERROR_FLOOR
-    assert afc.max_abs_error == pytest.approx(0.0152, rel=RTOL)
-    assert afc.iae == pytest.approx(1.73e-4, rel=RTOL)
+    # p_n = [10, 1] as the paper states it (not recomputed from Q for the V-B feedback)
+    assert afc.max_abs_error == pytest.approx(0.0474, rel=RTOL)
+    assert afc.iae == pytest.approx(1.0e-3, rel=RTOL)
+    # no noise, quantisation or output disturbance in paper_vb: both conventions agree
+    assert (afc.max_abs_error, afc.iae) == (afc.max_abs_state_error, afc.iae_state)
+
+
+@pytest.mark.parametrize("name, table", [("table1.csv", "table1"), ("table3.csv", "table3")])
+def test_tables_are_pinned_to_their_committed_values(rep, name, table):
+    """Every number of table1.csv and table3.csv equals its committed value (tests/data) to 1e-9 relative: the
+    "Tables I and III unchanged" promise after a kernel change, checked. Regenerate the files with
+    ``payloadctl reproduce --out tests/data`` only for a change that is meant to move them."""
+    committed = list(csv.DictReader(io.StringIO((DATA / name).read_text())))
+    now = list(csv.DictReader(io.StringIO(getattr(rep, table).to_csv())))
+    assert [r.keys() for r in now] == [r.keys() for r in committed]
+    for want, got in zip(committed, now, strict=True):
+        for key, value in want.items():
+            if key in ("controller", "source") or value == "":
+                assert got[key] == value, (name, key)
+            else:
+                assert float(got[key]) == pytest.approx(float(value), rel=1e-9, abs=1e-300), (
+                    name,
+                    want["controller"],
+                    key,
+                )
 
 
 def test_arm_effort_is_in_square_metres_seconds(rep):
@@ -96,13 +130,14 @@ def test_csv_schema(rep):
         rows = list(csv.reader(io.StringIO(table.to_csv())))
         assert rows[0] == list(ex.CSV_COLUMNS)
         assert rows[0] == ["controller", "source", "max_abs_error", "iae", "steady_state_error", "end_error",
-                           "control_effort"]  # fmt: skip
+                           "control_effort", "max_abs_state_error", "iae_state", "steady_state_error_state",
+                           "end_error_state"]  # fmt: skip
         body = rows[1:]
         assert [(r[0], r[1]) for r in body] == [(r.controller, r.source) for r in table.rows]
         for r, row in zip(body, table.rows, strict=True):
-            assert len(r) == 7
+            assert len(r) == 11
             if row.source == "paper":
-                assert r[5] == ""
+                assert r[5] == "" and r[7:] == [""] * 4
             for text, value in zip(r[2:], dataclasses.astuple(row)[2:], strict=True):
                 assert (text == "" and value is None) or float(text) == value
 

@@ -149,3 +149,22 @@ def test_cli_montecarlo_bad_input_is_one_line_exit_2(extra, expected, tmp_path, 
     err = capsys.readouterr().err.strip()
     assert expected in err and len(err.splitlines()) == 1
     assert not (tmp_path / "mc").exists()
+
+
+def test_monte_carlo_tells_physics_from_control(short_va):
+    """Payloads up to 3 kg on an arm that can hold at most 2.17 kg: a diverged run whose true plant cannot hold its
+    payload is infeasible, not a failure of the law; the rates split the divergence rate exactly."""
+    spec = RandomSpec(payload_low=1.5, payload_high=3.0, payload_interval_low=0.5, payload_interval_high=1.0)
+    result = monte_carlo(short_va, ["smc"], 24, seed=3, spec=spec)
+    table = result.tables["smc"]
+    load, feasible, failed = table["load_ratio"], table["feasible"], table["failed"]
+    diverged = table["status"] != "OK"
+    np.testing.assert_array_equal(feasible, load <= 1.0)
+    np.testing.assert_array_equal(failed, diverged & feasible)
+    assert (~feasible).any() and diverged[~feasible].all()  # no law holds what no input can
+    for i in np.flatnonzero(feasible)[:3]:  # the ratio is the payload over the holdable maximum for the arm
+        assert load[i] == pytest.approx(table["largest_payload"][i] / short_va.plant.max_holdable_payload(), rel=1e-9)
+    s = result.summaries()["smc"]
+    assert s["failed"] + s["infeasible"] == s["diverged"]
+    assert s["infeasible"] == np.sum(diverged & ~feasible)
+    assert s["failure_rate"] + s["infeasible_rate"] == pytest.approx(s["divergence_rate"])

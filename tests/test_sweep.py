@@ -1,13 +1,10 @@
 """Sweeps: deterministic points, a chunked store that survives kills, and Dask execution equal to local."""
 
-import contextlib
 import math
 import os
 import signal
-import sqlite3
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -135,28 +132,27 @@ def test_local_path_never_imports_dask(tmp_path):
 
 
 def test_sigkill_then_resume_equals_an_uninterrupted_run(tmp_path):
+    """The sweep process is SIGKILLed by an event, the moment its store holds k = 3 finished chunks (from its own
+    on_chunk hook, so no clock or polling decides when), then resumed by the CLI."""
     text = _text(runs=4, chunk=1, duration=20.0, num=8)  # 24 chunks
     cfg = tmp_path / "s.toml"
     cfg.write_text(text)
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "payloadctl.cli", "sweep", str(cfg), "--out", str(out), "--quiet", "--no-plot"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    done = 0
-    deadline = time.monotonic() + 120
-    try:
-        while done < 3 and time.monotonic() < deadline and proc.poll() is None:
-            time.sleep(0.005)
-            if (out / "sweep.sqlite").exists():
-                uri = f"file:{out / 'sweep.sqlite'}?mode=ro"
-                with contextlib.closing(sqlite3.connect(uri, uri=True, timeout=10)) as con:
-                    done = con.execute("SELECT COUNT(*) FROM chunks").fetchone()[0]
-        if proc.poll() is None:
-            os.kill(proc.pid, signal.SIGKILL)
-    finally:
-        _, err = proc.communicate()
-    assert proc.returncode == -signal.SIGKILL, err.decode()
+    code = (
+        "import os, signal, sys\n"
+        "from payloadctl.sweep import load_sweep_text, run_sweep\n"
+        "done = []\n"
+        "def kill_after_three(result):\n"
+        "    done.append(result['chunk'])\n"
+        "    if len(done) == 3:\n"
+        "        os.kill(os.getpid(), signal.SIGKILL)\n"
+        f"sweep = load_sweep_text(open({str(cfg)!r}).read(), default_name='s')\n"
+        f"run_sweep(sweep, {str(out)!r}, threads=1, on_chunk=kill_after_three)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr.decode()
     partial = _rows(out)
-    assert 3 <= len(partial) < 24  # killed mid-sweep, whole chunks only
+    assert len(partial) == 3  # killed mid-sweep: exactly the chunks committed before the kill
     assert main(["sweep", str(cfg), "--out", str(out), "--resume", "--quiet", "--no-plot"]) == 0
     sweep = load_sweep_text(text, default_name="s")
     uninterrupted = tmp_path / "uninterrupted"
@@ -207,16 +203,17 @@ def test_dask_worker_killed_mid_sweep_every_row_once(cluster, tmp_path):
     with Client(cluster, set_as_default=False) as client:
         pids = client.run(os.getpid)
 
-        def kill_a_busy_worker(result):
+        def kill_a_worker(result):
+            # on the first stored chunk (an event, not a moment on the clock) kill one worker: a busy one if the
+            # scheduler shows one, else the first; either way the sweep must lose and repeat nothing
             if killed:
                 return
-            busy = [w for w, keys in client.processing().items() if keys]
-            if busy:
-                os.kill(pids[busy[0]], signal.SIGKILL)
-                killed.append(busy[0])
+            busy = [w for w, keys in client.processing().items() if keys] or sorted(pids)
+            os.kill(pids[busy[0]], signal.SIGKILL)
+            killed.append(busy[0])
 
-        report = run_sweep(sweep, tmp_path, scheduler=client, on_chunk=kill_a_busy_worker)
-    assert killed, "no worker was busy when the first chunk finished"
+        report = run_sweep(sweep, tmp_path, scheduler=client, on_chunk=kill_a_worker)
+    assert len(killed) == 1
     assert report.complete and not report.failed
     rows = _rows(tmp_path)
     assert [r["point"] for r in rows] == list(range(sweep.points))

@@ -19,7 +19,17 @@ from .fuzzy import basis_table
 from .scenarios import Scenario, paper_va, paper_vb
 from .simulation import SimulationResult
 
-METRIC_COLUMNS = ("max_abs_error", "iae", "steady_state_error", "end_error", "control_effort")
+METRIC_COLUMNS = (
+    "max_abs_error",
+    "iae",
+    "steady_state_error",
+    "end_error",
+    "control_effort",
+    "max_abs_state_error",
+    "iae_state",
+    "steady_state_error_state",
+    "end_error_state",
+)
 CSV_COLUMNS = ("controller", "source", *METRIC_COLUMNS)
 """Columns of ``table1.csv`` and ``table3.csv``."""
 
@@ -40,6 +50,11 @@ class Row:
         Mean |e| over the last 1 s, rad; None for the paper, which does not report it.
     control_effort : float
         integral u^2 dt, m^2 s (arm) or V^2 s (servo) for payloadctl; the paper's unit is unknown.
+    max_abs_state_error, iae_state, steady_state_error_state, end_error_state : float or None
+        The same four error measures for the plant's own output (y_r - x1, without the measurement's noise,
+        quantisation and output disturbance), rad; None for the paper.
+
+    The first four columns use the paper's error convention, e = y_r - y with y the measured output.
     """
 
     controller: str
@@ -49,6 +64,10 @@ class Row:
     steady_state_error: float
     end_error: float | None
     control_effort: float
+    max_abs_state_error: float | None = None
+    iae_state: float | None = None
+    steady_state_error_state: float | None = None
+    end_error_state: float | None = None
 
     @classmethod
     def from_result(cls, controller: str, result: SimulationResult) -> Row:
@@ -69,7 +88,20 @@ PAPER_TABLE_III = (
 )
 """Table III of the paper (real-time experiment, Section V-B), as printed."""
 
-_HEADINGS = ("controller", "source", "max|e| rad", "IAE rad", "|e|ss rad", "|e|end rad", "int u^2 dt")
+_HEADINGS = (
+    "controller",
+    "source",
+    "max|e| rad",
+    "IAE rad",
+    "|e|ss rad",
+    "|e|end rad",
+    "int u^2 dt",
+    "max|e_x| rad",
+    "IAE_x rad",
+    "|e_x|ss rad",
+    "|e_x|end rad",
+)
+"""Column headings; ``e_x = y_r - x1`` is the error of the plant's own output (``*_state`` columns)."""
 
 
 @dataclass(frozen=True)
@@ -109,7 +141,7 @@ class Table:
 
     def _cells(self) -> list[list[str]]:
         head = list(_HEADINGS)
-        head[-1] = f"{head[-1]} ({self.effort_unit})"
+        head[6] = f"{head[6]} ({self.effort_unit})"
         cells = [head]
         for r in self.rows:
             nums = ["-" if x is None else f"{x:.4g}" for x in astuple(r)[2:]]

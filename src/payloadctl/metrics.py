@@ -8,7 +8,14 @@ With samples ``t_k = k Ts``, ``k = 0..N``, ``T = N Ts``:
   (payload change, set-point change, disturbance switch) (rad);
 - ``end_error``: mean |e_k| over the last 1 s (rad);
 - ``control_effort``: integral u^2 dt = sum u_k^2 Ts, exact for zero-order hold (m^2 s or V^2 s);
-- ``total_variation``: sum |u_k - u_(k-1)|, a chattering measure (m or V).
+- ``total_variation``: sum |u_k - u_(k-1)|, a chattering measure (m or V);
+- ``max_abs_state_error``, ``iae_state``, ``steady_state_error_state``, ``end_error_state``: the first four for
+  the error of the plant's own output, y_r - x1 (rad).
+
+The tracking error ``e = y_r - y`` is that of the **measured** output y, the paper's convention (Tables I and
+III): y carries the sensor noise, the encoder quantisation and the output disturbance, so the paper's max|e| of
+0.19 rad for the SMC in V-A is the 0.2 rad disturbance pulse itself. The ``*_state`` columns show how the plant
+itself moved.
 """
 
 from __future__ import annotations
@@ -19,9 +26,20 @@ import numpy as np
 
 from ._jit import jit
 
-NAMES = ("max_abs_error", "iae", "steady_state_error", "end_error", "control_effort", "total_variation")
-# accumulator layout
-_EMAX, _IAE, _SS, _SSN, _END, _ENDN, _EFF, _TV, _UPREV, _JEV, _SIZE = range(11)
+NAMES = (
+    "max_abs_error",
+    "iae",
+    "steady_state_error",
+    "end_error",
+    "control_effort",
+    "total_variation",
+    "max_abs_state_error",
+    "iae_state",
+    "steady_state_error_state",
+    "end_error_state",
+)
+# accumulator layout: the measured output's error, the input, then the state's error (sharing the window counts)
+_EMAX, _IAE, _SS, _SSN, _END, _ENDN, _EFF, _TV, _UPREV, _JEV, _SMAX, _SIAE, _SSS, _SEND, _SIZE = range(15)
 
 
 @jit
@@ -31,15 +49,19 @@ def accumulator(lanes):
 
 
 @jit
-def add_error(acc, l, k, N, Ts, ae):
-    """Account for ``|e_k|`` of lane ``l`` at sample ``k`` of ``0..N``."""
+def add_error(acc, l, k, N, Ts, ae, aes):
+    """Account for ``|e_k|`` (measured output) and ``aes`` = |y_r - x1| (state) of lane ``l`` at sample ``k``."""
     if ae > acc[_EMAX, l]:
         acc[_EMAX, l] = ae
-    acc[_IAE, l] += ae * (0.5 * Ts if (k == 0 or k == N) else Ts)
+    if aes > acc[_SMAX, l]:
+        acc[_SMAX, l] = aes
+    w = 0.5 * Ts if (k == 0 or k == N) else Ts
+    acc[_IAE, l] += ae * w
+    acc[_SIAE, l] += aes * w
 
 
 @jit
-def add_input(acc, l, k, t, ae, u, Ts, ev_end, ev_ws, end_start, tol):
+def add_input(acc, l, k, t, ae, aes, u, Ts, ev_end, ev_ws, end_start, tol):
     """Account for lane ``l``'s input ``u`` held over ``[t_k, t_k+1)`` and the window means at sample ``k < N``.
 
     ``ev_end``, ``ev_ws`` are the lane's event windows (ends and starts of their last 10 %, s).
@@ -55,21 +77,27 @@ def add_input(acc, l, k, t, ae, u, Ts, ev_end, ev_ws, end_start, tol):
     acc[_JEV, l] = j
     if t >= ev_ws[j] - tol:
         acc[_SS, l] += ae
+        acc[_SSS, l] += aes
         acc[_SSN, l] += 1.0
     if k >= end_start:
         acc[_END, l] += ae
+        acc[_SEND, l] += aes
         acc[_ENDN, l] += 1.0
 
 
 @jit
 def finish(acc, l, N, Ts, out):
-    """Write lane ``l``'s six metrics into ``out`` (shape (6,))."""
+    """Write lane ``l``'s metrics, in the order of :data:`NAMES`, into ``out`` (shape (len(NAMES),))."""
     out[0] = acc[_EMAX, l]
     out[1] = acc[_IAE, l] / (N * Ts)
     out[2] = acc[_SS, l] / acc[_SSN, l] if acc[_SSN, l] > 0 else np.nan
     out[3] = acc[_END, l] / acc[_ENDN, l] if acc[_ENDN, l] > 0 else np.nan
     out[4] = acc[_EFF, l]
     out[5] = acc[_TV, l]
+    out[6] = acc[_SMAX, l]
+    out[7] = acc[_SIAE, l] / (N * Ts)
+    out[8] = acc[_SSS, l] / acc[_SSN, l] if acc[_SSN, l] > 0 else np.nan
+    out[9] = acc[_SEND, l] / acc[_ENDN, l] if acc[_ENDN, l] > 0 else np.nan
 
 
 def windows(event_times, duration: float, fraction: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
@@ -97,6 +125,10 @@ class Metrics:
     end_error: float
     control_effort: float
     total_variation: float
+    max_abs_state_error: float = float("nan")
+    iae_state: float = float("nan")
+    steady_state_error_state: float = float("nan")
+    end_error_state: float = float("nan")
 
     @classmethod
     def from_array(cls, a) -> Metrics:
@@ -110,21 +142,33 @@ class Metrics:
         return asdict(self)
 
 
-def evaluate(error, u, sample_time: float, event_times=(), fraction: float = 0.1) -> Metrics:
+def evaluate(error, u, sample_time: float, event_times=(), fraction: float = 0.1, state_error=None) -> Metrics:
     """Metrics of given signals with the kernel's own accumulator.
 
     Parameters
     ----------
     error : array, shape (N + 1,)
-        Tracking error at ``t_k = k * sample_time`` (rad).
+        Tracking error of the measured output at ``t_k = k * sample_time`` (rad).
     u : array, shape (N,)
         Input held over ``[t_k, t_k+1)`` (m or V).
     sample_time : float
         Ts, s.
     event_times : sequence of float
         Times of payload, set-point and disturbance switches (s).
+    fraction : float
+        Share of each interval between events over which |e|ss is averaged (the paper: its last 10 %).
+    state_error : array, shape (N + 1,) or None
+        The error of the plant's own output, y_r - x1 (rad), for the ``*_state`` metrics (NaN when None).
+
+    Returns
+    -------
+    Metrics
+        The measures of :data:`NAMES`.
     """
     e = np.asarray(error, dtype=float)
+    es = np.full(e.shape, np.nan) if state_error is None else np.asarray(state_error, dtype=float)
+    if es.shape != e.shape:
+        raise ValueError(f"state_error has shape {es.shape}; allowed: the shape of error, {e.shape}")
     uu = np.asarray(u, dtype=float)
     N = e.size - 1
     if uu.size != N or N < 1:
@@ -132,17 +176,17 @@ def evaluate(error, u, sample_time: float, event_times=(), fraction: float = 0.1
     T = N * sample_time
     ends, starts = windows(event_times, T, fraction)
     out = np.empty(len(NAMES))
-    _evaluate(e, uu, float(sample_time), ends, starts, end_start_index(T, sample_time), out)
+    _evaluate(e, es, uu, float(sample_time), ends, starts, end_start_index(T, sample_time), out)
     return Metrics.from_array(out)
 
 
 @jit
-def _evaluate(e, u, Ts, ends, starts, end_start, out):
+def _evaluate(e, es, u, Ts, ends, starts, end_start, out):
     acc = accumulator(1)
     N = e.shape[0] - 1
     tol = 1e-9 * Ts
     for k in range(N + 1):
-        add_error(acc, 0, k, N, Ts, abs(e[k]))
+        add_error(acc, 0, k, N, Ts, abs(e[k]), abs(es[k]))
         if k < N:
-            add_input(acc, 0, k, k * Ts, abs(e[k]), u[k], Ts, ends, starts, end_start, tol)
+            add_input(acc, 0, k, k * Ts, abs(e[k]), abs(es[k]), u[k], Ts, ends, starts, end_start, tol)
     finish(acc, 0, N, Ts, out)

@@ -37,6 +37,7 @@ SCENARIOS: dict[str, Callable[[], sc.Scenario]] = {
     "paper_va_unnormalised": sc.paper_va_unnormalised,
     "paper_vb": sc.paper_vb,
     "paper_vb_s15": sc.paper_vb_s15,
+    "paper_vb_pn_from_q": sc.paper_vb_pn_from_q,
     "paper_vb_experiment": sc.paper_vb_experiment,
 }
 """Scenario name -> factory returning a fresh :class:`~payloadctl.scenarios.Scenario`."""

@@ -10,6 +10,8 @@ factory                           what differs from its paper scenario
 :func:`paper_va_sgn`              SMC with sgn (eq. 24) in place of sat (eq. 27)
 :func:`paper_va_unnormalised`     AFC with un-normalised Gaussian memberships as its basis
 :func:`paper_vb_s15`              AFC with e'' + 15 e' + 50 e = 0 in place of the literal s^2 + 50 s + 15
+:func:`paper_vb_pn_from_q`        AFC with p_n recomputed from Q = diag(2000, 20) for the V-B feedback, in
+                                  place of the stated p_n = [10, 1]
 :func:`paper_vb_experiment`       servo with sensor noise, encoder quantisation and the payload inertia
                                   m_L L^2 that eq. (28) (and so the SMC's nominal model) leaves out
 ================================  =====================================================================
@@ -181,6 +183,7 @@ def paper_vb() -> Scenario:
                 "afc",
                 AdaptiveFuzzy(
                     feedback=(50.0, 15.0),
+                    p_n=(10.0, 1.0),  # the paper's stated p_n (Section V-A; "other parameters the same")
                     learning_rate_f=100.0,
                     learning_rate_g=500.0,
                     gain_sign=1,
@@ -222,6 +225,16 @@ def paper_vb_s15() -> Scenario:
     base = paper_vb()
     afc = replace(base.controller("afc"), feedback=(15.0, 50.0))
     return _variant(base, "paper_vb_s15", "paper_vb with AFC error dynamics s^2 + 15 s + 50", afc=afc)
+
+
+def paper_vb_pn_from_q() -> Scenario:
+    """Section V-B with the AFC's p_n recomputed from the Lyapunov equation (11) with Q = diag(2000, 20) for the
+    V-B feedback (50, 15), a reading of ours; the paper states p_n = [10, 1], which :func:`paper_vb` uses."""
+    base = paper_vb()
+    afc = replace(base.controller("afc"), p_n=None, lyapunov_q=(2000.0, 20.0))
+    return _variant(
+        base, "paper_vb_pn_from_q", "paper_vb with AFC p_n from Q = diag(2000, 20) (not the stated [10, 1])", afc=afc
+    )
 
 
 def paper_vb_experiment() -> Scenario:

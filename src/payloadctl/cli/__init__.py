@@ -53,6 +53,15 @@ def main(argv=None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0
+    except OSError as exc:  # a file-system error anywhere: one line naming the file, never a traceback
+        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
+        print(f"payloadctl: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(
+            "payloadctl: error: out of memory; allowed: a smaller run (shorter duration, fewer runs)", file=sys.stderr
+        )
+        return 2
     except KeyboardInterrupt:
         print("payloadctl: interrupted", file=sys.stderr)
         return 130

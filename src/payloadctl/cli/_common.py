@@ -3,16 +3,29 @@
 from __future__ import annotations
 
 import math
+import os
+import tempfile
 from pathlib import Path
 
 from . import UsageError
 
 
-def output_dir(path: str) -> Path:
-    """``path`` as a folder to write into; raises UsageError if it exists and is not a folder."""
+def output_dir(path, option: str = "--out") -> Path:
+    """``path`` as a folder to write into, checked before any work starts: created if missing, and a probe file
+    written and removed in it. Raises UsageError (one line) if it is below a file, is a file, or cannot be
+    created or written."""
     out = Path(path)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out={path!r} is not allowed; allowed: a folder (it exists and is a file)")
+    for parent in [out, *out.parents]:
+        if parent.exists() and not parent.is_dir():
+            where = "it exists and is a file" if parent == out else f"{str(parent)!r} is a file"
+            raise UsageError(f"{option}={str(path)!r} is not allowed; allowed: a folder ({where})")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".payloadctl-probe-", dir=out)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise UsageError(f"{option}={str(path)!r} cannot be written: {exc.strerror or exc}") from None
     return out
 
 

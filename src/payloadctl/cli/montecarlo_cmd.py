@@ -47,6 +47,11 @@ def _scenario(name: str):
     return registry.scenario(name)
 
 
+MAX_RUNS = 1_000_000
+"""Largest ``--runs`` per controller: a V-A run costs about 1e5 scenario-steps, so a million runs is about half an
+hour of both cores; the same kind of cap as a sweep's ``MAX_POINTS``."""
+
+
 def _check(args, scenario) -> list[str]:
     names = [c.strip() for c in args.controllers.split(",") if c.strip()]
     if not names or len(set(names)) != len(names):
@@ -57,8 +62,11 @@ def _check(args, scenario) -> list[str]:
                 f"--controllers contains {c!r}, not a controller of {scenario.name!r}; allowed: "
                 f"{', '.join(scenario.controller_names)}"
             )
-    if args.runs < 1:
-        raise UsageError(f"--runs={args.runs!r} is not allowed; allowed: an integer >= 1")
+    if not 1 <= args.runs <= MAX_RUNS:
+        raise UsageError(
+            f"--runs={args.runs!r} is not allowed; allowed: an integer in [1, {MAX_RUNS}] (split a bigger study "
+            "into several, with --seed and the same spec)"
+        )
     if args.chunk < 1:
         raise UsageError(f"--chunk={args.chunk!r} is not allowed; allowed: an integer >= 1")
     if not 0 <= args.seed < 2**63:
@@ -80,6 +88,9 @@ def summary_lines(summaries: dict[str, dict[str, float]]) -> list[str]:
             ci = f"{s[m + '_median']:.4g} [{s[m + '_median_ci_low']:.4g}, {s[m + '_median_ci_high']:.4g}]"
             lines.append(f"{name:<10} {m:<20} {ci:>34} {s[m + '_p5']:>11.4g} {s[m + '_p95']:>11.4g}")
         lines.append(f"{name:<10} {'divergence_rate':<20} {s['divergence_rate']:>34.4f}  ({int(s['diverged'])} runs)")
+        failed, infeasible = int(s["failed"]), int(s["infeasible"])
+        lines.append(f"{name:<10} {'  failure_rate':<20} {s['failure_rate']:>34.4f}  ({failed} feasible runs)")
+        lines.append(f"{name:<10} {'  infeasible_rate':<20} {s['infeasible_rate']:>34.4f}  ({infeasible} infeasible)")
     return lines
 
 

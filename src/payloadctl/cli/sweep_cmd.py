@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ._common import output_dir
+
 _ADDRESS = re.compile(r"^(tcp|tls|inproc|ucx|ws|wss)://[^\s/:]+(:\d{1,5})?$")
 
 
@@ -60,7 +62,7 @@ def run(args) -> int:
         raise ValueError(f"--scheduler={args.scheduler!r} is not allowed; allowed: an address like tcp://host:8786")
     text, stem = _source(args.file)
     sweep = load_sweep_text(text, default_name=stem, source=args.file)
-    out = args.out if args.out is not None else Path("results") / "sweeps" / sweep.name
+    out = output_dir(args.out if args.out is not None else Path("results") / "sweeps" / sweep.name)
     scheduler = args.scheduler
     if scheduler is not None:
         try:

@@ -110,6 +110,11 @@ class AdaptiveFuzzy(ControllerBase):
         v.nonnegative("leakage", self.leakage, "1/s")
         if self.gain_sign not in (-1, 1):
             raise ValueError(f"gain_sign={self.gain_sign!r} is not allowed; allowed: -1 or 1")
+        if max(self.basis.components) >= self.order:
+            raise ValueError(
+                f"basis.components={self.basis.components!r} is not allowed for an order-{self.order} controller; "
+                f"allowed: state components 0 .. {self.order - 1}"
+            )
         if self.p_n is not None and len(self.p_n) != self.order:
             raise ValueError(f"p_n={self.p_n!r} is not allowed; allowed: {self.order} numbers (the order)")
         for name in ("initial_f_weights", "initial_g_weights"):

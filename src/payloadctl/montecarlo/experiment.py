@@ -6,6 +6,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from .. import _validate as v
+from ..feasibility import variation_feasible, variation_load_ratio
 from ..simulation import BatchResult
 from .generate import RandomSpec, largest_payload, run_variations, variations
 from .summary import concatenate, summarize
@@ -28,8 +29,10 @@ class MonteCarloResult:
     tables: dict
 
     def summaries(self, **bootstrap) -> dict[str, dict[str, float]]:
-        """:func:`summarize` of each controller's batch."""
-        return {name: summarize(b, **bootstrap) for name, b in self.batches.items()}
+        """:func:`summarize` of each controller's batch, with its runs' feasibility (failure and infeasible rates)."""
+        return {
+            name: summarize(b, feasible=self.tables[name]["feasible"], **bootstrap) for name, b in self.batches.items()
+        }
 
 
 def monte_carlo(
@@ -59,10 +62,12 @@ def monte_carlo(
         n = min(chunk, runs - start)
         var = variations(scenario, n, seed, spec, start)
         largest = [largest_payload(x, scenario) for x in var]
+        load = [variation_load_ratio(scenario, x) for x in var]
+        feasible = [variation_feasible(scenario, x) for x in var]
         for name in controllers:
             res = run_variations(scenario, name, var, threads)
             batches[name].append(res)
-            tables[name].append(runs_table(name, res, var, largest, start))
+            tables[name].append(runs_table(name, res, var, largest, start, load, feasible))
             if progress is not None:
                 progress(n)
     return MonteCarloResult(

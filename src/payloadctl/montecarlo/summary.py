@@ -53,7 +53,9 @@ def bootstrap_median_interval(
     return float(low), float(high)
 
 
-def summarize(result: BatchResult, confidence: float = 0.95, resamples: int = 1000, seed: int = 0) -> dict[str, float]:
+def summarize(
+    result: BatchResult, confidence: float = 0.95, resamples: int = 1000, seed: int = 0, feasible=None
+) -> dict[str, float]:
     """Flat summary of a Monte Carlo batch, one float per key.
 
     For every metric ``m`` of :data:`payloadctl.metrics.NAMES` (units: max|e|, IAE, |e|ss and |e|end in rad,
@@ -65,7 +67,9 @@ def summarize(result: BatchResult, confidence: float = 0.95, resamples: int = 10
       (``resamples`` resamples, fixed ``seed``: deterministic).
 
     All of them are NaN when every run diverged. Plus ``divergence_rate`` (fraction of runs flagged as diverged,
-    0..1), ``runs`` (number of runs) and ``diverged`` (number of diverged runs).
+    0..1), ``runs`` (number of runs) and ``diverged`` (number of diverged runs), split by the runs' feasibility:
+    ``failure_rate`` / ``failed`` (diverged although the true plant could hold its payloads: the law failed) and
+    ``infeasible_rate`` / ``infeasible`` (diverged where no admissible input could hold them: physics).
 
     Parameters
     ----------
@@ -73,6 +77,9 @@ def summarize(result: BatchResult, confidence: float = 0.95, resamples: int = 10
         From :func:`payloadctl.montecarlo.run_montecarlo` (or any batch).
     confidence, resamples, seed :
         Bootstrap settings, see :func:`bootstrap_median_interval`.
+    feasible : array of bool, shape (runs,), or None
+        Per run, whether its plant can hold its payloads (:func:`payloadctl.feasibility.feasible`); None counts
+        every run as feasible.
 
     Returns
     -------
@@ -102,6 +109,13 @@ def summarize(result: BatchResult, confidence: float = 0.95, resamples: int = 10
     out["runs"] = float(n)
     out["diverged"] = float(n - int(ok.sum()))
     out["divergence_rate"] = float(1.0 - ok.mean()) if n else float("nan")
+    feas = np.ones(n, dtype=bool) if feasible is None else np.asarray(feasible, dtype=bool)
+    if feas.shape != ok.shape:
+        raise ValueError(f"feasible has {feas.size} entries; allowed: one per run ({n})")
+    out["failed"] = float(np.sum(~ok & feas))
+    out["infeasible"] = float(np.sum(~ok & ~feas))
+    out["failure_rate"] = out["failed"] / n if n else float("nan")
+    out["infeasible_rate"] = out["infeasible"] / n if n else float("nan")
     return out
 
 

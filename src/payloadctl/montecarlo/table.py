@@ -13,19 +13,39 @@ from ..metrics import NAMES
 from ..simulation import BatchResult
 from ..simulation.setup import Status
 
-COLUMNS = ("controller", "run", "seed", "largest_payload", "status", "diverged_at", *NAMES)
-"""Columns of a run table: run index, noise seed, largest payload (kg), status name, divergence time (s), metrics."""
+COLUMNS = (
+    "controller", "run", "seed", "largest_payload", "load_ratio", "feasible", "status", "failed", "diverged_at", *NAMES,
+)  # fmt: skip
+"""Columns of a run table: run index, noise seed, largest payload (kg), load ratio (the input the run's true plant
+needs to hold its payloads over the actuator limit: above 1 no input can, dimensionless), feasible (load ratio <= 1
+on every piece), status name, failed (diverged although feasible: the law's failure, not physics'), divergence
+time (s), metrics."""
 
 
-def runs_table(controller: str, result: BatchResult, runs: list[dict], largest: list[float], start: int) -> dict:
-    """Columns (name -> 1-D array) for the runs ``start .. start+len(result)-1`` of one controller."""
+def runs_table(
+    controller: str,
+    result: BatchResult,
+    runs: list[dict],
+    largest: list[float],
+    start: int,
+    load: list[float] | None = None,
+    feasible: list[bool] | None = None,
+) -> dict:
+    """Columns (name -> 1-D array) for the runs ``start .. start+len(result)-1`` of one controller.
+
+    ``load`` and ``feasible`` (per run, from :mod:`payloadctl.feasibility`) default to NaN and True.
+    """
     n = len(result)
+    feas = np.ones(n, dtype=bool) if feasible is None else np.asarray(feasible, dtype=bool)
     table: dict = {
         "controller": np.array([controller] * n, dtype=object),
         "run": np.arange(start, start + n, dtype=np.int64),
         "seed": np.array([int(r.get("seed", 0)) for r in runs], dtype=np.int64),
         "largest_payload": np.asarray(largest, dtype=float),
+        "load_ratio": np.full(n, np.nan) if load is None else np.asarray(load, dtype=float),
+        "feasible": feas,
         "status": np.array([Status(int(s)).name for s in result.status], dtype=object),
+        "failed": (np.asarray(result.status) != Status.OK) & feas,
         "diverged_at": np.asarray(result.diverged_at, dtype=float),
     }
     for name in NAMES:
@@ -66,10 +86,22 @@ def write_table(path_stem, table: dict, fmt: str | None = None) -> Path:
                 w = csv.writer(fh)
                 w.writerow(list(table))
                 for row in zip(*table.values(), strict=True):
-                    w.writerow([repr(float(x)) if isinstance(x, float | np.floating) else x for x in row])
+                    w.writerow([_cell(x) for x in row])
 
         write_with(path, _csv)
     return path
+
+
+def _cell(x) -> str:
+    """A CSV cell: floats by ``repr`` (round trip), booleans as 1 / 0."""
+    if isinstance(x, bool | np.bool_):
+        return "1" if x else "0"
+    if isinstance(x, float | np.floating):
+        return repr(float(x))
+    return str(x)
+
+
+_BOOLEAN = ("feasible", "failed")
 
 
 def read_table(path) -> dict:
@@ -93,6 +125,8 @@ def read_table(path) -> dict:
             out[name] = np.array(col, dtype=object)
         elif name in ("run", "seed"):
             out[name] = np.array([int(c) for c in col], dtype=np.int64)
+        elif name in _BOOLEAN:
+            out[name] = np.array([c == "1" for c in col], dtype=bool)
         else:
             out[name] = np.array([float(c) for c in col], dtype=float)
     return out

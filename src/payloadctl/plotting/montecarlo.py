@@ -55,26 +55,37 @@ def metric_distributions(tables: dict[str, dict], metrics=NAMES) -> Figure:
 
 
 def error_against_payload(tables: dict[str, dict], metric: str = "max_abs_error") -> Figure:
-    """``metric`` of every run against the largest payload of its schedule; diverged runs marked on top.
+    """``metric`` of every run against its load ratio; diverged runs marked on top, failures apart from physics.
 
-    Shows where each controller fails: the heaviest payload a run met against its error, with the runs that
-    diverged as crosses above the axis of finite errors.
+    The x axis is the run's load ratio (the input its true plant needs to hold its payloads over the actuator
+    limit; the payload over the largest holdable payload for the arm and the servo): right of 1 no admissible
+    input can hold the payload (shaded). Diverged runs are drawn above the finite errors: red crosses where the run
+    was feasible (the law failed), grey ones where it was not (physics). Tables without a load ratio fall back to
+    the largest payload (kg).
     """
     fig = Figure(figsize=(5.0 * len(tables), 3.8), layout="constrained")
     axes = fig.subplots(1, len(tables), squeeze=False, sharey=True).ravel()
     for ax, (name, t) in zip(axes, tables.items(), strict=True):
         ok = _ok(t)
-        m = np.asarray(t["largest_payload"], float)
+        load = np.asarray(t.get("load_ratio", np.full(ok.size, np.nan)), float)
+        use_load = bool(np.isfinite(load).any())
+        x = load if use_load else np.asarray(t["largest_payload"], float)
+        feasible = np.asarray(t.get("feasible", np.ones(ok.size, bool)), bool)
         y = np.asarray(t[metric], float)
-        ax.scatter(m[ok], y[ok], s=6, alpha=0.5, label=f"completed ({ok.sum()})")
+        ax.scatter(x[ok], y[ok], s=6, alpha=0.5, label=f"completed ({ok.sum()})")
         finite = y[ok][np.isfinite(y[ok])]
         top = finite.max() * 2 if finite.size else 1.0
-        if (~ok).any():
-            ax.scatter(
-                m[~ok], np.full((~ok).sum(), top), marker="x", color="C3", s=14, label=f"diverged ({(~ok).sum()})"
-            )
+        for mask, colour, label in ((~ok & feasible, "C3", "failed"), (~ok & ~feasible, "0.5", "infeasible")):
+            if mask.any():
+                ax.scatter(x[mask], np.full(mask.sum(), top), marker="x", color=colour, s=14,
+                           label=f"{label} ({mask.sum()})")  # fmt: skip
+        if use_load:
+            ax.axvspan(1.0, max(1.05, float(np.nanmax(np.where(np.isfinite(x), x, 1.0))) * 1.02), color="0.9",
+                       zorder=0, label="no input can hold")  # fmt: skip
+            ax.set_xlabel("load ratio: hold input / actuator limit (1 = holdable maximum)")
+        else:
+            ax.set_xlabel("largest payload of the run (kg)")
         ax.set_yscale("log")
-        ax.set_xlabel("largest payload of the run (kg)")
         ax.set_title(name.upper())
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(loc="upper left", fontsize="small")

@@ -387,13 +387,17 @@ def _prefilter_split(pf_np, pf_omega, E, z, zt, zsave, sch_t, sch_v, sid, idx, c
 
 @_inline
 def _state_status(x, xlo, xhi, l, L, n):
-    """OK, or why lane ``l``'s state (flat ``x``) has left the admissible set."""
+    """OK, or why lane ``l``'s state (flat ``x``) has left the admissible set (flat bounds ``xlo``, ``xhi``).
+
+    A non-finite (or blown-up) component is reported as such whatever the other components are: it wins over a
+    component that is merely out of bounds.
+    """
     st = OK
     for i in range(n):
         xi = x[i * L + l]
         if not math.isfinite(xi) or abs(xi) > _BLOWUP:
             st = NONFINITE_STATE
-        elif xi <= xlo[i] or xi >= xhi[i]:
+        elif (xi <= xlo[i * L + l] or xi >= xhi[i * L + l]) and st == OK:
             st = OUT_OF_BOUNDS
     return st
 
@@ -403,14 +407,14 @@ def _fill_unreached(record, record_weights, st, k, s, out_x, out_yref, out_ym, o
     """NaN where the run of scenario ``s``, ended at sample ``k`` with status ``st``, did not reach."""
     if not record:
         return
-    first_sample = k if st == NONFINITE_STATE or st == OUT_OF_BOUNDS else k + 1  # y_r, e, m, weights
-    first_input = k + 1 if st == OK else k  # measured y, commanded and applied u
+    first_sample = k if st == NONFINITE_STATE or st == OUT_OF_BOUNDS else k + 1  # y_r, measured y, e, m, weights
+    first_input = k + 1 if st == OK else k  # commanded and applied u
     out_x[s, k + 1 :, :] = np.nan
-    for out in (out_yref, out_e, out_m):
+    for out in (out_yref, out_ym, out_e, out_m):
         out[s, first_sample:] = np.nan
     if record_weights:
         out_w[s, first_sample:, :] = np.nan
-    for out in (out_ym, out_ucmd, out_u):
+    for out in (out_ucmd, out_u):
         out[s, first_input:] = np.nan
 
 
@@ -421,12 +425,13 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
     The arguments come in one tuple per concern, each packed in one place (``setup.pack_*``):
 
     - ``plant = (kind, pp, x0, xlo, xhi, ulo, uhi)``: ``kind_token(kind)``, parameters, initial states, the
-      admissible state box and the actuator limits;
+      admissible state box (S, n) and the actuator limits (S,), every one per scenario;
     - ``controller = (cp, bp, cs, work_size, model_kind, mp)``: the law's parameters, basis, states (in: initial,
       out: final), scratch rows, and its model plant's kind (-1: none) and parameters;
-    - ``signals = (sch_t, sch_v, noise_std, quant, seeds)``: packed schedules, sensor noise and quantisation;
+    - ``signals = (sch_t, sch_v, noise_std, quant, seeds)``: packed schedules, sensor noise (S, n) and encoder
+      quantisation (S,) per scenario, and the noise seeds;
     - ``grid = (Ts, N, substeps, pf_omega, pf_a, pf_np, E_Ts, max_error, ev_end, ev_ws, end_start)``: sampling,
-      prefilter, error bound and metric windows;
+      prefilter (shared by the scenarios of one call), error bound (S,) and metric windows;
     - ``outputs = (record, record_weights, out_x, out_yref, out_ym, out_e, out_ucmd, out_u, out_m, out_w,
       metrics, status, last)``.
 
@@ -460,6 +465,7 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
     )
     sch_t, sch_v, pf_a, pf_np, E_Ts = _borrow(sch_t), _borrow(sch_v), _borrow(pf_a), _borrow(pf_np), _borrow(E_Ts)
     noise_std, seeds, ev_end, ev_ws = _borrow(noise_std), _borrow(seeds), _borrow(ev_end), _borrow(ev_ws)
+    ulo, uhi, quant, max_error = _borrow(ulo), _borrow(uhi), _borrow(quant), _borrow(max_error)
     out_x, out_yref, out_ym, out_e = _borrow(out_x), _borrow(out_yref), _borrow(out_ym), _borrow(out_e)
     out_ucmd, out_u, out_m, out_w = _borrow(out_ucmd), _borrow(out_u), _borrow(out_m), _borrow(out_w)
     metrics, status, last = _borrow(metrics), _borrow(status), _borrow(last)
@@ -478,9 +484,12 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
     xs, k1, k2, xsave = _stack(order, lanes), _stack(order, lanes), _stack(order, lanes), _stack(order, lanes)
     ref, sums, cur = _stack(order + row, lanes), _stack(law.SCRATCH_ROWS, lanes), _stack(_CHANNEL_ROWS, lanes)
     model = _stack(_MODEL_ROWS, lanes)
-    # per-lane scalars: applied and commanded input, |e|, e, step size, earliest switch
+    # per-lane scalars: applied and commanded input, |e| and e of the measured output, |e| of the state, step
+    # size, earliest switch; per-lane settings: actuator limits, quantisation, error bound; state box, noise
     uu, ucmd, ael, el = _stack(row, lanes), _stack(row, lanes), _stack(row, lanes), _stack(row, lanes)
-    hh, t_any = _stack(row, lanes), _stack(row, lanes)
+    aes, hh, t_any = _stack(row, lanes), _stack(row, lanes), _stack(row, lanes)
+    ulol, uhil, quantl, maxel = _stack(row, lanes), _stack(row, lanes), _stack(row, lanes), _stack(row, lanes)
+    xlol, xhil, noisel = _stack(order, lanes), _stack(order, lanes), _stack(order, lanes)
     C = len(_CHANNEL_ROWS)
     if sch_t.shape[1] != C:  # cur holds C rows of lanes (schedules.pack writes every channel)
         raise ValueError("sch_t must have one row per channel of schedules.CHANNELS")
@@ -497,10 +506,11 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
     for j in range(len(_MODEL_ROWS) * L):
         model[j] = 0.0  # stays zero for a law without a model
     pf_on = pf_omega > 0.0
-    noisy = False
-    for i in range(n):
-        if noise_std[i] > 0.0:
-            noisy = True
+    noisy = False  # the noise generator is one stream: a call with noise runs one lane (batch.py)
+    for s in range(lo, hi):
+        for i in range(n):
+            if noise_std[s, i] > 0.0:
+                noisy = True
     for g0 in range(lo, hi, L):
         used = min(L, hi - g0)
         for l in range(L):
@@ -523,6 +533,10 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
             for i in range(n):
                 x[i * L + l] = x0[s, i]
                 z[i * L + l] = x0[s, i]  # prefilter state starts at x(0)
+                xlol[i * L + l] = xlo[s, i]
+                xhil[i * L + l] = xhi[s, i]
+                noisel[i * L + l] = noise_std[s, i]
+            ulol[l], uhil[l], quantl[l], maxel[l] = ulo[s], uhi[s], quant[s], max_error[s]
             for i in range(acc.shape[0]):
                 acc[i, l] = 0.0
             for c in range(C):
@@ -537,14 +551,28 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
             for l in range(L):
                 if t_any[l] <= t + tol:  # a switch is due: advance every channel of this lane
                     t_any[l] = _advance_all(sch_t, sch_v, sid[l], idx, cur, nxt, l, t, tol)
+            # measurement: sensor noise, encoder quantisation of x1, disturbance added to the measured output
+            for j in range(n * L):
+                xm[j] = x[j]
+            if noisy:
+                for l in range(L):
+                    for i in range(n):
+                        if noisel[i * L + l] > 0.0:
+                            xm[i * L + l] += np.random.normal(0.0, noisel[i * L + l])
+            for l in range(L):
+                q = quantl[l]
+                if q > 0.0:
+                    xm[l] = q * math.floor(xm[l] / q + 0.5)
+                xm[l] += cur[OUTPUT_DISTURBANCE * L + l]
             for l in range(L):
                 r = cur[SETPOINT * L + l]
                 if not pf_on:
                     z[l] = r
                 _reference(pf_on, pf_a, z, r, ref, l, L, n)
-                el[l] = ref[l] - x[l]  # true tracking error, e = y_r - y
+                el[l] = ref[l] - xm[l]  # the paper's tracking error, e = y_r - y of the measured output y
                 ael[l] = abs(el[l])
-                _add_error(acc, l, k, N, Ts, ael[l])
+                aes[l] = abs(ref[l] - x[l])  # the error of the plant's own output x1
+                _add_error(acc, l, k, N, Ts, ael[l], aes[l])
             if record:
                 for l in range(L):
                     if live[l]:
@@ -553,10 +581,17 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
                             out_x[s, k, i] = x[i * L + l]
                         out_yref[s, k] = ref[l]
                         out_e[s, k] = el[l]
+                        out_ym[s, k] = xm[l]
                         out_m[s, k] = cur[PAYLOAD * L + l]
                         if record_weights:
                             for i in range(Ns):
                                 out_w[s, k, i] = csl[i * L + l]
+            for l in range(L):
+                # the error bound watches the plant's own error (a measurement pulse does not end a run), at every
+                # sample, the last one included
+                if live[l] and aes[l] > maxel[l]:
+                    live[l] = False
+                    _retire(sid[l], l, L, ERROR_BOUND, k, csl, cs, metrics, status, last, record, record_weights, outs)
             if k == N:
                 if record:
                     for l in range(L):
@@ -564,25 +599,7 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
                             s = sid[l]
                             out_ucmd[s, k] = out_ucmd[s, k - 1] if k > 0 else 0.0
                             out_u[s, k] = uu[l]
-                            out_ym[s, k] = out_ym[s, k - 1] if k > 0 else x[l]
                 break
-            for l in range(L):
-                if live[l] and ael[l] > max_error:
-                    live[l] = False
-                    _retire(sid[l], l, L, ERROR_BOUND, k, csl, cs, metrics, status, last, record, record_weights, outs)
-            # measurement: sensor noise, encoder quantisation of x1, disturbance added to the measured output
-            for j in range(n * L):
-                xm[j] = x[j]
-            if noisy:
-                for l in range(L):
-                    for i in range(n):
-                        if noise_std[i] > 0.0:
-                            xm[i * L + l] += np.random.normal(0.0, noise_std[i])
-            if quant > 0.0:
-                for l in range(L):
-                    xm[l] = quant * math.floor(xm[l] / quant + 0.5)
-            for l in range(L):
-                xm[l] += cur[OUTPUT_DISTURBANCE * L + l]
             if uses_model:
                 _model(model_kind, mpl, csl, cpl, cur, xm, model, L)
             law.command(cpl, bpl, csl, work, sums, xm, ref, model, ucmd, L, n)
@@ -593,7 +610,7 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
                         sid[l], l, L, NONFINITE_INPUT, k, csl, cs, metrics, status, last, record, record_weights, outs
                     )
             for l in range(L):
-                uu[l] = min(max(ucmd[l], ulo), uhi)  # the actuator limit, applied here only
+                uu[l] = min(max(ucmd[l], ulol[l]), uhil[l])  # the actuator limit, applied here only
             # plant over [t_k, t_k+1] first: the adaptation below does not touch the plant, and issued after the
             # plant step it no longer stands between the input and the RK4 chain in the processor's window
             t1 = (k + 1) * Ts
@@ -604,12 +621,11 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
             law.update(cpl, csl, work, sums, xm, ref, model, uu, Ts, L, n)
             for l in range(L):
                 s = sid[l]
-                _add_input(acc, l, k, t, ael[l], uu[l], Ts, ev_end[s], ev_ws[s], end_start, tol)
+                _add_input(acc, l, k, t, ael[l], aes[l], uu[l], Ts, ev_end[s], ev_ws[s], end_start, tol)
             if record:
                 for l in range(L):
                     if live[l]:
                         s = sid[l]
-                        out_ym[s, k] = xm[l]
                         out_ucmd[s, k] = ucmd[l]
                         out_u[s, k] = uu[l]
             # prefilter over [t_k, t_k+1]
@@ -621,7 +637,7 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
             any_live = False
             for l in range(L):
                 if live[l]:
-                    st = _state_status(x, xlo, xhi, l, L, n)
+                    st = _state_status(x, xlol, xhil, l, L, n)
                     if st != OK:
                         live[l] = False
                         s = sid[l]

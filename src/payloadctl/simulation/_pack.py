@@ -24,16 +24,16 @@ def pad(rows: list[np.ndarray], fill: float) -> np.ndarray:
 
 
 def plant_arguments(cases: Sequence[Case]) -> tuple:
-    """``(kind, pp, x0, xlo, xhi, ulo, uhi)``."""
+    """``(kind, pp, x0, xlo, xhi, ulo, uhi)``: every array per scenario (the plant's limits are per run)."""
     c0 = cases[0]
     return (
         kind_token(c0.pkind),
         np.stack([c.pp for c in cases]),
         np.stack([c.x0 for c in cases]),
-        c0.xlo,
-        c0.xhi,
-        c0.ulo,
-        c0.uhi,
+        np.stack([c.xlo for c in cases]),
+        np.stack([c.xhi for c in cases]),
+        np.array([c.ulo for c in cases]),
+        np.array([c.uhi for c in cases]),
     )
 
 
@@ -47,24 +47,27 @@ def controller_arguments(cases: Sequence[Case]) -> tuple:
 
 
 def signal_arguments(cases: Sequence[Case]) -> tuple:
-    """``(sch_t, sch_v, noise_std, quant, seeds)``; schedules padded with their last piece."""
-    c0 = cases[0]
+    """``(sch_t, sch_v, noise_std, quant, seeds)``; schedules padded with their last piece; all per scenario."""
     sch_t = pad([c.sch_t for c in cases], np.inf)
     sch_v = np.zeros_like(sch_t)
     for i, c in enumerate(cases):
         P = c.sch_v.shape[1]
         sch_v[i, :, :P] = c.sch_v
         sch_v[i, :, P:] = c.sch_v[:, -1:]
-    return sch_t, sch_v, c0.noise_std, c0.quant, np.array([c.seed for c in cases], dtype=np.int64)
+    noise = np.stack([c.noise_std for c in cases])
+    quant = np.array([c.quant for c in cases])
+    return sch_t, sch_v, noise, quant, np.array([c.seed for c in cases], dtype=np.int64)
 
 
 def grid_arguments(cases: Sequence[Case]) -> tuple:
-    """``(Ts, N, substeps, pf_omega, pf_a, pf_np, E_Ts, max_error, ev_end, ev_ws, end_start)``."""
+    """``(Ts, N, substeps, pf_omega, pf_a, pf_np, E_Ts, max_error, ev_end, ev_ws, end_start)``; the error bound
+    and the metric windows per scenario, the rest shared by the cases of one kernel call."""
     c0 = cases[0]
     ev_end = pad([c.ev_end for c in cases], np.inf)
     ev_ws = pad([c.ev_ws for c in cases], np.inf)
     return (
-        c0.Ts, c0.N, c0.substeps, c0.pf_omega, c0.pf_a, c0.pf_np, c0.E_Ts, c0.max_error, ev_end, ev_ws, c0.end_start,
+        c0.Ts, c0.N, c0.substeps, c0.pf_omega, c0.pf_a, c0.pf_np, c0.E_Ts, np.array([c.max_error for c in cases]),
+        ev_end, ev_ws, c0.end_start,
     )  # fmt: skip
 
 

@@ -76,13 +76,15 @@ def _threads(threads: int | None) -> int:
 
 
 def _group_key(c: Case) -> tuple:
-    """What the cases of one kernel call share: the compiled loop (plant functions, law), the grid and settings
-    that are scalars of the kernel, and the layout of the controller's arrays."""
+    """What the cases of one kernel call share: the compiled loop (plant functions, law), the sampling grid and
+    prefilter, whether the run is noisy, and the layout of the controller's arrays. Everything else a run takes
+    (plant parameters and limits, controller parameters, basis values, schedules, x0, seeds, noise, quantisation,
+    max_error) is per lane."""
     plant_key = (c.pkind, getattr(c.plant, "f_function", None), getattr(c.plant, "g_function", None))
+    noisy = bool(np.any(c.noise_std > 0.0))  # noisy runs need one lane each (one generator stream)
     return (
-        plant_key, c.law, c.model_kind, c.work_size, c.Ts, c.N, c.substeps, c.pf_omega, c.end_start,
-        c.ulo, c.uhi, c.quant, c.max_error, c.xlo.tobytes(), c.xhi.tobytes(), c.noise_std.tobytes(),
-        c.cs.size, c.cp.size, c.mp.size, c.layout,
+        plant_key, c.law, c.model_kind, c.work_size, c.Ts, c.N, c.substeps, c.pf_omega, c.end_start, noisy,
+        c.x0.size, c.cs.size, c.cp.size, c.mp.size, c.layout,
     )  # fmt: skip
 
 

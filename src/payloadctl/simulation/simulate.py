@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,8 +64,37 @@ class SimulationResult:
         return self.status is Status.OK
 
 
+MEMORY_SHARE = 0.25
+"""Largest share of the machine's physical memory that the recorded signals of one :func:`simulate` run may take;
+a longer run is refused before anything is allocated (:func:`simulate_batch` records no signals)."""
+
+
+def memory_budget() -> int:
+    """Bytes one run's recorded signals may take: :data:`MEMORY_SHARE` of the physical memory (4 GiB if unknown)."""
+    try:
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, ValueError, OSError):
+        total = 16 * 2**30
+    return int(MEMORY_SHARE * total)
+
+
+def check_memory(case: Case, record_weights: bool) -> None:
+    """Refuse a run whose recorded signals would exceed :func:`memory_budget`, naming samples and bytes."""
+    width = case.x0.size + 7 + (case.cs.size if record_weights else 0)
+    need = (case.N + 1) * width * 8
+    budget = memory_budget()
+    if need > budget:
+        T = case.N * case.Ts
+        raise ValueError(
+            f"duration={T:g} s at sample_time={case.Ts:g} s is {case.N + 1} samples, whose recorded signals need "
+            f"{need / 1e9:.3g} GB; allowed: at most {budget / 1e9:.3g} GB ({MEMORY_SHARE:.0%} of this machine's "
+            "memory): shorten the run, or use simulate_batch (metrics only)"
+        )
+
+
 def run_case(plant, case: Case, record_weights: bool = False) -> SimulationResult:
     """Run a prepared case through the loop kernel (one lane) and wrap the outputs."""
+    check_memory(case, record_weights)
     N, n = case.N, case.x0.size
     K = kernels_for(plant, case.law)
     # every entry is written by the kernel (NaN after a divergence). All signals, t included, are views of one
