@@ -194,6 +194,19 @@ class DelftArmFull(DelftArm):
     Same states, input u (m) and payload as :class:`DelftArm`, plus the micro-actuator torque
     ``tau`` (N m), a scheduled signal (``simulate(..., torque=...)``), zero by default.
     With ``tau = 0`` it is :class:`DelftArm`.
+
+    Parameters
+    ----------
+    spring_constant : float
+        K, N/m.
+    link_length : float
+        L, m.
+    spring_arm : float
+        r, m.
+    gravity : float
+        g, m/s^2.
+    input_min, input_max : float
+        Actuator limits on u, m (the paper's [2, 20] cm).
     """
 
     kind: int = field(default=ARM_FULL, init=False, repr=False)
@@ -280,7 +293,7 @@ class InputAffinePlant(_PlantBase):
     ----------
     order : int
         n >= 1.
-    f, g : callable
+    f_function, g_function : callable
         ``f(x, m) -> float`` and ``g(x, m) -> float``, units of ``x^(n)`` and of ``x^(n)`` per input unit.
     input_min, input_max : float
         Actuator limits (input units; default unbounded).

@@ -24,6 +24,14 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``payloadctl`` argument parser, one sub-command per module of :data:`COMMANDS` that exists.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        A parser whose errors raise :class:`UsageError` (one line, exit code 2 in :func:`main`) instead of
+        printing a usage block; each sub-command sets ``func(args) -> int``.
+    """
     parser = _Parser(prog="payloadctl", description="Adaptive fuzzy and sliding-mode control with varying payload")
     from .. import __version__
 
@@ -41,7 +49,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    """Entry point of the ``payloadctl`` script; returns the exit code."""
+    """Entry point of the ``payloadctl`` script.
+
+    Parameters
+    ----------
+    argv : list of str or None
+        Arguments after the program name (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        Exit code: 0 on success, 2 for bad input (one line ``payloadctl: error: ...`` on stderr), 130 when
+        interrupted.
+    """
     try:
         args = build_parser().parse_args(argv)
         return int(args.func(args) or 0)

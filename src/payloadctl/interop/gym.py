@@ -246,11 +246,16 @@ def _dc_servo_env(**kwargs) -> PayloadEnv:
 
 
 def register_envs() -> tuple[str, ...]:
-    """Register :data:`ENV_IDS` with Gymnasium (again is a no-op); returns the ids.
+    """Register payloadctl's environments with Gymnasium (registering again is a no-op).
 
     ``payloadctl/DelftArm-v0`` is ``PayloadEnv(paper_va())`` (100 s, Ts = 1 ms, payloads in [0.35, 2] kg),
     ``payloadctl/DCServo-v0`` is ``PayloadEnv(paper_vb())`` (100 s, Ts = 1 ms, payloads in [0.01, 0.06] kg).
     Keyword arguments of ``gymnasium.make`` go to :class:`PayloadEnv`.
+
+    Returns
+    -------
+    tuple of str
+        The registered ids, ``("payloadctl/DelftArm-v0", "payloadctl/DCServo-v0")`` (``ENV_IDS``).
     """
     entry_points = {ENV_IDS[0]: f"{__name__}:PayloadEnv", ENV_IDS[1]: f"{__name__}:_dc_servo_env"}
     for env_id, entry_point in entry_points.items():

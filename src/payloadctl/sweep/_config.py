@@ -186,7 +186,18 @@ class Sweep:
 
 
 def load_sweep(path: str | Path) -> Sweep:
-    """Read and validate a sweep file; ValueError (one line naming the key) on any problem."""
+    """Read and validate a sweep file; ValueError (one line naming the key) on any problem.
+
+    Parameters
+    ----------
+    path : str or path
+        A TOML sweep file (UTF-8); its stem is the sweep's name when ``[sweep] name`` is absent.
+
+    Returns
+    -------
+    Sweep
+        The validated sweep; every point has been built once, so a bad value fails here, not mid-run.
+    """
     p = Path(path)
     try:
         data = p.read_bytes()
@@ -196,7 +207,22 @@ def load_sweep(path: str | Path) -> Sweep:
 
 
 def load_sweep_text(text: str | bytes, default_name: str = "sweep", source: str = "sweep file") -> Sweep:
-    """Parse and validate a sweep given as TOML text."""
+    """Parse and validate a sweep given as TOML text.
+
+    Parameters
+    ----------
+    text : str or bytes
+        The TOML document (bytes are decoded as UTF-8).
+    default_name : str
+        Name of the sweep when ``[sweep] name`` is absent.
+    source : str
+        How error messages name the text (a file name).
+
+    Returns
+    -------
+    Sweep
+        The validated sweep.
+    """
     if isinstance(text, bytes):
         try:
             text = text.decode("utf-8")
@@ -236,7 +262,21 @@ def _str(key: str, x, allowed) -> str:
 
 
 def parse_sweep(doc: dict, default_name: str = "sweep") -> Sweep:
-    """Validate a parsed TOML document into a :class:`Sweep` (and check every point can be built)."""
+    """Validate a parsed TOML document into a :class:`Sweep` (and check every point can be built).
+
+    Parameters
+    ----------
+    doc : dict
+        The document as ``tomllib.loads`` returns it: tables ``sweep``, ``scenario``, ``plant``, ``controller``,
+        ``random`` and ``axes``.
+    default_name : str
+        Name of the sweep when ``[sweep] name`` is absent.
+
+    Returns
+    -------
+    Sweep
+        The validated sweep.
+    """
     from ._points import base_scenario, check_points, scenario_names
 
     _unknown(doc, ("sweep",) + fl.SECTIONS + ("axes",), "")

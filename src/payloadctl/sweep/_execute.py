@@ -23,8 +23,22 @@ from ._store import SweepStore
 
 
 def run_point(sweep: Sweep, i: int, threads: int | None = None) -> dict:
-    """Row of point ``i``: ``point``, ``seed``, the swept values and :func:`payloadctl.montecarlo.summarize` of its
-    Monte Carlo batch (``iae_median``, ``divergence_rate``, ...)."""
+    """Run the Monte Carlo batch of one point of a sweep.
+
+    Parameters
+    ----------
+    sweep : Sweep
+    i : int
+        Point index, ``0 .. sweep.points - 1``.
+    threads : int or None
+        numba threads of the batch (default: all cores); the row does not depend on it.
+
+    Returns
+    -------
+    dict
+        ``point``, ``seed``, the swept values by key (``controller.gain``, ...) and
+        :func:`payloadctl.montecarlo.summarize` of the batch (``iae_median`` in rad, ``divergence_rate``, ...).
+    """
     values = point_values(sweep, i)
     scenario, spec = build(sweep, values)
     seed = point_seed(sweep, i)
@@ -33,7 +47,22 @@ def run_point(sweep: Sweep, i: int, threads: int | None = None) -> dict:
 
 
 def run_chunk(sweep: Sweep, chunk: int, threads: int | None = None) -> dict:
-    """Rows of every point of chunk ``chunk``, with its wall time (s) and where it ran (a picklable dict)."""
+    """Run every point of one chunk (the unit of work, of storage and of ``--resume``).
+
+    Parameters
+    ----------
+    sweep : Sweep
+    chunk : int
+        Chunk index, ``0 .. sweep.chunks - 1``.
+    threads : int or None
+        numba threads per batch, as :func:`run_point`.
+
+    Returns
+    -------
+    dict
+        ``chunk``, ``rows`` (one :func:`run_point` row per point, with its ``chunk``), ``seconds`` (wall time,
+        s) and ``worker`` (``host:pid``); picklable, so that a Dask task can return it.
+    """
     t0 = time.perf_counter()
     rows = [{**run_point(sweep, i, threads), "chunk": chunk} for i in sweep.chunk_points(chunk)]
     return {
@@ -48,7 +77,7 @@ def run_chunk(sweep: Sweep, chunk: int, threads: int | None = None) -> dict:
 class SweepReport:
     """Outcome of :func:`run_sweep`.
 
-    Attributes
+    Parameters
     ----------
     sweep : Sweep
     store : Path
@@ -105,6 +134,12 @@ def run_sweep(
         Called with each chunk's result after it is stored.
     progress : bool
         Show a progress bar on stderr.
+
+    Returns
+    -------
+    SweepReport
+        Chunks computed, skipped (already stored) and failed, and the wall time; failed chunks are data, not
+        exceptions, so that ``--resume`` can retry them.
     """
     t0 = time.perf_counter()
     store = SweepStore.open(out, sweep, resume=resume, source=source)

@@ -38,7 +38,20 @@ def derived_seed(seed: int, stream: int, index: int) -> int:
 
 
 def point_values(sweep, i: int) -> tuple:
-    """``(("<section>.<field>", value), ...)`` of point ``i``, in axis order."""
+    """The swept values of point ``i``.
+
+    Parameters
+    ----------
+    sweep : Sweep
+    i : int
+        Point index, ``0 .. sweep.points - 1``: on a grid the last axis varies fastest; with random sampling
+        point ``i`` is drawn from ``SeedSequence(sweep.seed, spawn_key=(1, i))``.
+
+    Returns
+    -------
+    tuple of (str, value)
+        ``(("<section>.<field>", value), ...)`` in axis order, values in the field's units.
+    """
     if not 0 <= i < sweep.points:
         raise ValueError(f"point={i!r} is not allowed; allowed: 0 .. {sweep.points - 1}")
     if sweep.sampling == "random":
@@ -53,12 +66,40 @@ def point_values(sweep, i: int) -> tuple:
 
 
 def point_seed(sweep, i: int) -> int:
-    """Monte Carlo seed of point ``i``."""
+    """Monte Carlo seed of point ``i``.
+
+    Parameters
+    ----------
+    sweep : Sweep
+    i : int
+        Point index.
+
+    Returns
+    -------
+    int
+        Drawn from ``SeedSequence(sweep.seed, spawn_key=(0, j))`` with ``j = 0`` under common random numbers
+        (every point sees the same runs) and ``j = i`` otherwise.
+    """
     return derived_seed(sweep.seed, 0, 0 if sweep.common_random_numbers else i)
 
 
 def build(sweep, values: tuple):
-    """``(scenario, spec)`` of a point: the base scenario with the fixed settings, then ``values``, applied."""
+    """The scenario and Monte Carlo distributions of a point.
+
+    Parameters
+    ----------
+    sweep : Sweep
+    values : tuple of (str, value)
+        The point's swept values, as :func:`point_values` gives them.
+
+    Returns
+    -------
+    scenario : payloadctl.scenarios.Scenario
+        The base scenario with the sweep's fixed settings, then ``values``, applied (plant and controller keys
+        through :func:`payloadctl.registry.apply`).
+    spec : payloadctl.montecarlo.RandomSpec
+        The ``[random]`` settings.
+    """
     base = base_scenario(sweep.scenario)
     by: dict = {s: {} for s in fl.SECTIONS}
     for key, x in sweep.settings + tuple(values):

@@ -60,7 +60,13 @@ def _write_beside(folder: Path, sweep, source: str | None) -> None:
 
 
 class SweepStore:
-    """The SQLite results store of one sweep (see the module docstring for the layout)."""
+    """The SQLite results store of one sweep (see the module docstring for the layout).
+
+    Parameters
+    ----------
+    folder : str or path
+        The sweep's ``--out`` folder, holding ``sweep.sqlite``; use :meth:`open` to create one.
+    """
 
     def __init__(self, folder: str | os.PathLike):
         self.folder = Path(folder)
