@@ -1,0 +1,124 @@
+"""Sphinx helpers of the payloadctl documentation: a gallery figure scraper and plain-text |x| in docstrings."""
+
+from __future__ import annotations
+
+import re
+import weakref
+
+_SEEN: weakref.WeakSet = weakref.WeakSet()
+_SPLIT = re.compile(r"(``.*?``|`[^`]*`)")  # literals and interpreted text, kept as they are
+
+
+def figure_scraper(block, block_vars, gallery_conf):
+    """Save the matplotlib Figures a gallery block created without pyplot.
+
+    ``payloadctl.plotting`` builds ``Figure`` objects directly (no global pyplot state), which sphinx-gallery's
+    own matplotlib scraper does not see; this one finds them in the example's namespace, in order.
+    """
+    from matplotlib.figure import Figure
+    from sphinx_gallery.scrapers import figure_rst
+
+    paths = []
+    for value in list(block_vars["example_globals"].values()):
+        if isinstance(value, Figure) and value.canvas.manager is None and value not in _SEEN:
+            _SEEN.add(value)
+            path = next(block_vars["image_path_iterator"])
+            value.savefig(path, dpi=90)
+            paths.append(path)
+    return figure_rst(paths, gallery_conf["src_dir"])
+
+
+def _get_sg_image_scraper():
+    """Entry point by which sphinx-gallery loads :func:`figure_scraper` from its module name."""
+    return figure_scraper
+
+
+def escape_bars(line: str) -> str:
+    """Escape ``|`` outside literals, so that plain-text ``|e|`` is not read as a substitution reference.
+
+    Docstrings write absolute values as ``max|e|`` (readable in ``help()``); in reST that would be a
+    substitution. Lines of grid tables (starting with ``|`` or ``+``) are left alone.
+    """
+    if "|" not in line or line.lstrip().startswith(("|", "+")):
+        return line
+    parts = _SPLIT.split(line)
+    return "".join(p if i % 2 else p.replace("|", r"\|") for i, p in enumerate(parts))
+
+
+_LITERAL = re.compile(r"``.*?``")
+
+
+def keep_sentence(line: str) -> str:
+    """Inside a ``literal``, a period before a space becomes a period before a no-break space.
+
+    autosummary cuts a docstring's first sentence at the first ". "; one inside a literal (``start .. stop``,
+    ``w . phi``) would cut the literal in two. The no-break space looks the same on the page.
+    """
+    return _LITERAL.sub(lambda m: m.group(0).replace(". ", ".\u00a0"), line)
+
+
+def _process_docstring(app, what, name, obj, options, lines) -> None:
+    lines[:] = [keep_sentence(escape_bars(line)) for line in lines]
+
+
+def _import(name: str):
+    import importlib
+
+    parts = name.split(".")
+    for i in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:i]))
+        except ImportError:
+            continue
+        try:
+            for attr in parts[i:]:
+                obj = getattr(obj, attr)
+        except AttributeError:
+            return None
+        return obj
+    return None
+
+
+def _resolve_alias(app, env, node, contnode):
+    """Resolve a Python reference that names a documented object by another of its public names.
+
+    ``payloadctl.controllers.Switching`` is documented once, as ``payloadctl.Switching``; a docstring that
+    writes the longer name still links to it. A bare name (``BatchResult``) resolves when exactly one documented
+    object ends with it. Anything else stays unresolved, and the nitpicky build fails on it.
+    """
+    if node.get("refdomain") != "py":
+        return None
+    domain = env.get_domain("py")
+    target = node["reftarget"]
+    if "." not in target:
+        matches = [n for n in domain.objects if n.endswith("." + target)]
+        if len(matches) == 1:
+            target = matches[0]
+        else:
+            return None
+    elif target.startswith("payloadctl."):
+        obj = _import(target)
+        if obj is None:
+            return None
+        cache = env.app.__dict__.setdefault("_payloadctl_objects", {})
+        if not cache:
+            for name in domain.objects:
+                o = _import(name) if name.startswith("payloadctl.") else None
+                if o is not None and not isinstance(o, (int, float, str, tuple, dict)):
+                    cache.setdefault(id(o), name)
+        target = cache.get(id(obj))
+        if target is None:
+            return None
+    else:
+        return None
+    entry = domain.objects[target]
+    from sphinx.util.nodes import make_refnode
+
+    return make_refnode(app.builder, node["refdoc"], entry.docname, entry.node_id, contnode, target)
+
+
+def setup(app):
+    """Register the docstring filter (before numpydoc's, which reads the escaped text)."""
+    app.connect("autodoc-process-docstring", _process_docstring, priority=400)
+    app.connect("missing-reference", _resolve_alias)
+    return {"parallel_read_safe": True, "parallel_write_safe": True}

@@ -1,0 +1,80 @@
+"""Sphinx configuration of the payloadctl documentation.
+
+Built by ``.ci/run`` as ``sphinx-build -W --keep-going -b html docs docs/_build/html``.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))  # document this tree, whatever payloadctl is installed
+sys.path.insert(0, str(ROOT / "docs" / "_ext"))
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import payloadctl  # noqa: E402
+
+project = "payloadctl"
+author = "payloadctl developers"
+copyright = "2026, payloadctl developers"
+release = version = payloadctl.__version__
+
+extensions = [
+    "sphinx.ext.autodoc",
+    "sphinx.ext.autosummary",
+    "sphinx.ext.mathjax",
+    "numpydoc",
+    "sphinx_gallery.gen_gallery",
+    "payloadctl_sphinx",
+]
+
+exclude_patterns = ["_build", "auto_examples/*.ipynb", "auto_examples/*.py", "auto_examples/*.zip"]
+templates_path = ["_templates"]
+
+# -- cross-references: a broken one fails the build ----------------------------------------------------------------
+nitpicky = True
+# The build runs without network, so there is no intersphinx inventory of the libraries below: a reference to one
+# of their types cannot resolve and is not a broken link of ours.
+nitpick_ignore_regex = [
+    ("py:.*", r"(numpy|np|scipy|matplotlib|control|gymnasium|distributed|dask|sqlite3|pathlib|os)(\..*)?"),
+]
+
+# -- API reference -----------------------------------------------------------------------------------------------------
+autosummary_generate = True
+autosummary_imported_members = True
+autodoc_typehints = "none"  # numpydoc sections carry the types with units and shapes; hints would repeat them
+autodoc_member_order = "bysource"
+numpydoc_show_class_members = False  # members are listed by the autosummary class template
+numpydoc_xref_param_type = False  # parameter types are prose ("float, s"), not references
+numpydoc_validation_checks: set[str] = set()  # tests/test_docstrings.py validates the public API instead
+
+# -- gallery ---------------------------------------------------------------------------------------------------------
+
+
+sphinx_gallery_conf = {
+    "examples_dirs": str(ROOT / "examples"),
+    "gallery_dirs": "auto_examples",
+    "filename_pattern": r"/plot_",
+    "image_scrapers": ("matplotlib", "payloadctl_sphinx"),
+    "download_all_examples": False,
+    "remove_config_comments": True,
+    "within_subsection_order": "FileNameSortKey",
+    "reset_modules": ("matplotlib",),
+    "abort_on_example_error": False,
+    "only_warn_on_example_error": False,
+}
+
+# -- HTML --------------------------------------------------------------------------------------------------------------
+html_theme = "pydata_sphinx_theme"
+html_title = f"payloadctl {release}"
+html_theme_options = {
+    "navigation_with_keys": False,
+    "show_toc_level": 2,
+    "header_links_before_dropdown": 6,
+    "footer_start": ["copyright"],
+    "footer_end": ["sphinx-version"],
+}
+html_sidebars = {"paper": [], "changelog": []}
+html_static_path: list[str] = []
