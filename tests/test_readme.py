@@ -1,7 +1,10 @@
 import contextlib
 import io
 import re
+import shlex
 from pathlib import Path
+
+import pytest
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 
@@ -34,17 +37,54 @@ def test_readme_names_two_setup_commands():
     assert blocks[1].strip() in ci
 
 
-def test_readme_interoperability_examples_print_what_the_readme_shows():
-    import pytest
+def _bash_lines() -> list[str]:
+    """Every command line of the README's ``bash`` blocks, comments removed."""
+    blocks = re.findall(r"```bash\n(.*?)```", README.read_text(), re.S)
+    lines = [ln.split(" #", 1)[0].strip() for b in blocks for ln in b.splitlines()]
+    return [ln for ln in lines if ln]
 
-    pytest.importorskip("control")
-    pytest.importorskip("gymnasium")
-    section = README.read_text().split("## Interoperability", 1)[1].split("\n## ", 1)[0]
-    codes = re.findall(r"```python\n(.*?)```", section, re.S)
-    shown = re.findall(r"```text\n(.*?)```", section, re.S)
-    assert len(codes) == len(shown) == 2
-    for code, text in zip(codes, shown, strict=True):
-        out = io.StringIO()
-        with contextlib.redirect_stdout(out):
-            exec(compile(code, "README-interop", "exec"), {})
-        assert out.getvalue().strip().splitlines() == text.strip().splitlines()
+
+def _payloadctl_commands() -> list[list[str]]:
+    """The arguments of every ``payloadctl ...`` command in the README (also inside ``a && payloadctl b``)."""
+    out = []
+    for line in _bash_lines():
+        for part in line.split("&&"):
+            words = shlex.split(part.strip())
+            if words and words[0] == "payloadctl":
+                out.append(words[1:])
+    return out
+
+
+def test_readme_payloadctl_commands_parse():
+    from payloadctl.cli import build_parser
+
+    commands = _payloadctl_commands()
+    assert {c[0] for c in commands if c} >= {"reproduce", "montecarlo", "sweep", "simulate", "list"}
+    for args in commands:
+        parsed = build_parser().parse_args(args)  # unknown options or bad values raise UsageError
+        assert callable(parsed.func), args
+
+
+@pytest.mark.parametrize("command", ["list", "simulate", "reproduce", "montecarlo", "sweep"])
+def test_readme_commands_have_help(command, capsys):
+    from payloadctl.cli import main
+
+    assert [command] in [c[:1] for c in _payloadctl_commands()]
+    with pytest.raises(SystemExit) as exc:
+        main([command, "--help"])
+    assert exc.value.code == 0
+    assert f"usage: payloadctl {command}" in capsys.readouterr().out
+
+
+def test_readme_links_point_to_files_that_exist():
+    links = re.findall(r"\]\(([^)#]+)\)", README.read_text())
+    local = [ln for ln in links if "://" not in ln]
+    assert any(ln.startswith("docs/") for ln in local)
+    assert "docs/paper.rst" in local
+    missing = [ln for ln in local if not (README.parent / ln).exists()]
+    assert missing == []
+
+
+def test_readme_points_inside_the_repository():
+    text = README.read_text()
+    assert "shared/" not in text and "PAPER.md" not in text

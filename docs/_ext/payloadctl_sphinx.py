@@ -7,6 +7,7 @@ import weakref
 
 _SEEN: weakref.WeakSet = weakref.WeakSet()
 _SPLIT = re.compile(r"(``.*?``|`[^`]*`)")  # literals and interpreted text, kept as they are
+_GRID_ROW = re.compile(r"^\s*(\+[-=+]+\+|\| .* \|)\s*$")  # a line of a grid table
 
 
 def figure_scraper(block, block_vars, gallery_conf):
@@ -37,9 +38,9 @@ def escape_bars(line: str) -> str:
     """Escape ``|`` outside literals, so that plain-text ``|e|`` is not read as a substitution reference.
 
     Docstrings write absolute values as ``max|e|`` (readable in ``help()``); in reST that would be a
-    substitution. Lines of grid tables (starting with ``|`` or ``+``) are left alone.
+    substitution. Lines of grid tables (``+---+`` and ``| a | b |``) are left alone.
     """
-    if "|" not in line or line.lstrip().startswith(("|", "+")):
+    if "|" not in line or _GRID_ROW.match(line):
         return line
     parts = _SPLIT.split(line)
     return "".join(p if i % 2 else p.replace("|", r"\|") for i, p in enumerate(parts))

@@ -1,0 +1,187 @@
+"""The documentation's sources: the guide's code runs as shown, the site's structure, release files.
+
+Building the site itself (Sphinx, the gallery) is CI's job (``.ci/run``); these tests check what can be checked
+without Sphinx, fast.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import re
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+sys.path.insert(0, str(DOCS / "_ext"))
+
+from payloadctl_sphinx import escape_bars, keep_sentence  # noqa: E402
+
+
+def _blocks(page: Path) -> list[tuple[str, str]]:
+    """``(language, code)`` of every ``.. code-block::`` of an reST page, dedented."""
+    out = []
+    lines = page.read_text().splitlines()
+    i = 0
+    while i < len(lines):
+        m = re.match(r"(\s*)\.\. code-block:: (\S+)", lines[i])
+        if not m:
+            i += 1
+            continue
+        indent, lang = len(m.group(1)), m.group(2)
+        i += 1
+        body = []
+        while i < len(lines) and (not lines[i].strip() or len(lines[i]) - len(lines[i].lstrip()) > indent):
+            body.append(lines[i])
+            i += 1
+        text = "\n".join(body).strip("\n")
+        width = min((len(ln) - len(ln.lstrip()) for ln in text.splitlines() if ln.strip()), default=0)
+        out.append((lang, "\n".join(ln[width:] for ln in text.splitlines()) + "\n"))
+    return out
+
+
+def _run(code: str, namespace: dict, name: str) -> str:
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(code, name, "exec"), namespace)
+    return out.getvalue()
+
+
+# ------------------------------------------------------------------------------------------- structure
+def test_guide_toctree_is_a_glob_over_the_guide_folder():
+    index = (DOCS / "guide" / "index.rst").read_text()
+    toctree = index.split(".. toctree::", 1)[1]
+    assert ":glob:" in toctree
+    entries = [ln.strip() for ln in toctree.splitlines()[1:] if ln.strip() and not ln.strip().startswith(":")]
+    assert entries == ["*"]  # a page dropped into docs/guide/ appears without editing the index
+
+
+def test_home_page_links_every_part():
+    index = (DOCS / "index.rst").read_text()
+    for part in ("guide/index", "auto_examples/index", "paper", "api/index"):
+        assert re.search(rf"^   {re.escape(part)}$", index, re.M), part
+
+
+def test_gallery_has_the_six_examples_with_titles():
+    conf = (DOCS / "conf.py").read_text()
+    pattern = re.search(r'"filename_pattern": r"([^"]+)"', conf).group(1)
+    scripts = sorted(p.name for p in (ROOT / "examples").glob("*.py") if re.search(pattern, "/" + p.name))
+    assert scripts == [
+        "plot_gymnasium.py",
+        "plot_montecarlo.py",
+        "plot_python_control.py",
+        "plot_reproduce_paper.py",
+        "plot_single_run.py",
+        "plot_sweep.py",
+    ]
+    for name in scripts:
+        doc = (ROOT / "examples" / name).read_text().split('"""')[1].strip().splitlines()
+        assert len(doc) > 2 and set(doc[1]) == {"="} and len(doc[1]) == len(doc[0]), name
+    assert (ROOT / "examples" / "GALLERY_HEADER.rst").exists()
+
+
+def test_docs_point_inside_the_repository():
+    pages = [*DOCS.rglob("*.rst"), *(ROOT / "examples").glob("*.py"), ROOT / "README.md"]
+    pages = [p for p in pages if "_build" not in p.parts and "auto_examples" not in p.parts]
+    pages = [p for p in pages if "generated" not in p.parts]
+    offending = [str(p.relative_to(ROOT)) for p in pages if re.search(r"shared/|PAPER\.md", p.read_text())]
+    assert offending == []
+
+
+def test_paper_page_numbers_every_equation_it_uses():
+    text = (DOCS / "paper.rst").read_text()
+    for eq in (1, 2, 5, 6, 7, 13, 14, 23, 28):
+        assert re.search(rf"\\qquad \({eq}\)|\\quad \({eq}\)", text), f"eq. ({eq}) is not shown with its number"
+    for reading in ("measured output", "p_n = [10, 1]", "Slips in the paper", "What does not reproduce"):
+        assert reading in text
+
+
+# ------------------------------------------------------------------------------------ the guide's code
+def test_concepts_code_runs():
+    ns: dict = {}
+    for i, (lang, code) in enumerate(_blocks(DOCS / "guide" / "concepts.rst")):
+        if lang == "python":
+            _run(code, ns, f"concepts-{i}")
+    assert ns["result"].ok and ns["batch"].ok.all()
+    assert ns["payload"](9.99) == 0.35 and ns["payload"](10.0) == 1.6
+    assert tuple(ns["afc"].pn()) == pytest.approx((10.0, 1.0))
+
+
+def test_montecarlo_and_reproduction_code_runs():
+    ns: dict = {}
+    for page in ("montecarlo", "reproduction"):
+        for i, (lang, code) in enumerate(_blocks(DOCS / "guide" / f"{page}.rst")):
+            if lang == "python":
+                _run(code, ns, f"{page}-{i}")
+    assert len(ns["mc"].tables["smc"]["max_abs_error"]) == 64
+    assert 0.0 <= ns["summary"]["divergence_rate"] <= 1.0
+    assert ns["rep"].table1.row("smc").source == "payloadctl"
+
+
+def test_interoperability_examples_print_what_the_guide_shows():
+    pytest.importorskip("control")
+    pytest.importorskip("gymnasium")
+    blocks = _blocks(DOCS / "guide" / "interop.rst")
+    codes = [c for lang, c in blocks if lang == "python"]
+    shown = [c for lang, c in blocks if lang == "text"]
+    assert len(codes) == len(shown) == 2
+    for i, (code, text) in enumerate(zip(codes, shown, strict=True)):
+        printed = _run(code, {}, f"interop-{i}")
+        assert printed.strip().splitlines() == text.strip().splitlines()
+
+
+# ------------------------------------------------------------------------------------- Sphinx helpers
+def test_escape_bars_outside_literals_only():
+    assert escape_bars("max|e| and |e|ss") == r"max\|e\| and \|e\|ss"
+    assert escape_bars("``sum |u_k|`` and :math:`|e|`") == "``sum |u_k|`` and :math:`|e|`"
+    assert escape_bars("|e|, ``|x|``, |y|") == r"\|e\|, ``|x|``, \|y\|"
+    assert escape_bars("| a | b |") == "| a | b |"  # a grid table row
+    assert escape_bars("+---+---+") == "+---+---+"
+    assert escape_bars("no bars") == "no bars"
+
+
+def test_keep_sentence_protects_periods_inside_literals():
+    assert keep_sentence("Runs ``start .. stop`` of it. Then") == "Runs ``start ..\u00a0stop`` of it. Then"
+    assert keep_sentence("``w . phi`` ends. Here") == "``w .\u00a0phi`` ends. Here"
+
+
+# ------------------------------------------------------------------------------------ release files
+def test_license_is_mit_for_the_developers():
+    text = (ROOT / "LICENSE").read_text()
+    assert text.startswith("MIT License")
+    assert "Copyright (c) 2026 payloadctl developers" in text
+    assert 'THE SOFTWARE IS PROVIDED "AS IS"' in text
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    assert project["license"] == {"text": "MIT"}
+
+
+def test_citation_names_the_software_and_the_paper():
+    yaml = pytest.importorskip("yaml")
+    cff = yaml.safe_load((ROOT / "CITATION.cff").read_text())
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    assert cff["cff-version"] == "1.2.0" and cff["type"] == "software" and cff["license"] == "MIT"
+    assert cff["version"] == project["version"]
+    (paper,) = cff["references"]
+    assert [a["family-names"] for a in paper["authors"]] == ["Beyhan", "Lendek", "Babuška", "Wisse", "Alci"]
+    assert paper["year"] == 2011 and "CDC-ECC" in paper["collection-title"]
+
+
+def test_package_ships_py_typed_and_a_changelog():
+    assert (ROOT / "src" / "payloadctl" / "py.typed").exists()
+    data = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]["payloadctl"]
+    assert "py.typed" in data
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    assert f"## {project['version']}" in (ROOT / "CHANGELOG.md").read_text()
+
+
+def test_docs_extra_has_what_the_build_and_the_gallery_import():
+    extras = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["optional-dependencies"]
+    names = {re.split(r"[<>=\[]", d)[0] for d in extras["docs"]}
+    assert {"sphinx", "pydata-sphinx-theme", "sphinx-gallery", "numpydoc", "control", "gymnasium"} <= names
+    ci = (ROOT / ".ci" / "run").read_text()
+    assert 'pip install -e ".[docs]"' in ci
+    assert "sphinx-build -W --keep-going -b html docs docs/_build/html" in ci
