@@ -145,8 +145,9 @@ def test_escape_bars_outside_literals_only():
 
 
 def test_keep_sentence_protects_periods_inside_literals():
-    assert keep_sentence("Runs ``start .. stop`` of it. Then") == "Runs ``start ..\u00a0stop`` of it. Then"
-    assert keep_sentence("``w . phi`` ends. Here") == "``w .\u00a0phi`` ends. Here"
+    assert keep_sentence("Runs ``start .. stop`` of it. Then") == "Runs ``start ..\u2060 stop`` of it. Then"
+    assert keep_sentence("``w . phi`` ends. Here") == "``w .\u2060 phi`` ends. Here"
+    assert not re.search(r"\.\s", keep_sentence("``w . phi``"))  # autosummary's sentence end
 
 
 # ------------------------------------------------------------------------------------ release files

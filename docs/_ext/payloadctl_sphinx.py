@@ -50,12 +50,13 @@ _LITERAL = re.compile(r"``.*?``")
 
 
 def keep_sentence(line: str) -> str:
-    """Inside a ``literal``, a period before a space becomes a period before a no-break space.
+    """Inside a ``literal``, a word joiner (U+2060) goes between a period and the space after it.
 
-    autosummary cuts a docstring's first sentence at the first ". "; one inside a literal (``start .. stop``,
-    ``w . phi``) would cut the literal in two. The no-break space looks the same on the page.
+    autosummary cuts a docstring's first sentence at the first period followed by white space; one inside a
+    literal (``start .. stop``, ``w . phi``) would cut the literal in two. The word joiner is not white space
+    and is invisible on the page.
     """
-    return _LITERAL.sub(lambda m: m.group(0).replace(". ", ".\u00a0"), line)
+    return _LITERAL.sub(lambda m: m.group(0).replace(". ", ".\u2060 "), line)
 
 
 def _process_docstring(app, what, name, obj, options, lines) -> None:
@@ -92,9 +93,10 @@ def _resolve_alias(app, env, node, contnode):
     domain = env.get_domain("py")
     target = node["reftarget"]
     if "." not in target:
-        matches = [n for n in domain.objects if n.endswith("." + target)]
+        # one object may be registered under two names (autodoc's :canonical: alias): count places, not names
+        matches = {(e.docname, e.node_id): n for n, e in domain.objects.items() if n.endswith("." + target)}
         if len(matches) == 1:
-            target = matches[0]
+            target = next(iter(matches.values()))
         else:
             return None
     elif target.startswith("payloadctl."):
@@ -118,8 +120,28 @@ def _resolve_alias(app, env, node, contnode):
     return make_refnode(app.builder, node["refdoc"], entry.docname, entry.node_id, contnode, target)
 
 
+def _summaries_keep_literals() -> None:
+    """Apply the same filters to the docstring lines autosummary reads for its one-line summaries.
+
+    autosummary takes those lines straight from the object (no ``autodoc-process-docstring`` event), so its
+    summary extractor is wrapped once.
+    """
+    from sphinx.ext import autosummary
+
+    original = autosummary.extract_summary
+    if getattr(original, "_payloadctl", False):
+        return
+
+    def extract_summary(doc, settings):
+        return original([keep_sentence(escape_bars(line)) for line in doc], settings)
+
+    extract_summary._payloadctl = True  # type: ignore[attr-defined]
+    autosummary.extract_summary = extract_summary
+
+
 def setup(app):
     """Register the docstring filter (before numpydoc's, which reads the escaped text)."""
+    _summaries_keep_literals()
     app.connect("autodoc-process-docstring", _process_docstring, priority=400)
     app.connect("missing-reference", _resolve_alias)
     return {"parallel_read_safe": True, "parallel_write_safe": True}
