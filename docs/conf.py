@@ -75,6 +75,15 @@ html_theme_options = {
     "header_links_before_dropdown": 6,
     "footer_start": ["copyright"],
     "footer_end": ["sphinx-version"],
+    # the gallery's printed tables are about 100 characters wide: give its pages the right-hand column too
+    "secondary_sidebar_items": {
+        "index": ["page-toc", "sourcelink"],
+        "paper": ["page-toc", "sourcelink"],
+        "guide/*": ["page-toc", "sourcelink"],
+        "api/**": ["page-toc", "sourcelink"],
+        "auto_examples/*": [],
+    },
 }
 html_sidebars = {"paper": [], "changelog": []}
-html_static_path: list[str] = []
+html_static_path = ["_static"]
+html_css_files = ["payloadctl.css"]

@@ -70,13 +70,13 @@ def test_gallery_has_the_six_examples_with_titles():
     conf = (DOCS / "conf.py").read_text()
     pattern = re.search(r'"filename_pattern": r"([^"]+)"', conf).group(1)
     scripts = sorted(p.name for p in (ROOT / "examples").glob("*.py") if re.search(pattern, "/" + p.name))
-    assert scripts == [
-        "plot_gymnasium.py",
-        "plot_montecarlo.py",
-        "plot_python_control.py",
-        "plot_reproduce_paper.py",
-        "plot_single_run.py",
-        "plot_sweep.py",
+    assert scripts == [  # numbered: the gallery shows them in this order
+        "plot_1_reproduce_paper.py",
+        "plot_2_single_run.py",
+        "plot_3_montecarlo.py",
+        "plot_4_sweep.py",
+        "plot_5_python_control.py",
+        "plot_6_gymnasium.py",
     ]
     for name in scripts:
         doc = (ROOT / "examples" / name).read_text().split('"""')[1].strip().splitlines()

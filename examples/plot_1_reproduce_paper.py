@@ -15,6 +15,8 @@ This is what ``payloadctl reproduce`` prints; the numbers below were computed wh
 # sampled every 1 ms) with the sliding-mode (``smc``) and adaptive fuzzy (``afc``) controllers. Errors are in
 # rad; the control effort is the integral of u^2 over the run, in m^2 s for the arm (u in metres) and V^2 s
 # for the servo.
+import textwrap
+
 from payloadctl.experiments import effort_readings, reproduce
 from payloadctl.plotting.paper import adaptation, fig3, fig5
 
@@ -29,7 +31,8 @@ print(rep.table3.format())
 # Each claim is decided by a measure stated in :doc:`/paper` (for example "more oscillatory" is the total
 # variation of u over [53, 58) s).
 for claim in rep.claims:
-    print(f"[{'holds' if claim.holds else 'fails'}] {claim.statement}: {claim.evidence}")
+    verdict = f"[{'holds' if claim.holds else 'fails'}] {claim.statement}: {claim.evidence}"
+    print(textwrap.fill(verdict, width=96, subsequent_indent="        "))
 
 # %%
 # The control effort of Table I
