@@ -157,7 +157,7 @@ def test_license_is_mit_for_the_developers():
     assert "Copyright (c) 2026 payloadctl developers" in text
     assert 'THE SOFTWARE IS PROVIDED "AS IS"' in text
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
-    assert project["license"] == {"text": "MIT"}
+    assert project["license"] == "MIT" and project["license-files"] == ["LICENSE"]
 
 
 def test_citation_names_the_software_and_the_paper():
