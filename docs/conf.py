@@ -84,6 +84,6 @@ html_theme_options = {
         "auto_examples/*": [],
     },
 }
-html_sidebars = {"paper": [], "changelog": []}
+html_sidebars: dict[str, list[str]] = {"paper": []}  # a page with no children: no empty left column
 html_static_path = ["_static"]
 html_css_files = ["payloadctl.css"]

@@ -92,6 +92,20 @@ def test_docs_point_inside_the_repository():
     assert offending == []
 
 
+# Files that still send readers outside the repository; the lead owns them and empties this set.
+POINTS_OUTSIDE_PENDING = {
+    "src/payloadctl/scenarios.py",  # module docstring names shared/notes/PAPER.md, paper_vb_s15 names PAPER.md
+    "tests/test_controllers.py",  # a comment names PAPER.md
+}
+
+
+def test_sources_point_inside_the_repository():
+    files = [*(ROOT / "src").rglob("*.py"), *(ROOT / "tests").glob("*.py")]
+    offending = {str(p.relative_to(ROOT)) for p in files if re.search(r"shared/|PAPER\.md", p.read_text())}
+    offending -= {"tests/test_docs.py", "tests/test_readme.py"}  # they name the pattern they look for
+    assert offending == POINTS_OUTSIDE_PENDING  # a fixed file must leave the pending set
+
+
 def test_paper_page_numbers_every_equation_it_uses():
     text = (DOCS / "paper.rst").read_text()
     for eq in (1, 2, 5, 6, 7, 13, 14, 23, 28):

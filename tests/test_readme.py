@@ -12,7 +12,9 @@ README = Path(__file__).resolve().parents[1] / "README.md"
 def _example_code() -> str:
     text = README.read_text()
     section = text.split("## Example", 1)[1]
-    return re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    match = re.search(r"```python\n(.*?)```", section, re.S)
+    assert match, "the README's Example section has no python block"
+    return match.group(1)
 
 
 def test_readme_example_runs_and_prints_both_controllers():
