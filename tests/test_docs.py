@@ -57,7 +57,9 @@ def test_guide_toctree_is_a_glob_over_the_guide_folder():
     toctree = index.split(".. toctree::", 1)[1]
     assert ":glob:" in toctree
     entries = [ln.strip() for ln in toctree.splitlines()[1:] if ln.strip() and not ln.strip().startswith(":")]
-    assert entries == ["*"]  # a page dropped into docs/guide/ appears without editing the index
+    assert entries[-1] == "*"  # a page dropped into docs/guide/ appears without editing the index
+    for first in entries[:-1]:  # pages put first (the glob does not repeat them)
+        assert (DOCS / "guide" / f"{first}.rst").exists()
 
 
 def test_home_page_links_every_part():
