@@ -35,11 +35,11 @@ templates_path = ["_templates"]
 
 # -- cross-references: a broken one fails the build ----------------------------------------------------------------
 nitpicky = True
-# The build runs without network, so there is no intersphinx inventory of the libraries below: a reference to one
-# of their types cannot resolve and is not a broken link of ours.
-nitpick_ignore_regex = [
-    ("py:.*", r"(numpy|np|scipy|matplotlib|control|gymnasium|distributed|dask|sqlite3|pathlib|os)(\..*)?"),
-]
+# No exceptions are needed: parameter types are plain text (numpydoc_xref_param_type = False), signatures carry
+# no type hints (autodoc_typehints = "none"), and the docstrings name other libraries' objects in literals. There
+# is no intersphinx (the build runs without network), so a reference to another library's object could not
+# resolve: add a pattern here for it, with the reason, rather than turning nitpicky off.
+nitpick_ignore_regex: list[tuple[str, str]] = []
 
 # -- API reference -----------------------------------------------------------------------------------------------------
 autosummary_generate = True
