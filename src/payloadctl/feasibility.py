@@ -1,0 +1,182 @@
+"""Feasibility: can a plant hold its payload at its set-point with an admissible input at all?
+
+A run that diverges because the (perturbed) plant cannot hold its heaviest payload with any input inside
+``[input_min, input_max]`` is *infeasible*: physics forbids it, and no controller is to blame. These pure
+functions read the input-affine form ``x^(n) = f(x, m) + g(x, m) u`` of a plant (its ``f`` and ``g`` methods)
+at rest, ``x = (setpoint, 0, ..., 0)``:
+
+- :func:`hold_input`: the constant input ``u = -f(x) / g(x)`` that holds the plant at rest;
+- :func:`feasible`: whether every piece of a run's payload and set-point schedules can be held;
+- :func:`largest_holdable_payload`: the heaviest payload the actuator limits can hold at a set-point.
+
+For the Delft arm (eq. 2) the hold input is ``m g L / (K r)`` at every angle in (0, pi), 0.0921 m per kg with
+the paper's constants, so the limit ``u_max = 0.20 m`` holds at most 2.17 kg; for the DC servo (eq. 28) it is
+``m_L g L R sin(x1) / K``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .schedules import Schedule
+
+_SEARCH_LOW, _SEARCH_HIGH = 1e-6, 1e6  # payloads searched by largest_holdable_payload, kg
+
+
+def _rest_state(plant, setpoint: float) -> np.ndarray:
+    x = np.zeros(int(plant.order))
+    x[0] = float(setpoint)
+    return x
+
+
+def hold_input(plant, payload: float, setpoint: float) -> float:
+    """Constant input that holds ``plant`` at rest at ``x1 = setpoint`` with ``payload``.
+
+    ``u = -f(x, m) / g(x, m)`` at ``x = (setpoint, 0, ..., 0)`` (all higher derivatives zero), from the
+    plant's input-affine form.
+
+    Parameters
+    ----------
+    plant : plant object
+        Any plant with ``order``, ``f(x, payload)`` and ``g(x, payload)`` (every plant of
+        :mod:`payloadctl.plants`; :class:`~payloadctl.plants.DelftArmFull` with zero torque, as the arm).
+    payload : float
+        m, kg, > 0.
+    setpoint : float
+        x1 to hold, state units (rad for the arm and the servo).
+
+    Returns
+    -------
+    float
+        The hold input in the plant's input unit (m for the arm, V for the servo); NaN where ``g(x) = 0`` (no
+        control authority there, e.g. the arm at x1 = 0 or pi).
+
+    Raises
+    ------
+    ValueError
+        For a payload that is not a finite number > 0 or a set-point that is not finite.
+    """
+    m = _payload(payload)
+    if not math.isfinite(float(setpoint)):
+        raise ValueError(f"setpoint={setpoint!r} is not allowed; allowed: a finite number (state units)")
+    x = _rest_state(plant, setpoint)
+    f, g = float(plant.f(x, m)), float(plant.g(x, m))
+    if g == 0.0 or not math.isfinite(g):
+        return float("nan")
+    return -f / g
+
+
+def _payload(payload) -> float:
+    try:
+        m = float(payload)
+    except (TypeError, ValueError):
+        raise ValueError(f"payload={payload!r} is not a number; allowed: a finite number > 0 (kg)") from None
+    if not (math.isfinite(m) and m > 0.0):
+        raise ValueError(f"payload={payload!r} is not allowed; allowed: a finite number > 0 (kg)")
+    return m
+
+
+def admissible(plant, u: float) -> bool:
+    """Whether the input ``u`` lies within ``[plant.input_min, plant.input_max]`` (False for NaN)."""
+    return bool(plant.input_min <= u <= plant.input_max)
+
+
+def _pieces(payload: Schedule, setpoint: Schedule, duration: float) -> list[tuple[float, float, float]]:
+    """``(start, payload, setpoint)`` of every interval of ``[0, duration)`` on which both schedules are constant."""
+    starts = np.unique(np.concatenate([[0.0], payload.switch_times(duration), setpoint.switch_times(duration)]))
+    return [(float(t), float(payload(t)), float(setpoint(t))) for t in starts]
+
+
+def feasible(plant, payload, setpoint, duration: float) -> bool:
+    """Whether every constant piece of a run can be held with an admissible input.
+
+    True when, on every interval of ``[0, duration)`` on which the payload and the set-point schedules are both
+    constant, :func:`hold_input` lies within ``[plant.input_min, plant.input_max]``.
+
+    Parameters
+    ----------
+    plant : plant object
+        As :func:`hold_input`; ``input_min``, ``input_max`` in its input unit.
+    payload : float or Schedule
+        Payload schedule, kg (a float is a constant schedule).
+    setpoint : float or Schedule
+        Set-point schedule, state units (rad).
+    duration : float
+        T, s, > 0: only pieces starting before T count.
+
+    Returns
+    -------
+    bool
+        False as soon as one piece needs an input outside the limits or has no authority (NaN hold input).
+    """
+    if not (math.isfinite(float(duration)) and float(duration) > 0.0):
+        raise ValueError(f"duration={duration!r} is not allowed; allowed: a finite number > 0 (s)")
+    pay = Schedule.coerce("payload", payload)
+    ref = Schedule.coerce("setpoint", setpoint)
+    for _, m, r in _pieces(pay, ref, float(duration)):
+        if not admissible(plant, hold_input(plant, m, r)):
+            return False
+    return True
+
+
+def largest_holdable_payload(plant, setpoint: float) -> float:
+    """Heaviest payload the actuator limits can hold at rest at ``x1 = setpoint``, kg.
+
+    Found by bisection on the upper edge of the feasible payloads, between 1e-6 and 1e6 kg on a log grid, to a
+    relative precision of 1e-12 (exact for the built-in plants, whose hold input is linear in the payload).
+
+    Parameters
+    ----------
+    plant : plant object
+        As :func:`hold_input`.
+    setpoint : float
+        x1, state units (rad).
+
+    Returns
+    -------
+    float
+        kg; ``inf`` when even 1e6 kg can be held (e.g. the servo at sin(x1) = 0), NaN when no payload in
+        [1e-6, 1e6] kg can.
+    """
+
+    def ok(m: float) -> bool:
+        return admissible(plant, hold_input(plant, m, setpoint))
+
+    grid = np.geomspace(_SEARCH_LOW, _SEARCH_HIGH, 241)  # 20 points per decade
+    good = np.array([ok(float(m)) for m in grid])
+    if not good.any():
+        return float("nan")
+    last = int(np.flatnonzero(good)[-1])
+    if last == grid.size - 1:
+        return float("inf")
+    lo, hi = float(grid[last]), float(grid[last + 1])
+    while hi - lo > 1e-12 * hi:
+        mid = 0.5 * (lo + hi)
+        if ok(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def variation_feasible(scenario, variation: dict) -> bool:
+    """:func:`feasible` for one Monte Carlo variation of ``scenario`` (its true, possibly perturbed, plant)."""
+    plant = variation.get("plant", scenario.plant)
+    payload = variation.get("payload", scenario.payload)
+    setpoint = variation.get("setpoint", scenario.setpoint)
+    return feasible(plant, payload, setpoint, scenario.duration)
+
+
+def relative_payload(scenario, variation: dict) -> float:
+    """Largest payload of a variation over the largest its true plant can hold at the hardest set-point (1 = limit).
+
+    The hardest set-point is the one of the variation's set-point schedule with the smallest holdable payload.
+    """
+    plant = variation.get("plant", scenario.plant)
+    payload = Schedule.coerce("payload", variation.get("payload", scenario.payload))
+    setpoint = Schedule.coerce("setpoint", variation.get("setpoint", scenario.setpoint))
+    refs = {float(setpoint(t)) for t in np.concatenate([[0.0], setpoint.switch_times(scenario.duration)])}
+    limit = min(largest_holdable_payload(plant, r) for r in refs)
+    return float(max(payload.values)) / limit if limit > 0 else float("inf")
