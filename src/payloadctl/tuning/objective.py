@@ -1,0 +1,123 @@
+"""The tuning objective: one Monte Carlo batch per trial, on the same random scenarios for every trial.
+
+``cost = median(metric over the completed feasible runs) + penalty * failed / feasible``: every diverged run
+whose true plant could hold its payloads (:func:`payloadctl.feasibility.feasible`) adds ``penalty / feasible``
+(metric units); runs that are infeasible are left out of the cost altogether. With no completed feasible run the
+median term is ``penalty`` as well, so the cost is ``2 * penalty``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import _validate as v
+from ..feasibility import variation_feasible
+from ..metrics import NAMES
+from ..montecarlo import RandomSpec, run_variations, variations
+from ..simulation import BatchResult
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A fixed set of random scenarios and how a trial is scored on them (picklable: a Dask task's argument).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The base scenario.
+    controller : str
+        Short name of the tuned law in ``scenario``.
+    runs : tuple of dict
+        Monte Carlo variations (:func:`payloadctl.montecarlo.variations`), shared by every trial.
+    feasible : tuple of bool
+        Per run: whether its true plant can hold every piece of its schedules.
+    objective : str
+        Metric of :data:`payloadctl.metrics.NAMES` (``iae``, rad, by default).
+    penalty : float
+        Cost of a diverged feasible run, metric units, spread over the feasible runs (see the module docstring).
+    """
+
+    scenario: object
+    controller: str
+    runs: tuple
+    feasible: tuple
+    objective: str = "iae"
+    penalty: float = 1.0
+
+
+def check_objective(objective: str) -> str:
+    """``objective`` if it is a metric name, else a one-line ValueError listing them."""
+    if objective not in NAMES:
+        raise ValueError(f"objective={objective!r} is not known; allowed: {', '.join(NAMES)}")
+    return objective
+
+
+def make_problem(
+    scenario, controller: str, runs: int, seed: int, objective: str = "iae", penalty: float = 1.0, spec=None
+) -> Problem:
+    """Draw ``runs`` variations of ``scenario`` with root ``seed`` and mark the feasible ones.
+
+    ``spec`` defaults to :meth:`payloadctl.montecarlo.RandomSpec.for_scenario` (payloads over the plant's range,
+    +-20 % plant parameters). Raises ValueError for a bad objective, penalty, run count or controller name, and
+    when no run is feasible.
+    """
+    check_objective(objective)
+    v.positive("penalty", penalty)
+    v.positive_int("runs", runs)
+    scenario.controller(controller)
+    spec = RandomSpec.for_scenario(scenario) if spec is None else spec
+    var = variations(scenario, runs, seed, spec)
+    ok = tuple(variation_feasible(scenario, x) for x in var)
+    if not any(ok):
+        raise ValueError(
+            f"runs={runs}, seed={seed}: none of the random scenarios is feasible (no input within the actuator limits "
+            "holds their payloads); allowed: a payload range the plant can hold"
+        )
+    return Problem(scenario, controller, tuple(var), ok, objective, float(penalty))
+
+
+def score(problem: Problem, result: BatchResult) -> dict[str, float]:
+    """Cost and counts of one batch on ``problem``'s runs (see the module docstring)."""
+    feasible = np.asarray(problem.feasible, bool)
+    ok = result.ok
+    x = result.column(problem.objective)
+    done = x[ok & feasible]
+    done = done[np.isfinite(done)]
+    n_feasible = int(feasible.sum())
+    failed = int((~ok & feasible).sum())
+    median = float(np.median(done)) if done.size else math.nan
+    cost = (median if done.size else problem.penalty) + problem.penalty * failed / n_feasible
+    return {
+        "cost": float(cost),
+        "median": median,
+        "feasible": float(n_feasible),
+        "failed": float(failed),
+        "infeasible": float(feasible.size - n_feasible),
+        "infeasible_diverged": float((~ok & ~feasible).sum()),
+    }
+
+
+def controller_with(problem: Problem, params: dict):
+    """The scenario's controller with ``params`` (field -> value) set by ``dataclasses.replace``."""
+    return dataclasses.replace(problem.scenario.controller(problem.controller), **params)
+
+
+def evaluate(problem: Problem, params: dict, threads: int | None = None) -> dict[str, float]:
+    """Run one trial: the scenario's law with ``params`` on every run of ``problem``; its :func:`score`.
+
+    A parameter combination the law refuses (its constructor raises ValueError) is scored ``inf`` with
+    ``invalid = 1``: failure is data, the study goes on.
+    """
+    try:
+        controller = controller_with(problem, params)
+    except ValueError:
+        return {"cost": math.inf, "median": math.nan, "feasible": float(sum(problem.feasible)), "failed": math.nan,
+                "infeasible": float(len(problem.runs) - sum(problem.feasible)), "infeasible_diverged": math.nan,
+                "invalid": 1.0}  # fmt: skip
+    scen = problem.scenario.with_controller(problem.controller, controller)
+    result = run_variations(scen, problem.controller, list(problem.runs), threads)
+    return {**score(problem, result), "invalid": 0.0}

@@ -1,0 +1,356 @@
+"""The tuning driver: an Optuna ask/tell loop over Monte Carlo trials, stored so that a killed study resumes exactly.
+
+Storage: Optuna's RDB storage on SQLite, ``DIR/study.db``. Only *finished* trials are written there, each in one
+transaction (``Study.add_trial``), so a kill at any moment leaves every trial either stored whole or not at all.
+The sampler works on an in-memory copy of the stored trials; it is rebuilt on ``resume`` and re-seeded before
+every trial from ``(seed, trial number)``, so a resumed study asks exactly the trials an uninterrupted one would.
+The study's configuration is stored as a fingerprint in its user attributes; ``resume`` with another one is
+refused. With a Dask scheduler address, trials run as Dask tasks, as many at a time as the cluster has threads.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import hashlib
+import json
+import math
+import warnings
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .. import _validate as v
+from .objective import Problem, check_objective, evaluate, make_problem
+from .spaces import Range, search_space, space_dict
+
+SAMPLERS = ("cmaes", "tpe")
+STUDY_NAME = "payloadctl-tune"
+STORE = "study.db"
+
+
+@dataclass(frozen=True)
+class TuneConfig:
+    """What one study tunes, on what, and how it scores (everything but ``trials`` is in its fingerprint).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The base scenario (its controller ``controller`` holds the paper's gains: the first trial).
+    controller : str
+        Short name of the tuned law.
+    trials : int
+        Finished trials the study has in the end (a resumed study runs only the missing ones).
+    runs : int
+        Random scenarios per trial (common random numbers: the same ones for every trial).
+    seed : int
+        Root seed of the scenarios and of the sampler; the held-out scenarios use ``seed + 1``.
+    objective : str
+        Metric of :data:`payloadctl.metrics.NAMES`.
+    penalty : float
+        Cost of diverged feasible runs (see :mod:`payloadctl.tuning.objective`), metric units.
+    sampler : {"cmaes", "tpe"}
+        CMA-ES with learning-rate adaptation (default) or multivariate TPE.
+    space : dict[str, Range] or None
+        Search space replacing :data:`payloadctl.tuning.spaces.SPACES` ``[controller]``.
+    """
+
+    scenario: object
+    controller: str
+    trials: int = 200
+    runs: int = 64
+    seed: int = 0
+    objective: str = "iae"
+    penalty: float = 1.0
+    sampler: str = "cmaes"
+    space: dict | None = field(default=None, hash=False)
+
+    def resolved_space(self) -> dict[str, Range]:
+        """The validated search space."""
+        return search_space(self.controller, self.scenario.controller(self.controller), self.space)
+
+    def fingerprint_data(self) -> dict:
+        """The configuration as plain data: a scenario digest and every setting that changes the costs."""
+        scen = self.scenario
+        return {
+            "scenario": scen.name,
+            "scenario_digest": hashlib.sha256(repr(scen).encode()).hexdigest()[:16],
+            "controller": self.controller,
+            "runs": self.runs,
+            "seed": self.seed,
+            "objective": self.objective,
+            "penalty": self.penalty,
+            "sampler": self.sampler,
+            "space": space_dict(self.resolved_space()),
+        }
+
+    def fingerprint(self) -> str:
+        return hashlib.sha256(json.dumps(self.fingerprint_data(), sort_keys=True).encode()).hexdigest()
+
+
+def check_config(config: TuneConfig) -> dict[str, Range]:
+    """Validate a configuration before anything runs; returns its search space."""
+    v.positive_int("trials", config.trials)
+    v.positive_int("runs", config.runs)
+    if isinstance(config.seed, bool) or not isinstance(config.seed, int | np.integer) or not 0 <= config.seed < 2**63:
+        raise ValueError(f"seed={config.seed!r} is not allowed; allowed: an integer in [0, 2**63 - 1)")
+    check_objective(config.objective)
+    v.positive("penalty", config.penalty)
+    v.choice("sampler", config.sampler, SAMPLERS)
+    space = config.resolved_space()
+    if config.sampler == "cmaes" and len(space) < 2:
+        raise ValueError(f"sampler='cmaes' with {len(space)} field is not allowed; allowed: 2 or more fields, or 'tpe'")
+    return space
+
+
+def trial_seed(seed: int, number: int) -> int:
+    """Seed of the sampler before trial ``number`` of a study with root ``seed``."""
+    return int(np.random.SeedSequence([int(seed), int(number)]).generate_state(1)[0])
+
+
+def make_sampler(name: str, seed: int):
+    """A fresh Optuna sampler: CMA-ES with learning-rate adaptation, or multivariate TPE."""
+    import optuna
+
+    with warnings.catch_warnings():  # lr_adapt and multivariate are flagged experimental by Optuna
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        if name == "cmaes":
+            return optuna.samplers.CmaEsSampler(
+                lr_adapt=True, seed=seed, warn_independent_sampling=False,
+                independent_sampler=optuna.samplers.RandomSampler(seed=seed),
+            )  # fmt: skip
+        return optuna.samplers.TPESampler(seed=seed, multivariate=True, warn_independent_sampling=False)
+
+
+def distributions(space: dict[str, Range]) -> dict:
+    """Optuna distributions of a search space."""
+    from optuna.distributions import FloatDistribution
+
+    return {k: FloatDistribution(r.low, r.high, log=r.log) for k, r in space.items()}
+
+
+@dataclass(frozen=True)
+class TuneReport:
+    """Outcome of :func:`tune`.
+
+    Attributes
+    ----------
+    config : TuneConfig
+    folder : Path
+    trials : list of optuna FrozenTrial
+        Every stored trial, in storage order (user attributes hold the score of each).
+    best_params : dict[str, float]
+        Field -> value of the best trial (SI units of the fields).
+    best_cost, paper_cost : float
+        Training cost of the best trial and of the paper's gains (the first trial).
+    heldout_best, heldout_paper : dict[str, float]
+        :func:`~payloadctl.tuning.objective.score` of both on ``runs`` fresh scenarios (seed ``seed + 1``).
+    computed : int
+        Trials computed by this call (the rest were already stored).
+    """
+
+    config: TuneConfig
+    folder: Path
+    trials: list
+    best_params: dict
+    best_cost: float
+    paper_cost: float
+    heldout_best: dict
+    heldout_paper: dict
+    computed: int
+
+
+@contextlib.contextmanager
+def _locked(folder: Path) -> Iterator[None]:
+    """Hold an exclusive lock on ``folder`` (released by the OS when the process dies, even by SIGKILL)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(folder / ".lock", "w") as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise ValueError(
+                f"--out={str(folder)!r} is in use by another tune; allowed: a folder no study runs in"
+            ) from None
+        yield
+
+
+def _open_store(config: TuneConfig, folder: Path, resume: bool):
+    """The stored study (created when new), after the fingerprint check."""
+    import optuna
+
+    path = folder / STORE
+    if path.exists() and not resume:
+        raise ValueError(
+            f"--out={str(folder)!r} already holds a study; allowed: --resume to continue it, or another --out"
+        )
+    storage = optuna.storages.RDBStorage(f"sqlite:///{path}")
+    study = optuna.create_study(storage=storage, study_name=STUDY_NAME, direction="minimize", load_if_exists=True)
+    stored = study.user_attrs.get("config")
+    mine = config.fingerprint_data()
+    if stored is None:
+        if study.get_trials(deepcopy=False):
+            raise ValueError(f"--out={str(folder)!r} holds trials without a configuration; allowed: another --out")
+        study.set_user_attr("config", mine)
+        study.set_user_attr("fingerprint", config.fingerprint())
+    elif study.user_attrs.get("fingerprint") != config.fingerprint():
+        changed = [f"{k}={stored.get(k)!r} -> {mine[k]!r}" for k in mine if stored.get(k) != mine[k]]
+        raise ValueError(
+            f"--resume with a changed configuration is refused ({'; '.join(changed) or 'fingerprint'}); allowed: "
+            f"the stored study's settings, or another --out"
+        )
+    return study
+
+
+def _memory_study(config: TuneConfig, stored: list, paper: dict):
+    import optuna
+
+    memory = optuna.create_study(direction="minimize", sampler=make_sampler(config.sampler, config.seed))
+    memory.add_trials(stored)
+    if not stored:
+        # the paper's gains are the first trial: the study can only improve on them
+        memory.enqueue_trial(paper, user_attrs={"paper": True})
+    return memory
+
+
+def _finish(memory, trial, result: dict):
+    """Tell the in-memory study one trial's score; the finished trial (with its score as user attributes)."""
+    import optuna
+
+    for k, x in result.items():
+        trial.set_user_attr(k, None if isinstance(x, float) and math.isnan(x) else x)
+    if math.isfinite(result["cost"]):
+        memory.tell(trial, result["cost"])
+    else:
+        memory.tell(trial, state=optuna.trial.TrialState.FAIL)
+    return memory.trials[trial.number]
+
+
+def tune(
+    config: TuneConfig,
+    folder,
+    resume: bool = False,
+    scheduler=None,
+    threads: int | None = None,
+    progress: Callable[[int, float], None] | None = None,
+) -> TuneReport:
+    """Run (or resume) a study until it has ``config.trials`` finished trials, then check its best on fresh runs.
+
+    Parameters
+    ----------
+    config : TuneConfig
+    folder : str or Path
+        Output folder: holds ``study.db`` (the store); :func:`payloadctl.tuning.output.write_outputs` adds the rest.
+    resume : bool
+        Continue the study stored in ``folder`` (refused if its configuration differs); without it a folder that
+        already holds a study is refused.
+    scheduler : str, distributed.Client or None
+        None: trials run here one after the other. A Dask scheduler address or client: trials run as tasks there.
+    threads : int or None
+        numba threads per batch (default: all cores).
+    progress : callable or None
+        ``progress(finished_trials, best_cost)`` after each stored trial (and once at the start).
+
+    Returns
+    -------
+    TuneReport
+    """
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    space = check_config(config)
+    folder = Path(folder)
+    base = config.scenario.controller(config.controller)
+    paper = {k: float(getattr(base, k)) for k in space}
+    c = config
+    problem = make_problem(c.scenario, c.controller, c.runs, c.seed, c.objective, c.penalty)
+    with _locked(folder):
+        study = _open_store(config, folder, resume)
+        stored = study.get_trials(deepcopy=False)
+        memory = _memory_study(config, stored, paper)
+        done0 = len(stored)
+        if progress is not None:
+            progress(done0, _best(stored))
+        dist = distributions(space)
+
+        def persist(frozen) -> None:
+            study.add_trial(frozen)
+            if progress is not None:
+                progress(len(memory.trials) - _running(memory), _best(memory.trials))
+
+        if scheduler is None:
+            while len(study.get_trials(deepcopy=False)) < config.trials:
+                memory.sampler = make_sampler(config.sampler, trial_seed(config.seed, len(memory.trials)))
+                trial = memory.ask(dist)
+                persist(_finish(memory, trial, evaluate(problem, trial.params, threads)))
+        else:
+            _run_dask(config, problem, study, memory, dist, scheduler, threads, persist)
+        trials = study.get_trials(deepcopy=False)
+    return _report(config, folder, trials, problem, done0, threads)
+
+
+def _running(memory) -> int:
+    import optuna
+
+    return sum(t.state == optuna.trial.TrialState.RUNNING for t in memory.get_trials(deepcopy=False))
+
+
+def _best(trials) -> float:
+    costs = [t.value for t in trials if t.value is not None]
+    return float(min(costs)) if costs else math.nan
+
+
+def _run_dask(config, problem: Problem, study, memory, dist, scheduler, threads, persist) -> None:
+    """Ask/tell over a Dask client: keep every worker thread busy with one trial until enough are stored."""
+    from distributed import Client, as_completed
+
+    own = not isinstance(scheduler, Client)
+    client = Client(scheduler, set_as_default=False) if own else scheduler
+    try:
+        slots = max(1, sum(client.nthreads().values()))
+        shared = client.scatter(problem, broadcast=True)
+        pending: dict = {}
+        stored = len(study.get_trials(deepcopy=False))
+
+        def submit() -> None:
+            memory.sampler = make_sampler(config.sampler, trial_seed(config.seed, len(memory.trials)))
+            trial = memory.ask(dist)
+            future = client.submit(evaluate, shared, trial.params, threads or 1, pure=False)
+            pending[future] = trial
+
+        for _ in range(min(slots, config.trials - stored)):
+            submit()
+        queue = as_completed(list(pending))
+        for future in queue:
+            trial = pending.pop(future)
+            persist(_finish(memory, trial, future.result()))
+            stored += 1
+            if stored + len(pending) < config.trials:
+                submit()
+                queue.add(list(pending)[-1])
+    finally:
+        if own:
+            client.close()
+
+
+def _report(config: TuneConfig, folder: Path, trials: list, problem: Problem, done0: int, threads) -> TuneReport:
+    done = [t for t in trials if t.value is not None]
+    if not done:
+        raise ValueError("every trial was refused by the controller; allowed: a search space of valid gains")
+    best = min(done, key=lambda t: (t.value, t.number))
+    heldout = make_problem(
+        config.scenario, config.controller, config.runs, config.seed + 1, config.objective, config.penalty
+    )
+    first = next(t for t in trials if t.user_attrs.get("paper"))
+    return TuneReport(
+        config=config,
+        folder=folder,
+        trials=list(trials),
+        best_params=dict(best.params),
+        best_cost=float(best.value),
+        paper_cost=float(first.value) if first.value is not None else math.inf,
+        heldout_best=evaluate(heldout, best.params, threads),
+        heldout_paper=evaluate(heldout, first.params, threads),
+        computed=len(trials) - done0,
+    )
