@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -41,7 +42,7 @@ class Problem:
         Cost of a diverged feasible run, metric units, spread over the feasible runs (see the module docstring).
     """
 
-    scenario: object
+    scenario: Any
     controller: str
     runs: tuple
     feasible: tuple

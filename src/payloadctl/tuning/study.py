@@ -19,6 +19,7 @@ import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -57,7 +58,7 @@ class TuneConfig:
         Search space replacing :data:`payloadctl.tuning.spaces.SPACES` ``[controller]``.
     """
 
-    scenario: object
+    scenario: Any
     controller: str
     trials: int = 200
     runs: int = 64
