@@ -20,6 +20,8 @@ from ..feasibility import variation_feasible
 from ..metrics import NAMES
 from ..montecarlo import RandomSpec, run_variations, variations
 from ..simulation import BatchResult
+from ..simulation.batch import run_cases
+from ..simulation.setup import prepare
 
 
 @dataclass(frozen=True)
@@ -119,6 +121,53 @@ def evaluate(problem: Problem, params: dict, threads: int | None = None) -> dict
         return {"cost": math.inf, "median": math.nan, "feasible": float(sum(problem.feasible)), "failed": math.nan,
                 "infeasible": float(len(problem.runs) - sum(problem.feasible)), "infeasible_diverged": math.nan,
                 "invalid": 1.0}  # fmt: skip
-    scen = problem.scenario.with_controller(problem.controller, controller)
-    result = run_variations(scen, problem.controller, list(problem.runs), threads)
-    return {**score(problem, result), "invalid": 0.0}
+    return {**score(problem, run_trial(problem, controller, threads)), "invalid": 0.0}
+
+
+def run_trial(problem: Problem, controller, threads: int | None = None) -> BatchResult:
+    """The batch of ``problem``'s runs with ``controller`` (a variant of the scenario's law by ``replace``).
+
+    The runs are packed once per problem (:func:`payloadctl.simulation.setup.prepare`, about 0.6 ms a run); a
+    trial swaps in its controller's kernel parameters and initial state only, which are all that a variant made by
+    ``dataclasses.replace`` of numeric fields changes. Bitwise equal to ``run_variations`` (tested).
+    """
+    cases = _packed(problem)
+    if cases is None:  # the packing changed shape: the general path
+        scen = problem.scenario.with_controller(problem.controller, controller)
+        return run_variations(scen, problem.controller, list(problem.runs), threads)
+    swap = dict(
+        ckind=controller.kind,
+        cp=controller.parameters(),
+        bp=controller.basis_parameters(),
+        cs=controller.init_state(),
+        work_size=controller.work_size(),
+    )
+    return run_cases(problem.scenario.plant, [dataclasses.replace(c, **swap) for c in cases], threads)
+
+
+_CONTROLLER_FIELDS = ("ckind", "cp", "bp", "cs", "work_size")
+_PACKED: dict[int, tuple[Problem, list | None]] = {}
+
+
+def _packed(problem: Problem) -> list | None:
+    """The runs of ``problem`` packed with the scenario's law (cached per problem object, at most 4 kept)."""
+    hit = _PACKED.get(id(problem))
+    if hit is not None and hit[0] is problem:
+        return hit[1]
+    scen = problem.scenario
+    base = scen.controller(problem.controller)
+    common = scen.simulation_kwargs()
+    cases: list | None = []
+    for var in problem.runs:
+        kw = {**common, **var}
+        plant = kw.pop("plant", scen.plant)
+        case = prepare(plant, kw.pop("controller", base), **kw)
+        if not (dataclasses.is_dataclass(case) and all(hasattr(case, f) for f in _CONTROLLER_FIELDS)):
+            cases = None
+            break
+        assert cases is not None
+        cases.append(case)
+    while len(_PACKED) >= 4:
+        _PACKED.pop(next(iter(_PACKED)))
+    _PACKED[id(problem)] = (problem, cases)
+    return cases

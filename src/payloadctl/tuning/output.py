@@ -99,7 +99,7 @@ def trials_table(report) -> dict[str, np.ndarray]:
     for k in names:
         table[k] = np.array([float(t.params.get(k, math.nan)) for t in trials])
     for k in SCORE_COLUMNS:
-        table[k] = np.array([_float(t.user_attrs.get(k)) for t in trials])
+        table[k] = np.array([_float(t.user_attrs.get("score", {}).get(k)) for t in trials])
     cost = np.where(np.isfinite(table["cost"]), table["cost"], np.inf)
     table["best_so_far"] = np.minimum.accumulate(cost) if cost.size else cost
     return table

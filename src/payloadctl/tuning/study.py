@@ -186,7 +186,7 @@ def _open_store(config: TuneConfig, folder: Path, resume: bool):
         raise ValueError(
             f"--out={str(folder)!r} already holds a study; allowed: --resume to continue it, or another --out"
         )
-    storage = optuna.storages.RDBStorage(f"sqlite:///{path}")
+    storage = _storage(path)
     study = optuna.create_study(storage=storage, study_name=STUDY_NAME, direction="minimize", load_if_exists=True)
     stored = study.user_attrs.get("config")
     mine = config.fingerprint_data()
@@ -204,28 +204,93 @@ def _open_store(config: TuneConfig, folder: Path, resume: bool):
     return study
 
 
-def _memory_study(config: TuneConfig, stored: list, paper: dict):
+def _ask(memory, config: TuneConfig, dist: dict):
+    """Ask the in-memory study for its next trial with a sampler seeded from ``(seed, trial number)``."""
+    memory.sampler = make_sampler(config.sampler, trial_seed(config.seed, len(memory.get_trials(deepcopy=False))))
+    trial = memory.ask(dist)
+    trial.set_user_attr("ask", trial.number)
+    return trial
+
+
+def _tell(memory, trial, result: dict):
+    """Tell the in-memory study one trial's score (user attributes too); the finished trial."""
     import optuna
 
-    memory = optuna.create_study(direction="minimize", sampler=make_sampler(config.sampler, config.seed))
-    memory.add_trials(stored)
-    if not stored:
-        # the paper's gains are the first trial: the study can only improve on them
-        memory.enqueue_trial(paper, user_attrs={"paper": True})
-    return memory
-
-
-def _finish(memory, trial, result: dict):
-    """Tell the in-memory study one trial's score; the finished trial (with its score as user attributes)."""
-    import optuna
-
-    for k, x in result.items():
-        trial.set_user_attr(k, None if isinstance(x, float) and math.isnan(x) else x)
+    trial.set_user_attr("score", {k: (x if math.isfinite(x) else None) for k, x in result.items()})
     if math.isfinite(result["cost"]):
         memory.tell(trial, result["cost"])
     else:
         memory.tell(trial, state=optuna.trial.TrialState.FAIL)
-    return memory.trials[trial.number]
+    return memory.get_trials(deepcopy=False)[trial.number]
+
+
+def _stored_result(frozen) -> dict:
+    score = {k: (math.nan if x is None else float(x)) for k, x in frozen.user_attrs.get("score", {}).items()}
+    return {**score, "cost": frozen.value if frozen.value is not None else math.inf}
+
+
+def _storage(path: Path):
+    """Optuna's RDB storage on SQLite at ``path``, in WAL mode.
+
+    ``synchronous=NORMAL`` with WAL keeps every committed transaction through a kill of this process (SIGKILL
+    included); only a crash of the operating system may lose the last ones. A trial is one transaction.
+    """
+    import optuna
+    import sqlalchemy
+
+    storage = optuna.storages.RDBStorage(f"sqlite:///{path}")
+
+    def pragmas(connection, _record) -> None:
+        cursor = connection.cursor()
+        cursor.execute("PRAGMA journal_mode=WAL")
+        cursor.execute("PRAGMA synchronous=NORMAL")
+        cursor.close()
+
+    sqlalchemy.event.listen(storage.engine, "connect", pragmas)
+    storage.engine.dispose()  # connections opened from now on have the pragmas
+    return storage
+
+
+def _memory_study(config: TuneConfig, stored: list, paper: dict, dist: dict):
+    """The sampler's in-memory study holding the stored trials.
+
+    A study run here (trials stored in the order asked) is *replayed*: each stored trial is asked again with its
+    seed and told its stored score, so the sampler's state is the one it had; the parameters asked must be the
+    stored ones. A study run on Dask (stored in completion order) gets its trials as history instead, and its
+    sampler starts afresh from them.
+    """
+    import optuna
+
+    memory = optuna.create_study(direction="minimize", sampler=make_sampler(config.sampler, config.seed))
+    if [t.user_attrs.get("ask") for t in stored] != list(range(len(stored))):
+        memory.add_trials(stored)
+        if not any(t.user_attrs.get("paper") for t in stored):
+            memory.enqueue_trial(paper, user_attrs={"paper": True})
+        return memory
+    # the paper's gains are the first trial: the study can only improve on them
+    memory.enqueue_trial(paper, user_attrs={"paper": True})
+    for frozen in stored:
+        trial = _ask(memory, config, dist)
+        if trial.params != frozen.params:
+            raise ValueError(
+                f"stored trial {frozen.number} cannot be replayed (its gains differ from the sampler's: another "
+                "Optuna version?); allowed: resume with the Optuna that started the study, or another --out"
+            )
+        _tell(memory, trial, _stored_result(frozen))
+    return memory
+
+
+def _template(frozen):
+    """The finished trial as stored: gains, cost and score, without the sampler's internals."""
+    import optuna
+
+    return optuna.trial.create_trial(
+        state=frozen.state,
+        value=frozen.value,
+        params=frozen.params,
+        distributions=frozen.distributions,
+        user_attrs=frozen.user_attrs,
+    )
 
 
 def tune(
@@ -242,7 +307,7 @@ def tune(
     ----------
     config : TuneConfig
     folder : str or Path
-        Output folder: holds ``study.db`` (the store); :func:`payloadctl.tuning.output.write_outputs` adds the rest.
+        Output folder: holds ``study.db`` (the store); :mod:`payloadctl.tuning.output` writes the rest.
     resume : bool
         Continue the study stored in ``folder`` (refused if its configuration differs); without it a folder that
         already holds a study is refused.
@@ -266,35 +331,32 @@ def tune(
     paper = {k: float(getattr(base, k)) for k in space}
     c = config
     problem = make_problem(c.scenario, c.controller, c.runs, c.seed, c.objective, c.penalty)
+    dist = distributions(space)
     with _locked(folder):
         study = _open_store(config, folder, resume)
         stored = study.get_trials(deepcopy=False)
-        memory = _memory_study(config, stored, paper)
+        memory = _memory_study(config, stored, paper, dist)
         done0 = len(stored)
+        count, best = [done0], [_best(stored)]
         if progress is not None:
-            progress(done0, _best(stored))
-        dist = distributions(space)
+            progress(done0, best[0])
 
         def persist(frozen) -> None:
-            study.add_trial(frozen)
+            study.add_trial(_template(frozen))  # one transaction: the trial is stored whole or not at all
+            count[0] += 1
+            if frozen.value is not None and not frozen.value >= best[0]:
+                best[0] = frozen.value
             if progress is not None:
-                progress(len(memory.trials) - _running(memory), _best(memory.trials))
+                progress(count[0], best[0])
 
         if scheduler is None:
-            while len(study.get_trials(deepcopy=False)) < config.trials:
-                memory.sampler = make_sampler(config.sampler, trial_seed(config.seed, len(memory.trials)))
-                trial = memory.ask(dist)
-                persist(_finish(memory, trial, evaluate(problem, trial.params, threads)))
+            while count[0] < config.trials:
+                trial = _ask(memory, config, dist)
+                persist(_tell(memory, trial, evaluate(problem, trial.params, threads)))
         else:
-            _run_dask(config, problem, study, memory, dist, scheduler, threads, persist)
+            _run_dask(config, problem, memory, dist, scheduler, threads, persist, config.trials - count[0])
         trials = study.get_trials(deepcopy=False)
     return _report(config, folder, trials, problem, done0, threads)
-
-
-def _running(memory) -> int:
-    import optuna
-
-    return sum(t.state == optuna.trial.TrialState.RUNNING for t in memory.get_trials(deepcopy=False))
 
 
 def _best(trials) -> float:
@@ -302,34 +364,33 @@ def _best(trials) -> float:
     return float(min(costs)) if costs else math.nan
 
 
-def _run_dask(config, problem: Problem, study, memory, dist, scheduler, threads, persist) -> None:
-    """Ask/tell over a Dask client: keep every worker thread busy with one trial until enough are stored."""
+def _run_dask(config, problem: Problem, memory, dist, scheduler, threads, persist, missing: int) -> None:
+    """Ask/tell over a Dask client: one trial per worker thread in flight until ``missing`` more are stored."""
     from distributed import Client, as_completed
 
+    if missing <= 0:
+        return
     own = not isinstance(scheduler, Client)
     client = Client(scheduler, set_as_default=False) if own else scheduler
     try:
         slots = max(1, sum(client.nthreads().values()))
-        shared = client.scatter(problem, broadcast=True)
+        [shared] = client.scatter([problem], broadcast=True)
         pending: dict = {}
-        stored = len(study.get_trials(deepcopy=False))
 
-        def submit() -> None:
-            memory.sampler = make_sampler(config.sampler, trial_seed(config.seed, len(memory.trials)))
-            trial = memory.ask(dist)
+        def submit():
+            trial = _ask(memory, config, dist)
             future = client.submit(evaluate, shared, trial.params, threads or 1, pure=False)
             pending[future] = trial
+            return future
 
-        for _ in range(min(slots, config.trials - stored)):
-            submit()
-        queue = as_completed(list(pending))
+        queue = as_completed([submit() for _ in range(min(slots, missing))])
+        stored = 0
         for future in queue:
             trial = pending.pop(future)
-            persist(_finish(memory, trial, future.result()))
+            persist(_tell(memory, trial, future.result()))
             stored += 1
-            if stored + len(pending) < config.trials:
-                submit()
-                queue.add(list(pending)[-1])
+            if stored + len(pending) < missing:
+                queue.add(submit())
     finally:
         if own:
             client.close()
