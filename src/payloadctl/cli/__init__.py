@@ -11,7 +11,7 @@ import importlib
 import os
 import sys
 
-COMMANDS = ("list", "simulate", "reproduce", "montecarlo", "sweep")
+COMMANDS = ("list", "simulate", "reproduce", "montecarlo", "sweep", "tune", "compare")
 
 
 class UsageError(ValueError):
