@@ -2,10 +2,16 @@
 
 import math
 
-import numpy as np
 import pytest
 
-from payloadctl.feasibility import feasible, hold_input, largest_holdable_payload, relative_payload, variation_feasible
+from payloadctl.feasibility import (
+    feasible,
+    hold_input,
+    largest_holdable_payload,
+    load_ratio,
+    variation_feasible,
+    variation_load_ratio,
+)
 from payloadctl.plants import DCServo, DelftArm, DelftArmFull, InputAffinePlant
 from payloadctl.scenarios import paper_va
 from payloadctl.schedules import Schedule
@@ -112,5 +118,21 @@ def test_monte_carlo_variation():
     heavy = {"payload": Schedule((0.0, 5.0), (1.0, 1.9)), "plant": DelftArm(spring_constant=0.8 * 568.0)}
     assert not variation_feasible(scen, heavy)  # 1.9 kg > 0.8 * 2.17 kg
     assert variation_feasible(scen, {**heavy, "plant": ARM})
-    assert relative_payload(scen, heavy) == pytest.approx(1.9 / (0.8 * ARM.max_holdable_payload()), rel=1e-9)
-    assert np.isfinite(relative_payload(scen, {}))
+    assert variation_load_ratio(scen, heavy) == pytest.approx(1.9 / (0.8 * ARM.max_holdable_payload()), rel=1e-9)
+    assert variation_load_ratio(scen, {}) == pytest.approx(1.8 / ARM.max_holdable_payload(), rel=1e-9)
+
+
+def test_load_ratio_is_payload_over_holdable_limit_for_the_built_in_plants():
+    setpoint = Schedule((0.0, 3.0), (math.pi / 2, math.pi / 4))
+    payload = Schedule((0.0, 2.0, 4.0), (0.02, 0.05, 0.03))
+    pieces = [(0.02, math.pi / 2), (0.05, math.pi / 2), (0.05, math.pi / 4), (0.03, math.pi / 4)]
+    expected = max(m / largest_holdable_payload(SERVO, r) for m, r in pieces)
+    assert load_ratio(SERVO, payload, setpoint, 10.0) == pytest.approx(expected, rel=1e-9)
+    assert load_ratio(SERVO, 0.03, -math.pi / 2, 1.0) == pytest.approx(
+        0.03 / largest_holdable_payload(SERVO, -math.pi / 2)
+    )
+    assert load_ratio(ARM, 2.0, 1.0, 1.0) == pytest.approx(2.0 / ARM.max_holdable_payload())
+    assert load_ratio(ARM, 1.0, 0.0, 1.0) == math.inf
+    # feasible exactly when the ratio is at most 1 (for plants without a lower limit above zero)
+    for m in (0.5, 2.0, 5.0):
+        assert feasible(SERVO, m, 1.2, 1.0) == (load_ratio(SERVO, m, 1.2, 1.0) <= 1.0)

@@ -169,14 +169,39 @@ def variation_feasible(scenario, variation: dict) -> bool:
     return feasible(plant, payload, setpoint, scenario.duration)
 
 
-def relative_payload(scenario, variation: dict) -> float:
-    """Largest payload of a variation over the largest its true plant can hold at the hardest set-point (1 = limit).
+def load_ratio(plant, payload, setpoint, duration: float) -> float:
+    """Largest use of the actuator range a run needs just to hold its payloads (1 = the feasibility limit).
 
-    The hardest set-point is the one of the variation's set-point schedule with the smallest holdable payload.
+    The maximum over the constant pieces of ``[0, duration)`` of ``u_hold / input_max`` (for ``u_hold >= 0``) or
+    ``u_hold / input_min`` (for ``u_hold < 0``). For the built-in plants, whose hold input is proportional to the
+    payload, it is the payload over the largest holdable payload at that set-point (:func:`largest_holdable_payload`):
+    the arm's 2.17 kg over 2.17 kg is 1. ``inf`` for a piece without authority or outside a one-sided range.
+
+    Parameters
+    ----------
+    plant, payload, setpoint, duration :
+        As :func:`feasible`.
+
+    Returns
+    -------
+    float
+        Dimensionless, >= 0.
     """
+    pay = Schedule.coerce("payload", payload)
+    ref = Schedule.coerce("setpoint", setpoint)
+    worst = 0.0
+    for _, m, r in _pieces(pay, ref, float(duration)):
+        u = hold_input(plant, m, r)
+        limit = plant.input_max if u >= 0 else plant.input_min
+        if math.isnan(u) or limit == 0 or (u != 0 and math.copysign(1.0, limit) != math.copysign(1.0, u)):
+            return float("inf")
+        worst = max(worst, u / limit)
+    return worst
+
+
+def variation_load_ratio(scenario, variation: dict) -> float:
+    """:func:`load_ratio` of one Monte Carlo variation of ``scenario`` (its true plant)."""
     plant = variation.get("plant", scenario.plant)
-    payload = Schedule.coerce("payload", variation.get("payload", scenario.payload))
-    setpoint = Schedule.coerce("setpoint", variation.get("setpoint", scenario.setpoint))
-    refs = {float(setpoint(t)) for t in np.concatenate([[0.0], setpoint.switch_times(scenario.duration)])}
-    limit = min(largest_holdable_payload(plant, r) for r in refs)
-    return float(max(payload.values)) / limit if limit > 0 else float("inf")
+    payload = variation.get("payload", scenario.payload)
+    setpoint = variation.get("setpoint", scenario.setpoint)
+    return load_ratio(plant, payload, setpoint, scenario.duration)
