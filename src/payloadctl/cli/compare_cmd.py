@@ -1,0 +1,169 @@
+"""``payloadctl compare``: a league table of the laws of a scenario on the same random scenarios.
+
+Writes into ``--out`` (default ``results/compare/<scenario>_<gains>``): ``league.csv`` and ``league.md`` (one row
+per law, best first), ``runs.parquet`` (or ``runs.csv``; one row per run and law, with ``feasible`` and
+``load_ratio``), and the figures ``distributions.png`` and ``error_vs_load.png``.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import math
+from functools import partial
+from pathlib import Path
+
+from . import UsageError
+from ._common import output_dir
+
+TUNE_ROOT = Path("results") / "tune"
+
+
+def add_parser(subparsers) -> None:
+    """Register ``compare``."""
+    p = subparsers.add_parser("compare", help="league table of the laws on the same random payload schedules")
+    p.add_argument("--scenario", required=True, help="base scenario (see `payloadctl list`)")
+    p.add_argument("--controllers", default="all", help="all, or comma-separated short names (all)")
+    p.add_argument("--gains", default="paper",
+                   help="paper (the scenario's), tuned (results/tune/<scenario>_<law>/best.toml) or a folder of "
+                        "tune outputs")  # fmt: skip
+    p.add_argument("--runs", type=int, default=1000, help="random scenarios, the same for every law (1000)")
+    p.add_argument("--seed", type=int, default=2, help="root seed (2: unseen by tune's default seeds 0 and 1)")
+    p.add_argument("--objective", default="iae", help="metric of the median, its CI and the cost (iae)")
+    p.add_argument("--penalty", type=float, default=1.0, help="cost of an all-failed batch, metric units (1.0)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="scenario override as in `payloadctl simulate --set` (repeatable)")  # fmt: skip
+    p.add_argument("--threads", type=int, default=None, help="numba threads (default: all cores)")
+    p.add_argument("--out", default=None, help="output folder (results/compare/<scenario>_<gains>)")
+    p.add_argument("--format", choices=("parquet", "csv"), default=None, help="run table format (parquet)")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    p.set_defaults(func=run)
+
+
+def _names(text: str, scenario) -> list[str]:
+    if text.strip() == "all":
+        return list(scenario.controller_names)
+    names = [c.strip() for c in text.split(",") if c.strip()]
+    if not names or len(set(names)) != len(names):
+        raise UsageError(f"--controllers={text!r} is not allowed; allowed: all, or distinct names, e.g. smc,afc")
+    for c in names:
+        if c not in scenario.controller_names:
+            raise UsageError(
+                f"--controllers contains {c!r}, not a controller of {scenario.name!r}; allowed: all, "
+                f"{', '.join(scenario.controller_names)}"
+            )
+    return names
+
+
+def tuned_gains(folder: Path, scenario_name: str) -> dict[str, tuple[dict, Path]]:
+    """Law -> (gains, file) from the ``best.toml`` files in ``folder`` and its sub-folders tuned on the scenario."""
+    from ..tuning.output import BEST, read_best
+
+    if not folder.is_dir():
+        raise UsageError(f"--gains={str(folder)!r} is not a folder; allowed: paper, tuned or a folder of tune outputs")
+    found: dict[str, tuple[dict, Path]] = {}
+    for path in sorted([folder / BEST, *folder.glob(f"*/{BEST}")]):
+        if not path.is_file():
+            continue
+        scen, law, gains, _ = read_best(path)
+        if scen != scenario_name:
+            continue
+        if law in found:
+            raise UsageError(f"--gains: {found[law][1]} and {path} both tune {law!r} on {scen!r}; allowed: one")
+        found[law] = (gains, path)
+    return found
+
+
+def resolve(args, scenario, names: list[str]) -> tuple[dict, dict[str, str]]:
+    """Controllers to run and where their gains come from."""
+    if args.gains == "paper":
+        return {n: scenario.controller(n) for n in names}, {n: "paper" for n in names}
+    folder = TUNE_ROOT if args.gains == "tuned" else Path(args.gains)
+    found = tuned_gains(folder, scenario.name)
+    missing = [n for n in names if n not in found]
+    if missing:
+        raise UsageError(
+            f"--gains={args.gains!r}: no best.toml for {', '.join(map(repr, missing))} on {scenario.name!r} in "
+            f"{str(folder)!r}; allowed: run `payloadctl tune --scenario {scenario.name} --controller "
+            f"{missing[0]}` first (found: {', '.join(found) or 'none'})"
+        )
+    controllers, sources = {}, {}
+    for n in names:
+        gains, path = found[n]
+        try:
+            controllers[n] = dataclasses.replace(scenario.controller(n), **gains)
+        except (TypeError, ValueError) as exc:
+            raise UsageError(f"--gains file {str(path)!r} does not fit {n!r}: {exc}") from None
+        sources[n] = "tuned: " + ", ".join(f"{k}={x:.4g}" for k, x in gains.items())
+    return controllers, sources
+
+
+def _check(args) -> None:
+    if args.runs < 1:
+        raise UsageError(f"--runs={args.runs!r} is not allowed; allowed: an integer >= 1")
+    if not 0 <= args.seed < 2**63:
+        raise UsageError(f"--seed={args.seed!r} is not allowed; allowed: an integer in [0, 2**63)")
+    if not (math.isfinite(args.penalty) and args.penalty > 0):
+        raise UsageError(f"--penalty={args.penalty!r} is not allowed; allowed: a number > 0 (metric units)")
+    if args.threads is not None and args.threads < 1:
+        raise UsageError(f"--threads={args.threads!r} is not allowed; allowed: an integer >= 1")
+
+
+def league_csv(rows: list[dict]) -> str:
+    """``league.csv``: the columns of :data:`payloadctl.tuning.compare.COLUMNS`, floats in full precision."""
+    from ..tuning.compare import COLUMNS
+
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(COLUMNS)
+    for r in rows:
+        w.writerow([repr(r[k]) if isinstance(r[k], float) else r[k] for k in COLUMNS])
+    return buf.getvalue()
+
+
+def run(args) -> int:
+    """Run every law on the same scenarios, print the Markdown league table, write the tables and figures."""
+    from .. import registry
+    from .._io import write_text, write_with
+    from ..experiments import effort_unit
+    from ..montecarlo.table import concatenate_tables, write_table
+    from ..tuning.compare import compare, markdown
+    from ..tuning.objective import check_objective
+
+    scenario = registry.resolve_sets(registry.scenario(args.scenario), args.overrides)
+    _check(args)
+    check_objective(args.objective)
+    names = _names(args.controllers, scenario)
+    controllers, sources = resolve(args, scenario, names)
+    label = args.gains if args.gains in ("paper", "tuned") else Path(args.gains).name
+    out = output_dir(args.out or str(Path("results") / "compare" / f"{scenario.name}_{label}"))
+    league = compare(scenario, controllers, args.runs, args.seed, args.objective, args.penalty, sources,
+                     threads=args.threads)  # fmt: skip
+    title = (
+        f"{scenario.name}, {args.gains} gains: {args.runs} random scenarios (seed {args.seed}), "
+        f"effort in {effort_unit(scenario)}, total variation (TV) of u in {effort_unit(scenario).split('^')[0]}"
+    )
+    text = markdown(league, title)
+    print(text, end="")
+    try:
+        write_text(out / "league.md", text)
+        write_text(out / "league.csv", league_csv(league.rows))
+        written = [out / "league.md", out / "league.csv"]
+        written.append(write_table(out / "runs", concatenate_tables(league.tables.values()), args.format))
+        if not args.no_figures:
+            import matplotlib
+
+            matplotlib.use("Agg")
+            from ..plotting.compare import error_against_load, feasible_distributions
+
+            for stem, fig in (
+                ("distributions", feasible_distributions(league.tables)),
+                ("error_vs_load", error_against_load(league.tables, args.objective)),
+            ):
+                write_with(out / f"{stem}.png", partial(fig.savefig, format="png", dpi=120))
+                written.append(out / f"{stem}.png")
+    except OSError as exc:
+        raise UsageError(f"--out={str(out)!r} cannot be written: {exc.strerror or exc}") from None
+    print("wrote " + ", ".join(str(p) for p in written))
+    return 0
