@@ -9,8 +9,8 @@ law       field                 bounds             scale  unit
 smc       ``gain``              [1e-3, 100]        log    input unit (m for the arm, V for the servo)
 smc       ``boundary_layer``    [1e-2, 100]        log    units of sigma (rad/s for a second-order plant)
 smc       ``surface_slope``     [1, 100]           log    1/s
-afc       ``learning_rate_f``   [1, 1e5]           log    gamma_f of eq. (13)
-afc       ``learning_rate_g``   [1, 1e6]           log    gamma_g of eq. (14)
+afc       ``learning_rate_f``   [1, 1e7]           log    gamma_f of eq. (13)
+afc       ``learning_rate_g``   [1, 1e8]           log    gamma_g of eq. (14)
 ========  ====================  =================  =====  ==================================================
 """
 
@@ -59,8 +59,8 @@ SPACES: dict[str, dict[str, Range]] = {
         "surface_slope": Range(1.0, 100.0, log=True),
     },
     "afc": {
-        "learning_rate_f": Range(1.0, 1e5, log=True),
-        "learning_rate_g": Range(1.0, 1e6, log=True),
+        "learning_rate_f": Range(1.0, 1e7, log=True),
+        "learning_rate_g": Range(1.0, 1e8, log=True),
     },
 }
 """Controller short name -> {field -> Range}: the default search space of each law."""
