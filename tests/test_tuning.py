@@ -210,3 +210,21 @@ def test_best_toml_is_set_keys_and_a_sweep_controller_table(uninterrupted, tmp_p
     kinds = section_kinds(_scenario(), "smc")["controller"]
     assert all(coerce(f"controller.{k}", kinds[k], x) == x for k, x in doc["controller"].items())
     assert read_best(path) == ("paper_va", "smc", best, doc["tune"])
+
+
+def test_trials_as_dask_tasks_then_resume(uninterrupted, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    with (
+        distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster,
+        distributed.Client(cluster, set_as_default=False) as client,
+    ):
+        report = tune(_config(trials=8), tmp_path, scheduler=client)
+        assert len(report.trials) == report.computed == 8
+        assert sum(bool(t.user_attrs.get("paper")) for t in report.trials) == 1
+        paper = next(t for t in report.trials if t.user_attrs.get("paper"))
+        assert paper.value == uninterrupted.paper_cost  # the same scenarios, the same cost, wherever it ran
+        assert report.best_cost <= report.paper_cost
+        longer = tune(_config(trials=11), tmp_path, resume=True, scheduler=client)
+    assert (len(longer.trials), longer.computed) == (11, 3)
+    assert [t.params for t in longer.trials[:8]] == [t.params for t in report.trials]
+    assert sum(bool(t.user_attrs.get("paper")) for t in longer.trials) == 1

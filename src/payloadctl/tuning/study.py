@@ -207,8 +207,10 @@ def _open_store(config: TuneConfig, folder: Path, resume: bool):
 def _ask(memory, config: TuneConfig, dist: dict):
     """Ask the in-memory study for its next trial with a sampler seeded from ``(seed, trial number)``."""
     memory.sampler = make_sampler(config.sampler, trial_seed(config.seed, len(memory.get_trials(deepcopy=False))))
+    finished = sum(t.state.is_finished() for t in memory.get_trials(deepcopy=False))
     trial = memory.ask(dist)
     trial.set_user_attr("ask", trial.number)
+    trial.set_user_attr("history", finished)  # trials the sampler had seen: the trial number when sequential
     return trial
 
 
@@ -254,15 +256,18 @@ def _storage(path: Path):
 def _memory_study(config: TuneConfig, stored: list, paper: dict, dist: dict):
     """The sampler's in-memory study holding the stored trials.
 
-    A study run here (trials stored in the order asked) is *replayed*: each stored trial is asked again with its
-    seed and told its stored score, so the sampler's state is the one it had; the parameters asked must be the
-    stored ones. A study run on Dask (stored in completion order) gets its trials as history instead, and its
-    sampler starts afresh from them.
+    A study run here (each trial asked after the previous one was told) is *replayed*: each stored trial is asked
+    again with its seed and told its stored score, so the sampler's state is the one it had; the parameters asked
+    must be the stored ones. A study run on Dask (trials asked while others ran) gets its trials as history
+    instead, and its sampler starts afresh from them.
     """
     import optuna
 
     memory = optuna.create_study(direction="minimize", sampler=make_sampler(config.sampler, config.seed))
-    if [t.user_attrs.get("ask") for t in stored] != list(range(len(stored))):
+    sequential = list(range(len(stored)))
+    if [t.user_attrs.get("ask") for t in stored] != sequential or [
+        t.user_attrs.get("history") for t in stored
+    ] != sequential:
         memory.add_trials(stored)
         if not any(t.user_attrs.get("paper") for t in stored):
             memory.enqueue_trial(paper, user_attrs={"paper": True})
@@ -383,7 +388,7 @@ def _run_dask(config, problem: Problem, memory, dist, scheduler, threads, persis
             pending[future] = trial
             return future
 
-        queue = as_completed([submit() for _ in range(min(slots, missing))])
+        queue = as_completed([submit() for _ in range(min(slots, missing))], loop=client.loop)
         stored = 0
         for future in queue:
             trial = pending.pop(future)
