@@ -56,7 +56,7 @@ SPACES: dict[str, dict[str, Range]] = {
     "smc": {
         "gain": Range(1e-3, 100.0, log=True),
         "boundary_layer": Range(1e-2, 100.0, log=True),
-        "surface_slope": Range(1.0, 100.0, log=True),
+        "surface_slope": Range(1.0, 1000.0, log=True),
     },
     "afc": {
         "learning_rate_f": Range(1.0, 1e7, log=True),
