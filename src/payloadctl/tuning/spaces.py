@@ -8,7 +8,7 @@ law       field                 bounds             scale  unit
 ========  ====================  =================  =====  ==================================================
 smc       ``gain``              [1e-3, 100]        log    input unit (m for the arm, V for the servo)
 smc       ``boundary_layer``    [1e-2, 100]        log    units of sigma (rad/s for a second-order plant)
-smc       ``surface_slope``     [1, 100]           log    1/s
+smc       ``surface_slope``     [1, 1000]          log    1/s
 afc       ``learning_rate_f``   [1, 1e7]           log    gamma_f of eq. (13)
 afc       ``learning_rate_g``   [1, 1e8]           log    gamma_g of eq. (14)
 ========  ====================  =================  =====  ==================================================
