@@ -15,6 +15,7 @@ import fcntl
 import hashlib
 import json
 import math
+import re
 import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -77,7 +78,8 @@ class TuneConfig:
         scen = self.scenario
         return {
             "scenario": scen.name,
-            "scenario_digest": hashlib.sha256(repr(scen).encode()).hexdigest()[:16],
+            # object addresses (user functions of an InputAffinePlant) differ between processes: left out
+            "scenario_digest": hashlib.sha256(re.sub(r" at 0x[0-9a-fA-F]+", "", repr(scen)).encode()).hexdigest()[:16],
             "controller": self.controller,
             "runs": self.runs,
             "seed": self.seed,
