@@ -7,7 +7,10 @@ in one process (each into a fresh folder, after a 3-trial warm-up study that loa
 - the whole :func:`payloadctl.tuning.tune` call (what the user waits for: drawing the scenarios, the trials, the
   store, the held-out check of the best and of the paper's gains);
 - the time inside the trials' batches (:func:`payloadctl.tuning.objective.evaluate`: packing swap and kernel);
-- the rest, per trial: Optuna's sampler, the in-memory study and the SQLite store.
+- the rest, per trial: Optuna's sampler, the in-memory study and the SQLite store;
+
+each as wall time and as CPU time of the process (all threads), since the machine may be shared: on an idle
+2-core machine the wall time of the batches is about half their CPU time.
 
 Usage::
 
@@ -22,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import statistics
 import subprocess
@@ -47,16 +51,17 @@ def _cpu() -> str:
 def run_study(controller: str, trials: int, runs: int, seed: int) -> dict:
     """One timed study into a fresh folder."""
     scen = registry.scenario("paper_va")
-    inside = [0.0, 0]
+    inside = [0.0, 0, 0.0]
     evaluate = study.evaluate
 
     def timed(*args, **kwargs):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         try:
             return evaluate(*args, **kwargs)
         finally:
             inside[0] += time.perf_counter() - t0
             inside[1] += 1
+            inside[2] += time.process_time() - c0
 
     study.evaluate = timed
     try:
@@ -72,7 +77,10 @@ def run_study(controller: str, trials: int, runs: int, seed: int) -> dict:
         "cpu_s": cpu,
         "inside_batches_s": inside[0],
         "batches": inside[1],
+        "inside_batches_cpu_s": inside[2],
         "overhead_per_trial_ms": 1e3 * (wall - inside[0]) / trials,
+        "overhead_cpu_per_trial_ms": 1e3 * (cpu - inside[2]) / trials,
+        "batch_steps_per_cpu_s": steps / inside[2],
         "nominal_scenario_steps": steps,
         "steps_per_s": steps / wall,
         "best_cost": report.best_cost,
@@ -88,6 +96,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args()
+    load_before = os.getloadavg()[0]
     run_study(args.controller, 3, args.runs, 0)  # warm-up: kernels loaded from the numba cache
     studies = []
     for _ in range(args.repeats):
@@ -105,6 +114,8 @@ def main() -> None:
         "controller": args.controller,
         "trials": args.trials,
         "runs": args.runs,
+        "load_before": load_before,
+        "load_after": os.getloadavg()[0],
         "studies": studies,
         "median": median,
     }

@@ -4,6 +4,7 @@ Usage::
 
     python benchmarks/bench_closed_loop.py --json benchmarks/results.json
     python benchmarks/bench_floor.py --json benchmarks/floor.json   # optional, read from beside results.json
+    python benchmarks/bench_tune.py --json benchmarks/tune.json     # optional, read from beside results.json
     python benchmarks/report.py benchmarks/results.json BENCHMARKS.md
 """
 
@@ -206,6 +207,35 @@ def render(report: dict) -> str:
             + f" per scenario-step, up to {_g(2e9 / min(lanes.values()))} scenario-steps/s on 2 cores",
             "",
         ]
+    tune = report.get("tune")
+    if tune:
+        med = tune["median"]
+        lines += [
+            "## Tuning (`benchmarks/bench_tune.py`)",
+            "",
+            f"A whole `payloadctl tune` study on V-A: {tune['trials']} trials of {tune['runs']} random scenarios of "
+            f"{tune['controller'].upper()}, CMA-ES (Optuna {tune['optuna']}), SQLite store, warm numba cache; "
+            f"medians of {len(tune['studies'])} studies in one process. Wall times depend on the other jobs of the "
+            "machine; CPU times (all threads of this process) much less.",
+            "",
+            f"- Command: `{tune['command']}`",
+            f"- CPU: {tune['cpu']}, {tune['cores']} cores, shared with other developers while this ran (load average "
+            f"{tune.get('load_before', float('nan')):.1f} before, {tune.get('load_after', float('nan')):.1f} after)",
+            "",
+            "| quantity | median |",
+            "|---|---:|",
+            f"| whole study, wall (incl. scenarios and held-out check) | {med['wall_s']:.1f} s |",
+            f"| whole study, CPU time of the process | {med['cpu_s']:.1f} s |",
+            f"| inside the trials' batches, wall | {med['inside_batches_s']:.1f} s |",
+            f"| inside the trials' batches, CPU time | {med['inside_batches_cpu_s']:.1f} s |",
+            f"| batch scenario-steps per CPU-second | {_g(med['batch_steps_per_cpu_s'])} |",
+            f"| Optuna, store and Python per trial, wall | {med['overhead_per_trial_ms']:.1f} ms |",
+            f"| Optuna, store and Python per trial, CPU time | {med['overhead_cpu_per_trial_ms']:.1f} ms |",
+            f"| nominal scenario-steps ({_g(med['nominal_scenario_steps'])}) per wall second | "
+            f"{_g(med['steps_per_s'])} |",
+            f"| target: the study in < 60 s wall on 2 cores | {'yes' if med['wall_s'] < 60 else 'no'} |",
+            "",
+        ]
     return "\n".join(lines)
 
 
@@ -220,6 +250,10 @@ def main(argv=None) -> int:
     if os.path.exists(floor_path):
         with open(floor_path) as fh:
             report["floor"] = json.load(fh)
+    tune_path = os.path.join(os.path.dirname(args[0]), "tune.json")
+    if os.path.exists(tune_path):
+        with open(tune_path) as fh:
+            report["tune"] = json.load(fh)
     with open(args[1], "w") as fh:
         fh.write(render(report))
     return 0
