@@ -228,3 +228,11 @@ def test_trials_as_dask_tasks_then_resume(uninterrupted, tmp_path):
     assert (len(longer.trials), longer.computed) == (11, 3)
     assert [t.params for t in longer.trials[:8]] == [t.params for t in report.trials]
     assert sum(bool(t.user_attrs.get("paper")) for t in longer.trials) == 1
+
+
+def test_tpe_sampler_and_a_one_field_space(uninterrupted, tmp_path):
+    config = _config(trials=5, sampler="tpe", space={"gain": Range(0.01, 20.0, log=True)})
+    report = tune(config, tmp_path)
+    assert len(report.trials) == 5 and all(set(t.params) == {"gain"} for t in report.trials)
+    assert report.trials[0].params == {"gain": 10.0} and report.paper_cost == uninterrupted.paper_cost
+    assert len({t.params["gain"] for t in report.trials}) == 5

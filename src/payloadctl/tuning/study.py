@@ -124,7 +124,7 @@ def make_sampler(name: str, seed: int):
                 lr_adapt=True, seed=seed, warn_independent_sampling=False,
                 independent_sampler=optuna.samplers.RandomSampler(seed=seed),
             )  # fmt: skip
-        return optuna.samplers.TPESampler(seed=seed, multivariate=True, warn_independent_sampling=False)
+        return optuna.samplers.TPESampler(seed=seed, multivariate=True)
 
 
 def distributions(space: dict[str, Range]) -> dict:
