@@ -10,14 +10,12 @@ refused. With a Dask scheduler address, trials run as Dask tasks, as many at a t
 
 from __future__ import annotations
 
-import contextlib
-import fcntl
 import hashlib
 import json
 import math
 import re
 import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -25,12 +23,11 @@ from typing import Any
 import numpy as np
 
 from .. import _validate as v
+from ._store import add_finished, locked, open_store
 from .objective import Problem, check_objective, evaluate, make_problem
 from .spaces import Range, search_space, space_dict
 
 SAMPLERS = ("cmaes", "tpe")
-STUDY_NAME = "payloadctl-tune"
-STORE = "study.db"
 
 
 @dataclass(frozen=True)
@@ -165,47 +162,6 @@ class TuneReport:
     computed: int
 
 
-@contextlib.contextmanager
-def _locked(folder: Path) -> Iterator[None]:
-    """Hold an exclusive lock on ``folder`` (released by the OS when the process dies, even by SIGKILL)."""
-    folder.mkdir(parents=True, exist_ok=True)
-    with open(folder / ".lock", "w") as fh:
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise ValueError(
-                f"--out={str(folder)!r} is in use by another tune; allowed: a folder no study runs in"
-            ) from None
-        yield
-
-
-def _open_store(config: TuneConfig, folder: Path, resume: bool):
-    """The stored study (created when new), after the fingerprint check."""
-    import optuna
-
-    path = folder / STORE
-    if path.exists() and not resume:
-        raise ValueError(
-            f"--out={str(folder)!r} already holds a study; allowed: --resume to continue it, or another --out"
-        )
-    storage = _storage(path)
-    study = optuna.create_study(storage=storage, study_name=STUDY_NAME, direction="minimize", load_if_exists=True)
-    stored = study.user_attrs.get("config")
-    mine = config.fingerprint_data()
-    if stored is None:
-        if study.get_trials(deepcopy=False):
-            raise ValueError(f"--out={str(folder)!r} holds trials without a configuration; allowed: another --out")
-        study.set_user_attr("config", mine)
-        study.set_user_attr("fingerprint", config.fingerprint())
-    elif study.user_attrs.get("fingerprint") != config.fingerprint():
-        changed = [f"{k}={stored.get(k)!r} -> {mine[k]!r}" for k in mine if stored.get(k) != mine[k]]
-        raise ValueError(
-            f"--resume with a changed configuration is refused ({'; '.join(changed) or 'fingerprint'}); allowed: "
-            f"the stored study's settings, or another --out"
-        )
-    return study
-
-
 def _ask(memory, config: TuneConfig, dist: dict):
     """Ask the in-memory study for its next trial with a sampler seeded from ``(seed, trial number)``."""
     memory.sampler = make_sampler(config.sampler, trial_seed(config.seed, len(memory.get_trials(deepcopy=False))))
@@ -231,28 +187,6 @@ def _tell(memory, trial, result: dict):
 def _stored_result(frozen) -> dict:
     score = {k: (math.nan if x is None else float(x)) for k, x in frozen.user_attrs.get("score", {}).items()}
     return {**score, "cost": frozen.value if frozen.value is not None else math.inf}
-
-
-def _storage(path: Path):
-    """Optuna's RDB storage on SQLite at ``path``, in WAL mode.
-
-    ``synchronous=NORMAL`` with WAL keeps every committed transaction through a kill of this process (SIGKILL
-    included); only a crash of the operating system may lose the last ones. A trial is one transaction.
-    """
-    import optuna
-    import sqlalchemy
-
-    storage = optuna.storages.RDBStorage(f"sqlite:///{path}")
-
-    def pragmas(connection, _record) -> None:
-        cursor = connection.cursor()
-        cursor.execute("PRAGMA journal_mode=WAL")
-        cursor.execute("PRAGMA synchronous=NORMAL")
-        cursor.close()
-
-    sqlalchemy.event.listen(storage.engine, "connect", pragmas)
-    storage.engine.dispose()  # connections opened from now on have the pragmas
-    return storage
 
 
 def _memory_study(config: TuneConfig, stored: list, paper: dict, dist: dict):
@@ -285,19 +219,6 @@ def _memory_study(config: TuneConfig, stored: list, paper: dict, dist: dict):
             )
         _tell(memory, trial, _stored_result(frozen))
     return memory
-
-
-def _template(frozen):
-    """The finished trial as stored: gains, cost and score, without the sampler's internals."""
-    import optuna
-
-    return optuna.trial.create_trial(
-        state=frozen.state,
-        value=frozen.value,
-        params=frozen.params,
-        distributions=frozen.distributions,
-        user_attrs=frozen.user_attrs,
-    )
 
 
 def tune(
@@ -339,8 +260,8 @@ def tune(
     c = config
     problem = make_problem(c.scenario, c.controller, c.runs, c.seed, c.objective, c.penalty)
     dist = distributions(space)
-    with _locked(folder):
-        study = _open_store(config, folder, resume)
+    with locked(folder):
+        study = open_store(config, folder, resume)
         stored = study.get_trials(deepcopy=False)
         memory = _memory_study(config, stored, paper, dist)
         done0 = len(stored)
@@ -349,7 +270,7 @@ def tune(
             progress(done0, best[0])
 
         def persist(frozen) -> None:
-            study.add_trial(_template(frozen))  # one transaction: the trial is stored whole or not at all
+            add_finished(study, frozen)
             count[0] += 1
             if frozen.value is not None and not frozen.value >= best[0]:
                 best[0] = frozen.value
