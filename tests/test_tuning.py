@@ -69,6 +69,9 @@ def test_a_trial_runs_the_scenarios_law_with_its_gains_bitwise(uninterrupted):
     gains = {"gain": 0.3, "boundary_layer": 2.0, "surface_slope": 7.0}
     controller = controller_with(problem, gains)
     direct = run_variations(_scenario().with_controller("smc", controller), "smc", list(problem.runs))
+    from payloadctl.tuning.objective import _packed
+
+    assert _packed(problem) is not None, "simulation.setup.Case changed: review the swap in tuning/objective.py"
     fast = run_trial(problem, controller)
     np.testing.assert_array_equal(fast.metrics, direct.metrics)
     np.testing.assert_array_equal(fast.status, direct.status)

@@ -146,6 +146,12 @@ def run_trial(problem: Problem, controller, threads: int | None = None) -> Batch
 
 
 _CONTROLLER_FIELDS = ("ckind", "cp", "bp", "cs", "work_size")
+# every field of simulation.setup.Case when the swap above was written: a Case with other fields may carry more
+# of the controller, so any change of its layout falls back to packing every run for every trial (slower, exact)
+_CASE_FIELDS = frozenset(
+    "pkind pp x0 xlo xhi ulo uhi ckind cp bp cs work_size sch_t sch_v Ts N substeps pf_omega pf_a pf_np E_Ts "
+    "noise_std quant seed max_error ev_end ev_ws end_start event_times".split()
+)
 _PACKED: dict[int, tuple[Problem, list | None]] = {}
 
 
@@ -162,7 +168,7 @@ def _packed(problem: Problem) -> list | None:
         kw = {**common, **var}
         plant = kw.pop("plant", scen.plant)
         case = prepare(plant, kw.pop("controller", base), **kw)
-        if not (dataclasses.is_dataclass(case) and all(hasattr(case, f) for f in _CONTROLLER_FIELDS)):
+        if not (dataclasses.is_dataclass(case) and {f.name for f in dataclasses.fields(case)} == _CASE_FIELDS):
             cases = None
             break
         assert cases is not None
