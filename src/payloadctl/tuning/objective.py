@@ -1,0 +1,179 @@
+"""The tuning objective: one Monte Carlo batch per trial, on the same random scenarios for every trial.
+
+``cost = median(metric over the completed feasible runs) + penalty * failed / feasible``: every diverged run
+whose true plant could hold its payloads (:func:`payloadctl.feasibility.feasible`) adds ``penalty / feasible``
+(metric units); runs that are infeasible are left out of the cost altogether. With no completed feasible run the
+median term is ``penalty`` as well, so the cost is ``2 * penalty``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .. import _validate as v
+from ..feasibility import variation_feasible
+from ..metrics import NAMES
+from ..montecarlo import RandomSpec, run_variations, variations
+from ..simulation import BatchResult
+from ..simulation.batch import run_cases
+from ..simulation.setup import prepare
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A fixed set of random scenarios and how a trial is scored on them (picklable: a Dask task's argument).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The base scenario.
+    controller : str
+        Short name of the tuned law in ``scenario``.
+    runs : tuple of dict
+        Monte Carlo variations (:func:`payloadctl.montecarlo.variations`), shared by every trial.
+    feasible : tuple of bool
+        Per run: whether its true plant can hold every piece of its schedules.
+    objective : str
+        Metric of :data:`payloadctl.metrics.NAMES` (``iae``, rad, by default).
+    penalty : float
+        Cost of a diverged feasible run, metric units, spread over the feasible runs (see the module docstring).
+    """
+
+    scenario: Any
+    controller: str
+    runs: tuple
+    feasible: tuple
+    objective: str = "iae"
+    penalty: float = 1.0
+
+
+def check_objective(objective: str) -> str:
+    """``objective`` if it is a metric name, else a one-line ValueError listing them."""
+    if objective not in NAMES:
+        raise ValueError(f"objective={objective!r} is not known; allowed: {', '.join(NAMES)}")
+    return objective
+
+
+def make_problem(
+    scenario, controller: str, runs: int, seed: int, objective: str = "iae", penalty: float = 1.0, spec=None
+) -> Problem:
+    """Draw ``runs`` variations of ``scenario`` with root ``seed`` and mark the feasible ones.
+
+    ``spec`` defaults to :meth:`payloadctl.montecarlo.RandomSpec.for_scenario` (payloads over the plant's range,
+    +-20 % plant parameters). Raises ValueError for a bad objective, penalty, run count or controller name, and
+    when no run is feasible.
+    """
+    check_objective(objective)
+    v.positive("penalty", penalty)
+    v.positive_int("runs", runs)
+    scenario.controller(controller)
+    spec = RandomSpec.for_scenario(scenario) if spec is None else spec
+    var = variations(scenario, runs, seed, spec)
+    ok = tuple(variation_feasible(scenario, x) for x in var)
+    if not any(ok):
+        raise ValueError(
+            f"runs={runs}, seed={seed}: none of the random scenarios is feasible (no input within the actuator limits "
+            "holds their payloads); allowed: a payload range the plant can hold"
+        )
+    return Problem(scenario, controller, tuple(var), ok, objective, float(penalty))
+
+
+def score(problem: Problem, result: BatchResult) -> dict[str, float]:
+    """Cost and counts of one batch on ``problem``'s runs (see the module docstring)."""
+    feasible = np.asarray(problem.feasible, bool)
+    ok = result.ok
+    x = result.column(problem.objective)
+    done = x[ok & feasible]
+    done = done[np.isfinite(done)]
+    n_feasible = int(feasible.sum())
+    failed = int((~ok & feasible).sum())
+    median = float(np.median(done)) if done.size else math.nan
+    cost = (median if done.size else problem.penalty) + problem.penalty * failed / n_feasible
+    return {
+        "cost": float(cost),
+        "median": median,
+        "feasible": float(n_feasible),
+        "failed": float(failed),
+        "infeasible": float(feasible.size - n_feasible),
+        "infeasible_diverged": float((~ok & ~feasible).sum()),
+    }
+
+
+def controller_with(problem: Problem, params: dict):
+    """The scenario's controller with ``params`` (field -> value) set by ``dataclasses.replace``."""
+    return dataclasses.replace(problem.scenario.controller(problem.controller), **params)
+
+
+def evaluate(problem: Problem, params: dict, threads: int | None = None) -> dict[str, float]:
+    """Run one trial: the scenario's law with ``params`` on every run of ``problem``; its :func:`score`.
+
+    A parameter combination the law refuses (its constructor raises ValueError) is scored ``inf`` with
+    ``invalid = 1``: failure is data, the study goes on.
+    """
+    try:
+        controller = controller_with(problem, params)
+    except ValueError:
+        return {"cost": math.inf, "median": math.nan, "feasible": float(sum(problem.feasible)), "failed": math.nan,
+                "infeasible": float(len(problem.runs) - sum(problem.feasible)), "infeasible_diverged": math.nan,
+                "invalid": 1.0}  # fmt: skip
+    return {**score(problem, run_trial(problem, controller, threads)), "invalid": 0.0}
+
+
+def run_trial(problem: Problem, controller, threads: int | None = None) -> BatchResult:
+    """The batch of ``problem``'s runs with ``controller`` (a variant of the scenario's law by ``replace``).
+
+    The runs are packed once per problem (:func:`payloadctl.simulation.setup.prepare`, about 0.6 ms a run); a
+    trial swaps in its controller's kernel parameters and initial state only, which are all that a variant made by
+    ``dataclasses.replace`` of numeric fields changes. Bitwise equal to ``run_variations`` (tested).
+    """
+    cases = _packed(problem)
+    if cases is None:  # the packing changed shape: the general path
+        scen = problem.scenario.with_controller(problem.controller, controller)
+        return run_variations(scen, problem.controller, list(problem.runs), threads)
+    swap = dict(
+        ckind=controller.kind,
+        cp=controller.parameters(),
+        bp=controller.basis_parameters(),
+        cs=controller.init_state(),
+        work_size=controller.work_size(),
+    )
+    return run_cases(problem.scenario.plant, [dataclasses.replace(c, **swap) for c in cases], threads)
+
+
+_CONTROLLER_FIELDS = ("ckind", "cp", "bp", "cs", "work_size")
+# every field of simulation.setup.Case when the swap above was written: a Case with other fields may carry more
+# of the controller, so any change of its layout falls back to packing every run for every trial (slower, exact)
+_CASE_FIELDS = frozenset(
+    "pkind pp x0 xlo xhi ulo uhi ckind cp bp cs work_size sch_t sch_v Ts N substeps pf_omega pf_a pf_np E_Ts "
+    "noise_std quant seed max_error ev_end ev_ws end_start event_times".split()
+)
+_PACKED: dict[int, tuple[Problem, list | None]] = {}
+
+
+def _packed(problem: Problem) -> list | None:
+    """The runs of ``problem`` packed with the scenario's law (cached per problem object, at most 4 kept)."""
+    hit = _PACKED.get(id(problem))
+    if hit is not None and hit[0] is problem:
+        return hit[1]
+    scen = problem.scenario
+    base = scen.controller(problem.controller)
+    common = scen.simulation_kwargs()
+    cases: list | None = []
+    for var in problem.runs:
+        kw = {**common, **var}
+        plant = kw.pop("plant", scen.plant)
+        case = prepare(plant, kw.pop("controller", base), **kw)
+        if not (dataclasses.is_dataclass(case) and {f.name for f in dataclasses.fields(case)} == _CASE_FIELDS):
+            cases = None
+            break
+        assert cases is not None
+        cases.append(case)
+    while len(_PACKED) >= 4:
+        _PACKED.pop(next(iter(_PACKED)))
+    _PACKED[id(problem)] = (problem, cases)
+    return cases
