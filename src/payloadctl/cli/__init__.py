@@ -11,7 +11,7 @@ import importlib
 import os
 import sys
 
-COMMANDS = ("list", "simulate", "reproduce", "montecarlo", "sweep")
+COMMANDS = ("list", "simulate", "reproduce", "montecarlo", "sweep", "servo-sim", "experiment")
 
 
 class UsageError(ValueError):
@@ -30,10 +30,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"payloadctl {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in COMMANDS:
+        module_name = f"{__name__}.{name.replace('-', '_')}_cmd"  # servo-sim: servo_sim_cmd
         try:
-            module = importlib.import_module(f"{__name__}.{name}_cmd")
+            module = importlib.import_module(module_name)
         except ModuleNotFoundError as exc:  # a command not built yet
-            if exc.name != f"{__name__}.{name}_cmd":
+            if exc.name != module_name:
                 raise
             continue
         module.add_parser(sub)

@@ -1,0 +1,218 @@
+"""What a real-time run should give: the loop's compute step against the simulation's plant, with an input delay.
+
+:func:`simulate_delayed` closes the loop of :class:`~payloadctl.realtime.stepper.Stepper` and
+:class:`~payloadctl.realtime.stepper.Reference` around the simulation's plant step (``integrate_sample``) in
+simulated time: the state is sampled at ``t_k = k Ts`` and the input computed from it reaches the plant at
+``t_k + delay`` (the previous input is held until then). With ``delay = 0`` it is :func:`payloadctl.simulate`
+(the same kernels, to rounding); a real-time run whose read-to-write latency is ``delay`` should give its
+metrics.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import metrics as mt
+from ..schedules import Schedule, pack
+from ..simulation import _loop
+from ..simulation._kernels import kernels_for
+from .stepper import Reference, Stepper
+
+
+@dataclass(frozen=True)
+class DelayedRun:
+    """Signals of :func:`simulate_delayed` at ``t_k = k Ts``, ``k = 0..N``.
+
+    Attributes
+    ----------
+    t : ndarray, shape (N + 1,)
+        Time, s.
+    x : ndarray, shape (N + 1, n)
+        Plant state (rad, rad/s).
+    y_ref : ndarray, shape (N + 1,)
+        Reference y_r, rad.
+    u : ndarray, shape (N + 1,)
+        Applied input computed at t_k, V; the last entry repeats the held value.
+    metrics : Metrics
+        Of ``e = y_ref - x1`` and ``u``, as :func:`payloadctl.simulate` defines them.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    y_ref: np.ndarray
+    u: np.ndarray
+    metrics: mt.Metrics
+
+
+def event_times(scenario, duration: float) -> np.ndarray:
+    """Switching times of the scenario's schedules inside ``(0, duration)``, s (the metrics' windows)."""
+    schedules = (scenario.payload, scenario.setpoint, scenario.output_disturbance, scenario.state_disturbance)
+    return np.unique(np.concatenate([s.switch_times(duration) for s in schedules]))
+
+
+def simulate_delayed(scenario, controller: str, *, duration: float, delay: float = 0.0, sample_time=None):
+    """The scenario's closed loop with the input reaching the plant ``delay`` s after each sample.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its plant, payload (first value), set-point, x0 and prefilter are used; noise is not.
+    controller : str
+        Short name in the scenario (``smc``, ``afc``).
+    duration : float
+        T, s (a whole number of samples).
+    delay : float
+        Input delay, s, in ``[0, Ts)``.
+    sample_time : float or None
+        Ts, s (default the scenario's).
+
+    Returns
+    -------
+    DelayedRun
+    """
+    Ts = float(scenario.sample_time if sample_time is None else sample_time)
+    N = int(round(duration / Ts))
+    if N < 1 or abs(N * Ts - duration) > 1e-9 * duration:
+        raise ValueError(f"duration={duration!r} is not allowed; allowed: a whole number >= 1 of {Ts} s samples")
+    if not 0.0 <= delay < Ts:
+        raise ValueError(f"delay={delay!r} is not allowed; allowed: 0 <= delay < sample_time = {Ts} s")
+    plant = scenario.plant
+    n = plant.order
+    K = kernels_for(plant)
+    stepper = Stepper(scenario.controller(controller), Ts, (plant.input_min, plant.input_max))
+    reference = Reference(scenario.setpoint, n, scenario.prefilter_frequency, Ts, scenario.x0)
+    zero = Schedule.constant(0.0)
+    sch_t, sch_v = pack([scenario.payload, zero, zero, zero, zero])
+    C = sch_t.shape[0]
+    idx, cur, nxt = np.zeros(C, dtype=np.int64), np.empty(C), np.empty(C)
+    tol = 1e-9 * Ts
+    _loop.advance_channels(sch_t, sch_v, idx, cur, nxt, 0.0, tol)
+    x = np.array(scenario.x0, dtype=float)
+    xs, yr, us = np.empty((N + 1, n)), np.empty(N + 1), np.empty(N + 1)
+    pp = plant.parameters()
+    u_prev = 0.0
+    for k in range(N + 1):
+        t = k * Ts
+        xs[k] = x
+        yr[k] = reference.step(k)[0]
+        if k == N:
+            break
+        _, u = stepper.step(x, reference.ref)
+        us[k] = u
+        if delay > 0.0:
+            K.integrate_sample(plant.kind, pp, x, u_prev, t, t + delay, 1, sch_t, sch_v, idx, cur, nxt, tol)
+            K.integrate_sample(plant.kind, pp, x, u, t + delay, t + Ts, 1, sch_t, sch_v, idx, cur, nxt, tol)
+        else:
+            K.integrate_sample(plant.kind, pp, x, u, t, t + Ts, scenario.substeps, sch_t, sch_v, idx, cur, nxt, tol)
+        u_prev = u
+    us[N] = us[N - 1]
+    metrics = mt.evaluate(yr - xs[:, 0], us[:N], Ts, event_times(scenario, N * Ts))
+    return DelayedRun(t=np.arange(N + 1) * Ts, x=xs, y_ref=yr, u=us, metrics=metrics)
+
+
+@dataclass(frozen=True)
+class Replay:
+    """The result of :func:`replay`: what the loop should have measured and commanded, row by row of the log.
+
+    Attributes
+    ----------
+    y_ref : ndarray, shape (rows,)
+        The reference at ``t_k = k Ts``, rad.
+    y : ndarray, shape (rows,)
+        The angle at each sample's device time stamp (held on rows without a reading), rad.
+    u : ndarray, shape (rows,)
+        The input the law computes from it (held on rows without a write), V.
+    metrics : Metrics
+        Of ``y_ref - y`` and ``u``, as :func:`~payloadctl.realtime.loop.log_metrics` computes them from a log.
+    """
+
+    y_ref: np.ndarray
+    y: np.ndarray
+    u: np.ndarray
+    metrics: mt.Metrics
+
+
+def replay(log, scenario, controller: str, sample_time: float, max_step: float = 1e-3) -> Replay:
+    """The run of ``log`` again, offline, at the instants the device reported: an exact account of its timing.
+
+    Each reading is taken at its device time stamp ``t_device``, and each input reaches the plant at the device
+    time ``t_applied`` that a later STATE reported (an input never applied stays unapplied); the plant is the
+    scenario's, integrated by the simulation's RK4 step (steps of at most ``max_step`` s between those
+    instants, as :class:`~payloadctl.realtime.servo_sim.ServoEngine`), the law and reference are
+    :class:`~payloadctl.realtime.stepper.Stepper` and :class:`~payloadctl.realtime.stepper.Reference`. Rows
+    without a reading (missed, no reply) repeat the last reading and input, as the loop does. It starts from the
+    first reading (angle and velocity as reported), so it needs a device that reports the true state (no noise,
+    no quantisation, velocity measured; ``payloadctl servo-sim`` without those options).
+
+    Parameters
+    ----------
+    log : RunLog
+        A real-time run's log.
+    scenario : Scenario
+        The scenario it ran (plant, payload, set-point, prefilter).
+    controller : str
+        The controller's short name.
+    sample_time : float
+        Ts of the run, s.
+    max_step : float
+        Largest RK4 step, s.
+
+    Returns
+    -------
+    Replay
+    """
+    from .loop import MISSED, NO_REPLY, VELOCITY_ESTIMATED
+
+    rows = log.size
+    flags = log.flags[:rows]
+    if rows < 2 or flags[0] & (MISSED | NO_REPLY):
+        raise ValueError(f"log has {rows} rows, first flags {int(flags[0]) if rows else None}; allowed: a log "
+                         "of at least two rows whose first row has a reading")  # fmt: skip
+    if np.any(flags & VELOCITY_ESTIMATED):
+        raise ValueError("log has estimated velocities; allowed: a log of a device that reports its velocity")
+    plant = scenario.plant
+    K = kernels_for(plant)
+    stepper = Stepper(scenario.controller(controller), sample_time, (plant.input_min, plant.input_max))
+    reference = Reference(scenario.setpoint, plant.order, scenario.prefilter_frequency, sample_time, scenario.x0)
+    zero = Schedule.constant(0.0)
+    sch_t, sch_v = pack([Schedule.constant(scenario.payload.values[0]), zero, zero, zero, zero])
+    C = sch_t.shape[0]
+    idx, cur, nxt = np.zeros(C, dtype=np.int64), np.empty(C), np.empty(C)
+    _loop.advance_channels(sch_t, sch_v, idx, cur, nxt, 0.0, 0.0)
+    pp = plant.parameters()
+
+    def integrate(x, u, t0, t1):
+        if t1 > t0:
+            steps = max(1, int(np.ceil((t1 - t0) / max_step - 1e-9)))
+            K.integrate_sample(plant.kind, pp, x, u, 0.0, t1 - t0, steps, sch_t, sch_v, idx, cur, nxt, 0.0)
+        return max(t0, t1)
+
+    x = np.array([log.y[0], log.velocity[0]], dtype=float)
+    tau = float(log.t_device[0])
+    u_now, u_held = 0.0, 0.0  # applied at the device, and the loop's last input
+    pending: tuple | None = None
+    y_out, u_out, yr_out = np.empty(rows), np.empty(rows), np.empty(rows)
+    y_held = x[0]
+    for k in range(rows):
+        ref = reference.step(k)
+        yr_out[k] = ref[0]
+        if flags[k] & (MISSED | NO_REPLY):
+            y_out[k], u_out[k] = y_held, u_held
+            continue
+        t_k = float(log.t_device[k])
+        if pending is not None and pending[0] <= t_k:
+            tau = integrate(x, u_now, tau, pending[0])
+            u_now, pending = pending[1], None
+        tau = integrate(x, u_now, tau, t_k)
+        y_held = y_out[k] = x[0]
+        if k == rows - 1 and not np.isfinite(log.compute_latency[k]):
+            u_out[k] = u_held  # the closing sample: nothing written
+            break
+        _, u_held = stepper.step(x, ref)
+        u_out[k] = u_held
+        if np.isfinite(log.t_applied[k]):
+            pending = (float(log.t_applied[k]), u_held)
+    metrics = mt.evaluate(yr_out - y_out, u_out[: rows - 1], sample_time, event_times(scenario, (rows - 1) * sample_time))
+    return Replay(y_ref=yr_out, y=y_out, u=u_out, metrics=metrics)

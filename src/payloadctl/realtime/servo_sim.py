@@ -1,0 +1,264 @@
+"""A simulated servo behind the wire format: eq. (28) integrated in real time with the simulation's plant kernels.
+
+:class:`ServoEngine` is the device's logic, transport-free: it integrates the plant from the time of the last
+frame to now with the input held (the loop's own ``integrate_sample``, RK4 steps of at most ``max_step`` s, so
+a 1 kHz host gets the zero-order hold of :func:`payloadctl.simulate`), answers READ and STOP with a STATE
+frame, applies COMMAND frames, and zeroes the input when no COMMAND arrived for ``watchdog`` s.
+:func:`serve_udp` runs it on 127.0.0.1 (``payloadctl servo-sim``); a test or a firmware model can run the same
+engine behind a serial line.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+import select
+import socket
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import _validate as v
+from ..schedules import Schedule, pack
+from ..simulation import _loop
+from ..simulation._kernels import kernels_for
+from . import protocol as pr
+
+
+@dataclass(frozen=True)
+class ServoConfig:
+    """The simulated device: plant, measurement and link faults.
+
+    Parameters
+    ----------
+    plant : plant object
+        The simulated plant (``paper_vb``'s :class:`~payloadctl.plants.DCServo` by default at the CLI).
+    payload : float
+        Payload, kg (constant).
+    x0 : tuple of float
+        Initial state (rad, rad/s).
+    latency : float
+        Every received frame is processed this long after it arrived, s (a one-way delay, host to device).
+    loss : float
+        Probability in [0, 1) that a received frame is dropped (counted in ``dropped``).
+    noise : float
+        Standard deviation of Gaussian noise on the reported angle, rad (before quantisation).
+    encoder_counts : int
+        Counts per revolution; the angle is reported in steps of ``2 pi / encoder_counts`` rad (0: exact).
+    report_velocity : bool
+        Report the true velocity (flag ``VELOCITY_VALID``); otherwise the host estimates it.
+    watchdog : float
+        The input is zeroed when no COMMAND arrived for this long, s.
+    max_step : float
+        Largest RK4 step, s.
+    seed : int
+        Seed of the noise and the loss.
+    """
+
+    plant: object
+    payload: float
+    x0: tuple = (0.0, 0.0)
+    latency: float = 0.0
+    loss: float = 0.0
+    noise: float = 0.0
+    encoder_counts: int = 0
+    report_velocity: bool = True
+    watchdog: float = 0.1
+    max_step: float = 1e-3
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        v.nonnegative("latency", self.latency, "s")
+        if not 0.0 <= self.loss < 1.0:
+            raise ValueError(f"loss={self.loss!r} is not allowed; allowed: a probability in [0, 1)")
+        v.nonnegative("noise", self.noise, "rad")
+        if isinstance(self.encoder_counts, bool) or not isinstance(self.encoder_counts, int) or self.encoder_counts < 0:
+            raise ValueError(f"encoder_counts={self.encoder_counts!r} is not allowed; allowed: an integer >= 0")
+        v.positive("watchdog", self.watchdog, "s")
+        v.positive("max_step", self.max_step, "s")
+        self.plant.check_payload(self.payload)  # type: ignore[attr-defined]
+        if len(self.x0) != self.plant.order:  # type: ignore[attr-defined]
+            raise ValueError(f"x0={self.x0!r} is not allowed; allowed: {self.plant.order} numbers")  # type: ignore
+
+
+class ServoEngine:
+    """The device's state machine over the wire format (see the module docstring).
+
+    Parameters
+    ----------
+    config : ServoConfig
+    now : float
+        Device time at start, s (monotonic clock).
+    """
+
+    def __init__(self, config: ServoConfig, now: float) -> None:
+        self.config = config
+        plant = config.plant
+        self._K = kernels_for(plant)
+        self._kind, self._pp = plant.kind, plant.parameters()  # type: ignore[attr-defined]
+        self._ulo, self._uhi = float(plant.input_min), float(plant.input_max)  # type: ignore[attr-defined]
+        zero = Schedule.constant(0.0)
+        self._sch_t, self._sch_v = pack([Schedule.constant(config.payload), zero, zero, zero, zero])
+        C = self._sch_t.shape[0]
+        self._idx, self._cur, self._nxt = np.zeros(C, dtype=np.int64), np.empty(C), np.empty(C)
+        _loop.advance_channels(self._sch_t, self._sch_v, self._idx, self._cur, self._nxt, 0.0, 0.0)
+        self.x = np.array(config.x0, dtype=float)
+        self.t = float(now)
+        self.u = 0.0
+        self.ack = 0
+        self.flags = 0
+        self.commands = self.stops = self.watchdog_trips = 0
+        self.dropped = pr.new_counter()
+        self.injected_loss = 0
+        self._last_command = now
+        self._armed = False
+        self._rng = np.random.default_rng(config.seed)
+
+    def advance(self, now: float) -> None:
+        """Integrate the plant up to ``now`` (s), applying the watchdog at its exact expiry time."""
+        expiry = self._last_command + self.config.watchdog
+        if self._armed and expiry <= now:
+            self._integrate(max(expiry, self.t))
+            self._armed = False
+            self.u = 0.0
+            self.flags |= pr.WATCHDOG
+            self.watchdog_trips += 1
+        self._integrate(now)
+
+    def _integrate(self, t1: float) -> None:
+        span = t1 - self.t
+        if span <= 0.0:
+            return
+        steps = max(1, math.ceil(span / self.config.max_step - 1e-9))
+        self._K.integrate_sample(
+            self._kind, self._pp, self.x, self.u, 0.0, span, steps,
+            self._sch_t, self._sch_v, self._idx, self._cur, self._nxt, 0.0,
+        )  # fmt: skip
+        self.t = t1
+
+    def watchdog_deadline(self) -> float:
+        """Device time at which the watchdog fires (inf when it is not armed), s."""
+        return self._last_command + self.config.watchdog if self._armed else math.inf
+
+    def measure(self) -> tuple[float, float]:
+        """The reported angle (rad, noisy and quantised) and velocity (rad/s, NaN when not reported)."""
+        angle = float(self.x[0])
+        if self.config.noise > 0.0:
+            angle += float(self._rng.normal(0.0, self.config.noise))
+        if self.config.encoder_counts > 0:
+            step = 2.0 * math.pi / self.config.encoder_counts
+            angle = step * math.floor(angle / step + 0.5)
+        velocity = float(self.x[1]) if self.config.report_velocity else math.nan
+        return angle, velocity
+
+    def state_frame(self, seq: int, now: float) -> bytes:
+        """A STATE frame answering the request ``seq`` at device time ``now`` (s)."""
+        angle, velocity = self.measure()
+        flags = self.flags | (pr.VELOCITY_VALID if self.config.report_velocity else 0)
+        dropped = sum(self.dropped.values()) + self.injected_loss
+        return pr.encode(
+            pr.STATE, seq, int(now * 1e9), angle, velocity, self.u, int(self._last_command * 1e9), self.ack, flags,
+            self.commands, self.stops, self.watchdog_trips, dropped,
+        )  # fmt: skip
+
+    def handle(self, frame: pr.Frame, now: float) -> bytes | None:
+        """Act on a decoded frame at device time ``now`` (s); returns the reply or None."""
+        self.advance(now)
+        if frame.kind == pr.READ:
+            return self.state_frame(frame.seq, now)
+        if frame.kind == pr.STOP:
+            self.u = 0.0
+            self.stops += 1
+            self.flags = pr.STOPPED
+            self.ack = frame.seq  # a STOP starts a new sequence of commands
+            self._last_command = now
+            self._armed = False
+            return self.state_frame(frame.seq, now)
+        if frame.kind == pr.COMMAND:
+            if ((frame.seq - self.ack) & 0xFFFFFFFF) >= 0x80000000 or frame.seq == self.ack:
+                self.dropped["stale"] += 1  # older than (or a repeat of) the last command applied
+                return None
+            u = float(frame.values[0])
+            if not math.isfinite(u):
+                self.dropped["unexpected"] += 1
+                return None
+            self.u = min(max(u, self._ulo), self._uhi)
+            self.ack = frame.seq
+            self.commands += 1
+            self.flags = 0
+            self._last_command = now
+            self._armed = True
+            return None
+        self.dropped["unexpected"] += 1  # a STATE sent to the device
+        return None
+
+    def receive(self, data, now: float) -> bytes | None:
+        """Decode and handle received bytes (one datagram) at ``now`` (s); bad frames are counted, not raised."""
+        if self.config.loss > 0.0 and self._rng.random() < self.config.loss:
+            self.injected_loss += 1
+            return None
+        try:
+            frame = pr.decode(data)
+        except pr.FrameError as exc:
+            self.dropped[exc.reason] += 1
+            return None
+        return self.handle(frame, now)
+
+    def status(self) -> dict:
+        """Counters and the last input (V), for the exit report."""
+        return {
+            "last_input": self.u,
+            "commands": self.commands,
+            "stops": self.stops,
+            "watchdog_trips": self.watchdog_trips,
+            "dropped": dict(self.dropped),
+            "injected_loss": self.injected_loss,
+            "state": [float(s) for s in self.x],
+        }
+
+
+def serve_udp(config: ServoConfig, sock: socket.socket, stop=lambda: False) -> ServoEngine:
+    """Serve ``config``'s servo on the bound UDP socket ``sock`` until ``stop()`` is true; returns the engine.
+
+    Frames are processed ``config.latency`` s after they arrive; the watchdog is applied even while no frame
+    arrives (the loop wakes at its expiry).
+    """
+    clock = time.monotonic
+    engine = ServoEngine(config, clock())
+    pending: collections.deque = collections.deque()  # (release time, data, address)
+    buf = bytearray(2048)
+    sock.setblocking(False)
+    while not stop():
+        now = clock()
+        while pending and pending[0][0] <= now:
+            _, data, addr = pending.popleft()
+            reply = engine.receive(data, now)
+            if reply is not None:
+                try:
+                    sock.sendto(reply, addr)
+                except OSError:
+                    pass  # the host has gone; the watchdog takes over
+            now = clock()
+        engine.advance(now)
+        wake = min(engine.watchdog_deadline(), pending[0][0] if pending else math.inf, now + 0.05)
+        ready, _, _ = select.select([sock], [], [], max(0.0, wake - clock()))
+        if ready:
+            while True:
+                try:
+                    n, addr = sock.recvfrom_into(buf)
+                except (BlockingIOError, InterruptedError):
+                    break
+                except OSError:
+                    break  # e.g. an ICMP error from an earlier reply
+                if config.latency > 0.0:
+                    pending.append((clock() + config.latency, bytes(buf[:n]), addr))
+                    continue
+                reply = engine.receive(memoryview(buf)[:n], clock())  # no delay: at once
+                if reply is not None:
+                    try:
+                        sock.sendto(reply, addr)
+                    except OSError:
+                        pass
+    engine.advance(clock())
+    return engine

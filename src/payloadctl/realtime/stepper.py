@@ -1,0 +1,164 @@
+"""One controller sample and the reference, with buffers allocated once: the real-time loop's compute step.
+
+:class:`Stepper` runs the simulation's own controller kernels (``controllers._kernels.command`` and ``update``,
+one lane, as :meth:`ControllerBase.step`) through :func:`_control_step`, the only function of this package that
+touches those kernels. :class:`Reference` is the simulation's critically damped prefilter ``(s + omega)^n``
+(the loop's ``_prefilter_transition``, ``_prefilter_apply`` and ``_reference``), exact for the
+piecewise-constant set-point, started at x(0), split exactly at set-point switches inside a sample.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._jit import jit
+from ..controllers import _kernels as ctrl
+from ..plants import GENERIC, plant_fg
+from ..schedules import Schedule
+from ..simulation import _loop
+from ..simulation.setup import prefilter_matrices
+
+
+@jit
+def _control_step(ckind, cp, bp, cs, work, sums, xm, ref, fnom, gnom, ucmd, uu, ulo, uhi, Ts, nkind, nomp, m0, n):
+    """Commanded input into ``ucmd[0]``, applied (clamped) input into ``uu[0]``; adapts ``cs`` over ``Ts`` s.
+
+    ``nkind >= 0`` evaluates the built-in nominal model of kind ``nkind`` (parameters ``nomp``, payload ``m0``)
+    at ``xm`` into ``fnom``, ``gnom``; ``nkind < 0`` leaves them as given.
+    """
+    if nkind >= 0:
+        fnom[0], gnom[0] = plant_fg(nkind, nomp, xm, 0, 1, m0)
+    ctrl.command(ckind, cp, bp, cs, work, sums, xm, ref, fnom, gnom, ucmd, 1, n)
+    uu[0] = min(max(ucmd[0], ulo), uhi)  # the actuator limit
+    ctrl.update(ckind, cp, cs, work, sums, uu, Ts, 1, n)
+
+
+class Stepper:
+    """A controller's law, sample by sample, without allocation of arrays after construction.
+
+    Parameters
+    ----------
+    controller : controller object
+        A payloadctl controller (``scenario.controller("afc")``).
+    sample_time : float
+        Ts, s (the adaptation is integrated over it).
+    input_limits : (float, float)
+        Actuator limits, plant input units (V for the servo).
+    state : array or None
+        Initial controller state (default ``controller.init_state()``); :attr:`state` is updated in place.
+    """
+
+    def __init__(self, controller, sample_time: float, input_limits, state=None) -> None:
+        n = int(controller.order)
+        self.order = n
+        self.controller = controller
+        self.sample_time = float(sample_time)
+        self._ckind = int(controller.kind)
+        self._cp = np.ascontiguousarray(controller.parameters(), dtype=float)
+        self._bp = np.ascontiguousarray(controller.basis_parameters(), dtype=float)
+        self.state = np.array(controller.init_state() if state is None else state, dtype=float)
+        self._work = np.zeros(controller.work_size())
+        self._sums = np.zeros(ctrl.SUM_ROWS)
+        self._xm = np.zeros(n)
+        self._ref = np.zeros(n + 1)
+        self._f, self._g = np.zeros(1), np.zeros(1)
+        self._ucmd, self._uu = np.zeros(1), np.zeros(1)
+        self._ulo, self._uhi = float(input_limits[0]), float(input_limits[1])
+        # the nominal model (sliding mode), as the loop reads it from the parameter vector
+        self._python_nominal = False
+        self._nkind, self._m0, self._nomp = -1, 0.0, np.zeros(1)
+        if self._ckind == ctrl.SLIDING_MODE and self._cp[ctrl.SMC_MODEL] == 1.0:
+            kind = int(self._cp[ctrl.SMC_KIND])
+            if kind == GENERIC:
+                self._python_nominal = True  # a user plant's f and g: through the controller, in Python
+            else:
+                self._nkind, self._m0 = kind, float(self._cp[ctrl.SMC_M0])
+                self._nomp = np.ascontiguousarray(self._cp[ctrl.SMC_HEAD + n :])
+
+    def step(self, x, reference) -> tuple[float, float]:
+        """One sample: the law at measured state ``x`` (n,) and reference ``(y_r, .., y_r^(n))`` (n + 1,).
+
+        Returns
+        -------
+        u_cmd, u : float
+            Commanded and applied (clamped to the input limits) input, plant input units. :attr:`state` has
+            been advanced over one sample with the applied input.
+        """
+        self._xm[:] = x
+        self._ref[:] = reference
+        if self._python_nominal:
+            self._f[0], self._g[0] = self.controller.nominal(self._xm)
+        _control_step(
+            self._ckind, self._cp, self._bp, self.state, self._work, self._sums, self._xm, self._ref,
+            self._f, self._g, self._ucmd, self._uu, self._ulo, self._uhi, self.sample_time,
+            self._nkind, self._nomp, self._m0, self.order,
+        )  # fmt: skip
+        return float(self._ucmd[0]), float(self._uu[0])
+
+
+@jit
+def _reference_step(pf_on, pf_a, pf_np, omega, E_Ts, E, z, zt, sp_t, sp_v, t, t1, tol, ref, n):
+    """``(y_r, .., y_r^(n))`` at ``t`` into ``ref``, then the prefilter state ``z`` advanced to ``t1`` (s)."""
+    j = 0
+    while j + 1 < sp_t.shape[0] and sp_t[j + 1] <= t + tol:
+        j += 1
+    r = sp_v[j]
+    if not pf_on:
+        z[0] = r
+    _loop._reference(pf_on, pf_a, z, r, ref, 0, 1, n)
+    if not pf_on:
+        return
+    if not (j + 1 < sp_t.shape[0] and sp_t[j + 1] < t1 - tol):
+        _loop._prefilter_apply(E_Ts, z, r, zt, 0, 1, n)
+        return
+    tp = t
+    while j + 1 < sp_t.shape[0] and sp_t[j + 1] < t1 - tol:  # set-point switches inside the sample, exactly
+        _loop._prefilter_transition(pf_np, omega, sp_t[j + 1] - tp, E)
+        _loop._prefilter_apply(E, z, sp_v[j], zt, 0, 1, n)
+        tp = sp_t[j + 1]
+        j += 1
+    _loop._prefilter_transition(pf_np, omega, t1 - tp, E)
+    _loop._prefilter_apply(E, z, sp_v[j], zt, 0, 1, n)
+
+
+class Reference:
+    """The prefiltered reference of :func:`payloadctl.simulate`, one sample at a time.
+
+    Parameters
+    ----------
+    setpoint : Schedule
+        r(t), rad.
+    order : int
+        Plant order n.
+    omega : float
+        Prefilter frequency, rad/s (0: r(t) unfiltered, derivatives zero).
+    sample_time : float
+        Ts, s.
+    x0 : array, shape (n,)
+        Initial plant state: the prefilter starts there.
+    """
+
+    def __init__(self, setpoint: Schedule, order: int, omega: float, sample_time: float, x0) -> None:
+        n = int(order)
+        self.order, self.omega, self.sample_time = n, float(omega), float(sample_time)
+        self._a, self._powers = prefilter_matrices(n, self.omega)
+        self._E_Ts, self._E = np.empty((n, n)), np.empty((n, n))
+        _loop._prefilter_transition(self._powers, self.omega, self.sample_time, self._E_Ts)
+        self._sp_t = np.asarray(setpoint.times, dtype=float)
+        self._sp_v = np.asarray(setpoint.values, dtype=float)
+        self._z = np.array(x0, dtype=float)
+        self._zt = np.empty(n)
+        self.ref = np.zeros(n + 1)
+        """``(y_r, .., y_r^(n))`` of the last :meth:`step` (rad, rad/s, ...)."""
+
+    def step(self, k: int) -> np.ndarray:
+        """The reference at ``t_k = k Ts`` (returns :attr:`ref`), then advance the prefilter to ``t_k+1``.
+
+        Samples must be taken in order; a skipped sample is advanced by :meth:`step` all the same.
+        """
+        Ts = self.sample_time
+        _reference_step(
+            self.omega > 0.0, self._a, self._powers, self.omega, self._E_Ts, self._E, self._z, self._zt,
+            self._sp_t, self._sp_v, k * Ts, (k + 1) * Ts, 1e-9 * Ts, self.ref, self.order,
+        )  # fmt: skip
+        return self.ref
