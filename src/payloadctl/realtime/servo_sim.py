@@ -158,7 +158,7 @@ class ServoEngine:
         flags = self.flags | (pr.VELOCITY_VALID if self.config.report_velocity else 0)
         dropped = sum(self.dropped.values()) + self.injected_loss
         return pr.encode(
-            pr.STATE, seq, int(now * 1e9), angle, velocity, self.u, int(self._last_command * 1e9), self.ack, flags,
+            pr.STATE, seq, round(now * 1e9), angle, velocity, self.u, round(self._last_command * 1e9), self.ack, flags,
             self.commands, self.stops, self.watchdog_trips, dropped,
         )  # fmt: skip
 
@@ -224,7 +224,9 @@ def serve_udp(config: ServoConfig, sock: socket.socket, stop=lambda: False) -> S
     Frames are processed ``config.latency`` s after they arrive; the watchdog is applied even while no frame
     arrives (the loop wakes at its expiry).
     """
-    clock = time.monotonic
+    def clock() -> float:  # whole ns, so that the time stamps sent (ns) are exactly the instants integrated to
+        return time.monotonic_ns() * 1e-9
+
     engine = ServoEngine(config, clock())
     pending: collections.deque = collections.deque()  # (release time, data, address)
     buf = bytearray(2048)
