@@ -97,8 +97,9 @@ class ServoSim:
         for line in self.lines.rest():
             if line.startswith("servo-sim status "):
                 self.status = json.loads(line[len("servo-sim status ") :])
-        self.process.stderr.close()
-        self.process.stdout.close()
+        for stream in (self.process.stderr, self.process.stdout):
+            if stream is not None:
+                stream.close()
 
 
 def query_state(port: int, seq: int = 1_000_000) -> dict:

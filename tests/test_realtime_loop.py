@@ -14,8 +14,6 @@ import time
 
 import numpy as np
 import pytest
-from realtime_support import ServoSim, payloadctl_process, progress_at_least, query_state
-from realtime_support import Lines as _Lines
 
 from payloadctl import registry
 from payloadctl.cli import main
@@ -24,14 +22,14 @@ from payloadctl.realtime import protocol as pr
 from payloadctl.realtime.loop import MISSED, NO_REPLY, log_metrics
 from payloadctl.realtime.offline import replay
 from payloadctl.realtime.output import read_log
+from realtime_support import Lines as _Lines
+from realtime_support import ServoSim, payloadctl_process, progress_at_least, query_state
 
 RATE = 1000.0
-# agreement of a run with its replay (see test_realtime_run_is_its_offline_replay)
-Y_TOL = 1e-9  # rad
-U_TOL = 1e-6  # V
-METRIC_RTOL = 1e-6
-
-pytestmark = pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+# agreement of a run with its replay (derived in test_realtime_run_is_its_offline_replay)
+N_SAMPLES = 3000
+Y_TOL = 3e-8  # rad
+U_TOL = 3e-5  # V
 
 
 @pytest.fixture(scope="module")
@@ -56,28 +54,34 @@ def _check_replay(result, scenario, controller):
     np.testing.assert_allclose(rep.y_ref, result.log.y_ref[:rows], rtol=0, atol=1e-12)
     np.testing.assert_allclose(result.log.y[:rows], rep.y, rtol=0, atol=Y_TOL)
     np.testing.assert_allclose(result.log.u[:rows], rep.u, rtol=0, atol=U_TOL)
-    for name, value in rep.metrics.as_dict().items():
-        assert getattr(result.metrics, name) == pytest.approx(value, rel=METRIC_RTOL, abs=1e-12), name
+    rt, off = result.metrics, rep.metrics
+    for name in ("max_abs_error", "iae", "steady_state_error", "end_error"):  # rad: each within Y_TOL
+        assert abs(getattr(rt, name) - getattr(off, name)) <= Y_TOL, name
+    u_max = float(np.max(np.abs(rep.u)))
+    assert abs(rt.control_effort - off.control_effort) <= 2 * u_max * U_TOL * rows * result.sample_time
+    assert abs(rt.total_variation - off.total_variation) <= 2 * U_TOL * rows
     return rep
 
 
 @pytest.mark.parametrize("controller", ["smc", "afc"])
-def test_realtime_run_is_its_offline_replay(servo, scenario, controller):
+def test_realtime_run_is_its_offline_replay(scenario, controller):
     """3 s at 1 kHz: the log is complete and its metrics are those of the offline run with the measured latencies.
 
     The offline run (:func:`~payloadctl.realtime.offline.replay`) takes the latency of every sample as a delay:
     the state is sampled at the device's time stamp of each reading, each input reaches the plant at the device
     time the next STATE reports, missed and unanswered samples hold as in the loop. (With every latency zero it
-    is ``simulate``: tests/test_realtime_stepper.py.) What is left between the two is integration: servo-sim
-    also splits its RK4 steps (at most 1 ms) at each wake-up, and RK4's local error per step, about
-    (h lambda)^5 / 120 with h = 1 ms and the closed loop's lambda = 15 rad/s, is 6e-12 of the state; over 3000
-    steps and pi/2 rad that is 3e-8 rad in the worst case of errors all of one sign, 1e-9 rad (Y_TOL) at the
-    random-walk rate. The law's sensitivity, at most k lambda / phi = 150 V/rad (SMC), and that of the AFC
-    (below 1e3 V/rad along these runs), turn that into U_TOL = 1e-6 V; the metrics, sums of these signals,
-    agree to METRIC_RTOL = 1e-6.
+    is ``simulate``: tests/test_realtime_stepper.py.) Time stamps are whole ns on both sides, so what is left
+    is integration: servo-sim also splits its RK4 steps (at most h = 1 ms) at each wake-up, a different
+    partition of the same interval. RK4's local error per step is about (h lambda)^5 / 120 of the state, with
+    lambda = 15 rad/s the fastest closed-loop rate (the SMC surface; the AFC's poles are slower): 6e-12; over
+    N = 3000 steps, all of one sign, 2e-8 of the state, below pi/2 rad: Y_TOL = 3e-8 rad. The laws' sensitivity to
+    the angle, k lambda / phi = 150 V/rad for the SMC and below 1e3 V/rad for the AFC along these runs, makes it
+    U_TOL = 3e-5 V. Error metrics then agree within Y_TOL, the effort within 2 max|u| U_TOL T, the total
+    variation within 2 N U_TOL.
     """
-    result = run(open_device(servo.url), scenario, controller, _tolerant(duration=3.0))
-    N = 3000
+    with ServoSim() as servo:  # a fresh servo, at rest at the paper's x(0)
+        result = run(open_device(servo.url), scenario, controller, _tolerant(duration=3.0))
+    N = N_SAMPLES
     assert result.outcome is Outcome.COMPLETED, result.message
     assert result.log.size == N + 1
     np.testing.assert_allclose(result.log.t[: N + 1], np.arange(N + 1) / RATE, atol=1e-12)
@@ -85,7 +89,8 @@ def test_realtime_run_is_its_offline_replay(servo, scenario, controller):
     assert np.all(np.isfinite(result.log.t_device[: N + 1][done]))
     assert np.all(np.diff(result.log.t_device[: N + 1][done]) > 0)
     assert result.stop_acknowledged
-    assert result.device_status["commands"] >= done.sum() - 1 - result.dropped["stale"]
+    reported = np.count_nonzero(np.isfinite(result.log.t_applied[:N]))  # all but perhaps the last, unreported
+    assert reported <= servo.status["commands"] <= reported + 1
     _check_replay(result, scenario, controller)
     # the metrics are those of the log itself
     assert result.metrics == log_metrics(result.log, 1 / RATE, [])
@@ -162,7 +167,8 @@ def test_killed_device_gives_an_emergency_stop_and_a_complete_log(tmp_path):
     assert metrics["outcome"] == "DEVICE_TIMEOUT" and metrics["emergency_stop"]
     assert len(log["t"]) == metrics["samples"] >= 500
     np.testing.assert_allclose(log["t"], np.arange(len(log["t"])) / RATE, atol=1e-12)
-    assert int(log["flags"][-1]) & NO_REPLY  # the last rows waited for answers that never came
+    worked = log["flags"][(log["flags"].astype(int) & MISSED) == 0]
+    assert int(worked[-1]) & NO_REPLY  # the last sample worked on waited for an answer that never came
     assert not metrics["stop_acknowledged"]
 
 

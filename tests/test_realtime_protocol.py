@@ -166,7 +166,9 @@ def test_servo_config_refuses_bad_values():
         ServoConfig(plant=DCServo(), payload=0.03, encoder_counts=-1)
 
 
-@pytest.mark.parametrize("url", ["tcp://127.0.0.1:5", "udp://127.0.0.1", "udp://:80", "serial://", "serial:///x?baud=z"])
+@pytest.mark.parametrize(
+    "url", ["tcp://127.0.0.1:5", "udp://127.0.0.1", "udp://:80", "serial://", "serial:///x?baud=z"]
+)
 def test_bad_device_addresses_are_refused(url):
     with pytest.raises(ValueError, match="device="):
         open_device(url)

@@ -85,7 +85,10 @@ def run(args) -> int:
             from ..plotting.paper import save
             from ..plotting.realtime import run_figure
 
-            save(run_figure(result, f"{scenario.name} / {args.controller} against {device.url}"), out / f"{stem}_figure.png")
+            save(
+                run_figure(result, f"{scenario.name} / {args.controller} against {device.url}"),
+                out / f"{stem}_figure.png",
+            )
             paths.append(out / f"{stem}_figure.png")
     except OSError as exc:
         raise UsageError(f"--out={args.out!r} cannot be written: {exc.strerror or exc}") from None

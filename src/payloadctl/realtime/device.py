@@ -272,4 +272,3 @@ def open_device(url: str, open_timeout: float = 1.0) -> Device:
             raise ValueError(f"device={url!r} is not allowed; allowed: {allowed} (baud a positive integer)")
         return SerialDevice(parts.path, int(baud_text), open_timeout)
     raise ValueError(f"device={url!r} is not allowed; allowed: {allowed}")
-

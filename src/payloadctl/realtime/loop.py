@@ -1,8 +1,8 @@
 """The real-time loop: every period read the device, compute the reference and the input, write it, log the sample.
 
 Sample ``k`` is due at ``t0 + k Ts`` (absolute deadlines, :mod:`~payloadctl.realtime.timing`). Its work, in order:
-the reference at ``t_k`` (:class:`~payloadctl.realtime.stepper.Reference`), a READ answered within
-``read_timeout``, the law (:class:`~payloadctl.realtime.stepper.Stepper`, the simulation's kernels), a COMMAND,
+a READ answered within ``read_timeout``, the reference at ``t_k`` (:class:`~payloadctl.realtime.stepper.Reference`,
+whose prefilter starts at the first reading, as :func:`payloadctl.simulate` starts it at x(0)), the law (:class:`~payloadctl.realtime.stepper.Stepper`, the simulation's kernels), a COMMAND,
 one row of the log. Overrun policy: a sample whose work ends after the next deadline is an *overrun*; every
 deadline already passed is then skipped (a *missed* row: the device holds the last input, the reference is
 advanced, the controller is not), and the loop goes on at the first deadline still ahead. Emergency stops (the
@@ -300,7 +300,7 @@ def run(device, scenario, controller: str, config: LoopConfig | None = None, pro
     log = RunLog(N + 1)
     x = np.array(scenario.x0, dtype=float)
     flag: list = [None]
-    state = {"outcome": Outcome.COMPLETED, "message": f"completed {N} samples"}
+    state: dict = {"outcome": Outcome.COMPLETED, "message": f"completed {N} samples"}
     Ts_ns, spin_ns = int(round(Ts * 1e9)), int(config.spin * 1e9)
     every = max(1, int(round(config.progress_interval / Ts)))
     use_device_velocity = config.velocity != "difference"
@@ -329,9 +329,11 @@ def run(device, scenario, controller: str, config: LoopConfig | None = None, pro
                 stop(Outcome.INTERRUPTED, f"interrupted by {flag[0]}", k)
                 break
             start = wait_until(t0 + k * Ts_ns, spin_ns)
-            ref = reference.step(k)
             reading = device.read(k + 1, read_timeout)
             t_read = clock()
+            if k == 0 and reading is not None:  # the prefilter starts at the measured x(0), as in simulate
+                reference.reset((reading.angle, reading.velocity if math.isfinite(reading.velocity) else 0.0))
+            ref = reference.step(k)
             flags = 0
             if reading is None:
                 flags |= NO_REPLY

@@ -190,6 +190,7 @@ def replay(log, scenario, controller: str, sample_time: float, max_step: float =
         return max(t0, t1)
 
     x = np.array([log.y[0], log.velocity[0]], dtype=float)
+    reference.reset(x)  # as the loop: the prefilter starts at the first reading
     tau = float(log.t_device[0])
     u_now, u_held = 0.0, 0.0  # applied at the device, and the loop's last input
     pending: tuple | None = None
@@ -214,5 +215,7 @@ def replay(log, scenario, controller: str, sample_time: float, max_step: float =
         u_out[k] = u_held
         if np.isfinite(log.t_applied[k]):
             pending = (float(log.t_applied[k]), u_held)
-    metrics = mt.evaluate(yr_out - y_out, u_out[: rows - 1], sample_time, event_times(scenario, (rows - 1) * sample_time))
+    metrics = mt.evaluate(
+        yr_out - y_out, u_out[: rows - 1], sample_time, event_times(scenario, (rows - 1) * sample_time)
+    )
     return Replay(y_ref=yr_out, y=y_out, u=u_out, metrics=metrics)

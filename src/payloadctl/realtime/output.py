@@ -47,7 +47,9 @@ def write_log(result: RunResult, path_stem: Path) -> Path:
         buf.write(",".join(names) + "\n")
         data = np.column_stack([columns[n].astype(float) for n in names]) if columns["t"].size else np.empty((0, 0))
         for row in data:
-            buf.write(",".join(str(int(val)) if n == "flags" else repr(float(val)) for n, val in zip(names, row)))
+            buf.write(
+                ",".join(str(int(val)) if n == "flags" else repr(float(val)) for n, val in zip(names, row, strict=True))
+            )
             buf.write("\n")
         write_text(path, buf.getvalue())
         return path

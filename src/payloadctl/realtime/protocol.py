@@ -58,8 +58,18 @@ FIELDS = {
     READ: (),
     STOP: (),
     COMMAND: ("input",),
-    STATE: ("angle", "velocity", "input", "applied_ns", "ack", "flags", "commands", "stops", "watchdog_trips",
-            "dropped"),
+    STATE: (
+        "angle",
+        "velocity",
+        "input",
+        "applied_ns",
+        "ack",
+        "flags",
+        "commands",
+        "stops",
+        "watchdog_trips",
+        "dropped",
+    ),
 }
 """Names of the payload values per frame type, in wire order."""
 

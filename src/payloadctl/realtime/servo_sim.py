@@ -224,6 +224,7 @@ def serve_udp(config: ServoConfig, sock: socket.socket, stop=lambda: False) -> S
     Frames are processed ``config.latency`` s after they arrive; the watchdog is applied even while no frame
     arrives (the loop wakes at its expiry).
     """
+
     def clock() -> float:  # whole ns, so that the time stamps sent (ns) are exactly the instants integrated to
         return time.monotonic_ns() * 1e-9
 

@@ -151,6 +151,10 @@ class Reference:
         self.ref = np.zeros(n + 1)
         """``(y_r, .., y_r^(n))`` of the last :meth:`step` (rad, rad/s, ...)."""
 
+    def reset(self, x0) -> None:
+        """Start the prefilter again at the state ``x0`` (n,), for sample 0."""
+        self._z[:] = x0
+
     def step(self, k: int) -> np.ndarray:
         """The reference at ``t_k = k Ts`` (returns :attr:`ref`), then advance the prefilter to ``t_k+1``.
 

@@ -87,7 +87,7 @@ def scheduling(priority: int | None, cpu: int | None, report=print) -> Iterator[
 def _stats(values: np.ndarray, prefix: str) -> dict[str, float | None]:
     if values.size == 0:
         return {f"{prefix}_{k}": None for k in ("mean", "std", "p50", "p99", "p99.9", "max")}
-    out = {f"{prefix}_mean": float(np.mean(values)), f"{prefix}_std": float(np.std(values))}
+    out: dict[str, float | None] = {f"{prefix}_mean": float(np.mean(values)), f"{prefix}_std": float(np.std(values))}
     for p, q in zip(PERCENTILES, np.percentile(values, PERCENTILES), strict=True):
         out[f"{prefix}_p{p:g}"] = float(q)
     out[f"{prefix}_max"] = float(np.max(values))
