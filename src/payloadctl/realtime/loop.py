@@ -155,6 +155,16 @@ class RunLog:
     u_cmd: np.ndarray
     u: np.ndarray
 
+    @classmethod
+    def from_columns(cls, columns: dict) -> RunLog:
+        """A log from its columns by name (as :meth:`columns` gives them, or ``output.read_log`` reads them)."""
+        rows = len(columns["t"])
+        log = cls(rows)
+        for name in (*cls.FLOAT_COLUMNS, "flags"):
+            getattr(log, name)[:] = columns[name]
+        log.size = rows
+        return log
+
     def columns(self) -> dict[str, np.ndarray]:
         """The filled rows of every column, by name."""
         out = {name: getattr(self, name)[: self.size] for name in self.FLOAT_COLUMNS}
