@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import signal
 import subprocess
@@ -86,7 +87,8 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     rates = [float(r) for r in args.rates.split(",")]
     report: dict = {"cpu": cpu_model(), "python": platform.python_version(), "platform": platform.platform(),
-                    "duration": args.duration, "repeats": args.repeats, "sweep": [], "compute": []}  # fmt: skip
+                    "duration": args.duration, "repeats": args.repeats, "sweep": [], "compute": [],
+                    "load_average_start": os.getloadavg()[0]}  # fmt: skip
     for mode, prio in (("default", None), ("fifo", args.priority)):
         servo = Servo(None if prio is None else min(99, prio + 10))
         try:
@@ -103,6 +105,7 @@ def main(argv=None) -> int:
                     print(json.dumps(row), flush=True)
         finally:
             servo.close()
+    report["load_average_end"] = os.getloadavg()[0]
     for mode in ("default", "fifo"):
         ok = [r["rate"] for r in report["sweep"] if r["mode"] == mode and r["overrun_rate"] < 1e-3]
         report[f"highest_rate_{mode}"] = max(ok) if ok else None
@@ -115,8 +118,12 @@ def main(argv=None) -> int:
 def render(report: dict, path: Path, argv) -> None:
     us = 1e6
     lines = [BEGIN, "## Real-time loop (`benchmarks/bench_realtime.py`)", ""]
+    load = ""
+    if "load_average_start" in report:
+        load = f" (1-minute load average {report['load_average_start']:.1f} at the start, "
+        load += f"{report['load_average_end']:.1f} at the end)"
     lines.append(f"- Machine: {report['cpu']} (`lscpu | grep \"Model name\"`), {report['platform']}, Python "
-                 f"{report['python']}; shared with other developers while this ran")  # fmt: skip
+                 f"{report['python']}; shared with other developers while this ran{load}")  # fmt: skip
     lines.append(f"- Command: `python benchmarks/bench_realtime.py {' '.join(argv)}`")
     lines.append(f"- The AFC of `paper_vb` against `payloadctl servo-sim` over loopback UDP, {report['duration']:g} s "
                  f"per run; every figure is the median over {report['repeats']} runs of that run's statistic. "

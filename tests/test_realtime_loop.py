@@ -203,12 +203,14 @@ def test_watchdog_zeroes_the_input_when_the_controller_is_killed(tmp_path):
     assert state["stops"] == 1  # only the STOP of open(): nobody stopped the servo but its watchdog
 
 
-def test_state_outside_the_bounds_stops(servo, scenario):
-    result = run(open_device(servo.url), scenario, "afc", _tolerant(duration=3.0, max_angle=0.5))
+def test_state_outside_the_bounds_stops(scenario):
+    with ServoSim() as servo:  # at rest at x1 = 0: the set-point pi/2 rad takes it through 0.5 rad
+        result = run(open_device(servo.url), scenario, "afc", _tolerant(duration=3.0, max_angle=0.5))
+        state = query_state(servo.port)
     assert result.outcome is Outcome.STATE_BOUNDS and result.outcome.emergency
     assert "x1 = " in result.message and "left (-0.5000, 0.5000)" in result.message
     assert abs(result.log.y[result.log.size - 1]) >= 0.5 > np.max(np.abs(result.log.y[: result.log.size - 1]))
-    assert query_state(servo.port)["input"] == 0.0
+    assert state["input"] == 0.0 and state["flags"] & pr.STOPPED
 
 
 def test_too_many_consecutive_overruns_stop(servo, scenario):
