@@ -19,9 +19,9 @@ from payloadctl import registry
 from payloadctl.cli import main
 from payloadctl.realtime import LoopConfig, Outcome, open_device, run
 from payloadctl.realtime import protocol as pr
-from payloadctl.realtime.loop import MISSED, NO_REPLY, log_metrics
 from payloadctl.realtime.offline import replay
 from payloadctl.realtime.output import read_log
+from payloadctl.realtime.runlog import MISSED, NO_REPLY, log_metrics
 from realtime_support import Lines as _Lines
 from realtime_support import ServoSim, payloadctl_process, progress_at_least, query_state
 

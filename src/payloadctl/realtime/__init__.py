@@ -20,11 +20,11 @@ from .device import UdpDevice as UdpDevice
 from .device import open_device as open_device
 from .loop import LoopConfig as LoopConfig
 from .loop import Outcome as Outcome
-from .loop import RunLog as RunLog
 from .loop import RunResult as RunResult
-from .loop import log_metrics as log_metrics
 from .loop import run as run
 from .offline import simulate_delayed as simulate_delayed
+from .runlog import RunLog as RunLog
+from .runlog import log_metrics as log_metrics
 from .servo_sim import ServoConfig as ServoConfig
 from .servo_sim import ServoEngine as ServoEngine
 from .stepper import Reference as Reference

@@ -163,7 +163,7 @@ def replay(log, scenario, controller: str, sample_time: float, max_step: float =
     -------
     Replay
     """
-    from .loop import MISSED, NO_REPLY, VELOCITY_ESTIMATED
+    from .runlog import MISSED, NO_REPLY, VELOCITY_ESTIMATED
 
     rows = log.size
     flags = log.flags[:rows]

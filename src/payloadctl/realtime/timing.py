@@ -14,6 +14,8 @@ from collections.abc import Iterator
 
 import numpy as np
 
+from .runlog import MISSED, NO_REPLY, OVERRUN
+
 PERCENTILES = (50.0, 99.0, 99.9)
 
 
@@ -100,7 +102,7 @@ def timing_report(log, sample_time: float) -> dict:
     Parameters
     ----------
     log : RunLog
-        The run's log (see :mod:`payloadctl.realtime.loop`), up to its last sample.
+        The run's log (:class:`~payloadctl.realtime.runlog.RunLog`), up to its last sample.
     sample_time : float
         The nominal period Ts, s.
 
@@ -113,8 +115,6 @@ def timing_report(log, sample_time: float) -> dict:
         after the next deadline), ``missed`` (deadlines skipped), ``overrun_rate`` and ``missed_rate`` (per
         deadline), ``no_reply`` (samples without a valid reading).
     """
-    from .loop import MISSED, NO_REPLY, OVERRUN
-
     K = log.size
     flags = log.flags[:K]
     done = (flags & MISSED) == 0
