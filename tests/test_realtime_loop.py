@@ -21,7 +21,7 @@ from payloadctl.realtime import LoopConfig, Outcome, open_device, run
 from payloadctl.realtime import protocol as pr
 from payloadctl.realtime.offline import replay
 from payloadctl.realtime.output import read_log
-from payloadctl.realtime.runlog import MISSED, NO_REPLY, log_metrics
+from payloadctl.realtime.runlog import DEVICE_WATCHDOG, MISSED, NO_REPLY, log_metrics
 from realtime_support import Lines as _Lines
 from realtime_support import ServoSim, payloadctl_process, progress_at_least, query_state
 
@@ -229,6 +229,29 @@ def test_too_many_consecutive_overruns_stop(servo, scenario):
     flags = result.log.flags[: result.log.size]
     assert np.count_nonzero(flags & MISSED) == result.timing["missed"]
     assert math.isfinite(result.metrics.iae)
+
+
+def test_a_host_stall_trips_the_watchdog_and_the_replay_accounts_for_it(scenario):
+    """The loop held for 0.15 s, longer than servo-sim's 0.1 s watchdog: the device zeroes the input, the log
+    flags it, the loop skips the deadlines it missed and goes on, and the replay (which zeroes the input at the
+    watchdog's expiry) still agrees."""
+    stalled: list = []
+
+    def stall(k, N, log):
+        if k >= 500 and not stalled:
+            stalled.append(k)
+            end = time.perf_counter() + 0.15
+            while time.perf_counter() < end:
+                pass
+
+    with ServoSim("--watchdog", "0.1") as servo:
+        config = LoopConfig(rate=RATE, duration=1.5, device_timeout=2.0, max_consecutive_overruns=10**6,
+                            progress_interval=0.1)  # fmt: skip
+        result = run(open_device(servo.url), scenario, "afc", config, progress=stall)
+    assert result.outcome is Outcome.COMPLETED, result.message
+    assert servo.status["watchdog_trips"] >= 1 and result.timing["missed"] >= 100
+    assert np.count_nonzero(result.log.flags[: result.log.size] & DEVICE_WATCHDOG) >= 1
+    _check_replay(result, scenario, "afc")
 
 
 @pytest.mark.parametrize(

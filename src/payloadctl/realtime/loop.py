@@ -31,7 +31,17 @@ from .. import _validate as v
 from .. import metrics as mt
 from . import protocol as pr
 from .offline import event_times
-from .runlog import CLAMPED, MISSED, NO_REPLY, OVERRUN, VELOCITY_ESTIMATED, RunLog, difference_velocity, log_metrics
+from .runlog import (
+    CLAMPED,
+    DEVICE_WATCHDOG,
+    MISSED,
+    NO_REPLY,
+    OVERRUN,
+    VELOCITY_ESTIMATED,
+    RunLog,
+    difference_velocity,
+    log_metrics,
+)
 from .stepper import Reference, Stepper
 from .timing import scheduling, timing_report, wait_until
 
@@ -282,6 +292,8 @@ def run(device, scenario, controller: str, config: LoopConfig | None = None, pro
                     flags |= VELOCITY_ESTIMATED
                     vel = difference_velocity(vel, reading.angle, x[0], dt, config.velocity_cutoff)
                 prev_time = reading.time
+                if reading.flags & pr.WATCHDOG:
+                    flags |= DEVICE_WATCHDOG
                 if 1 <= reading.ack <= k:  # the device reports when the last command arrived
                     log.t_applied[reading.ack - 1] = reading.applied
                 x[0], x[1] = reading.angle, vel

@@ -134,7 +134,7 @@ class Replay:
     metrics: mt.Metrics
 
 
-def replay(log, scenario, controller: str, sample_time: float, max_step: float = 1e-3) -> Replay:
+def replay(log, scenario, controller: str, sample_time: float, max_step: float = 1e-3, watchdog: float = 0.1) -> Replay:
     """The run of ``log`` again, offline, at the instants the device reported: an exact account of its timing.
 
     Each reading is taken at its device time stamp ``t_device``, and each input reaches the plant at the device
@@ -142,7 +142,9 @@ def replay(log, scenario, controller: str, sample_time: float, max_step: float =
     scenario's, integrated by the simulation's RK4 step (steps of at most ``max_step`` s between those
     instants, as :class:`~payloadctl.realtime.servo_sim.ServoEngine`), the law and reference are
     :class:`~payloadctl.realtime.stepper.Stepper` and :class:`~payloadctl.realtime.stepper.Reference`. Rows
-    without a reading (missed, no reply) repeat the last reading and input, as the loop does. It starts from the
+    without a reading (missed, no reply) repeat the last reading and input, as the loop does; where a reading says
+    that the device's watchdog zeroed the input, it is zeroed ``watchdog`` s after the last input was applied
+    (as the device does, e.g. after the host stalled). It starts from the
     first reading (angle and velocity as reported), so it needs a device that reports the true state (no noise,
     no quantisation, velocity measured; ``payloadctl servo-sim`` without those options).
 
@@ -158,12 +160,14 @@ def replay(log, scenario, controller: str, sample_time: float, max_step: float =
         Ts of the run, s.
     max_step : float
         Largest RK4 step, s.
+    watchdog : float
+        The device's watchdog time, s (servo-sim's default 0.1 s).
 
     Returns
     -------
     Replay
     """
-    from .runlog import MISSED, NO_REPLY, VELOCITY_ESTIMATED
+    from .runlog import DEVICE_WATCHDOG, MISSED, NO_REPLY, VELOCITY_ESTIMATED
 
     rows = log.size
     flags = log.flags[:rows]
@@ -194,6 +198,7 @@ def replay(log, scenario, controller: str, sample_time: float, max_step: float =
     tau = float(log.t_device[0])
     u_now, u_held = 0.0, 0.0  # applied at the device, and the loop's last input
     pending: tuple | None = None
+    armed = np.inf  # device time at which the watchdog would zero the input
     y_out, u_out, yr_out = np.empty(rows), np.empty(rows), np.empty(rows)
     y_held = x[0]
     for k in range(rows):
@@ -205,7 +210,10 @@ def replay(log, scenario, controller: str, sample_time: float, max_step: float =
         t_k = float(log.t_device[k])
         if pending is not None and pending[0] <= t_k:
             tau = integrate(x, u_now, tau, pending[0])
-            u_now, pending = pending[1], None
+            u_now, armed, pending = pending[1], pending[0] + watchdog, None
+        if flags[k] & DEVICE_WATCHDOG and armed <= t_k:  # the device zeroed the input at its watchdog's expiry
+            tau = integrate(x, u_now, tau, armed)
+            u_now, armed = 0.0, np.inf
         tau = integrate(x, u_now, tau, t_k)
         y_held = y_out[k] = x[0]
         if k == rows - 1 and not np.isfinite(log.compute_latency[k]):

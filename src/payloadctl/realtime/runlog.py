@@ -15,8 +15,9 @@ NO_REPLY = 2  # no valid answer within read_timeout: the last reading is repeate
 OVERRUN = 4  # the sample's work ended after the next deadline
 CLAMPED = 8  # the commanded input was outside the input limits
 VELOCITY_ESTIMATED = 16  # the velocity is the filtered difference of the angle
+DEVICE_WATCHDOG = 32  # the device reported that its watchdog had zeroed the input
 FLAG_NAMES = {MISSED: "missed", NO_REPLY: "no_reply", OVERRUN: "overrun", CLAMPED: "clamped",
-              VELOCITY_ESTIMATED: "velocity_estimated"}  # fmt: skip
+              VELOCITY_ESTIMATED: "velocity_estimated", DEVICE_WATCHDOG: "device_watchdog"}  # fmt: skip
 
 
 class RunLog:
