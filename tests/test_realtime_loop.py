@@ -17,7 +17,7 @@ import pytest
 
 from payloadctl import registry
 from payloadctl.cli import main
-from payloadctl.realtime import LoopConfig, Outcome, open_device, run
+from payloadctl.realtime import LoopConfig, Outcome, ServoConfig, SimulatedServo, open_device, run
 from payloadctl.realtime import protocol as pr
 from payloadctl.realtime.offline import replay
 from payloadctl.realtime.output import read_log
@@ -99,8 +99,9 @@ def test_realtime_run_is_its_offline_replay(scenario, controller):
 def test_packet_loss_is_counted_and_survived(scenario):
     """5 % of the frames the device receives are dropped: the run completes, the losses are counted on both
     sides, and the replay (which applies only the inputs the device reported) still agrees."""
-    with ServoSim("--loss", "0.05", "--seed", "3") as lossy:
-        result = run(open_device(lossy.url), scenario, "afc", _tolerant(duration=3.0))
+    config = ServoConfig(plant=scenario.plant, payload=0.03, loss=0.05, seed=3)
+    with SimulatedServo(config) as lossy:  # the same server as servo-sim, started from Python
+        result = run(lossy.device(), scenario, "afc", _tolerant(duration=3.0))
     assert result.outcome is Outcome.COMPLETED, result.message
     no_reply = int(np.count_nonzero(result.log.flags[: result.log.size] & NO_REPLY))
     assert result.timing["no_reply"] == no_reply >= 1

@@ -159,6 +159,21 @@ def test_watchdog_zeroes_the_input_at_its_expiry():
     assert engine.x == pytest.approx(ref.x, rel=1e-12)
 
 
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.binary(max_size=90), max_size=20))
+def test_engine_counts_every_bad_datagram_and_never_raises(datagrams):
+    engine = _engine()
+    bad = 0
+    for i, data in enumerate(datagrams):
+        try:
+            pr.decode(data)
+        except pr.FrameError:
+            bad += 1
+        engine.receive(data, 1e-3 * i)
+    assert sum(engine.dropped.values()) >= bad  # (a valid frame may still be stale or unexpected)
+    assert engine.dropped["stale"] + engine.dropped["unexpected"] == sum(engine.dropped.values()) - bad
+
+
 def test_servo_config_refuses_bad_values():
     with pytest.raises(ValueError, match="loss=1.5"):
         ServoConfig(plant=DCServo(), payload=0.03, loss=1.5)

@@ -8,6 +8,7 @@ name                                        what it is
 :class:`Stepper`, :class:`Reference`        the simulation's law and prefilter, one sample at a time
 :func:`open_device`                         ``udp://HOST:PORT`` or ``serial:///dev/ttyX`` as a device
 :class:`ServoConfig`, :class:`ServoEngine`  the simulated servo (eq. 28) behind the wire format
+:class:`SimulatedServo`                     that servo served over UDP by another process
 :func:`simulate_delayed`                    the same loop offline, with an input delay
 :mod:`~payloadctl.realtime.protocol`        the wire format (version 1)
 ==========================================  ===========================================================
@@ -27,6 +28,7 @@ from .runlog import RunLog as RunLog
 from .runlog import log_metrics as log_metrics
 from .servo_sim import ServoConfig as ServoConfig
 from .servo_sim import ServoEngine as ServoEngine
+from .servo_sim import SimulatedServo as SimulatedServo
 from .stepper import Reference as Reference
 from .stepper import Stepper as Stepper
 
@@ -41,6 +43,7 @@ __all__ = [
     "SerialDevice",
     "ServoConfig",
     "ServoEngine",
+    "SimulatedServo",
     "Stepper",
     "UdpDevice",
     "log_metrics",

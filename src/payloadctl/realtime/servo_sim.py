@@ -16,6 +16,7 @@ import select
 import socket
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -265,3 +266,95 @@ def serve_udp(config: ServoConfig, sock: socket.socket, stop=lambda: False) -> S
                         pass
     engine.advance(clock())
     return engine
+
+
+def _serve_process(config: ServoConfig, host: str, port: int, conn, stop_event) -> None:
+    """Body of :class:`SimulatedServo`'s process: bind, compile, say ready, serve until ``stop_event``."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops it (Ctrl-C reaches the whole process group)
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sock.bind((host, port))
+    except OSError as exc:
+        conn.send(("error", f"port={port!r} cannot be bound on {host}: {exc.strerror or exc}"))
+        sock.close()
+        return
+    ServoEngine(config, 0.0).advance(1e-3)  # compile (or load) the plant kernel before answering
+    conn.send(("ready", sock.getsockname()[1]))
+    try:
+        engine = serve_udp(config, sock, stop=stop_event.is_set)
+    finally:
+        sock.close()
+    conn.send(("status", engine.status()))
+
+
+class SimulatedServo:
+    """A :class:`ServoEngine` served over UDP by another process on this machine, as a context manager.
+
+    ``with SimulatedServo(config) as servo:`` starts the process and waits until it listens; ``servo.url`` is its
+    address (``udp://127.0.0.1:PORT``) and ``servo.device()`` a :class:`~payloadctl.realtime.device.UdpDevice` for
+    it; on exit the process is stopped and ``servo.status`` holds its counters (:meth:`ServoEngine.status`).
+    ``payloadctl servo-sim`` is the same server as a command. The process is started by multiprocessing's
+    ``spawn``: a script that uses this needs the usual ``if __name__ == "__main__":`` guard.
+
+    Parameters
+    ----------
+    config : ServoConfig
+    port : int
+        UDP port (0: a free one).
+    host : str
+        Address to bind.
+    """
+
+    def __init__(self, config: ServoConfig, port: int = 0, host: str = "127.0.0.1") -> None:
+        if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
+            raise ValueError(f"port={port!r} is not allowed; allowed: an integer in 0..65535")
+        self.config, self.host, self.port = config, host, port
+        self.url = ""
+        self.status: dict | None = None
+        self._process: Any = None
+
+    def __enter__(self) -> SimulatedServo:
+        import multiprocessing
+
+        ctx = multiprocessing.get_context("spawn")  # a fresh interpreter: no state shared with this one
+        self._conn, child = ctx.Pipe()
+        self._stop = ctx.Event()
+        self._process = ctx.Process(
+            target=_serve_process, args=(self.config, self.host, self.port, child, self._stop), daemon=True
+        )
+        self._process.start()
+        child.close()
+        try:
+            kind, value = self._conn.recv()
+        except EOFError:
+            self._process.join()
+            code = self._process.exitcode
+            raise OSError(f"the simulated servo's process ended before it listened (exit code {code})") from None
+        if kind == "error":
+            self._process.join()
+            raise OSError(value)
+        self.port = int(value)
+        self.url = f"udp://{self.host}:{self.port}"
+        return self
+
+    def device(self, open_timeout: float = 1.0):
+        """A (not yet opened) device for this servo."""
+        from .device import UdpDevice
+
+        return UdpDevice(self.host, self.port, open_timeout)
+
+    def __exit__(self, *exc) -> None:
+        if self._process is None:
+            return
+        self._stop.set()
+        try:
+            kind, value = self._conn.recv()
+            if kind == "status":
+                self.status = value
+        except EOFError:
+            pass  # the process was killed
+        self._process.join()
+        self._conn.close()
+        self._process = None
