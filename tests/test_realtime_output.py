@@ -107,3 +107,26 @@ def test_bad_command_input_is_one_line(argv, message, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("payloadctl: error: ") and message in err
+
+
+def test_scheduling_is_obtained_or_explained_and_restored():
+    import os
+
+    from payloadctl.realtime.timing import scheduling
+
+    before = (os.sched_getscheduler(0), os.sched_getaffinity(0))
+    cpu = min(before[1])
+    messages: list = []
+    with scheduling(10, cpu, report=messages.append) as got:
+        if got["fifo"]:
+            assert os.sched_getscheduler(0) == os.SCHED_FIFO and got["priority"] == 10
+        else:
+            assert any("SCHED_FIFO priority 10 not permitted" in m for m in messages)
+        assert got["cpu"] == cpu and os.sched_getaffinity(0) == {cpu}
+    assert (os.sched_getscheduler(0), os.sched_getaffinity(0)) == before
+    with pytest.raises(ValueError, match="priority=0"):
+        with scheduling(0, None):
+            pass
+    with pytest.raises(ValueError, match="cpu=100000"):
+        with scheduling(None, 100000):
+            pass
