@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 import sys
 
+import numpy as np
+
 from . import UsageError
 from ._common import output_dir
 
@@ -36,15 +38,18 @@ def add_parser(subparsers) -> None:
 
 
 def _progress(stream):
+    """The progress line: counts only the rows added since the last call (a call runs inside a sample)."""
+    from ..realtime.runlog import MISSED, NO_REPLY
+
     tty = stream.isatty()
+    seen = {"rows": 0, "missed": 0, "no_reply": 0}
 
     def show(k: int, N: int, log) -> None:
-        flags = log.flags[: log.size]
-        from ..realtime.loop import MISSED, NO_REPLY
-
-        missed = int((flags & MISSED).astype(bool).sum())
-        silent = int((flags & NO_REPLY).astype(bool).sum())
-        line = f"experiment: {k}/{N} samples, missed {missed}, no reply {silent}"
+        new = log.flags[seen["rows"] : log.size]
+        seen["rows"] = log.size
+        seen["missed"] += int(np.count_nonzero(new & MISSED))
+        seen["no_reply"] += int(np.count_nonzero(new & NO_REPLY))
+        line = f"experiment: {k}/{N} samples, missed {seen['missed']}, no reply {seen['no_reply']}"
         stream.write(("\r" + line) if tty else (line + "\n"))
         stream.flush()
 
