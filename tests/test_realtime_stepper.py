@@ -110,3 +110,21 @@ def test_stepper_clamps_to_the_input_limits():
     stepper = Stepper(sc.controller("smc"), 1e-3, (DCServo().input_min, DCServo().input_max))
     u_cmd, u = stepper.step(np.array([0.0, 0.0]), np.array([math.pi, 10.0, 0.0]))
     assert u_cmd > 10.0 and u == 10.0
+
+
+def test_replay_refuses_a_watchdog_it_cannot_explain(scenario):
+    """A log that reports a watchdog trip where no input was late by the watchdog time, and one with a 0.2 s gap
+    between inputs that reports none: both are refused, not replayed wrongly."""
+    from payloadctl.realtime.runlog import DEVICE_WATCHDOG, MISSED
+
+    log, _ = _ideal_log(scenario, "afc", 500, 1e-3)
+    log.flags[300] |= DEVICE_WATCHDOG
+    with pytest.raises(ValueError, match="did not fire but the device reported a watchdog trip"):
+        replay(log, scenario, "afc", 1e-3)
+    log, _ = _ideal_log(scenario, "afc", 500, 1e-3)
+    log.flags[100:300] = MISSED  # a 0.2 s stall of the host: no reading, no input
+    log.t_applied[100:300] = np.nan
+    with pytest.raises(ValueError, match="fired but the device reported no watchdog trip"):
+        replay(log, scenario, "afc", 1e-3)
+    log.flags[300] |= DEVICE_WATCHDOG  # as the device would report it
+    assert np.isfinite(replay(log, scenario, "afc", 1e-3).metrics.iae)

@@ -264,6 +264,7 @@ def run(device, scenario, controller: str, config: LoopConfig | None = None, pro
         vel = float(x[1])
         u_cmd = u = 0.0
         overruns_in_row = 0
+        watchdog_trips = first.field("watchdog_trips") if first is not None else 0
         k = 0
         while k <= N:
             if flag[0] is not None:
@@ -292,8 +293,10 @@ def run(device, scenario, controller: str, config: LoopConfig | None = None, pro
                     flags |= VELOCITY_ESTIMATED
                     vel = difference_velocity(vel, reading.angle, x[0], dt, config.velocity_cutoff)
                 prev_time = reading.time
-                if reading.flags & pr.WATCHDOG:
+                trips = reading.frame.values[8]
+                if reading.flags & pr.WATCHDOG or trips > watchdog_trips:  # a trip since the last reading
                     flags |= DEVICE_WATCHDOG
+                watchdog_trips = trips
                 if 1 <= reading.ack <= k:  # the device reports when the last command arrived
                     log.t_applied[reading.ack - 1] = reading.applied
                 x[0], x[1] = reading.angle, vel

@@ -142,9 +142,10 @@ def replay(log, scenario, controller: str, sample_time: float, max_step: float =
     scenario's, integrated by the simulation's RK4 step (steps of at most ``max_step`` s between those
     instants, as :class:`~payloadctl.realtime.servo_sim.ServoEngine`), the law and reference are
     :class:`~payloadctl.realtime.stepper.Stepper` and :class:`~payloadctl.realtime.stepper.Reference`. Rows
-    without a reading (missed, no reply) repeat the last reading and input, as the loop does; where a reading says
-    that the device's watchdog zeroed the input, it is zeroed ``watchdog`` s after the last input was applied
-    (as the device does, e.g. after the host stalled). It starts from the
+    without a reading (missed, no reply) repeat the last reading and input, as the loop does. An input holds
+    until the next one or, as on the device, until ``watchdog`` s after it was applied, when it is zeroed (after a
+    host stall); a replay whose watchdog fires where the device reported none, or the reverse, raises. It starts
+    from the
     first reading (angle and velocity as reported), so it needs a device that reports the true state (no noise,
     no quantisation, velocity measured; ``payloadctl servo-sim`` without those options).
 
@@ -199,6 +200,8 @@ def replay(log, scenario, controller: str, sample_time: float, max_step: float =
     u_now, u_held = 0.0, 0.0  # applied at the device, and the loop's last input
     pending: tuple | None = None
     armed = np.inf  # device time at which the watchdog would zero the input
+    zeroed = False  # the replay's watchdog fired (checked against the device's report below)
+    reported = False
     y_out, u_out, yr_out = np.empty(rows), np.empty(rows), np.empty(rows)
     y_held = x[0]
     for k in range(rows):
@@ -208,13 +211,19 @@ def replay(log, scenario, controller: str, sample_time: float, max_step: float =
             y_out[k], u_out[k] = y_held, u_held
             continue
         t_k = float(log.t_device[k])
-        if pending is not None and pending[0] <= t_k:
-            tau = integrate(x, u_now, tau, pending[0])
-            u_now, armed, pending = pending[1], pending[0] + watchdog, None
-        if flags[k] & DEVICE_WATCHDOG and armed <= t_k:  # the device zeroed the input at its watchdog's expiry
-            tau = integrate(x, u_now, tau, armed)
-            u_now, armed = 0.0, np.inf
+        # the device's rule: an input applied holds until the next one, or until `watchdog` s later (then zero)
+        # (events in time order: the pending input's arrival, the watchdog's expiry before or after it)
+        t_app = pending[0] if pending is not None and pending[0] <= t_k else np.inf
+        for _ in range(2):
+            if armed <= min(t_app, t_k):  # the watchdog expires first (the device fires it before a late command)
+                tau = integrate(x, u_now, tau, armed)
+                u_now, armed = 0.0, np.inf
+                zeroed = True
+            if pending is not None and t_app <= t_k:
+                tau = integrate(x, u_now, tau, t_app)
+                u_now, armed, pending, t_app = pending[1], t_app + watchdog, None, np.inf
         tau = integrate(x, u_now, tau, t_k)
+        reported = reported or bool(flags[k] & DEVICE_WATCHDOG)
         y_held = y_out[k] = x[0]
         if k == rows - 1 and not np.isfinite(log.compute_latency[k]):
             u_out[k] = u_held  # the closing sample: nothing written
@@ -223,6 +232,11 @@ def replay(log, scenario, controller: str, sample_time: float, max_step: float =
         u_out[k] = u_held
         if np.isfinite(log.t_applied[k]):
             pending = (float(log.t_applied[k]), u_held)
+    if zeroed != reported:
+        raise ValueError(
+            f"the replay's watchdog ({watchdog} s) {'fired' if zeroed else 'did not fire'} but the device reported "
+            f"{'no' if zeroed else 'a'} watchdog trip; allowed: watchdog the device's own watchdog time, s"
+        )
     metrics = mt.evaluate(
         yr_out - y_out, u_out[: rows - 1], sample_time, event_times(scenario, (rows - 1) * sample_time)
     )

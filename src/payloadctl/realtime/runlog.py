@@ -15,7 +15,7 @@ NO_REPLY = 2  # no valid answer within read_timeout: the last reading is repeate
 OVERRUN = 4  # the sample's work ended after the next deadline
 CLAMPED = 8  # the commanded input was outside the input limits
 VELOCITY_ESTIMATED = 16  # the velocity is the filtered difference of the angle
-DEVICE_WATCHDOG = 32  # the device reported that its watchdog had zeroed the input
+DEVICE_WATCHDOG = 32  # the device's watchdog zeroed the input since the last reading (its flag or its count)
 FLAG_NAMES = {MISSED: "missed", NO_REPLY: "no_reply", OVERRUN: "overrun", CLAMPED: "clamped",
               VELOCITY_ESTIMATED: "velocity_estimated", DEVICE_WATCHDOG: "device_watchdog"}  # fmt: skip
 
