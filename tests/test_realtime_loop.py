@@ -69,9 +69,10 @@ def test_realtime_run_is_its_offline_replay(scenario, controller):
 
     The offline run (:func:`~payloadctl.realtime.offline.replay`) takes the latency of every sample as a delay:
     the state is sampled at the device's time stamp of each reading, each input reaches the plant at the device
-    time the next STATE reports, missed and unanswered samples hold as in the loop, and the device's watchdog zeroes
-    an input 0.1 s after it was applied unless another came (a stall of this loaded machine). (With every latency zero it
-    is ``simulate``: tests/test_realtime_stepper.py.) Time stamps are whole ns on both sides, so what is left
+    time the next STATE reports, missed and unanswered samples hold as in the loop, and the device's watchdog
+    zeroes an input 0.1 s after it was applied unless another came (a stall of this loaded machine). (With every
+    latency zero it is ``simulate``: tests/test_realtime_stepper.py.) Time stamps are whole ns on both sides, so
+    what is left
     is integration: servo-sim also splits its RK4 steps (at most h = 1 ms) at each wake-up, a different
     partition of the same interval. RK4's local error per step is about (h lambda)^5 / 120 of the state, with
     lambda = 15 rad/s the fastest closed-loop rate (the SMC surface; the AFC's poles are slower): 6e-12; over
