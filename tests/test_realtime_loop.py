@@ -26,10 +26,7 @@ from realtime_support import Lines as _Lines
 from realtime_support import ServoSim, payloadctl_process, progress_at_least, query_state
 
 RATE = 1000.0
-# agreement of a run with its replay (derived in test_realtime_run_is_its_offline_replay)
 N_SAMPLES = 3000
-Y_TOL = 3e-8  # rad
-U_TOL = 3e-5  # V
 
 
 @pytest.fixture(scope="module")
@@ -49,17 +46,13 @@ def _tolerant(**kw) -> LoopConfig:
 
 
 def _check_replay(result, scenario, controller):
+    """The replay gives bitwise the run's log (see test_realtime_run_is_its_offline_replay)."""
     rows = result.log.size
     rep = replay(result.log, scenario, controller, result.sample_time)
-    np.testing.assert_allclose(rep.y_ref, result.log.y_ref[:rows], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(result.log.y[:rows], rep.y, rtol=0, atol=Y_TOL)
-    np.testing.assert_allclose(result.log.u[:rows], rep.u, rtol=0, atol=U_TOL)
-    rt, off = result.metrics, rep.metrics
-    for name in ("max_abs_error", "iae", "steady_state_error", "end_error"):  # rad: each within Y_TOL
-        assert abs(getattr(rt, name) - getattr(off, name)) <= Y_TOL, name
-    u_max = float(np.max(np.abs(rep.u)))
-    assert abs(rt.control_effort - off.control_effort) <= 2 * u_max * U_TOL * rows * result.sample_time
-    assert abs(rt.total_variation - off.total_variation) <= 2 * U_TOL * rows
+    np.testing.assert_array_equal(rep.y_ref, result.log.y_ref[:rows])
+    np.testing.assert_array_equal(rep.y, result.log.y[:rows])
+    np.testing.assert_array_equal(rep.u, result.log.u[:rows])
+    assert rep.metrics == result.metrics
     return rep
 
 
@@ -71,15 +64,13 @@ def test_realtime_run_is_its_offline_replay(scenario, controller):
     the state is sampled at the device's time stamp of each reading, each input reaches the plant at the device
     time the next STATE reports, missed and unanswered samples hold as in the loop, and the device's watchdog
     zeroes an input 0.1 s after it was applied unless another came (a stall of this loaded machine). (With every
-    latency zero it is ``simulate``: tests/test_realtime_stepper.py.) Time stamps are whole ns on both sides, so
-    what is left
-    is integration: servo-sim also splits its RK4 steps (at most h = 1 ms) at each wake-up, a different
-    partition of the same interval. RK4's local error per step is about (h lambda)^5 / 120 of the state, with
-    lambda = 15 rad/s the fastest closed-loop rate (the SMC surface; the AFC's poles are slower): 6e-12; over
-    N = 3000 steps, all of one sign, 2e-8 of the state, below pi/2 rad: Y_TOL = 3e-8 rad. The laws' sensitivity to
-    the angle, k lambda / phi = 150 V/rad for the SMC and below 1e3 V/rad for the AFC along these runs, makes it
-    U_TOL = 3e-5 V. Error metrics then agree within Y_TOL, the effort within 2 max|u| U_TOL T, the total
-    variation within 2 N U_TOL.
+    latency zero it is ``simulate``: tests/test_realtime_stepper.py.) The tolerance is zero, and this is why:
+    time stamps are whole ns on both sides, so the replay has the device's instants as the same floats; its plant
+    is servo-sim's own ``HeldPlant``, which integrates only from event to event (inputs, watchdog, 50 ms
+    checkpoints), never at a reading, so it takes the same RK4 steps from the same states; the law and the
+    prefilter are the same compiled kernels on the same inputs. Any difference is a bug. (A tolerance would not
+    do here: on a loaded machine the AFC, missing samples, saturates and becomes chaotic, and differences of
+    1e-16 grew to 0.1 rad within a second when servo-sim's steps were split at its readings.)
     """
     with ServoSim() as servo:  # a fresh servo, at rest at the paper's x(0)
         result = run(open_device(servo.url), scenario, controller, _tolerant(duration=3.0))

@@ -149,14 +149,24 @@ def test_watchdog_zeroes_the_input_at_its_expiry():
     assert engine.watchdog_deadline() == pytest.approx(0.11)
     s = _state(engine.receive(pr.encode(pr.READ, 2, 0), 0.3))
     assert s["input"] == 0.0 and s["flags"] & pr.WATCHDOG and s["watchdog_trips"] == 1
-    # the input was held up to the expiry (0.11 s), then zero
-    ref = _engine()
-    ref.receive(pr.encode(pr.STOP, 0, 0), 0.0)
-    ref.receive(pr.encode(pr.COMMAND, 1, 0, 4.0), 0.01)
-    ref.advance(0.11)
-    ref.u = 0.0
-    ref.advance(0.3)
-    assert engine.x == pytest.approx(ref.x, rel=1e-12)
+    # the input was held from 0.01 s up to the expiry (0.11 s), then zero: RK4 steps of 1 ms on the same grid
+    x = integrate_open_loop(DCServo(), [0.0, 0.0], 4.0, 0.1, 100, payload=0.03)
+    x = integrate_open_loop(DCServo(), x, 0.0, 0.19, 190, payload=0.03)
+    assert [s["angle"], s["velocity"]] == pytest.approx(x, rel=1e-12)
+
+
+def test_held_plant_commits_only_at_events_and_checkpoints():
+    """Readings do not change the integration: the same events give bitwise the same states."""
+    a = _engine().plant
+    b = _engine().plant
+    for t, u in ((0.0, 3.0), (0.0123, -2.0), (0.0891, 5.0)):
+        a.apply(t, u)
+        b.apply(t, u)
+    for t in np.linspace(0.09, 0.4, 97):
+        a.state_at(float(t))  # a reads often, b never
+    assert a.state_at(0.41).tolist() == b.state_at(0.41).tolist()
+    assert a.t == b.t and 0.41 - 0.05 < a.t <= 0.41  # the same commits: the watchdog's expiry, then every 50 ms
+    assert a.trips == b.trips == 1 and a.u == 0.0  # the watchdog fired at 0.1891 s
 
 
 @settings(max_examples=200, deadline=None)

@@ -80,5 +80,5 @@ def test_experiment_over_a_serial_line(pty_servo):
     assert firmware.engine.commands >= 1 and firmware.engine.u == 0.0 and firmware.engine.stops >= 2
     assert firmware.replies >= 50 and result.dropped["crc"] >= 1  # the false frame before every 50th answer
     rep = replay(result.log, scenario, "afc", result.sample_time)
-    np.testing.assert_allclose(result.log.y[: result.log.size], rep.y, rtol=0, atol=1e-9)
-    assert result.metrics.iae == pytest.approx(rep.metrics.iae, rel=1e-6)
+    np.testing.assert_array_equal(result.log.y[: result.log.size], rep.y)  # bitwise: see test_realtime_loop
+    assert result.metrics == rep.metrics

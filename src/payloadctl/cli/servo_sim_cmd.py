@@ -71,7 +71,7 @@ def run(args) -> int:
     # compile the plant kernel before announcing readiness, so that the first frame is answered at once
     from ..realtime.servo_sim import ServoEngine
 
-    ServoEngine(config, 0.0).advance(1e-3)
+    ServoEngine(config, 0.0).measure(1e-3)
     host, port = sock.getsockname()
     stopping: list = []
     for s in (signal.SIGINT, signal.SIGTERM):

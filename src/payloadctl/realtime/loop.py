@@ -258,6 +258,8 @@ def run(device, scenario, controller: str, config: LoopConfig | None = None, pro
             raise ValueError(
                 f"velocity='device' is not allowed: {device.url} reports no velocity; allowed: 'difference' or 'auto'"
             )
+        if first is not None:  # the device's state at the opening STOP: where a replay starts
+            log.initial = (first.time_ns * 1e-9, first.field("angle"), first.field("velocity"))
         t0 = clock() + 2 * Ts_ns
         last_valid = t0
         prev_time = math.nan

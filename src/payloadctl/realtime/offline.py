@@ -18,6 +18,7 @@ from .. import metrics as mt
 from ..schedules import Schedule, pack
 from ..simulation import _loop
 from ..simulation._kernels import kernels_for
+from .servo_sim import HeldPlant
 from .stepper import Reference, Stepper
 
 
@@ -142,10 +143,11 @@ def replay(log, scenario, controller: str, sample_time: float, max_step: float =
     scenario's, integrated by the simulation's RK4 step (steps of at most ``max_step`` s between those
     instants, as :class:`~payloadctl.realtime.servo_sim.ServoEngine`), the law and reference are
     :class:`~payloadctl.realtime.stepper.Stepper` and :class:`~payloadctl.realtime.stepper.Reference`. Rows
-    without a reading (missed, no reply) repeat the last reading and input, as the loop does. An input holds
-    until the next one or, as on the device, until ``watchdog`` s after it was applied, when it is zeroed (after a
-    host stall); a replay whose watchdog fires where the device reported none, or the reverse, raises. It starts
-    from the
+    without a reading (missed, no reply) repeat the last reading and input, as the loop does. The plant is the
+    device's own :class:`~payloadctl.realtime.servo_sim.HeldPlant` driven by the same events (inputs, their
+    watchdog), so, started from ``log.initial`` (the state the device reported when the run opened it), it takes
+    the same RK4 steps as servo-sim and gives bitwise its states; a replay whose watchdog fires where the device
+    reported none, or the reverse, raises. Without ``log.initial`` it starts from the
     first reading (angle and velocity as reported), so it needs a device that reports the true state (no noise,
     no quantisation, velocity measured; ``payloadctl servo-sim`` without those options).
 
@@ -172,57 +174,37 @@ def replay(log, scenario, controller: str, sample_time: float, max_step: float =
 
     rows = log.size
     flags = log.flags[:rows]
-    if rows < 2 or flags[0] & (MISSED | NO_REPLY):
-        raise ValueError(f"log has {rows} rows, first flags {int(flags[0]) if rows else None}; allowed: a log "
-                         "of at least two rows whose first row has a reading")  # fmt: skip
+    read = (flags & (MISSED | NO_REPLY)) == 0
+    if rows < 2 or not np.any(read):
+        raise ValueError(f"log has {rows} rows, {int(np.count_nonzero(read))} with a reading; allowed: a log of at "
+                         "least two rows, one with a reading")  # fmt: skip
     if np.any(flags & VELOCITY_ESTIMATED):
         raise ValueError("log has estimated velocities; allowed: a log of a device that reports its velocity")
     plant = scenario.plant
-    K = kernels_for(plant)
     stepper = Stepper(scenario.controller(controller), sample_time, (plant.input_min, plant.input_max))
     reference = Reference(scenario.setpoint, plant.order, scenario.prefilter_frequency, sample_time, scenario.x0)
-    zero = Schedule.constant(0.0)
-    sch_t, sch_v = pack([Schedule.constant(scenario.payload.values[0]), zero, zero, zero, zero])
-    C = sch_t.shape[0]
-    idx, cur, nxt = np.zeros(C, dtype=np.int64), np.empty(C), np.empty(C)
-    _loop.advance_channels(sch_t, sch_v, idx, cur, nxt, 0.0, 0.0)
-    pp = plant.parameters()
-
-    def integrate(x, u, t0, t1):
-        if t1 > t0:
-            steps = max(1, int(np.ceil((t1 - t0) / max_step - 1e-9)))
-            K.integrate_sample(plant.kind, pp, x, u, 0.0, t1 - t0, steps, sch_t, sch_v, idx, cur, nxt, 0.0)
-        return max(t0, t1)
-
-    x = np.array([log.y[0], log.velocity[0]], dtype=float)
-    reference.reset(x)  # as the loop: the prefilter starts at the first reading
-    tau = float(log.t_device[0])
-    u_now, u_held = 0.0, 0.0  # applied at the device, and the loop's last input
+    first = int(np.argmax(read))
+    # the device's plant from its state when the run opened it (exact: the same commits), else the first reading
+    t0, *x0 = log.initial if log.initial is not None else (log.t_device[first], log.y[first], log.velocity[first])
+    held = HeldPlant(plant, scenario.payload.values[0], x0, t0, watchdog, max_step)
+    if first == 0:
+        reference.reset((log.y[0], log.velocity[0]))  # as the loop: the prefilter starts at the first reading
+    u_held = 0.0  # the loop's last input
     pending: tuple | None = None
-    armed = np.inf  # device time at which the watchdog would zero the input
-    zeroed = False  # the replay's watchdog fired (checked against the device's report below)
-    reported = False
     y_out, u_out, yr_out = np.empty(rows), np.empty(rows), np.empty(rows)
-    y_held = x[0]
+    y_held = float(scenario.x0[0])
+    reported = False
     for k in range(rows):
         ref = reference.step(k)
         yr_out[k] = ref[0]
-        if flags[k] & (MISSED | NO_REPLY):
+        if not read[k]:
             y_out[k], u_out[k] = y_held, u_held
             continue
         t_k = float(log.t_device[k])
-        # the device's rule: an input applied holds until the next one, or until `watchdog` s later (then zero)
-        # (events in time order: the pending input's arrival, the watchdog's expiry before or after it)
-        t_app = pending[0] if pending is not None and pending[0] <= t_k else np.inf
-        for _ in range(2):
-            if armed <= min(t_app, t_k):  # the watchdog expires first (the device fires it before a late command)
-                tau = integrate(x, u_now, tau, armed)
-                u_now, armed = 0.0, np.inf
-                zeroed = True
-            if pending is not None and t_app <= t_k:
-                tau = integrate(x, u_now, tau, t_app)
-                u_now, armed, pending, t_app = pending[1], t_app + watchdog, None, np.inf
-        tau = integrate(x, u_now, tau, t_k)
+        if pending is not None and pending[0] <= t_k:
+            held.apply(*pending)  # (the device's watchdog, if due before, fires inside)
+            pending = None
+        x = held.state_at(t_k)
         reported = reported or bool(flags[k] & DEVICE_WATCHDOG)
         y_held = y_out[k] = x[0]
         if k == rows - 1 and not np.isfinite(log.compute_latency[k]):
@@ -232,6 +214,7 @@ def replay(log, scenario, controller: str, sample_time: float, max_step: float =
         u_out[k] = u_held
         if np.isfinite(log.t_applied[k]):
             pending = (float(log.t_applied[k]), u_held)
+    zeroed = held.trips > 0
     if zeroed != reported:
         raise ValueError(
             f"the replay's watchdog ({watchdog} s) {'fired' if zeroed else 'did not fire'} but the device reported "

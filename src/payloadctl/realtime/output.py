@@ -91,6 +91,7 @@ def metrics_record(result: RunResult, scenario: str, controller: str, device: st
             "dropped_by_host": result.dropped,
             "device_status": result.device_status,
             "stop_acknowledged": result.stop_acknowledged,
+            "initial_state": result.log.initial,
         }
     )
 

@@ -38,6 +38,8 @@ class RunLog:
     def __init__(self, rows: int) -> None:
         self.rows = int(rows)
         self.size = 0
+        self.initial: tuple[float, float, float] | None = None
+        """``(t_device, angle, velocity)`` the device reported when the run opened it (s, rad, rad/s), or None."""
         for name in self.FLOAT_COLUMNS:
             setattr(self, name, np.full(self.rows, np.nan))  # full, not zeros: every page is touched now
         self.flags = np.zeros(self.rows, dtype=np.uint32)
@@ -57,10 +59,12 @@ class RunLog:
     u: np.ndarray
 
     @classmethod
-    def from_columns(cls, columns: dict) -> RunLog:
-        """A log from its columns by name (as :meth:`columns` gives them, or ``output.read_log`` reads them)."""
+    def from_columns(cls, columns: dict, initial=None) -> RunLog:
+        """A log from its columns by name (as :meth:`columns` gives them, or ``output.read_log`` reads them) and
+        its :attr:`initial` state (the ``initial_state`` of the metrics file)."""
         rows = len(columns["t"])
         log = cls(rows)
+        log.initial = None if initial is None else tuple(float(v) for v in initial)  # type: ignore[assignment]
         for name in (*cls.FLOAT_COLUMNS, "flags"):
             getattr(log, name)[:] = columns[name]
         log.size = rows

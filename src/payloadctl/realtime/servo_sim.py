@@ -83,6 +83,94 @@ class ServoConfig:
             raise ValueError(f"x0={self.x0!r} is not allowed; allowed: {self.plant.order} numbers")  # type: ignore
 
 
+class HeldPlant:
+    """The plant under a held input, integrated from its last *commit*: the device's physics, also the replay's.
+
+    The state is kept at the last commit time ``t`` (s); :meth:`state_at` integrates a copy from there, so a
+    reading does not change the partition of the integration. Commits happen only at the events that change the
+    input (:meth:`apply`, :meth:`stop`, the watchdog's expiry ``watchdog`` s after the last input) and, while the
+    input is held, every :data:`CHECKPOINT` s after the last commit: a run replayed from the same events takes
+    exactly the same RK4 steps (of at most ``max_step`` s) and gives bitwise the same states.
+
+    Parameters
+    ----------
+    plant : plant object
+    payload : float
+        kg.
+    x0 : array, shape (n,)
+        State at ``t0`` (rad, rad/s).
+    t0 : float
+        Device time, s.
+    watchdog : float
+        s (inf: none).
+    max_step : float
+        Largest RK4 step, s.
+    """
+
+    CHECKPOINT = 0.05
+    """Commit interval while the input is held, s."""
+
+    def __init__(self, plant, payload: float, x0, t0: float, watchdog: float, max_step: float) -> None:
+        self._K = kernels_for(plant)
+        self._kind, self._pp = plant.kind, plant.parameters()
+        zero = Schedule.constant(0.0)
+        self._sch_t, self._sch_v = pack([Schedule.constant(payload), zero, zero, zero, zero])
+        C = self._sch_t.shape[0]
+        self._idx, self._cur, self._nxt = np.zeros(C, dtype=np.int64), np.empty(C), np.empty(C)
+        _loop.advance_channels(self._sch_t, self._sch_v, self._idx, self._cur, self._nxt, 0.0, 0.0)
+        self.x = np.array(x0, dtype=float)
+        self.t = float(t0)
+        self.u = 0.0
+        self.expiry = math.inf
+        self.trips = 0
+        self.watchdog, self.max_step = float(watchdog), float(max_step)
+        self._scratch = np.empty_like(self.x)
+
+    def _integrate(self, x, span: float) -> None:
+        steps = max(1, math.ceil(span / self.max_step - 1e-9))
+        self._K.integrate_sample(
+            self._kind, self._pp, x, self.u, 0.0, span, steps,
+            self._sch_t, self._sch_v, self._idx, self._cur, self._nxt, 0.0,
+        )  # fmt: skip
+
+    def _commit(self, t1: float) -> None:
+        if t1 > self.t:
+            self._integrate(self.x, t1 - self.t)
+            self.t = t1
+
+    def advance(self, now: float) -> None:
+        """Commit the checkpoints and the watchdog's expiry up to ``now`` (s)."""
+        while True:
+            checkpoint = self.t + self.CHECKPOINT
+            event = min(checkpoint, self.expiry)
+            if event > now:
+                return
+            self._commit(event)
+            if self.expiry <= checkpoint:  # the watchdog zeroes the input
+                self.u, self.expiry = 0.0, math.inf
+                self.trips += 1
+
+    def apply(self, now: float, u: float) -> None:
+        """The input ``u`` (plant units) from ``now`` (s) on; the watchdog restarts."""
+        self.advance(now)
+        self._commit(now)
+        self.u, self.expiry = float(u), now + self.watchdog
+
+    def stop(self, now: float) -> None:
+        """Zero input from ``now`` (s) on; the watchdog is off."""
+        self.advance(now)
+        self._commit(now)
+        self.u, self.expiry = 0.0, math.inf
+
+    def state_at(self, now: float) -> np.ndarray:
+        """The state at ``now`` (s, not before the last commit): a scratch array, overwritten by the next call."""
+        self.advance(now)
+        self._scratch[:] = self.x
+        if now > self.t:
+            self._integrate(self._scratch, now - self.t)
+        return self._scratch
+
+
 class ServoEngine:
     """The device's state machine over the wire format (see the module docstring).
 
@@ -96,66 +184,47 @@ class ServoEngine:
     def __init__(self, config: ServoConfig, now: float) -> None:
         self.config = config
         plant = config.plant
-        self._K = kernels_for(plant)
-        self._kind, self._pp = plant.kind, plant.parameters()  # type: ignore[attr-defined]
+        self.plant = HeldPlant(plant, config.payload, config.x0, now, config.watchdog, config.max_step)
         self._ulo, self._uhi = float(plant.input_min), float(plant.input_max)  # type: ignore[attr-defined]
-        zero = Schedule.constant(0.0)
-        self._sch_t, self._sch_v = pack([Schedule.constant(config.payload), zero, zero, zero, zero])
-        C = self._sch_t.shape[0]
-        self._idx, self._cur, self._nxt = np.zeros(C, dtype=np.int64), np.empty(C), np.empty(C)
-        _loop.advance_channels(self._sch_t, self._sch_v, self._idx, self._cur, self._nxt, 0.0, 0.0)
-        self.x = np.array(config.x0, dtype=float)
-        self.t = float(now)
-        self.u = 0.0
         self.ack = 0
         self.flags = 0
         self.commands = self.stops = self.watchdog_trips = 0
         self.dropped = pr.new_counter()
         self.injected_loss = 0
         self._last_command = now
-        self._armed = False
         self._rng = np.random.default_rng(config.seed)
 
-    def advance(self, now: float) -> None:
-        """Integrate the plant up to ``now`` (s), applying the watchdog at its exact expiry time."""
-        expiry = self._last_command + self.config.watchdog
-        if self._armed and expiry <= now:
-            self._integrate(max(expiry, self.t))
-            self._armed = False
-            self.u = 0.0
-            self.flags |= pr.WATCHDOG
-            self.watchdog_trips += 1
-        self._integrate(now)
+    @property
+    def u(self) -> float:
+        """The input applied now, plant units."""
+        return self.plant.u
 
-    def _integrate(self, t1: float) -> None:
-        span = t1 - self.t
-        if span <= 0.0:
-            return
-        steps = max(1, math.ceil(span / self.config.max_step - 1e-9))
-        self._K.integrate_sample(
-            self._kind, self._pp, self.x, self.u, 0.0, span, steps,
-            self._sch_t, self._sch_v, self._idx, self._cur, self._nxt, 0.0,
-        )  # fmt: skip
-        self.t = t1
+    def advance(self, now: float) -> None:
+        """Bring the plant to ``now`` (s): the watchdog fires at its exact expiry time."""
+        self.plant.advance(now)
+        if self.plant.trips > self.watchdog_trips:
+            self.watchdog_trips = self.plant.trips
+            self.flags |= pr.WATCHDOG
 
     def watchdog_deadline(self) -> float:
         """Device time at which the watchdog fires (inf when it is not armed), s."""
-        return self._last_command + self.config.watchdog if self._armed else math.inf
+        return self.plant.expiry
 
-    def measure(self) -> tuple[float, float]:
-        """The reported angle (rad, noisy and quantised) and velocity (rad/s, NaN when not reported)."""
-        angle = float(self.x[0])
+    def measure(self, now: float) -> tuple[float, float]:
+        """The reported angle (rad, noisy and quantised) and velocity (rad/s, NaN when not reported) at ``now``."""
+        x = self.plant.state_at(now)
+        angle = float(x[0])
         if self.config.noise > 0.0:
             angle += float(self._rng.normal(0.0, self.config.noise))
         if self.config.encoder_counts > 0:
             step = 2.0 * math.pi / self.config.encoder_counts
             angle = step * math.floor(angle / step + 0.5)
-        velocity = float(self.x[1]) if self.config.report_velocity else math.nan
+        velocity = float(x[1]) if self.config.report_velocity else math.nan
         return angle, velocity
 
     def state_frame(self, seq: int, now: float) -> bytes:
         """A STATE frame answering the request ``seq`` at device time ``now`` (s)."""
-        angle, velocity = self.measure()
+        angle, velocity = self.measure(now)
         flags = self.flags | (pr.VELOCITY_VALID if self.config.report_velocity else 0)
         dropped = sum(self.dropped.values()) + self.injected_loss
         return pr.encode(
@@ -169,12 +238,11 @@ class ServoEngine:
         if frame.kind == pr.READ:
             return self.state_frame(frame.seq, now)
         if frame.kind == pr.STOP:
-            self.u = 0.0
+            self.plant.stop(now)
             self.stops += 1
             self.flags = pr.STOPPED
             self.ack = frame.seq  # a STOP starts a new sequence of commands
             self._last_command = now
-            self._armed = False
             return self.state_frame(frame.seq, now)
         if frame.kind == pr.COMMAND:
             if ((frame.seq - self.ack) & 0xFFFFFFFF) >= 0x80000000 or frame.seq == self.ack:
@@ -184,12 +252,11 @@ class ServoEngine:
             if not math.isfinite(u):
                 self.dropped["unexpected"] += 1
                 return None
-            self.u = min(max(u, self._ulo), self._uhi)
+            self.plant.apply(now, min(max(u, self._ulo), self._uhi))
             self.ack = frame.seq
             self.commands += 1
             self.flags = 0
             self._last_command = now
-            self._armed = True
             return None
         self.dropped["unexpected"] += 1  # a STATE sent to the device
         return None
@@ -215,7 +282,8 @@ class ServoEngine:
             "watchdog_trips": self.watchdog_trips,
             "dropped": dict(self.dropped),
             "injected_loss": self.injected_loss,
-            "state": [float(s) for s in self.x],
+            "state": [float(s) for s in self.plant.x],
+            "state_time": self.plant.t,
         }
 
 
@@ -280,7 +348,7 @@ def _serve_process(config: ServoConfig, host: str, port: int, conn, stop_event) 
         conn.send(("error", f"port={port!r} cannot be bound on {host}: {exc.strerror or exc}"))
         sock.close()
         return
-    ServoEngine(config, 0.0).advance(1e-3)  # compile (or load) the plant kernel before answering
+    ServoEngine(config, 0.0).measure(1e-3)  # compile (or load) the plant kernel before answering
     conn.send(("ready", sock.getsockname()[1]))
     try:
         engine = serve_udp(config, sock, stop=stop_event.is_set)
