@@ -1,0 +1,43 @@
+"""Serial arms of revolute joints with a payload at the tool: model, URDF reader and numba dynamics kernels.
+
+The kernels (``arm_accel_lanes`` and friends in :mod:`payloadctl.arms._kernels`) take the lane layout of the
+simulation engine; :class:`SerialArm` wraps them for one state. ``ARM_MODELS`` maps the names of the shipped
+models to their factories (for the registry and ``payloadctl list``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from importlib import resources
+
+from ._kernels import arm_accel_lanes as arm_accel_lanes
+from ._kernels import arm_bias_lanes as arm_bias_lanes
+from ._kernels import arm_inverse_dynamics_lanes as arm_inverse_dynamics_lanes
+from ._kernels import arm_mass_matrix_lanes as arm_mass_matrix_lanes
+from ._kernels import scratch_size as scratch_size
+from ._model import SerialArm as SerialArm
+from ._rk4 import arm_rk4_lanes as arm_rk4_lanes
+from ._rk4 import arm_run_lanes as arm_run_lanes
+from ._rk4 import rk4_scratch_size as rk4_scratch_size
+from ._urdf import read_urdf as read_urdf
+
+
+def model_path(name: str):
+    """Path of a shipped URDF file, ``models/<name>.urdf`` inside the package."""
+    return resources.files(__package__).joinpath("models", f"{name}.urdf")
+
+
+def planar_2link(tool_offset=(0.0, 0.0, 0.0)) -> SerialArm:
+    """2-link planar arm in a vertical plane, 0.4 m + 0.3 m, 2.0 + 1.5 kg; payload at the tip (link "tool")."""
+    with resources.as_file(model_path("planar_2link")) as path:
+        return SerialArm.from_urdf(path, tool_offset=tool_offset, tool_link="tool")
+
+
+def puma560(tool_offset=(0.0, 0.0, 0.0)) -> SerialArm:
+    """PUMA 560, 6 joints, Armstrong-Khatib-Burdick 1986 kinematics and inertias; payload at flange "tool0"."""
+    with resources.as_file(model_path("puma560")) as path:
+        return SerialArm.from_urdf(path, tool_offset=tool_offset, tool_link="tool0")
+
+
+ARM_MODELS: dict[str, Callable[..., SerialArm]] = {"planar-2link": planar_2link, "puma560": puma560}
+"""Shipped arm models by name: each a factory ``f(tool_offset=(0, 0, 0)) -> SerialArm`` (offset in m)."""
