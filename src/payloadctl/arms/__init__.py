@@ -19,6 +19,7 @@ from ._model import SerialArm as SerialArm
 from ._rk4 import arm_rk4_lanes as arm_rk4_lanes
 from ._rk4 import arm_run_lanes as arm_run_lanes
 from ._rk4 import rk4_scratch_size as rk4_scratch_size
+from ._rk4 import token as token
 from ._urdf import read_urdf as read_urdf
 
 

@@ -20,12 +20,14 @@ import math
 
 import numba
 
-from .._elementary import _C1, _C2, _C3, _C4, _C5, _C6, _PIO2_1, _PIO2_2, _PIO2_2T, _ROUND, _TWO_OVER_PI
-from .._elementary import _S1, _S2, _S3, _S4, _S5, _S6
-from .._jit import jit_inline
+from .._elementary import _C1, _C2, _C3, _C4, _C5, _C6, _PIO2_1, _PIO2_2, _PIO2_2T, _ROUND, _TWO_OVER_PI  # isort: skip
+from .._elementary import _S1, _S2, _S3, _S4, _S5, _S6  # isort: skip
+from .._jit import jit_inline, row_count
 
-kernel = numba.njit(cache=True, nogil=True, error_model="numpy")
-"""Decorator of the arm kernels: a division by zero gives inf/NaN, no exception check in the loops over lanes."""
+kernel = numba.njit(cache=True, nogil=True, error_model="numpy", forceinline=True)
+"""Decorator of the arm kernels: compiled on their own and inlined by LLVM into a caller (as ``_jit.jit_leaf``),
+where the lane and joint counts are often compile-time constants; a division by zero gives inf/NaN, no
+exception check in the loops over lanes."""
 
 HEAD = 7
 BLOCK = 23
@@ -49,7 +51,8 @@ def sincos(x):
     return (-sv if (q & 2) else sv), (-cv if (q & 2) else cv)
 
 
-def scratch_size(n: int) -> int:
+@jit_inline
+def scratch_size(n):
     """Scratch components per lane of the dynamics kernels for ``n`` joints."""
     return n * n + 19 * n + 15
 
@@ -92,6 +95,8 @@ def _cross(a0, a1, a2, b0, b1, b2):
 
 @kernel
 def _sincos_lanes(x, sc, lo, hi, L, n):
+    L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
+    lo, hi = row_count(lo), min(row_count(hi), L)
     cs = _slots(n)[0]
     for i in range(n):
         for l in range(lo, hi):
@@ -103,6 +108,8 @@ def _sincos_lanes(x, sc, lo, hi, L, n):
 @kernel
 def _rnea(params, x, ddq, m, sc, lo, hi, L, n):
     """Recursive Newton-Euler: ``M ddq + C dq + g`` into the ``rhs`` slots, composite inertias into ``ic``."""
+    L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
+    lo, hi = row_count(lo), min(row_count(hi), L)
     cs, wa, fo, no, ic, mm, rhs, tmp = _slots(n)
     gx, gy, gz, rx, ry, rz = params[1], params[2], params[3], params[4], params[5], params[6]
     for l in range(lo, hi):  # the base: at rest, accelerating against gravity
@@ -173,8 +180,12 @@ def _rnea(params, x, ddq, m, sc, lo, hi, L, n):
             break
         for l in range(lo, hi):
             c, s = sc[(cs + 2 * i) * L + l], sc[(cs + 2 * i + 1) * L + l]
-            f0, f1, f2 = _up(R, c, s, sc[(fo + 3 * i) * L + l], sc[(fo + 3 * i + 1) * L + l], sc[(fo + 3 * i + 2) * L + l])
-            n0, n1, n2 = _up(R, c, s, sc[(no + 3 * i) * L + l], sc[(no + 3 * i + 1) * L + l], sc[(no + 3 * i + 2) * L + l])
+            f0, f1, f2 = _up(
+                R, c, s, sc[(fo + 3 * i) * L + l], sc[(fo + 3 * i + 1) * L + l], sc[(fo + 3 * i + 2) * L + l]
+            )
+            n0, n1, n2 = _up(
+                R, c, s, sc[(no + 3 * i) * L + l], sc[(no + 3 * i + 1) * L + l], sc[(no + 3 * i + 2) * L + l]
+            )
             e0, e1, e2 = _cross(px, py, pz, f0, f1, f2)
             k = 3 * (i - 1)
             sc[(fo + k) * L + l] += f0
@@ -229,6 +240,8 @@ def _rnea(params, x, ddq, m, sc, lo, hi, L, n):
 @kernel
 def _crba(params, sc, lo, hi, L, n):
     """Composite-rigid-body algorithm: the mass matrix (both triangles) into the ``mm`` slots."""
+    L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
+    lo, hi = row_count(lo), min(row_count(hi), L)
     cs, wa, fo, no, ic, mm, rhs, tmp = _slots(n)
     for j in range(n):
         o = ic + 10 * j
@@ -259,6 +272,8 @@ def _crba(params, sc, lo, hi, L, n):
 @kernel
 def _cholesky_solve(sc, out, lo, hi, L, n):
     """Solve ``M y = rhs`` (slots ``mm``, ``rhs``) by Cholesky, ``M`` overwritten; ``y`` into ``out``."""
+    L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
+    lo, hi = row_count(lo), min(row_count(hi), L)
     mm, rhs = _slots(n)[5], _slots(n)[6]
     for j in range(n):
         jj = (mm + j * n + j) * L
@@ -303,6 +318,8 @@ def arm_inverse_dynamics_lanes(params, x, ddq, m, out, scratch, lo, hi, L, n):
 
     ``x`` (2 n L,) the state, ``ddq`` (n L,) accelerations (rad/s^2), ``m`` (L,) payloads (kg).
     """
+    L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
+    lo, hi = row_count(lo), min(row_count(hi), L)
     rhs = _slots(n)[6]
     _sincos_lanes(x, scratch, lo, hi, L, n)
     _rnea(params, x, ddq, m, scratch, lo, hi, L, n)
@@ -314,6 +331,8 @@ def arm_inverse_dynamics_lanes(params, x, ddq, m, out, scratch, lo, hi, L, n):
 @kernel
 def arm_bias_lanes(params, x, m, out, scratch, lo, hi, L, n):
     """``b = C(q, dq) dq + g(q)`` (N m) into ``out`` (n L,) for lanes ``lo..hi``; ``out`` is read as ddq = 0."""
+    L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
+    lo, hi = row_count(lo), min(row_count(hi), L)
     for i in range(n):
         for l in range(lo, hi):
             out[i * L + l] = 0.0
@@ -323,6 +342,8 @@ def arm_bias_lanes(params, x, m, out, scratch, lo, hi, L, n):
 @kernel
 def arm_mass_matrix_lanes(params, x, m, out, scratch, lo, hi, L, n):
     """``M(q)`` (kg m^2) into ``out`` (n n L,), entry ``(i, j)`` of lane ``l`` at ``(i n + j) L + l``."""
+    L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
+    lo, hi = row_count(lo), min(row_count(hi), L)
     mm = _slots(n)[5]
     _sincos_lanes(x, scratch, lo, hi, L, n)
     _rnea(params, x, x, m, scratch, lo, hi, L, n)  # for its composite inertias, which depend on q only
@@ -339,6 +360,8 @@ def arm_accel_lanes(params, x, tau, m, out, scratch, lo, hi, L, n):
     ``x`` (2 n L,) the state (rad, rad/s), ``tau`` (n L,) joint torques (N m, not clipped), ``m`` (L,) payloads
     (kg), ``scratch`` (``scratch_size(n) L``,). RNEA for the bias (O(n)), CRBA for M (O(n^2)), Cholesky (O(n^3)).
     """
+    L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
+    lo, hi = row_count(lo), min(row_count(hi), L)
     rhs = _slots(n)[6]
     for i in range(n):
         for l in range(lo, hi):

@@ -199,7 +199,7 @@ class SerialArm:
             inertia = z.T @ self.link_inertia[i] @ z + point_inertia(mass, com)  # about the joint, eq. of Steiner
             p[b + 12] = mass
             p[b + 13 : b + 16] = mass * com
-            p[b + 16 : b + 22] = [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]]
+            p[b + 16 : b + 22] = inertia[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]]  # xx, yy, zz, xy, xz, yz
             p[b + 22] = self.damping[i]
             z_prev = z
         return p

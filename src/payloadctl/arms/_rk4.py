@@ -6,10 +6,17 @@ For the arm tests and benchmarks; the simulation engine keeps its own integrator
 
 from __future__ import annotations
 
+import numba
+
+from .._jit import jit_inline
 from ._kernels import arm_accel_lanes, kernel, scratch_size
 
+driver = numba.njit(cache=True, nogil=True, error_model="numpy")
+"""Decorator of the entry points that fix the lane and joint counts at compile time (the kernels inline)."""
 
-def rk4_scratch_size(n: int) -> int:
+
+@jit_inline
+def rk4_scratch_size(n):
     """Scratch components per lane of :func:`arm_rk4_lanes` for ``n`` joints."""
     return scratch_size(n) + 5 * n
 
@@ -47,8 +54,19 @@ def arm_rk4_lanes(params, x, tau, m, h, scratch, lo, hi, L, n):
             x[i * L + l] += (h / 6.0) * ks[i * L + l]
 
 
-@kernel
-def arm_run_lanes(params, x, tau, m, h, steps, scratch, lo, hi, L, n):
-    """``steps`` RK4 steps of ``h`` (s) with torques ``tau`` (n L,) held, lanes ``lo..hi``, ``x`` in place."""
+@driver
+def arm_run_lanes(params, x, tau, m, h, steps, scratch, lanes, joints):
+    """``steps`` RK4 steps of ``h`` (s), torques ``tau`` (n L,, N m) held, every lane, ``x`` (2 n L,) in place.
+
+    ``lanes`` and ``joints`` are tuples of ``L`` and ``n`` zeros (as ``simulation._loop.lanes_token``): numba
+    compiles one version per count, and with both counts constants the inlined kernels' loops over lanes
+    vectorise (measured: 2.5 to 5 times the speed of the same kernels with run-time counts).
+    """
+    L, n = len(lanes), len(joints)
     for _ in range(steps):
-        arm_rk4_lanes(params, x, tau, m, h, scratch, lo, hi, L, n)
+        arm_rk4_lanes(params, x, tau, m, h, scratch, 0, L, L, n)
+
+
+def token(count: int) -> tuple:
+    """A tuple of ``count`` zeros: the ``lanes`` or ``joints`` argument of :func:`arm_run_lanes`."""
+    return (0.0,) * int(count)
