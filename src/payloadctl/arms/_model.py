@@ -19,7 +19,7 @@ def _array(name: str, value, shape: tuple[int, ...], allow_inf: bool = False) ->
     bad = np.isnan(a) if allow_inf else ~np.isfinite(a)
     if bad.any():
         i = tuple(int(j) for j in np.argwhere(bad)[0])
-        raise ValueError(f"{name}{list(i)}={a[i]!r} is not allowed; allowed: a finite number")
+        raise ValueError(f"{name}{list(i)}={float(a[i])!r} is not allowed; allowed: a finite number")
     a.setflags(write=False)
     return a
 
@@ -143,8 +143,8 @@ class SerialArm:
             s(self, attr, _array(attr, np.full(n, default) if value is None else value, (n,), allow_inf=True))
         for i in range(n):
             where = f"joint '{self.joint_names[i]}'"
-            d, t = self.damping[i], self.torque_limit[i]
-            lo, hi = self.position_lower[i], self.position_upper[i]
+            d, t = float(self.damping[i]), float(self.torque_limit[i])
+            lo, hi = float(self.position_lower[i]), float(self.position_upper[i])
             if not (math.isfinite(d) and d >= 0.0):
                 raise ValueError(f"{where}: damping={d!r} is not allowed; allowed: a finite number >= 0 N m s/rad")
             if not t > 0.0:
