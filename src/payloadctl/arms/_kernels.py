@@ -72,20 +72,24 @@ def _slots(n):
 
 
 @jit_inline
-def _down(R, c, s, v0, v1, v2):
-    """A vector of the parent frame in the child frame: ``Rz(q)' R' v``."""
-    u0 = R[0] * v0 + R[3] * v1 + R[6] * v2
-    u1 = R[1] * v0 + R[4] * v1 + R[7] * v2
-    u2 = R[2] * v0 + R[5] * v1 + R[8] * v2
+def _down(P, b, c, s, v0, v1, v2):
+    """A vector of the parent frame in the child frame: ``Rz(q)' R' v``, ``R`` row-major at ``P[b:b + 9]``."""
+    u0 = P[b + 0] * v0 + P[b + 3] * v1 + P[b + 6] * v2
+    u1 = P[b + 1] * v0 + P[b + 4] * v1 + P[b + 7] * v2
+    u2 = P[b + 2] * v0 + P[b + 5] * v1 + P[b + 8] * v2
     return c * u0 + s * u1, c * u1 - s * u0, u2
 
 
 @jit_inline
-def _up(R, c, s, v0, v1, v2):
-    """A vector of the child frame in the parent frame: ``R Rz(q) v``."""
+def _up(P, b, c, s, v0, v1, v2):
+    """A vector of the child frame in the parent frame: ``R Rz(q) v``, ``R`` row-major at ``P[b:b + 9]``."""
     t0 = c * v0 - s * v1
     t1 = s * v0 + c * v1
-    return (R[0] * t0 + R[1] * t1 + R[2] * v2, R[3] * t0 + R[4] * t1 + R[5] * v2, R[6] * t0 + R[7] * t1 + R[8] * v2)
+    return (
+        P[b + 0] * t0 + P[b + 1] * t1 + P[b + 2] * v2,
+        P[b + 3] * t0 + P[b + 4] * t1 + P[b + 5] * v2,
+        P[b + 6] * t0 + P[b + 7] * t1 + P[b + 8] * v2,
+    )
 
 
 @jit_inline
@@ -120,7 +124,6 @@ def _rnea(params, x, ddq, m, sc, lo, hi, L, n):
         sc[(wa + 8) * L + l] = -gz
     for i in range(n):  # outward: velocities and accelerations, then each link's own force
         b = HEAD + BLOCK * i
-        R = params[b : b + 9]
         px, py, pz = params[b + 9], params[b + 10], params[b + 11]
         sel = 1.0 if i == n - 1 else 0.0  # the payload rides on the last link
         M0, h0x, h0y, h0z = params[b + 12], params[b + 13], params[b + 14], params[b + 15]
@@ -138,9 +141,9 @@ def _rnea(params, x, ddq, m, sc, lo, hi, L, n):
             e0, e1, e2 = _cross(w0, w1, w2, px, py, pz)
             t0, t1, t2 = _cross(w0, w1, w2, e0, e1, e2)
             u0, u1, u2 = _cross(d0, d1, d2, px, py, pz)
-            a0, a1, a2 = _down(R, c, s, a0 + u0 + t0, a1 + u1 + t1, a2 + u2 + t2)
-            w0, w1, w2 = _down(R, c, s, w0, w1, w2)
-            d0, d1, d2 = _down(R, c, s, d0, d1, d2)
+            a0, a1, a2 = _down(params, b, c, s, a0 + u0 + t0, a1 + u1 + t1, a2 + u2 + t2)
+            w0, w1, w2 = _down(params, b, c, s, w0, w1, w2)
+            d0, d1, d2 = _down(params, b, c, s, d0, d1, d2)
             d0, d1, d2 = d0 + qd * w1, d1 - qd * w0, d2 + qdd  # + (w_parent x z) dq + z ddq
             w2 = w2 + qd
             mp = sel * m[l]
@@ -172,7 +175,6 @@ def _rnea(params, x, ddq, m, sc, lo, hi, L, n):
             sc[(o + 7) * L + l], sc[(o + 8) * L + l], sc[(o + 9) * L + l] = Ixy, Ixz, Iyz
     for i in range(n - 1, -1, -1):  # inward: each subtree's force on its joint, and its composite inertia
         b = HEAD + BLOCK * i
-        R = params[b : b + 9]
         px, py, pz = params[b + 9], params[b + 10], params[b + 11]
         for l in range(lo, hi):
             sc[(rhs + i) * L + l] = sc[(no + 3 * i + 2) * L + l]  # tau_i = z . n_i
@@ -181,10 +183,10 @@ def _rnea(params, x, ddq, m, sc, lo, hi, L, n):
         for l in range(lo, hi):
             c, s = sc[(cs + 2 * i) * L + l], sc[(cs + 2 * i + 1) * L + l]
             f0, f1, f2 = _up(
-                R, c, s, sc[(fo + 3 * i) * L + l], sc[(fo + 3 * i + 1) * L + l], sc[(fo + 3 * i + 2) * L + l]
+                params, b, c, s, sc[(fo + 3 * i) * L + l], sc[(fo + 3 * i + 1) * L + l], sc[(fo + 3 * i + 2) * L + l]
             )
             n0, n1, n2 = _up(
-                R, c, s, sc[(no + 3 * i) * L + l], sc[(no + 3 * i + 1) * L + l], sc[(no + 3 * i + 2) * L + l]
+                params, b, c, s, sc[(no + 3 * i) * L + l], sc[(no + 3 * i + 1) * L + l], sc[(no + 3 * i + 2) * L + l]
             )
             e0, e1, e2 = _cross(px, py, pz, f0, f1, f2)
             k = 3 * (i - 1)
@@ -197,7 +199,7 @@ def _rnea(params, x, ddq, m, sc, lo, hi, L, n):
             # composite inertia of subtree i, moved to the parent's frame and origin
             o = ic + 10 * i
             M = sc[o * L + l]
-            hx, hy, hz = _up(R, c, s, sc[(o + 1) * L + l], sc[(o + 2) * L + l], sc[(o + 3) * L + l])
+            hx, hy, hz = _up(params, b, c, s, sc[(o + 1) * L + l], sc[(o + 2) * L + l], sc[(o + 3) * L + l])
             Ixx, Iyy, Izz = sc[(o + 4) * L + l], sc[(o + 5) * L + l], sc[(o + 6) * L + l]
             Ixy, Ixz, Iyz = sc[(o + 7) * L + l], sc[(o + 8) * L + l], sc[(o + 9) * L + l]
             # Rz I Rz'
@@ -207,21 +209,21 @@ def _rnea(params, x, ddq, m, sc, lo, hi, L, n):
             Axy = cs2 * (Ixx - Iyy) + (cc - ss) * Ixy
             Axz, Ayz, Azz = c * Ixz - s * Iyz, s * Ixz + c * Iyz, Izz
             # R A R': T = R A, then T R'
-            T00 = R[0] * Axx + R[1] * Axy + R[2] * Axz
-            T01 = R[0] * Axy + R[1] * Ayy + R[2] * Ayz
-            T02 = R[0] * Axz + R[1] * Ayz + R[2] * Azz
-            T10 = R[3] * Axx + R[4] * Axy + R[5] * Axz
-            T11 = R[3] * Axy + R[4] * Ayy + R[5] * Ayz
-            T12 = R[3] * Axz + R[4] * Ayz + R[5] * Azz
-            T20 = R[6] * Axx + R[7] * Axy + R[8] * Axz
-            T21 = R[6] * Axy + R[7] * Ayy + R[8] * Ayz
-            T22 = R[6] * Axz + R[7] * Ayz + R[8] * Azz
-            Bxx = T00 * R[0] + T01 * R[1] + T02 * R[2]
-            Byy = T10 * R[3] + T11 * R[4] + T12 * R[5]
-            Bzz = T20 * R[6] + T21 * R[7] + T22 * R[8]
-            Bxy = T00 * R[3] + T01 * R[4] + T02 * R[5]
-            Bxz = T00 * R[6] + T01 * R[7] + T02 * R[8]
-            Byz = T10 * R[6] + T11 * R[7] + T12 * R[8]
+            T00 = params[b + 0] * Axx + params[b + 1] * Axy + params[b + 2] * Axz
+            T01 = params[b + 0] * Axy + params[b + 1] * Ayy + params[b + 2] * Ayz
+            T02 = params[b + 0] * Axz + params[b + 1] * Ayz + params[b + 2] * Azz
+            T10 = params[b + 3] * Axx + params[b + 4] * Axy + params[b + 5] * Axz
+            T11 = params[b + 3] * Axy + params[b + 4] * Ayy + params[b + 5] * Ayz
+            T12 = params[b + 3] * Axz + params[b + 4] * Ayz + params[b + 5] * Azz
+            T20 = params[b + 6] * Axx + params[b + 7] * Axy + params[b + 8] * Axz
+            T21 = params[b + 6] * Axy + params[b + 7] * Ayy + params[b + 8] * Ayz
+            T22 = params[b + 6] * Axz + params[b + 7] * Ayz + params[b + 8] * Azz
+            Bxx = T00 * params[b + 0] + T01 * params[b + 1] + T02 * params[b + 2]
+            Byy = T10 * params[b + 3] + T11 * params[b + 4] + T12 * params[b + 5]
+            Bzz = T20 * params[b + 6] + T21 * params[b + 7] + T22 * params[b + 8]
+            Bxy = T00 * params[b + 3] + T01 * params[b + 4] + T02 * params[b + 5]
+            Bxz = T00 * params[b + 6] + T01 * params[b + 7] + T02 * params[b + 8]
+            Byz = T10 * params[b + 6] + T11 * params[b + 7] + T12 * params[b + 8]
             # shift of origin by p: + M ((p.p) 1 - p p') + 2 (p.h) 1 - p h' - h p'
             pp, ph = px * px + py * py + pz * pz, px * hx + py * hy + pz * hz
             op = ic + 10 * (i - 1)
@@ -239,7 +241,7 @@ def _rnea(params, x, ddq, m, sc, lo, hi, L, n):
 
 @kernel
 def _crba(params, sc, lo, hi, L, n):
-    """Composite-rigid-body algorithm: the mass matrix (both triangles) into the ``mm`` slots."""
+    """Composite-rigid-body algorithm: the lower triangle of the mass matrix into the ``mm`` slots."""
     L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
     lo, hi = row_count(lo), min(row_count(hi), L)
     cs, wa, fo, no, ic, mm, rhs, tmp = _slots(n)
@@ -255,18 +257,16 @@ def _crba(params, sc, lo, hi, L, n):
             sc[(mm + j * n + j) * L + l] = sc[(o + 6) * L + l]
         for i in range(j, 0, -1):  # carried to joint i - 1
             b = HEAD + BLOCK * i
-            R = params[b : b + 9]
             px, py, pz = params[b + 9], params[b + 10], params[b + 11]
             for l in range(lo, hi):
                 c, s = sc[(cs + 2 * i) * L + l], sc[(cs + 2 * i + 1) * L + l]
-                f0, f1, f2 = _up(R, c, s, sc[tmp * L + l], sc[(tmp + 1) * L + l], sc[(tmp + 2) * L + l])
-                n0, n1, n2 = _up(R, c, s, sc[(tmp + 3) * L + l], sc[(tmp + 4) * L + l], sc[(tmp + 5) * L + l])
+                f0, f1, f2 = _up(params, b, c, s, sc[tmp * L + l], sc[(tmp + 1) * L + l], sc[(tmp + 2) * L + l])
+                n0, n1, n2 = _up(params, b, c, s, sc[(tmp + 3) * L + l], sc[(tmp + 4) * L + l], sc[(tmp + 5) * L + l])
                 e0, e1, e2 = _cross(px, py, pz, f0, f1, f2)
                 n0, n1, n2 = n0 + e0, n1 + e1, n2 + e2
                 sc[tmp * L + l], sc[(tmp + 1) * L + l], sc[(tmp + 2) * L + l] = f0, f1, f2
                 sc[(tmp + 3) * L + l], sc[(tmp + 4) * L + l], sc[(tmp + 5) * L + l] = n0, n1, n2
-                sc[(mm + (i - 1) * n + j) * L + l] = n2
-                sc[(mm + j * n + i - 1) * L + l] = n2
+                sc[(mm + j * n + i - 1) * L + l] = n2  # the lower triangle only (Cholesky reads it)
 
 
 @kernel
@@ -348,9 +348,10 @@ def arm_mass_matrix_lanes(params, x, m, out, scratch, lo, hi, L, n):
     _sincos_lanes(x, scratch, lo, hi, L, n)
     _rnea(params, x, x, m, scratch, lo, hi, L, n)  # for its composite inertias, which depend on q only
     _crba(params, scratch, lo, hi, L, n)
-    for j in range(n * n):
-        for l in range(lo, hi):
-            out[j * L + l] = scratch[(mm + j) * L + l]
+    for i in range(n):
+        for j in range(i + 1):
+            for l in range(lo, hi):
+                out[(i * n + j) * L + l] = out[(j * n + i) * L + l] = scratch[(mm + i * n + j) * L + l]
 
 
 @kernel
