@@ -79,12 +79,12 @@ class SerialArm:
     link_inertia : array_like, shape (n, 3, 3)
         Inertia of each link about its centre of mass, axes of its frame, kg m^2 (symmetric positive definite,
         or zero).
-    damping : array_like, shape (n,)
-        Joint viscous friction, N m s/rad (>= 0).
-    torque_limit : array_like, shape (n,)
-        Largest joint torque magnitude, N m (> 0, inf allowed).
-    position_lower, position_upper : array_like, shape (n,)
-        Joint position limits, rad (lower < upper, infinities allowed).
+    damping : array_like, shape (n,), optional
+        Joint viscous friction, N m s/rad (>= 0); default 0.
+    torque_limit : array_like, shape (n,), optional
+        Largest joint torque magnitude, N m (> 0, inf allowed); default inf.
+    position_lower, position_upper : array_like, shape (n,), optional
+        Joint position limits, rad (lower < upper, infinities allowed); default -inf, inf.
     gravity : array_like, shape (3,)
         Gravity acceleration in the base frame, m/s^2.
     tool_offset : array_like, shape (3,)
@@ -101,10 +101,10 @@ class SerialArm:
     link_mass: np.ndarray
     link_com: np.ndarray
     link_inertia: np.ndarray
-    damping: np.ndarray | None = None
-    torque_limit: np.ndarray | None = None
-    position_lower: np.ndarray | None = None
-    position_upper: np.ndarray | None = None
+    damping: np.ndarray = None  # type: ignore[assignment]  # None: the default, an array after __post_init__
+    torque_limit: np.ndarray = None  # type: ignore[assignment]  # None: the default, an array after __post_init__
+    position_lower: np.ndarray = None  # type: ignore[assignment]  # None: the default, an array after __post_init__
+    position_upper: np.ndarray = None  # type: ignore[assignment]  # None: the default, an array after __post_init__
     gravity: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, -9.81]))
     tool_offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
     joint_names: tuple[str, ...] = ()

@@ -95,7 +95,8 @@ def read_urdf(path, tool_offset=(0.0, 0.0, 0.0), tool_link: str | None = None, g
         if not name:
             raise ValueError("a <link> has no name; allowed: <link name=...>")
         links[name] = _inertial(name, el)
-    joints, parent_joint = {}, {}
+    joints: dict[str, tuple] = {}
+    parent_joint: dict[str, str] = {}
     for el in root.findall("joint"):
         name = el.get("name") or "?"
         where = f"joint '{name}'"
