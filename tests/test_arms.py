@@ -11,12 +11,11 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin  # PyPI package "pin", in the test extra
 import pytest
 
 import payloadctl
 from payloadctl import arms
-
-pin = pytest.importorskip("pinocchio")
 
 MODELS = {"planar-2link": ("planar_2link", "tool"), "puma560": ("puma560", "tool0")}
 SAMPLES = 300

@@ -4,12 +4,11 @@ same file), tool links, and one-line errors naming the element."""
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin  # PyPI package "pin", in the test extra
 import pytest
 
 from payloadctl import arms
 from payloadctl.arms import SerialArm
-
-pin = pytest.importorskip("pinocchio")
 
 
 def _inertial(mass, xyz, rpy, diag, off=(0.0, 0.0, 0.0)):
