@@ -269,3 +269,19 @@ def test_bad_arguments_raise_one_line_errors(call, match):
     with pytest.raises(ValueError, match=match) as info:
         call(arms.planar_2link())
     assert "\n" not in str(info.value)
+
+
+def test_kernels_touch_only_lanes_lo_to_hi():
+    """The engine runs groups of lanes through one call: lanes outside lo..hi are neither read nor written."""
+    arm = arms.puma560()
+    n, L, lo, hi = arm.dof, 8, 2, 5
+    q, dq, tau, m = _samples(arm, L, seed=9)
+    x, t, p = _flat(np.hstack([q, dq])), _flat(tau), arm.parameters()
+    full, part = np.empty(n * L), np.full(n * L, 7.0)
+    arms.arm_accel_lanes(p, x, t, m, full, np.empty(arms.scratch_size(n) * L), 0, L, L, n)
+    x_bad = x.reshape(2 * n, L).copy()
+    x_bad[:, [0, 1, 5, 6, 7]] = np.nan  # lanes outside the range hold garbage
+    arms.arm_accel_lanes(p, x_bad.reshape(-1), t, m, part, np.full(arms.scratch_size(n) * L, np.nan), lo, hi, L, n)
+    part, full = part.reshape(n, L), full.reshape(n, L)
+    np.testing.assert_array_equal(part[:, lo:hi], full[:, lo:hi])
+    assert np.all(part[:, :lo] == 7.0) and np.all(part[:, hi:] == 7.0)
