@@ -9,9 +9,10 @@ Every step of the algorithms is a loop over lanes with a straight body (the loop
 so that LLVM vectorises it over lanes whatever ``n`` is.
 
 Parameter vector (:meth:`SerialArm.parameters`, shared by all lanes): ``[n, gravity (3), tool_offset (3)]``
-then for each joint a block of ``BLOCK`` numbers: the rotation ``R`` (row-major, 9) and origin ``p`` (3) of the
-joint's frame in the parent link's kernel frame, the link's mass, first moment ``m c`` (3), inertia about the
-joint origin ``(xx, yy, zz, xy, xz, yz)``, and the joint's damping. In kernel frames every joint turns about z.
+then for each joint a block of ``BLOCK`` numbers: ``cos alpha``, ``sin alpha``, ``theta`` and the origin ``p``
+(3) of the joint's frame in the parent's, which is ``Rx(alpha) Rz(theta + q)`` away (modified Denavit-Hartenberg
+frames, see ``_pack.py``); the link's mass, first moment ``m c`` (3) and inertia about the frame's origin
+``(xx, yy, zz, xy, xz, yz)``; the joint's damping. Gravity is given in the base frame, frame 0 at q = 0.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ where the lane and joint counts are often compile-time constants; a division by 
 exception check in the loops over lanes."""
 
 HEAD = 7
-BLOCK = 23
+BLOCK = 17
 
 
 @jit_inline
@@ -73,23 +74,20 @@ def _slots(n):
 
 @jit_inline
 def _down(P, b, c, s, v0, v1, v2):
-    """A vector of the parent frame in the child frame: ``Rz(q)' R' v``, ``R`` row-major at ``P[b:b + 9]``."""
-    u0 = P[b + 0] * v0 + P[b + 3] * v1 + P[b + 6] * v2
-    u1 = P[b + 1] * v0 + P[b + 4] * v1 + P[b + 7] * v2
-    u2 = P[b + 2] * v0 + P[b + 5] * v1 + P[b + 8] * v2
-    return c * u0 + s * u1, c * u1 - s * u0, u2
+    """A vector of the parent frame in the child frame: ``Rz(theta + q)' Rx(alpha)' v``, alpha at ``P[b:b + 2]``."""
+    ca, sa = P[b], P[b + 1]
+    u1 = ca * v1 + sa * v2
+    u2 = ca * v2 - sa * v1
+    return c * v0 + s * u1, c * u1 - s * v0, u2
 
 
 @jit_inline
 def _up(P, b, c, s, v0, v1, v2):
-    """A vector of the child frame in the parent frame: ``R Rz(q) v``, ``R`` row-major at ``P[b:b + 9]``."""
+    """A vector of the child frame in the parent frame: ``Rx(alpha) Rz(theta + q) v``."""
+    ca, sa = P[b], P[b + 1]
     t0 = c * v0 - s * v1
     t1 = s * v0 + c * v1
-    return (
-        P[b + 0] * t0 + P[b + 1] * t1 + P[b + 2] * v2,
-        P[b + 3] * t0 + P[b + 4] * t1 + P[b + 5] * v2,
-        P[b + 6] * t0 + P[b + 7] * t1 + P[b + 8] * v2,
-    )
+    return t0, ca * t1 - sa * v2, sa * t1 + ca * v2
 
 
 @jit_inline
@@ -98,13 +96,14 @@ def _cross(a0, a1, a2, b0, b1, b2):
 
 
 @kernel
-def _sincos_lanes(x, sc, lo, hi, L, n):
+def _sincos_lanes(params, x, sc, lo, hi, L, n):
     L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
     lo, hi = row_count(lo), min(row_count(hi), L)
     cs = _slots(n)[0]
     for i in range(n):
+        theta = params[HEAD + BLOCK * i + 2]
         for l in range(lo, hi):
-            s, c = sincos(x[i * L + l])
+            s, c = sincos(x[i * L + l] + theta)
             sc[(cs + 2 * i) * L + l] = c
             sc[(cs + 2 * i + 1) * L + l] = s
 
@@ -124,11 +123,11 @@ def _rnea(params, x, ddq, m, sc, lo, hi, L, n):
         sc[(wa + 8) * L + l] = -gz
     for i in range(n):  # outward: velocities and accelerations, then each link's own force
         b = HEAD + BLOCK * i
-        px, py, pz = params[b + 9], params[b + 10], params[b + 11]
+        px, py, pz = params[b + 3], params[b + 4], params[b + 5]
         sel = 1.0 if i == n - 1 else 0.0  # the payload rides on the last link
-        M0, h0x, h0y, h0z = params[b + 12], params[b + 13], params[b + 14], params[b + 15]
-        I0xx, I0yy, I0zz = params[b + 16], params[b + 17], params[b + 18]
-        I0xy, I0xz, I0yz = params[b + 19], params[b + 20], params[b + 21]
+        M0, h0x, h0y, h0z = params[b + 6], params[b + 7], params[b + 8], params[b + 9]
+        I0xx, I0yy, I0zz = params[b + 10], params[b + 11], params[b + 12]
+        I0xy, I0xz, I0yz = params[b + 13], params[b + 14], params[b + 15]
         pxx, pyy, pzz = sel * (ry * ry + rz * rz), sel * (rx * rx + rz * rz), sel * (rx * rx + ry * ry)
         pxy, pxz, pyz = -sel * rx * ry, -sel * rx * rz, -sel * ry * rz
         for l in range(lo, hi):
@@ -175,7 +174,7 @@ def _rnea(params, x, ddq, m, sc, lo, hi, L, n):
             sc[(o + 7) * L + l], sc[(o + 8) * L + l], sc[(o + 9) * L + l] = Ixy, Ixz, Iyz
     for i in range(n - 1, -1, -1):  # inward: each subtree's force on its joint, and its composite inertia
         b = HEAD + BLOCK * i
-        px, py, pz = params[b + 9], params[b + 10], params[b + 11]
+        px, py, pz = params[b + 3], params[b + 4], params[b + 5]
         for l in range(lo, hi):
             sc[(rhs + i) * L + l] = sc[(no + 3 * i + 2) * L + l]  # tau_i = z . n_i
         if i == 0:
@@ -208,22 +207,13 @@ def _rnea(params, x, ddq, m, sc, lo, hi, L, n):
             Ayy = ss * Ixx + 2.0 * cs2 * Ixy + cc * Iyy
             Axy = cs2 * (Ixx - Iyy) + (cc - ss) * Ixy
             Axz, Ayz, Azz = c * Ixz - s * Iyz, s * Ixz + c * Iyz, Izz
-            # R A R': T = R A, then T R'
-            T00 = params[b + 0] * Axx + params[b + 1] * Axy + params[b + 2] * Axz
-            T01 = params[b + 0] * Axy + params[b + 1] * Ayy + params[b + 2] * Ayz
-            T02 = params[b + 0] * Axz + params[b + 1] * Ayz + params[b + 2] * Azz
-            T10 = params[b + 3] * Axx + params[b + 4] * Axy + params[b + 5] * Axz
-            T11 = params[b + 3] * Axy + params[b + 4] * Ayy + params[b + 5] * Ayz
-            T12 = params[b + 3] * Axz + params[b + 4] * Ayz + params[b + 5] * Azz
-            T20 = params[b + 6] * Axx + params[b + 7] * Axy + params[b + 8] * Axz
-            T21 = params[b + 6] * Axy + params[b + 7] * Ayy + params[b + 8] * Ayz
-            T22 = params[b + 6] * Axz + params[b + 7] * Ayz + params[b + 8] * Azz
-            Bxx = T00 * params[b + 0] + T01 * params[b + 1] + T02 * params[b + 2]
-            Byy = T10 * params[b + 3] + T11 * params[b + 4] + T12 * params[b + 5]
-            Bzz = T20 * params[b + 6] + T21 * params[b + 7] + T22 * params[b + 8]
-            Bxy = T00 * params[b + 3] + T01 * params[b + 4] + T02 * params[b + 5]
-            Bxz = T00 * params[b + 6] + T01 * params[b + 7] + T02 * params[b + 8]
-            Byz = T10 * params[b + 6] + T11 * params[b + 7] + T12 * params[b + 8]
+            # Rx(alpha) A Rx(alpha)'
+            ca, sa = params[b], params[b + 1]
+            caa, saa, csa = ca * ca, sa * sa, ca * sa
+            Bxx, Bxy, Bxz = Axx, ca * Axy - sa * Axz, sa * Axy + ca * Axz
+            Byy = caa * Ayy - 2.0 * csa * Ayz + saa * Azz
+            Bzz = saa * Ayy + 2.0 * csa * Ayz + caa * Azz
+            Byz = csa * (Ayy - Azz) + (caa - saa) * Ayz
             # shift of origin by p: + M ((p.p) 1 - p p') + 2 (p.h) 1 - p h' - h p'
             pp, ph = px * px + py * py + pz * pz, px * hx + py * hy + pz * hz
             op = ic + 10 * (i - 1)
@@ -257,7 +247,7 @@ def _crba(params, sc, lo, hi, L, n):
             sc[(mm + j * n + j) * L + l] = sc[(o + 6) * L + l]
         for i in range(j, 0, -1):  # carried to joint i - 1
             b = HEAD + BLOCK * i
-            px, py, pz = params[b + 9], params[b + 10], params[b + 11]
+            px, py, pz = params[b + 3], params[b + 4], params[b + 5]
             for l in range(lo, hi):
                 c, s = sc[(cs + 2 * i) * L + l], sc[(cs + 2 * i + 1) * L + l]
                 f0, f1, f2 = _up(params, b, c, s, sc[tmp * L + l], sc[(tmp + 1) * L + l], sc[(tmp + 2) * L + l])
@@ -321,7 +311,7 @@ def arm_inverse_dynamics_lanes(params, x, ddq, m, out, scratch, lo, hi, L, n):
     L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
     lo, hi = row_count(lo), min(row_count(hi), L)
     rhs = _slots(n)[6]
-    _sincos_lanes(x, scratch, lo, hi, L, n)
+    _sincos_lanes(params, x, scratch, lo, hi, L, n)
     _rnea(params, x, ddq, m, scratch, lo, hi, L, n)
     for i in range(n):
         for l in range(lo, hi):
@@ -345,7 +335,7 @@ def arm_mass_matrix_lanes(params, x, m, out, scratch, lo, hi, L, n):
     L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
     lo, hi = row_count(lo), min(row_count(hi), L)
     mm = _slots(n)[5]
-    _sincos_lanes(x, scratch, lo, hi, L, n)
+    _sincos_lanes(params, x, scratch, lo, hi, L, n)
     _rnea(params, x, x, m, scratch, lo, hi, L, n)  # for its composite inertias, which depend on q only
     _crba(params, scratch, lo, hi, L, n)
     for i in range(n):
@@ -367,11 +357,11 @@ def arm_accel_lanes(params, x, tau, m, out, scratch, lo, hi, L, n):
     for i in range(n):
         for l in range(lo, hi):
             out[i * L + l] = 0.0
-    _sincos_lanes(x, scratch, lo, hi, L, n)
+    _sincos_lanes(params, x, scratch, lo, hi, L, n)
     _rnea(params, x, out, m, scratch, lo, hi, L, n)
     _crba(params, scratch, lo, hi, L, n)
     for i in range(n):
-        damping = params[HEAD + BLOCK * i + 22]
+        damping = params[HEAD + BLOCK * i + 16]
         for l in range(lo, hi):
             r = (rhs + i) * L + l
             scratch[r] = tau[i * L + l] - damping * x[(n + i) * L + l] - scratch[r]

@@ -9,7 +9,8 @@ import numpy as np
 
 from .. import _validate as v
 from . import _kernels as k
-from ._spatial import axis_angle, point_inertia, rpy_matrix, z_to
+from ._pack import pack
+from ._spatial import axis_angle, rpy_matrix
 
 
 def _array(name: str, value, shape: tuple[int, ...], allow_inf: bool = False) -> np.ndarray:
@@ -177,32 +178,13 @@ class SerialArm:
         return int(self.link_mass.shape[0])
 
     def parameters(self) -> np.ndarray:
-        """The kernel parameter vector, shape (``7 + 23 n``,): see :mod:`payloadctl.arms._kernels`.
+        """The kernel parameter vector, shape (``7 + 17 n``,): see :mod:`payloadctl.arms._kernels`.
 
-        Every joint frame is turned so that its axis is z (the kernels then rotate about z only): link ``i``'s
-        kernel frame is its frame times ``Z_i`` with ``Z_i e_z = joint_axis[i]``.
+        The kernels work in modified Denavit-Hartenberg frames, computed here from the URDF-style transforms
+        (``_pack.py``): z along each joint's axis, x along the common normal to the next one, so that every
+        fixed rotation is ``Rx(alpha) Rz(theta)``.
         """
-        n = self.dof
-        p = np.empty(k.HEAD + k.BLOCK * n)
-        p[0] = n
-        p[1:4] = self.gravity
-        z_prev = np.eye(3)
-        zs = [z_to(a) for a in self.joint_axis]
-        p[4:7] = zs[-1].T @ self.tool_offset
-        for i in range(n):
-            b = k.HEAD + k.BLOCK * i
-            z = zs[i]
-            p[b : b + 9] = (z_prev.T @ rpy_matrix(self.joint_rpy[i]) @ z).reshape(-1)
-            p[b + 9 : b + 12] = z_prev.T @ self.joint_xyz[i]
-            mass = float(self.link_mass[i])
-            com = z.T @ self.link_com[i]
-            inertia = z.T @ self.link_inertia[i] @ z + point_inertia(mass, com)  # about the joint, eq. of Steiner
-            p[b + 12] = mass
-            p[b + 13 : b + 16] = mass * com
-            p[b + 16 : b + 22] = inertia[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]]  # xx, yy, zz, xy, xz, yz
-            p[b + 22] = self.damping[i]
-            z_prev = z
-        return p
+        return pack(self, k.HEAD, k.BLOCK)
 
     # --- one state, for inspection and tests (the kernels with one lane) -------------------------------------
     def _state(self, q, dq=None) -> np.ndarray:
