@@ -29,7 +29,7 @@ def kernel_frames(axes: np.ndarray, origins: np.ndarray) -> list[tuple[np.ndarra
     between them is ``Rx(alpha) Rz(theta)``.
     """
     n = axes.shape[0]
-    frames = []
+    frames: list[tuple[np.ndarray, np.ndarray]] = []
     for i in range(n):
         z, o = axes[i], origins[i]
         if i == n - 1:
