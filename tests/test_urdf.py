@@ -200,3 +200,32 @@ def test_bad_parameters_raise_naming_the_field(change, match):
     SerialArm(**base)  # the base arm is valid
     with pytest.raises(ValueError, match=match):
         SerialArm(**{**base, **change})
+
+
+def test_coincident_antiparallel_and_parallel_axes_agree_with_pinocchio(tmp_path):
+    """The kernels' Denavit-Hartenberg frames in the degenerate cases: a joint on the same axis line as the one
+    before (no unique common normal), one with the opposite axis, one parallel and offset."""
+    link = '<link name="{}">' + _inertial(1.2, (0.05, 0.02, 0.1), (0.2, 0.1, 0), (0.02, 0.03, 0.04)) + "</link>"
+    text = (
+        '<robot name="degenerate"><link name="base"/>'
+        + "".join(link.format(f"l{i}") for i in range(4))
+        + _joint("j0", "revolute", "base", "l0", (0.1, 0.2, 0.3), (0.3, 0.0, 0.0), (0, 0, 1))
+        + _joint("j1", "revolute", "l0", "l1", (0, 0, 0.2), (0, 0, 0.7), (0, 0, 1))  # the same axis line
+        + _joint("j2", "revolute", "l1", "l2", (0, 0, 0.1), (0, 0, 0), (0, 0, -1))  # the same line, reversed
+        + _joint("j3", "revolute", "l2", "l3", (0.3, 0.1, 0), (0, 0, 0), (0, 0, 1))  # parallel, offset
+        + "</robot>"
+    )
+    path = _write(tmp_path, text)
+    arm = SerialArm.from_urdf(path, tool_offset=(0.1, 0.0, 0.05))
+    model = pin.buildModelFromUrdf(str(path))
+    model.inertias[4] = model.inertias[4] + pin.Inertia(1.5, arm.tool_offset, np.zeros((3, 3)))
+    data = model.createData()
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        q, dq, tau = rng.uniform(-3, 3, 4), rng.uniform(-2, 2, 4), rng.uniform(-5, 5, 4)
+        Mp = pin.crba(model, data, q)
+        np.testing.assert_allclose(arm.mass_matrix(q, 1.5), np.triu(Mp) + np.triu(Mp, 1).T, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(
+            arm.bias(q, dq, 1.5), pin.nonLinearEffects(model, data, q, dq), rtol=1e-9, atol=1e-12
+        )
+        np.testing.assert_allclose(arm.forward_dynamics(q, dq, tau, 1.5), pin.aba(model, data, q, dq, tau), rtol=1e-9)
