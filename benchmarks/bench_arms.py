@@ -15,7 +15,8 @@ Usage::
 
     python benchmarks/bench_arms.py [--repeats 7] [--scenarios 8192] [--steps 1000] [--json benchmarks/arms.json]
 
-Every figure is a median of ``--repeats`` runs; compilation is done before timing.
+Every figure is a median of ``--repeats`` runs (for (b), of as many interleaved pairs); compilation is done
+before timing.
 """
 
 from __future__ import annotations
@@ -112,7 +113,7 @@ def _pinocchio_loop(model, data, x0, steps, damping):
     return x
 
 
-def single_run(repeats, slow_repeats):
+def single_run(repeats):
     import pinocchio as pin
 
     arm = dataclasses.replace(arms.puma560(), damping=DAMPING)
@@ -136,15 +137,22 @@ def single_run(repeats, slow_repeats):
     def theirs():
         result["pinocchio"] = _pinocchio_loop(model, data, x0, steps, arm.damping)
 
-    t_ours, _ = _timed(ours, repeats)
-    t_pin, _ = _timed(theirs, slow_repeats)
+    pairs = []  # interleaved, so that a change of the machine's load falls on both
+    for _ in range(repeats):
+        pairs.append(_timed(ours, 1) + _timed(theirs, 1))
+    t_ours, c_ours, t_pin, c_pin = (statistics.median(p[j] for p in pairs) for j in range(4))
     diff = float(np.max(np.abs(result["ours"] - result["pinocchio"])) / np.max(np.abs(result["pinocchio"])))
     return {
         "model": "puma560",
         "steps": steps,
+        "pairs": repeats,
         "payloadctl_seconds": t_ours,
         "pinocchio_python_loop_seconds": t_pin,
         "speedup": t_pin / t_ours,
+        "payloadctl_cpu_seconds": c_ours,
+        "pinocchio_python_loop_cpu_seconds": c_pin,
+        "speedup_cpu": c_pin / c_ours,
+        "speedup_per_pair_median": statistics.median(p[2] / p[0] for p in pairs),
         "final_state_relative_difference": diff,
         "damping": list(DAMPING),
         "pinocchio_version": pin.__version__,
@@ -173,7 +181,6 @@ def _machine():
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=7)
-    ap.add_argument("--slow-repeats", type=int, default=3)
     ap.add_argument("--scenarios", type=int, default=8192)
     ap.add_argument("--lanes", type=int, default=64)
     ap.add_argument("--threads", type=int, default=2)
@@ -191,12 +198,13 @@ def main(argv=None) -> int:
             f"{b['threads']} threads: {b['steps_per_second']:.3g} scenario-steps/s "
             f"({b['steps_per_cpu_second']:.3g} per CPU-second), median {b['wall_seconds']:.3f} s"
         )
-    s = single_run(args.repeats, args.slow_repeats)
+    s = single_run(args.repeats)
     report["single"] = s
     print(
         f"PUMA 560, one 10 s run at 1 kHz: payloadctl {s['payloadctl_seconds'] * 1e3:.1f} ms, Python loop over "
-        f"pinocchio.aba {s['pinocchio_python_loop_seconds']:.2f} s: {s['speedup']:.1f}x; final states agree to "
-        f"{s['final_state_relative_difference']:.1e}"
+        f"pinocchio.aba {s['pinocchio_python_loop_seconds']:.2f} s: {s['speedup']:.1f}x (CPU time "
+        f"{s['speedup_cpu']:.1f}x, median of the {s['pairs']} interleaved pairs {s['speedup_per_pair_median']:.1f}x); "
+        f"final states agree to {s['final_state_relative_difference']:.1e}"
     )
     if args.json:
         _io.write_json(args.json, report)

@@ -17,8 +17,6 @@ frames, see ``_pack.py``); the link's mass, first moment ``m c`` (3) and inertia
 
 from __future__ import annotations
 
-import math
-
 import numba
 
 from .._elementary import _C1, _C2, _C3, _C4, _C5, _C6, _PIO2_1, _PIO2_2, _PIO2_2T, _ROUND, _TWO_OVER_PI  # isort: skip
@@ -261,44 +259,42 @@ def _crba(params, sc, lo, hi, L, n):
 
 @kernel
 def _cholesky_solve(sc, out, lo, hi, L, n):
-    """Solve ``M y = rhs`` (slots ``mm``, ``rhs``) by Cholesky, ``M`` overwritten; ``y`` into ``out``."""
+    """Solve ``M y = rhs`` (slots ``mm``, ``rhs``) by ``M = L D L'`` (no square roots on the path), ``M``
+    overwritten by the unit lower ``L`` and ``D`` on the diagonal, ``1 / D`` in the ``fo`` slots; ``y`` into ``out``."""
     L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
     lo, hi = row_count(lo), min(row_count(hi), L)
-    mm, rhs = _slots(n)[5], _slots(n)[6]
+    fo, mm, rhs = _slots(n)[2], _slots(n)[5], _slots(n)[6]
     for j in range(n):
-        jj = (mm + j * n + j) * L
+        jj, rj = (mm + j * n + j) * L, (fo + j) * L
         for k in range(j):
-            jk = (mm + j * n + k) * L
+            jk, kk = (mm + j * n + k) * L, (mm + k * n + k) * L
             for l in range(lo, hi):
-                sc[jj + l] -= sc[jk + l] * sc[jk + l]
+                sc[jj + l] -= (sc[jk + l] * sc[jk + l]) * sc[kk + l]
         for l in range(lo, hi):
-            sc[jj + l] = 1.0 / math.sqrt(sc[jj + l])  # the diagonal holds 1 / L_jj
+            sc[rj + l] = 1.0 / sc[jj + l]
         for i in range(j + 1, n):
             ij = (mm + i * n + j) * L
             for k in range(j):
-                ik, jk = (mm + i * n + k) * L, (mm + j * n + k) * L
+                ik, jk, kk = (mm + i * n + k) * L, (mm + j * n + k) * L, (mm + k * n + k) * L
                 for l in range(lo, hi):
-                    sc[ij + l] -= sc[ik + l] * sc[jk + l]
+                    sc[ij + l] -= (sc[ik + l] * sc[jk + l]) * sc[kk + l]
             for l in range(lo, hi):
-                sc[ij + l] *= sc[jj + l]
+                sc[ij + l] *= sc[rj + l]
     for i in range(n):  # L z = rhs
         ri = (rhs + i) * L
         for k in range(i):
             ik, rk = (mm + i * n + k) * L, (rhs + k) * L
             for l in range(lo, hi):
                 sc[ri + l] -= sc[ik + l] * sc[rk + l]
-        ii = (mm + i * n + i) * L
+    for i in range(n - 1, -1, -1):  # L' y = z / D
+        ri, di = (rhs + i) * L, (fo + i) * L
         for l in range(lo, hi):
-            sc[ri + l] *= sc[ii + l]
-    for i in range(n - 1, -1, -1):  # L' y = z
-        ri = (rhs + i) * L
+            sc[ri + l] *= sc[di + l]
         for k in range(i + 1, n):
             ki, rk = (mm + k * n + i) * L, (rhs + k) * L
             for l in range(lo, hi):
                 sc[ri + l] -= sc[ki + l] * sc[rk + l]
-        ii = (mm + i * n + i) * L
         for l in range(lo, hi):
-            sc[ri + l] *= sc[ii + l]
             out[i * L + l] = sc[ri + l]
 
 
