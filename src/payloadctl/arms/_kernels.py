@@ -229,32 +229,39 @@ def _rnea(params, x, ddq, m, sc, lo, hi, L, n):
 
 @kernel
 def _crba(params, sc, lo, hi, L, n):
-    """Composite-rigid-body algorithm: the lower triangle of the mass matrix into the ``mm`` slots."""
+    """Composite-rigid-body algorithm: the lower triangle of the mass matrix into the ``mm`` slots.
+
+    The force that accelerates subtree ``j`` at one rad/s^2 about its joint is carried inward joint by joint;
+    all columns cross joint ``i`` together (independent work side by side, for a single lane's latency), each in
+    the ``fo``/``no`` slots of its joint, free once the RNEA has left the bias in ``rhs``.
+    """
     L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
     lo, hi = row_count(lo), min(row_count(hi), L)
     cs, wa, fo, no, ic, mm, rhs, tmp = _slots(n)
-    for j in range(n):
-        o = ic + 10 * j
-        for l in range(lo, hi):  # the force that accelerates subtree j at one rad/s^2 about its joint
-            sc[tmp * L + l] = -sc[(o + 2) * L + l]
-            sc[(tmp + 1) * L + l] = sc[(o + 1) * L + l]
-            sc[(tmp + 2) * L + l] = 0.0
-            sc[(tmp + 3) * L + l] = sc[(o + 8) * L + l]
-            sc[(tmp + 4) * L + l] = sc[(o + 9) * L + l]
-            sc[(tmp + 5) * L + l] = sc[(o + 6) * L + l]
-            sc[(mm + j * n + j) * L + l] = sc[(o + 6) * L + l]
-        for i in range(j, 0, -1):  # carried to joint i - 1
-            b = HEAD + BLOCK * i
-            px, py, pz = params[b + 3], params[b + 4], params[b + 5]
+    for i in range(n - 1, -1, -1):
+        o, f, t = ic + 10 * i, fo + 3 * i, no + 3 * i
+        for l in range(lo, hi):  # column i starts at its own joint: (z x h, I z) of the composite inertia
+            sc[f * L + l] = -sc[(o + 2) * L + l]
+            sc[(f + 1) * L + l] = sc[(o + 1) * L + l]
+            sc[(f + 2) * L + l] = 0.0
+            sc[t * L + l] = sc[(o + 8) * L + l]
+            sc[(t + 1) * L + l] = sc[(o + 9) * L + l]
+            sc[(t + 2) * L + l] = sc[(o + 6) * L + l]
+            sc[(mm + i * n + i) * L + l] = sc[(o + 6) * L + l]
+        if i == 0:
+            break
+        b = HEAD + BLOCK * i
+        px, py, pz = params[b + 3], params[b + 4], params[b + 5]
+        for j in range(i, n):  # every column j >= i carried across joint i to joint i - 1
+            f, t = fo + 3 * j, no + 3 * j
             for l in range(lo, hi):
                 c, s = sc[(cs + 2 * i) * L + l], sc[(cs + 2 * i + 1) * L + l]
-                f0, f1, f2 = _up(params, b, c, s, sc[tmp * L + l], sc[(tmp + 1) * L + l], sc[(tmp + 2) * L + l])
-                n0, n1, n2 = _up(params, b, c, s, sc[(tmp + 3) * L + l], sc[(tmp + 4) * L + l], sc[(tmp + 5) * L + l])
+                f0, f1, f2 = _up(params, b, c, s, sc[f * L + l], sc[(f + 1) * L + l], sc[(f + 2) * L + l])
+                n0, n1, n2 = _up(params, b, c, s, sc[t * L + l], sc[(t + 1) * L + l], sc[(t + 2) * L + l])
                 e0, e1, e2 = _cross(px, py, pz, f0, f1, f2)
-                n0, n1, n2 = n0 + e0, n1 + e1, n2 + e2
-                sc[tmp * L + l], sc[(tmp + 1) * L + l], sc[(tmp + 2) * L + l] = f0, f1, f2
-                sc[(tmp + 3) * L + l], sc[(tmp + 4) * L + l], sc[(tmp + 5) * L + l] = n0, n1, n2
-                sc[(mm + j * n + i - 1) * L + l] = n2  # the lower triangle only (Cholesky reads it)
+                sc[f * L + l], sc[(f + 1) * L + l], sc[(f + 2) * L + l] = f0, f1, f2
+                sc[t * L + l], sc[(t + 1) * L + l], sc[(t + 2) * L + l] = n0 + e0, n1 + e1, n2 + e2
+                sc[(mm + j * n + i - 1) * L + l] = n2 + e2  # the lower triangle only (the solve reads it)
 
 
 @kernel
