@@ -53,7 +53,7 @@ def sincos(x):
 @jit_inline
 def scratch_size(n):
     """Scratch components per lane of the dynamics kernels for ``n`` joints."""
-    return n * n + 19 * n + 15
+    return n * n + 19 * n + 9
 
 
 # slot offsets in the scratch, per lane (times L)
@@ -66,8 +66,7 @@ def _slots(n):
     ic = no + 3 * n  # composite inertia of each subtree: mass, first moment (3), inertia (6): 10 n
     mm = ic + 10 * n  # mass matrix (n n)
     rhs = mm + n * n  # bias, then right-hand side and solution (n)
-    tmp = rhs + n  # spatial force carried up by the CRBA (6)
-    return cs, wa, fo, no, ic, mm, rhs, tmp
+    return cs, wa, fo, no, ic, mm, rhs
 
 
 @jit_inline
@@ -111,7 +110,7 @@ def _rnea(params, x, ddq, m, sc, lo, hi, L, n):
     """Recursive Newton-Euler: ``M ddq + C dq + g`` into the ``rhs`` slots, composite inertias into ``ic``."""
     L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
     lo, hi = row_count(lo), min(row_count(hi), L)
-    cs, wa, fo, no, ic, mm, rhs, tmp = _slots(n)
+    cs, wa, fo, no, ic, mm, rhs = _slots(n)
     gx, gy, gz, rx, ry, rz = params[1], params[2], params[3], params[4], params[5], params[6]
     for l in range(lo, hi):  # the base: at rest, accelerating against gravity
         for j in range(6):
@@ -237,7 +236,7 @@ def _crba(params, sc, lo, hi, L, n):
     """
     L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
     lo, hi = row_count(lo), min(row_count(hi), L)
-    cs, wa, fo, no, ic, mm, rhs, tmp = _slots(n)
+    cs, wa, fo, no, ic, mm, rhs = _slots(n)
     for i in range(n - 1, -1, -1):
         o, f, t = ic + 10 * i, fo + 3 * i, no + 3 * i
         for l in range(lo, hi):  # column i starts at its own joint: (z x h, I z) of the composite inertia
