@@ -1,6 +1,6 @@
 """Throughput of the serial-arm forward dynamics + RK4 over lanes, and one 10 s run against Pinocchio.
 
-(a) Batches: ``S`` scenarios of one shipped arm (random states and payloads, constant torques), in groups of
+(a) Batches: ``S`` scenarios of one shipped arm (random states and payloads, zero torque), in groups of
     ``--lanes`` lanes, run by ``--threads`` threads (``arm_run_lanes`` releases the GIL, as the batches of
     ``simulation/batch.py``), ``--steps`` RK4 steps of 1 ms each. One scenario-step = one RK4 step (four forward
     dynamics evaluations) of one scenario. Reported: scenario-steps per second of wall time and per CPU-second
@@ -58,7 +58,7 @@ def _groups(arm, scenarios, lanes, seed=0):
     out = []
     for _ in range(scenarios // lanes):
         x = np.concatenate([rng.uniform(-1.5, 1.5, (n, lanes)), rng.uniform(-0.5, 0.5, (n, lanes))]).reshape(-1)
-        tau = rng.uniform(-0.05, 0.05, (n, lanes)).reshape(-1) * np.repeat(np.minimum(arm.torque_limit, 50.0), lanes)
+        tau = np.zeros(n * lanes)  # free motion: a constant torque spins the PUMA's light wrist up without bound
         m = rng.uniform(0.0, 2.0, lanes)
         out.append((x, tau, m, np.empty(arms.rk4_scratch_size(n) * lanes)))
     return out
@@ -193,6 +193,8 @@ def main(argv=None) -> int:
         for name in ("planar-2link", "puma560")
     ]
     for b in report["batch"]:
+        if not b["finite"]:
+            print(f"warning: {b['model']}: some states are not finite at the end; the figure is not valid")
         print(
             f"{b['model']:>13}: {b['scenarios']} scenarios x {b['steps']} steps, {b['lanes']} lanes x "
             f"{b['threads']} threads: {b['steps_per_second']:.3g} scenario-steps/s "

@@ -1,5 +1,5 @@
 """numba kernels of serial-arm dynamics over lanes: recursive Newton-Euler (bias, inverse dynamics), the
-composite-rigid-body algorithm (mass matrix) and a Cholesky solve (forward dynamics).
+composite-rigid-body algorithm (mass matrix) and an ``L D L'`` solve (forward dynamics).
 
 Layout (as the plants of :mod:`payloadctl.plants`): every array is flat, component ``i`` of lane ``l`` at
 ``i * L + l``; the kernels work on lanes ``lo <= l < hi`` of ``L``. The state is ``x = (q_1..q_n, dq_1..dq_n)``
@@ -264,7 +264,7 @@ def _crba(params, sc, lo, hi, L, n):
 
 
 @kernel
-def _cholesky_solve(sc, out, lo, hi, L, n):
+def _ldl_solve(sc, out, lo, hi, L, n):
     """Solve ``M y = rhs`` (slots ``mm``, ``rhs``) by ``M = L D L'`` (no square roots on the path), ``M``
     overwritten by the unit lower ``L`` and ``D`` on the diagonal, ``1 / D`` in the ``fo`` slots; ``y`` into ``out``."""
     L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
@@ -351,7 +351,7 @@ def arm_accel_lanes(params, x, tau, m, out, scratch, lo, hi, L, n):
     """Forward dynamics ``ddq = M^-1 (tau - D dq - C dq - g)`` (rad/s^2) into ``out`` (n L,), lanes ``lo..hi``.
 
     ``x`` (2 n L,) the state (rad, rad/s), ``tau`` (n L,) joint torques (N m, not clipped), ``m`` (L,) payloads
-    (kg), ``scratch`` (``scratch_size(n) L``,). RNEA for the bias (O(n)), CRBA for M (O(n^2)), Cholesky (O(n^3)).
+    (kg), ``scratch`` (``scratch_size(n) L``,). RNEA for the bias (O(n)), CRBA for M (O(n^2)), ``L D L'`` (O(n^3)).
     """
     L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
     lo, hi = row_count(lo), min(row_count(hi), L)
@@ -367,4 +367,4 @@ def arm_accel_lanes(params, x, tau, m, out, scratch, lo, hi, L, n):
         for l in range(lo, hi):
             r = (rhs + i) * L + l
             scratch[r] = tau[i * L + l] - damping * x[(n + i) * L + l] - scratch[r]
-    _cholesky_solve(scratch, out, lo, hi, L, n)
+    _ldl_solve(scratch, out, lo, hi, L, n)
