@@ -162,10 +162,12 @@ def test_puma_link1_inertia_off_the_joint_axis_does_not_enter_the_dynamics():
         assert _rel(other.bias(q[s], dq[s], m[s]), arm.bias(q[s], dq[s], m[s])) < 1e-14
 
 
-ENERGY_DRIFT = 1e-3
-"""Bound on |E(t) - E(0)| over 10 s of RK4 at 1 ms, relative to the run's largest kinetic energy. Measured once
-(seed 3 below): at most 3.2e-5 (PUMA 560, 2 kg payload, the wrist spinning at ~10 rad/s), 2.3e-7 for the 2-link
-arm; the bound leaves a margin of 30. RK4 is not symplectic: its energy error grows like t h^4."""
+ENERGY_DRIFT = 2e-3
+"""Bound on |E(t) - E(0)| over 10 s of RK4 at 1 ms, relative to the run's largest kinetic energy. Measured: at most
+1.8e-4 for the PUMA 560 over seeds 0 to 7 of this setup (seed 3 below: 1.8e-4, the free wrist reaching ~100
+rad/s, where RK4's error per step grows like (omega h)^4), 2.3e-7 for the 2-link arm; the bound leaves a margin
+of 10. The free PUMA is chaotic: a change in the last bits of the kernels moves the measured drift by a factor of
+several (it was 3.2e-5 with general rotations in the kernels). RK4 is not symplectic: the drift grows with t."""
 
 
 @pytest.mark.parametrize("name", list(MODELS))
