@@ -58,7 +58,7 @@ def test_a_run_too_long_to_record_is_refused_before_anything_is_allocated():
 
 
 def test_basis_components_beyond_the_order_are_refused():
-    basis = pc.GaussianBasis(centres=(0.0, 1.0, 2.0), widths=(0.5,), components=(2,))
+    basis = pc.GaussianBasis(centres=(0.0, 1.0, 2.0), widths=(0.5, 0.5, 0.5), components=(2,))
     with pytest.raises(ValueError, match=r"basis.components=\(2,\) is not allowed for an order-2 controller"):
         pc.AdaptiveFuzzy(basis=basis, initial_g_weights=-20.0, gain_bound=10.0)
 

@@ -96,10 +96,7 @@ def test_docs_point_inside_the_repository():
 
 # Files that still send readers outside the repository on this branch; the lead owns them (main has fixed both:
 # after the merge this set can be emptied).
-POINTS_OUTSIDE_PENDING = {
-    "src/payloadctl/scenarios.py",  # module docstring names shared/notes/PAPER.md, paper_vb_s15 names PAPER.md
-    "tests/test_controllers.py",  # a comment names PAPER.md
-}
+POINTS_OUTSIDE_PENDING: set[str] = set()  # none left
 
 
 def test_sources_point_inside_the_repository():

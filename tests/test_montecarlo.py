@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -155,7 +156,9 @@ def test_monte_carlo_tells_physics_from_control(short_va):
     """Payloads up to 3 kg on an arm that can hold at most 2.17 kg: a diverged run whose true plant cannot hold its
     payload is infeasible, not a failure of the law; the rates split the divergence rate exactly."""
     spec = RandomSpec(payload_low=1.5, payload_high=3.0, payload_interval_low=0.5, payload_interval_high=1.0)
-    result = monte_carlo(short_va, ["smc"], 24, seed=3, spec=spec)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # payloads above the paper's 2 kg, on purpose
+        result = monte_carlo(short_va, ["smc"], 24, seed=3, spec=spec)
     table = result.tables["smc"]
     load, feasible, failed = table["load_ratio"], table["feasible"], table["failed"]
     diverged = table["status"] != "OK"

@@ -82,9 +82,17 @@ def test_recorded_signals_are_nan_exactly_where_a_diverged_run_did_not_reach():
     bounded = pc.simulate(sc.plant, sc.controller("afc"), record_weights=True, **kw)
     k = int(round(bounded.diverged_at / sc.sample_time))  # |e| exceeded the bound at sample k
     assert bounded.status is pc.Status.ERROR_BOUND
-    for signal in (bounded.x[:, 0], bounded.e, bounded.y_ref, bounded.payload, bounded.weights[:, 0]):
+    # the measurement at sample k came before the bound was checked: y_measured is recorded there, u is not
+    for signal in (
+        bounded.x[:, 0],
+        bounded.e,
+        bounded.y_ref,
+        bounded.payload,
+        bounded.weights[:, 0],
+        bounded.y_measured,
+    ):
         assert _finite_then_nan(signal, k + 1)
-    for signal in (bounded.u, bounded.u_cmd, bounded.y_measured):
+    for signal in (bounded.u, bounded.u_cmd):
         assert _finite_then_nan(signal, k)
 
 

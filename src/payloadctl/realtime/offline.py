@@ -17,7 +17,7 @@ import numpy as np
 from .. import metrics as mt
 from ..schedules import Schedule, pack
 from ..simulation import _loop
-from ..simulation._kernels import kernels_for
+from ..simulation._kernels import plant_kernels
 from .servo_sim import HeldPlant
 from .stepper import Reference, Stepper
 
@@ -81,7 +81,7 @@ def simulate_delayed(scenario, controller: str, *, duration: float, delay: float
         raise ValueError(f"delay={delay!r} is not allowed; allowed: 0 <= delay < sample_time = {Ts} s")
     plant = scenario.plant
     n = plant.order
-    K = kernels_for(plant)
+    K = plant_kernels(plant)
     stepper = Stepper(scenario.controller(controller), Ts, (plant.input_min, plant.input_max))
     reference = Reference(scenario.setpoint, n, scenario.prefilter_frequency, Ts, scenario.x0)
     zero = Schedule.constant(0.0)

@@ -23,7 +23,7 @@ import numpy as np
 from .. import _validate as v
 from ..schedules import Schedule, pack
 from ..simulation import _loop
-from ..simulation._kernels import kernels_for
+from ..simulation._kernels import plant_kernels
 from . import protocol as pr
 
 
@@ -111,7 +111,7 @@ class HeldPlant:
     """Commit interval while the input is held, s."""
 
     def __init__(self, plant, payload: float, x0, t0: float, watchdog: float, max_step: float) -> None:
-        self._K = kernels_for(plant)
+        self._K = plant_kernels(plant)
         self._kind, self._pp = plant.kind, plant.parameters()
         zero = Schedule.constant(0.0)
         self._sch_t, self._sch_v = pack([Schedule.constant(payload), zero, zero, zero, zero])

@@ -1,10 +1,10 @@
 """One controller sample and the reference, with buffers allocated once: the real-time loop's compute step.
 
-:class:`Stepper` runs the simulation's own controller kernels (``controllers._kernels.command`` and ``update``,
-one lane, as :meth:`ControllerBase.step`) through :func:`_control_step`, the only function of this package that
-touches those kernels. :class:`Reference` is the simulation's critically damped prefilter ``(s + omega)^n``
-(the loop's ``_prefilter_transition``, ``_prefilter_apply`` and ``_reference``), exact for the
-piecewise-constant set-point, started at x(0), split exactly at set-point switches inside a sample.
+:class:`Stepper` runs the law's own loop kernels (``controller.kernels``: ``command``, ``update``,
+``model_payload``; one lane, as :meth:`ControllerBase.step`). :class:`Reference` is the simulation's
+critically damped prefilter ``(s + omega)^n`` (the loop's ``_prefilter_transition``, ``_prefilter_apply`` and
+``_reference``), exact for the piecewise-constant set-point, started at x(0), split exactly at set-point switches
+inside a sample.
 """
 
 from __future__ import annotations
@@ -12,29 +12,19 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import jit
-from ..controllers import _kernels as ctrl
+from ..controllers._base import MODEL_ROWS, model_step
 from ..plants import GENERIC, plant_fg
 from ..schedules import Schedule
 from ..simulation import _loop
 from ..simulation.setup import prefilter_matrices
 
 
-@jit
-def _control_step(ckind, cp, bp, cs, work, sums, xm, ref, fnom, gnom, ucmd, uu, ulo, uhi, Ts, nkind, nomp, m0, n):
-    """Commanded input into ``ucmd[0]``, applied (clamped) input into ``uu[0]``; adapts ``cs`` over ``Ts`` s.
-
-    ``nkind >= 0`` evaluates the built-in nominal model of kind ``nkind`` (parameters ``nomp``, payload ``m0``)
-    at ``xm`` into ``fnom``, ``gnom``; ``nkind < 0`` leaves them as given.
-    """
-    if nkind >= 0:
-        fnom[0], gnom[0] = plant_fg(nkind, nomp, xm, 0, 1, m0)
-    ctrl.command(ckind, cp, bp, cs, work, sums, xm, ref, fnom, gnom, ucmd, 1, n)
-    uu[0] = min(max(ucmd[0], ulo), uhi)  # the actuator limit
-    ctrl.update(ckind, cp, cs, work, sums, uu, Ts, 1, n)
-
-
 class Stepper:
     """A controller's law, sample by sample, without allocation of arrays after construction.
+
+    The law's own loop kernels (``controller.kernels``: ``command``, ``update``, ``model_payload``, one lane, as
+    :meth:`ControllerBase.step`); a law with a model plant gets its model rows (f, g, df/dm, dg/dm) exactly as
+    the simulation loop computes them.
 
     Parameters
     ----------
@@ -46,34 +36,44 @@ class Stepper:
         Actuator limits, plant input units (V for the servo).
     state : array or None
         Initial controller state (default ``controller.init_state()``); :attr:`state` is updated in place.
+    payload : float or None
+        The payload, kg, that an oracle law is told (default: the model plant's ``default_payload``).
     """
 
-    def __init__(self, controller, sample_time: float, input_limits, state=None) -> None:
+    def __init__(self, controller, sample_time: float, input_limits, state=None, payload=None) -> None:
         n = int(controller.order)
         self.order = n
         self.controller = controller
         self.sample_time = float(sample_time)
-        self._ckind = int(controller.kind)
+        self._law = controller.kernels
         self._cp = np.ascontiguousarray(controller.parameters(), dtype=float)
         self._bp = np.ascontiguousarray(controller.basis_parameters(), dtype=float)
         self.state = np.array(controller.init_state() if state is None else state, dtype=float)
         self._work = np.zeros(controller.work_size())
-        self._sums = np.zeros(ctrl.SUM_ROWS)
+        self._sums = np.zeros(max(len(self._law.SCRATCH_ROWS), 1))
         self._xm = np.zeros(n)
         self._ref = np.zeros(n + 1)
-        self._f, self._g = np.zeros(1), np.zeros(1)
+        self._model = np.zeros(MODEL_ROWS)
         self._ucmd, self._uu = np.zeros(1), np.zeros(1)
         self._ulo, self._uhi = float(input_limits[0]), float(input_limits[1])
-        # the nominal model (sliding mode), as the loop reads it from the parameter vector
-        self._python_nominal = False
-        self._nkind, self._m0, self._nomp = -1, 0.0, np.zeros(1)
-        if self._ckind == ctrl.SLIDING_MODE and self._cp[ctrl.SMC_MODEL] == 1.0:
-            kind = int(self._cp[ctrl.SMC_KIND])
-            if kind == GENERIC:
-                self._python_nominal = True  # a user plant's f and g: through the controller, in Python
-            else:
-                self._nkind, self._m0 = kind, float(self._cp[ctrl.SMC_M0])
-                self._nomp = np.ascontiguousarray(self._cp[ctrl.SMC_HEAD + n :])
+        self._plant = controller.model_plant()
+        self._mkind = -1 if self._plant is None else int(self._plant.kind)
+        self._mp = np.zeros(1) if self._plant is None else np.ascontiguousarray(self._plant.parameters())
+        self._payload = 0.0
+        if self._plant is not None:
+            self._payload = float(self._plant.default_payload if payload is None else payload)
+
+    def _model_rows(self) -> None:
+        m = float(self._law.model_payload(self._cp, self.state, self._payload, 0, 1))
+        dm = model_step(m)
+        if self._mkind == GENERIC:  # a user plant's f and g, in Python
+            f, g = self._plant.f(self._xm, m), self._plant.g(self._xm, m)
+            f2, g2 = self._plant.f(self._xm, m + dm), self._plant.g(self._xm, m + dm)
+        else:
+            f, g = plant_fg(self._mkind, self._mp, self._xm, 0, 1, m)
+            f2, g2 = plant_fg(self._mkind, self._mp, self._xm, 0, 1, m + dm)
+        self._model[0], self._model[1] = f, g
+        self._model[2], self._model[3] = (f2 - f) / dm, (g2 - g) / dm
 
     def step(self, x, reference) -> tuple[float, float]:
         """One sample: the law at measured state ``x`` (n,) and reference ``(y_r, .., y_r^(n))`` (n + 1,).
@@ -86,13 +86,14 @@ class Stepper:
         """
         self._xm[:] = x
         self._ref[:] = reference
-        if self._python_nominal:
-            self._f[0], self._g[0] = self.controller.nominal(self._xm)
-        _control_step(
-            self._ckind, self._cp, self._bp, self.state, self._work, self._sums, self._xm, self._ref,
-            self._f, self._g, self._ucmd, self._uu, self._ulo, self._uhi, self.sample_time,
-            self._nkind, self._nomp, self._m0, self.order,
-        )  # fmt: skip
+        if self._plant is not None:
+            self._model_rows()
+        K = self._law
+        K.command(self._cp, self._bp, self.state, self._work, self._sums, self._xm, self._ref, self._model,
+                  self._ucmd, 1, self.order)  # fmt: skip
+        self._uu[0] = min(max(self._ucmd[0], self._ulo), self._uhi)  # the actuator limit
+        K.update(self._cp, self.state, self._work, self._sums, self._xm, self._ref, self._model, self._uu,
+                 self.sample_time, 1, self.order)  # fmt: skip
         return float(self._ucmd[0]), float(self._uu[0])
 
 

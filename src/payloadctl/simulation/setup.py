@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from enum import IntEnum
@@ -209,4 +210,24 @@ def prepare(
         sch_t=sch_t, sch_v=sch_v, Ts=Ts, N=N, substeps=substeps,
         pf_omega=omega, pf_a=pf_a, pf_np=pf_np, E_Ts=E_Ts, noise_std=ns, quant=quant, seed=int(seed),
         max_error=max_err, ev_end=ev_end, ev_ws=ev_ws, end_start=mt.end_start_index(T, Ts), event_times=events,
+    )  # fmt: skip
+
+
+def with_controller(case: Case, controller) -> Case:
+    """``case`` with another controller (its parameters, basis, initial state, law and model), the rest as packed.
+
+    What a tuning trial needs: the scenarios are packed once, each trial swaps only the controller. Checked as
+    :func:`prepare` checks it (order, model plant).
+    """
+    _check_nominal_model(case.plant, controller)
+    if controller.order != case.x0.size:
+        raise ValueError(
+            f"controller order {controller.order} does not match the plant order {case.x0.size}; "
+            f"allowed: {case.x0.size}"
+        )
+    model = controller.model_plant()
+    return dataclasses.replace(
+        case, law=controller.kernels, cp=controller.parameters(), bp=controller.basis_parameters(),
+        cs=controller.init_state(), work_size=controller.work_size(), layout=controller.layout(),
+        model_kind=-1 if model is None else int(model.kind), mp=np.zeros(0) if model is None else model.parameters(),
     )  # fmt: skip

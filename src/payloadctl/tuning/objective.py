@@ -18,10 +18,10 @@ import numpy as np
 from .. import _validate as v
 from ..feasibility import variation_feasible
 from ..metrics import NAMES
-from ..montecarlo import RandomSpec, run_variations, variations
+from ..montecarlo import RandomSpec, variations
 from ..simulation import BatchResult
 from ..simulation.batch import run_cases
-from ..simulation.setup import prepare
+from ..simulation.setup import prepare, with_controller
 
 
 @dataclass(frozen=True)
@@ -132,30 +132,13 @@ def run_trial(problem: Problem, controller, threads: int | None = None) -> Batch
     ``dataclasses.replace`` of numeric fields changes. Bitwise equal to ``run_variations`` (tested).
     """
     cases = _packed(problem)
-    if cases is None:  # the packing changed shape: the general path
-        scen = problem.scenario.with_controller(problem.controller, controller)
-        return run_variations(scen, problem.controller, list(problem.runs), threads)
-    swap = dict(
-        ckind=controller.kind,
-        cp=controller.parameters(),
-        bp=controller.basis_parameters(),
-        cs=controller.init_state(),
-        work_size=controller.work_size(),
-    )
-    return run_cases(problem.scenario.plant, [dataclasses.replace(c, **swap) for c in cases], threads)
+    return run_cases([with_controller(c, controller) for c in cases], threads)
 
 
-_CONTROLLER_FIELDS = ("ckind", "cp", "bp", "cs", "work_size")
-# every field of simulation.setup.Case when the swap above was written: a Case with other fields may carry more
-# of the controller, so any change of its layout falls back to packing every run for every trial (slower, exact)
-_CASE_FIELDS = frozenset(
-    "pkind pp x0 xlo xhi ulo uhi ckind cp bp cs work_size sch_t sch_v Ts N substeps pf_omega pf_a pf_np E_Ts "
-    "noise_std quant seed max_error ev_end ev_ws end_start event_times".split()
-)
-_PACKED: dict[int, tuple[Problem, list | None]] = {}
+_PACKED: dict[int, tuple[Problem, list]] = {}
 
 
-def _packed(problem: Problem) -> list | None:
+def _packed(problem: Problem) -> list:
     """The runs of ``problem`` packed with the scenario's law (cached per problem object, at most 4 kept)."""
     hit = _PACKED.get(id(problem))
     if hit is not None and hit[0] is problem:
@@ -163,16 +146,11 @@ def _packed(problem: Problem) -> list | None:
     scen = problem.scenario
     base = scen.controller(problem.controller)
     common = scen.simulation_kwargs()
-    cases: list | None = []
+    cases: list = []
     for var in problem.runs:
         kw = {**common, **var}
         plant = kw.pop("plant", scen.plant)
-        case = prepare(plant, kw.pop("controller", base), **kw)
-        if not (dataclasses.is_dataclass(case) and {f.name for f in dataclasses.fields(case)} == _CASE_FIELDS):
-            cases = None
-            break
-        assert cases is not None
-        cases.append(case)
+        cases.append(prepare(plant, kw.pop("controller", base), **kw))
     while len(_PACKED) >= 4:
         _PACKED.pop(next(iter(_PACKED)))
     _PACKED[id(problem)] = (problem, cases)
