@@ -51,19 +51,13 @@ PENDING = {
     "payloadctl.SimulationResult",  # PR01
     "payloadctl.SlidingModeDesign",  # PR01
     "payloadctl.design_sliding_mode",  # RT01
-    "payloadctl.simulate_batch",  # RT01
     "payloadctl.controllers.feedback_from_poles",  # PR01, RT01
     "payloadctl.controllers.lyapunov_p",  # PR01, RT01
     "payloadctl.montecarlo.MonteCarloResult",  # PR01
     "payloadctl.montecarlo.concatenate",  # PR01, RT01
-    "payloadctl.montecarlo.largest_payload",  # PR01, RT01
     "payloadctl.montecarlo.monte_carlo",  # PR01, RT01
     "payloadctl.montecarlo.read_table",  # PR01, RT01
-    "payloadctl.montecarlo.run_variations",  # PR01, RT01
-    "payloadctl.montecarlo.variations",  # PR01, RT01
     "payloadctl.montecarlo.write_table",  # PR01, RT01
-    "payloadctl.simulation.integrate_open_loop",  # PR01, RT01
-    "payloadctl.simulation.run_cases",  # PR01, RT01
 }
 
 

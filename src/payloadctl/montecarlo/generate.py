@@ -133,20 +133,69 @@ def variation(scenario, spec: RandomSpec, seed_sequence: np.random.SeedSequence)
 
 
 def variations(scenario, runs: int, seed: int, spec: RandomSpec = RandomSpec(), start: int = 0) -> list[dict]:
-    """Variations ``start .. start+runs-1`` of the Monte Carlo with root ``seed``."""
+    """Variations ``start .. start+runs-1`` of the Monte Carlo with root ``seed``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The base experiment.
+    runs : int
+        Number of variations, >= 1.
+    seed : int
+        Root seed: variation ``i`` depends on ``seed`` and ``i`` only (``SeedSequence(seed).spawn``).
+    spec : RandomSpec
+        The distributions.
+    start : int
+        Index of the first variation.
+
+    Returns
+    -------
+    list of dict
+        Keyword overrides of :func:`payloadctl.simulate`, one per run (payload, setpoint, plant, seed, ...).
+    """
     v.positive_int("runs", runs)
     children = np.random.SeedSequence(seed).spawn(start + runs)[start:]
     return [variation(scenario, spec, ss) for ss in children]
 
 
 def largest_payload(variation_kwargs: dict, scenario) -> float:
-    """Largest payload of one variation's schedule (the scenario's when it has none), kg."""
+    """Largest payload of one variation's schedule (the scenario's when it has none).
+
+    Parameters
+    ----------
+    variation_kwargs : dict
+        One variation (:func:`variations`).
+    scenario : Scenario
+        Its base scenario.
+
+    Returns
+    -------
+    float
+        The payload, kg.
+    """
     sched = variation_kwargs.get("payload", scenario.payload)
     return float(max(sched.values)) if isinstance(sched, Schedule) else float(sched)
 
 
 def run_variations(scenario, controller: str, runs: list[dict], threads: int | None = None) -> BatchResult:
-    """Run given variations of ``scenario`` with its controller named ``controller`` (metrics only)."""
+    """Run given variations of ``scenario`` with its controller named ``controller`` (metrics only).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The base experiment.
+    controller : str
+        Short name of one of the scenario's controllers.
+    runs : list of dict
+        Variations (:func:`variations`).
+    threads : int or None
+        Worker threads (default: all cores); the results do not depend on it.
+
+    Returns
+    -------
+    BatchResult
+        One row per run, in order.
+    """
     common = scenario.simulation_kwargs()
     return simulate_batch(scenario.plant, scenario.controller(controller), runs, threads=threads, **common)
 

@@ -123,6 +123,18 @@ def run_cases(cases: Sequence[Case], threads: int | None = None) -> BatchResult:
     side (vectorised across cases). Every case is independent (its noise generator is seeded at its start; a
     noisy batch runs one case per lane group), so the results do not depend on the number of threads or on the
     other cases, and they agree with :func:`~payloadctl.simulate` to 1e-12 (tested).
+
+    Parameters
+    ----------
+    cases : sequence of Case
+        Runs packed by :func:`payloadctl.simulation.setup.prepare`.
+    threads : int or None
+        Worker threads (default: all cores).
+
+    Returns
+    -------
+    BatchResult
+        One row per case, in order; ``final_states`` padded with NaN to the widest controller state.
     """
     if len(cases) == 0:
         raise ValueError("cases=[] is not allowed; allowed: at least one scenario")
@@ -161,6 +173,12 @@ def simulate_batch(plant, controller, variations: Sequence[dict], threads: int |
         numba threads (default: all). Results do not depend on it.
     **common :
         Keyword arguments of :func:`payloadctl.simulate` shared by all runs.
+
+    Returns
+    -------
+    BatchResult
+        Metrics, status, divergence time and final controller state of every run, in order; each equals what
+        :func:`payloadctl.simulate` gives the same run (to 1e-12).
     """
     cases = []
     for var in variations:

@@ -229,7 +229,25 @@ def simulate(
 def integrate_open_loop(plant, x0, u: float, duration: float, steps: int, payload: float | None = None) -> np.ndarray:
     """Integrate the plant with a constant input by ``steps`` RK4 steps of the simulation's own step function.
 
-    Returns the state at ``duration`` (shape (n,)); used to verify the integrator's order.
+    Parameters
+    ----------
+    plant : plant object
+        The plant.
+    x0 : array, shape (n,)
+        Initial state.
+    u : float
+        Constant input, plant input units.
+    duration : float
+        Time span, s.
+    steps : int
+        RK4 steps.
+    payload : float or None
+        Payload, kg (default the plant's ``default_payload``).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        The state at ``duration`` (used to verify the integrator's order).
     """
     K = plant_kernels(plant)
     x = np.array(x0, dtype=float)
