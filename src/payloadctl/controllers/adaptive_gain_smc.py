@@ -1,0 +1,183 @@
+"""Sliding-mode control whose switching gain adapts: it grows while |sigma| exceeds a threshold, shrinks inside.
+
+Parameter layout ``cp``: order, adaptation rate, threshold epsilon, k_min, k_max, 1/boundary layer, model flag,
+f0, g0, nominal payload (kg), then the surface coefficients ``c_0 .. c_(n-1)``. Controller state ``cs``: the
+gain K (input units). ``work`` rows: sigma, the commanded input.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+
+from .. import _validate as v
+from .._jit import jit_inline
+from ._base import ControllerBase
+from ._law_tools import check_model_plant, nonzero, sat, sgn, surface_coefficients
+
+SCRATCH_ROWS = (0.0,)
+
+N, RATE, EPS, K_MIN, K_MAX, INV_PHI, USE_MODEL, F0, G0, M0, HEAD = range(11)
+
+_SIGN_SLOPE = 1e300  # 1 / boundary_layer for sgn: sat(sigma * 1e300) is sgn(sigma) for every double, 0 at 0
+
+
+@jit_inline
+def command(cp, bp, cs, work, sums, xm, ref, model, u_out, L, n):
+    """``u = (y_r^(n) + sum_i c_(i-1) e^(i) - f0) / g0 + sign(g0) K sat(sigma / phi)`` (the paper's eqs. 22-23)."""
+    for l in range(L):
+        sigma = 0.0
+        lam_de = 0.0
+        for i in range(n):
+            e_i = ref[i * L + l] - xm[i * L + l]  # e = y_r - x
+            sigma += cp[(HEAD + i) * L + l] * e_i
+            if i >= 1:
+                lam_de += cp[(HEAD + i - 1) * L + l] * e_i
+        use = cp[USE_MODEL * L + l]
+        f0 = use * model[l] + (1.0 - use) * cp[F0 * L + l]
+        g0 = use * model[L + l] + (1.0 - use) * cp[G0 * L + l]
+        u = (ref[n * L + l] + lam_de - f0) / g0 + math.copysign(cs[l], g0) * sat(sigma * cp[INV_PHI * L + l])
+        work[l] = sigma
+        work[L + l] = u
+        u_out[l] = u
+
+
+@jit_inline
+def update(cp, cs, work, sums, xm, ref, model, u, dt, L, n):
+    """``K' = rate |sigma| sgn(|sigma| - epsilon)``, no growth while the actuator saturates, K in [k_min, k_max]."""
+    for l in range(L):
+        a = abs(work[l])
+        dk = cp[RATE * L + l] * a * sgn(a - cp[EPS * L + l])
+        saturated = u[l] != work[L + l]
+        dk = min(dk, 0.0) if saturated else dk  # a larger gain cannot act through a saturated actuator
+        k = cs[l] + dt * dk
+        cs[l] = min(max(k, cp[K_MIN * L + l]), cp[K_MAX * L + l])
+
+
+@jit_inline
+def model_payload(cp, cs, m_true, l, L):
+    """The nominal payload of the model, kg (used only with a model plant)."""
+    return cp[M0 * L + l]
+
+
+@dataclass(frozen=True)
+class AdaptiveGainSMC(ControllerBase):
+    """Sliding mode with the adaptive gain of Plestan et al. (2010) on the paper's surface and nominal model.
+
+    ``sigma = (d/dt + lambda)^(n-1) e``, ``e = y_r - x``;
+    ``u = (y_r^(n) + sum_(i>=1) c_(i-1) e^(i) - f0) / g0 + sign(g0) K(t) psi(sigma)`` (the paper's eqs. 18-23 with
+    K in place of k) and ``K' = rate |sigma| sgn(|sigma| - epsilon)``, clipped to ``[k_min, k_max]``: the gain
+    grows while the surface is not reached to within epsilon and decreases inside, so it stays no larger than the
+    uncertainty needs (Plestan et al. keep K >= mu > 0 in the same way). While the actuator saturates (applied input
+    != commanded) the gain may only decrease: a larger gain cannot act there. ``psi = sat(sigma / boundary_layer)``,
+    or sgn for ``boundary_layer = 0``. Discretised at the sample time by forward Euler.
+
+    Parameters
+    ----------
+    order : int
+        Plant order n >= 1.
+    surface_slope : float
+        lambda, 1/s, > 0.
+    adaptation_rate : float
+        Kbar, input units per (sigma unit s), > 0 (m s/rad per s for the arm: m/rad).
+    threshold : float
+        epsilon, units of sigma (rad/s^(n-1)), > 0.
+    min_gain, max_gain : float
+        k_min >= 0 and k_max >= k_min, input units.
+    initial_gain : float
+        K(0) in [k_min, k_max], input units.
+    boundary_layer : float
+        phi of sat(sigma / phi), units of sigma, >= 0 (0: sgn).
+    nominal_drift, nominal_gain : float
+        Constant f0 and g0 != 0 without a nominal plant.
+    nominal_plant : plant or None
+        Model plant of order n evaluated at ``nominal_payload``.
+    nominal_payload : float
+        kg, > 0.
+
+    References
+    ----------
+    F. Plestan, Y. Shtessel, V. Bregeault and A. Poznyak, "New methodologies for adaptive sliding mode control",
+    Int. J. Control 83(9), 2010, pp. 1907-1919, eq. (9); Beyhan et al., CDC 2011, eqs. (18)-(27).
+    """
+
+    order: int = 2
+    surface_slope: float = 10.0
+    adaptation_rate: float = 20.0
+    threshold: float = 0.05
+    min_gain: float = 0.0
+    max_gain: float = 10.0
+    initial_gain: float = 0.5
+    boundary_layer: float = 1.0
+    nominal_drift: float = 24.52
+    nominal_gain: float = -226.59
+    nominal_plant: Any = None
+    nominal_payload: float = 1.175
+
+    def __post_init__(self) -> None:
+        v.positive_int("order", self.order)
+        v.positive("surface_slope", self.surface_slope, "1/s")
+        v.positive("adaptation_rate", self.adaptation_rate)
+        v.positive("threshold", self.threshold)
+        v.nonnegative("min_gain", self.min_gain)
+        v.nonnegative("max_gain", self.max_gain)
+        if self.max_gain < self.min_gain:
+            raise ValueError(f"max_gain={self.max_gain!r} is not allowed; allowed: >= min_gain = {self.min_gain}")
+        v.finite("initial_gain", self.initial_gain)
+        if not self.min_gain <= self.initial_gain <= self.max_gain:
+            raise ValueError(
+                f"initial_gain={self.initial_gain!r} is not allowed; allowed: in [{self.min_gain}, {self.max_gain}]"
+            )
+        v.nonnegative("boundary_layer", self.boundary_layer)
+        v.finite("nominal_drift", self.nominal_drift)
+        nonzero("nominal_gain", self.nominal_gain)
+        v.positive("nominal_payload", self.nominal_payload, "kg")
+        if self.nominal_plant is not None:
+            check_model_plant("nominal_plant", self.nominal_plant, self.order)
+
+    @property
+    def kernels(self) -> ModuleType:
+        """This law's kernel module."""
+        return sys.modules[__name__]
+
+    def surface(self) -> np.ndarray:
+        """Coefficients ``c_i = C(n-1, i) lambda^(n-1-i)`` of ``sigma = sum_i c_i e^(i)``, shape (n,)."""
+        return surface_coefficients(self.order, self.surface_slope)
+
+    def parameters(self) -> np.ndarray:
+        """Kernel parameter vector ``[n, rate, eps, k_min, k_max, 1/phi, model, f0, g0, m0, c_0, ..., c_(n-1)]``."""
+        inv_phi = _SIGN_SLOPE if self.boundary_layer == 0.0 else 1.0 / self.boundary_layer
+        head = [
+            self.order,
+            self.adaptation_rate,
+            self.threshold,
+            self.min_gain,
+            self.max_gain,
+            inv_phi,
+            0.0 if self.nominal_plant is None else 1.0,
+            self.nominal_drift,
+            self.nominal_gain,
+            self.nominal_payload,
+        ]
+        return np.concatenate([head, self.surface()])
+
+    def basis_parameters(self) -> np.ndarray:
+        """No fuzzy basis: a one-element placeholder."""
+        return np.zeros(1)
+
+    def work_size(self) -> int:
+        """Scratch rows: sigma, the commanded input."""
+        return 2
+
+    def init_state(self) -> np.ndarray:
+        """``[K(0)]``."""
+        return np.array([float(self.initial_gain)])
+
+    def model_plant(self):
+        """The nominal plant, or None for the constant f0, g0."""
+        return self.nominal_plant

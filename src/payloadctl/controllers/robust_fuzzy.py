@@ -1,0 +1,95 @@
+"""The paper's adaptive fuzzy controller plus a robust sliding term ``sign(g) k_r sat(e_s / phi)`` (Wang 1994).
+
+The AFC part runs the kernels of :mod:`payloadctl.controllers.adaptive_fuzzy` (called, not copied); this module
+adds the robust term after them. Parameter layout ``cp``: the AFC's vector, then ``k_r`` and ``1/phi``
+(rows ``AFC_HEAD + 2 n + 2 R`` and the next). State, work and sums: the AFC's (``work`` row 0 is e_s).
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from types import ModuleType
+
+import numpy as np
+
+from .. import _validate as v
+from .._jit import jit_inline, row_count
+from . import _kernels as afc_kernels
+from ._law_tools import sat
+from .adaptive_fuzzy import AdaptiveFuzzy
+
+SCRATCH_ROWS = (0.0,) * afc_kernels.SUM_ROWS
+
+
+@jit_inline
+def command(cp, bp, cs, work, sums, xm, ref, model, u_out, L, n):
+    """The AFC's input (eq. 7) plus ``sign(g) k_r sat(e_s / phi)``."""
+    afc_kernels.command(afc_kernels.ADAPTIVE_FUZZY, cp, bp, cs, work, sums, xm, ref, model, model, u_out, L, n)
+    R = row_count(cp[afc_kernels.AFC_RULES * L])
+    kr = afc_kernels.AFC_HEAD + 2 * n + 2 * R
+    for l in range(L):
+        robust = cp[afc_kernels.AFC_SIGN * L + l] * cp[kr * L + l] * sat(work[l] * cp[(kr + 1) * L + l])
+        u_out[l] += robust
+
+
+@jit_inline
+def update(cp, cs, work, sums, xm, ref, model, u, dt, L, n):
+    """The AFC's adaptation (eqs. 13-14) with the applied input, which includes the robust term."""
+    afc_kernels.update(afc_kernels.ADAPTIVE_FUZZY, cp, cs, work, sums, u, dt, L, n)
+
+
+@jit_inline
+def model_payload(cp, cs, m_true, l, L):
+    """No model of the plant: the payload is irrelevant (returns the true one)."""
+    return m_true
+
+
+@dataclass(frozen=True)
+class RobustFuzzy(AdaptiveFuzzy):
+    """Adaptive fuzzy control (Beyhan et al., Section III) with a robust term on the filtered error e_s.
+
+    ``u = (-f_hat + y_r^(n) + lambda^T e) / g_hat + sign(g) k_r sat(e_s / phi)``, ``e_s = e^T p_n``, ``e = y_r - y``,
+    adaptation as the AFC's (eqs. 13-14) with the applied input. The robust term pushes the error towards the
+    boundary layer ``|e_s| <= phi`` whatever the approximation error of ``f_hat``, ``g_hat`` (bounded by about
+    ``|g| k_r``) while the weights learn; inside it, it is a proportional term on e_s. This is Wang's robust
+    compensator (his supervisory control acts only outside a bound; this form acts everywhere, as Slotine and Li's
+    adaptive sliding control). ``k_r = 0`` gives the AFC.
+
+    Parameters
+    ----------
+    robust_gain : float
+        k_r, input units, >= 0 (m for the arm, V for the servo).
+    robust_boundary_layer : float
+        phi, units of e_s (rad for the arm with p_n = [10, 1]: 10 e + e' in rad and rad/s), > 0.
+    (the other fields) :
+        As :class:`~payloadctl.controllers.AdaptiveFuzzy`.
+
+    References
+    ----------
+    L.-X. Wang, "Adaptive Fuzzy Systems and Control: Design and Stability Analysis", Prentice Hall 1994, ch. 9
+    (supervisory control) and "Stable adaptive fuzzy control of nonlinear systems", IEEE Trans. Fuzzy Systems
+    1(2), 1993; J.-J. E. Slotine and W. Li, "Applied Nonlinear Control", 1991, ch. 8.4 (adaptive sliding control);
+    Beyhan et al., CDC 2011, eqs. (6)-(14).
+    """
+
+    robust_gain: float = 0.02
+    robust_boundary_layer: float = 0.1
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        v.nonnegative("robust_gain", self.robust_gain)
+        v.positive("robust_boundary_layer", self.robust_boundary_layer)
+
+    @property
+    def kernels(self) -> ModuleType:
+        """This law's kernel module."""
+        return sys.modules[__name__]
+
+    def parameters(self) -> np.ndarray:
+        """The AFC's parameter vector, then ``[k_r, 1/phi]``."""
+        return np.concatenate([super().parameters(), [self.robust_gain, 1.0 / self.robust_boundary_layer]])
+
+    def model_plant(self):
+        """No model of the plant."""
+        return None

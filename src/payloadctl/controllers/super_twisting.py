@@ -1,0 +1,173 @@
+"""Super-twisting sliding-mode control: a continuous input that drives sigma and sigma' to zero in finite time.
+
+Parameter layout ``cp``: order, k1, k2, model flag (1: f0, g0 from the model rows), f0, g0, integral limit,
+nominal payload (kg), then the surface coefficients ``c_0 .. c_(n-1)``. Controller state ``cs``: the integral
+term z (units of x^(n)). ``work`` row 0: sigma of this sample.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+
+from .. import _validate as v
+from .._jit import jit_inline
+from ._base import ControllerBase
+from ._law_tools import check_model_plant, nonzero, sgn, surface_coefficients
+
+SCRATCH_ROWS = (0.0,)
+
+N, K1, K2, USE_MODEL, F0, G0, Z_MAX, M0, HEAD = range(9)
+
+
+@jit_inline
+def command(cp, bp, cs, work, sums, xm, ref, model, u_out, L, n):
+    """``u = (y_r^(n) + sum_i c_(i-1) e^(i) - f0 + k1 |sigma|^(1/2) sgn(sigma) + z) / g0``."""
+    for l in range(L):
+        sigma = 0.0
+        lam_de = 0.0
+        for i in range(n):
+            e_i = ref[i * L + l] - xm[i * L + l]  # e = y_r - x
+            sigma += cp[(HEAD + i) * L + l] * e_i
+            if i >= 1:
+                lam_de += cp[(HEAD + i - 1) * L + l] * e_i
+        use = cp[USE_MODEL * L + l]
+        f0 = use * model[l] + (1.0 - use) * cp[F0 * L + l]  # a select by arithmetic: the model rows are finite
+        g0 = use * model[L + l] + (1.0 - use) * cp[G0 * L + l]
+        w = cp[K1 * L + l] * math.sqrt(abs(sigma)) * sgn(sigma) + cs[l]
+        work[l] = sigma
+        u_out[l] = (ref[n * L + l] + lam_de - f0 + w) / g0
+
+
+@jit_inline
+def update(cp, cs, work, sums, xm, ref, model, u, dt, L, n):
+    """``z' = k2 sgn(sigma)`` by forward Euler, ``|z| <= integral_limit``."""
+    for l in range(L):
+        z_max = cp[Z_MAX * L + l]
+        z = cs[l] + dt * cp[K2 * L + l] * sgn(work[l])
+        cs[l] = min(max(z, -z_max), z_max)
+
+
+@jit_inline
+def model_payload(cp, cs, m_true, l, L):
+    """The nominal payload of the model, kg (used only with a model plant)."""
+    return cp[M0 * L + l]
+
+
+@dataclass(frozen=True)
+class SuperTwisting(ControllerBase):
+    """Super-twisting sliding mode on ``sigma = (d/dt + lambda)^(n-1) e``, ``e = y_r - x`` (as the paper's eq. 18).
+
+    ``u = (y_r^(n) + sum_(i>=1) c_(i-1) e^(i) - f0 + k1 |sigma|^(1/2) sgn(sigma) + z) / g0`` and
+    ``z' = k2 sgn(sigma)``: with ``sigma' = -(g / g0) w + rho`` for ``w = k1 |sigma|^(1/2) sgn sigma + z`` the
+    super-twisting algorithm (Levant) brings sigma and sigma' to zero in finite time when the perturbation's
+    derivative is bounded and k1, k2 are large enough. The input is continuous (no boundary layer); the
+    discontinuity is integrated into z. With a ``nominal_plant``, f0 and g0 are its f and g at the measured state and
+    ``nominal_payload``, else the constants ``nominal_drift`` and ``nominal_gain``; dividing by g0 handles the sign
+    of the plant's input gain. z is bounded by ``integral_limit`` (an anti-windup while the actuator saturates).
+
+    Parameters
+    ----------
+    order : int
+        Plant order n >= 1.
+    surface_slope : float
+        lambda, 1/s, > 0.
+    k1 : float
+        Gain of the square-root term, > 0, units of x^(n) per (sigma unit)^(1/2) (rad^(1/2) s^(-3/2) for the arm).
+    k2 : float
+        Gain of the integral term, > 0, units of x^(n) per s (rad/s^3 for the arm).
+    nominal_drift, nominal_gain : float
+        Constant f0 (units of x^(n)) and g0 != 0 (units of x^(n) per input unit) without a nominal plant.
+    nominal_plant : plant or None
+        Model plant of order n whose f and g the loop evaluates at ``nominal_payload``.
+    nominal_payload : float
+        kg, > 0.
+    integral_limit : float
+        Bound on |z|, units of x^(n), > 0 (inf: none).
+
+    See :meth:`from_perturbation_bound` for gains from a bound on the perturbation's derivative.
+
+    References
+    ----------
+    A. Levant, "Higher-order sliding modes, differentiation and output-feedback control", Int. J. Control 76(9-10),
+    2003, pp. 924-941 (and "Sliding order and sliding accuracy in sliding mode control", Int. J. Control 58, 1993);
+    J. A. Moreno and M. Osorio, "Strict Lyapunov functions for the super-twisting algorithm", IEEE Trans. Automatic
+    Control 57(4), 2012, pp. 1035-1040 (finite-time convergence and the admissible gains).
+    """
+
+    order: int = 2
+    surface_slope: float = 10.0
+    k1: float = 30.0
+    k2: float = 1000.0
+    nominal_drift: float = 24.52
+    nominal_gain: float = -226.59
+    nominal_plant: Any = None
+    nominal_payload: float = 1.175
+    integral_limit: float = math.inf
+
+    def __post_init__(self) -> None:
+        v.positive_int("order", self.order)
+        v.positive("surface_slope", self.surface_slope, "1/s")
+        v.positive("k1", self.k1)
+        v.positive("k2", self.k2)
+        v.finite("nominal_drift", self.nominal_drift)
+        nonzero("nominal_gain", self.nominal_gain)
+        v.positive("nominal_payload", self.nominal_payload, "kg")
+        if not self.integral_limit > 0:  # inf allowed
+            raise ValueError(f"integral_limit={self.integral_limit!r} is not allowed; allowed: a number > 0 or inf")
+        if self.nominal_plant is not None:
+            check_model_plant("nominal_plant", self.nominal_plant, self.order)
+
+    @property
+    def kernels(self) -> ModuleType:
+        """This law's kernel module."""
+        return sys.modules[__name__]
+
+    @classmethod
+    def from_perturbation_bound(cls, bound: float, **kwargs) -> SuperTwisting:
+        """Gains ``k1 = 1.5 sqrt(C)``, ``k2 = 1.1 C`` for ``|rho'| <= C`` (units of x^(n) per s): Levant's choice.
+
+        Check the resulting gains against the sufficient conditions of Moreno and Osorio (2012) for the
+        perturbation class at hand; this rule is the usual starting point.
+        """
+        c = v.positive("bound", bound)
+        return cls(k1=1.5 * math.sqrt(c), k2=1.1 * c, **kwargs)
+
+    def surface(self) -> np.ndarray:
+        """Coefficients ``c_i = C(n-1, i) lambda^(n-1-i)`` of ``sigma = sum_i c_i e^(i)``, shape (n,)."""
+        return surface_coefficients(self.order, self.surface_slope)
+
+    def parameters(self) -> np.ndarray:
+        """Kernel parameter vector ``[n, k1, k2, model, f0, g0, z_max, m0, c_0, ..., c_(n-1)]``."""
+        head = [
+            self.order,
+            self.k1,
+            self.k2,
+            0.0 if self.nominal_plant is None else 1.0,
+            self.nominal_drift,
+            self.nominal_gain,
+            self.integral_limit,
+            self.nominal_payload,
+        ]
+        return np.concatenate([head, self.surface()])
+
+    def basis_parameters(self) -> np.ndarray:
+        """No fuzzy basis: a one-element placeholder."""
+        return np.zeros(1)
+
+    def work_size(self) -> int:
+        """Scratch rows: sigma."""
+        return 1
+
+    def init_state(self) -> np.ndarray:
+        """``[z(0)] = [0]``."""
+        return np.zeros(1)
+
+    def model_plant(self):
+        """The nominal plant, or None for the constant f0, g0."""
+        return self.nominal_plant
