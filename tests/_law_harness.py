@@ -38,8 +38,7 @@ def law_step(controller, x, ref, state, m_true: float, dt: float, limits=(-np.in
     return float(u_out[0]), u, cs, work
 
 
-def closed_loop(plant, controller, x0, reference, payload, duration, dt, *, substeps=1, disturbance=None,
-                limits=None):
+def closed_loop(plant, controller, x0, reference, payload, duration, dt, *, substeps=1, disturbance=None, limits=None):
     """Run ``controller`` on ``plant``: ``reference(t)`` -> (y_r, ..., y_r^(n)), ``payload(t)`` -> kg,
     ``disturbance(t)`` -> added to x^(n). Returns a dict of arrays ``t, x, ref, u_cmd, u, state, work``
     (sample k: the state and input at ``t[k]``, the controller state after the sample)."""
@@ -60,7 +59,7 @@ def closed_loop(plant, controller, x0, reference, payload, duration, dt, *, subs
         for j in range(substeps):
             s = t + j * h
 
-            def rhs(tt, xx):
+            def rhs(tt, xx, u=u, m=m):
                 dx = plant.derivative(xx, u, m)
                 if disturbance is not None:
                     dx[n - 1] += disturbance(tt)

@@ -18,8 +18,8 @@ def sat(s):
 
 @jit_inline
 def sgn(s):
-    """Sign with ``sgn(0) = 0``, as a difference of two comparisons (no branch)."""
-    return float(s > 0.0) - float(s < 0.0)
+    """Sign with ``sgn(0) = 0`` (two selects, no branch)."""
+    return (1.0 if s > 0.0 else 0.0) - (1.0 if s < 0.0 else 0.0)
 
 
 def surface_coefficients(order: int, slope: float) -> np.ndarray:

@@ -104,7 +104,7 @@ class ComputedTorque(ControllerBase):
         return cls(order=model.order, model=model, payload_known=True, **kwargs)
 
     @classmethod
-    def nominal(cls, model, nominal_payload: float, **kwargs) -> ComputedTorque:
+    def fixed_payload(cls, model, nominal_payload: float, **kwargs) -> ComputedTorque:
         """Computed torque with the payload fixed at ``nominal_payload`` kg (registry name ``ct_nominal``)."""
         return cls(order=model.order, model=model, payload_known=False, nominal_payload=nominal_payload, **kwargs)
 
