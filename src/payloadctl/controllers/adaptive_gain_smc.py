@@ -108,12 +108,12 @@ class AdaptiveGainSMC(ControllerBase):
 
     order: int = 2
     surface_slope: float = 10.0
-    adaptation_rate: float = 20.0
-    threshold: float = 0.05
+    adaptation_rate: float = 50.0
+    threshold: float = 0.02
     min_gain: float = 0.0
     max_gain: float = 10.0
     initial_gain: float = 0.5
-    boundary_layer: float = 1.0
+    boundary_layer: float = 0.5
     nominal_drift: float = 24.52
     nominal_gain: float = -226.59
     nominal_plant: Any = None

@@ -97,7 +97,7 @@ class PayloadEstimator(ControllerBase):
     order: int = 2
     feedback: tuple = (20.0, 100.0)
     lyapunov_q: tuple = (2000.0, 20.0)
-    adaptation_rate: float = 0.05
+    adaptation_rate: float = 0.2
     model: Any = DelftArm()
     initial_payload: float = 1.175
     min_payload: float = 0.3

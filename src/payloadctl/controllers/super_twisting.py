@@ -102,8 +102,8 @@ class SuperTwisting(ControllerBase):
 
     order: int = 2
     surface_slope: float = 10.0
-    k1: float = 30.0
-    k2: float = 1000.0
+    k1: float = 20.0
+    k2: float = 300.0
     nominal_drift: float = 24.52
     nominal_gain: float = -226.59
     nominal_plant: Any = None
