@@ -353,3 +353,58 @@ def test_model_rows_of_the_harness():
     assert rows[0] == pytest.approx(ARM.f([1.0, 0.0], 0.8))
     assert rows[2] == pytest.approx(0.0)
     assert rows[3] == pytest.approx(-ARM.g([1.0, 0.0], 0.8) / 0.8, rel=1e-5)
+
+
+# ------------------------------------------------------------------------------------- lanes of the kernels
+def _interleave(vectors):
+    """Flat lane layout of equal-length vectors: entry j of lane l at [j * L + l]."""
+    return np.ascontiguousarray(np.stack(vectors, axis=1).reshape(-1))
+
+
+def _laws():
+    servo = pc.DCServo()
+    return [
+        ("pid", [PID(), PID(proportional_gain=-2.0), PID.for_plant(ARM, 6.0)]),
+        ("ct", [ComputedTorque.oracle(ARM), ComputedTorque.fixed_payload(ARM, 0.9), ComputedTorque(feedback=(8, 16))]),
+        ("st", [SuperTwisting(), SuperTwisting(k1=5.0), SuperTwisting(nominal_plant=ARM, integral_limit=3.0)]),
+        ("ag", [AdaptiveGainSMC(), AdaptiveGainSMC(boundary_layer=0.0), AdaptiveGainSMC(nominal_plant=ARM)]),
+        ("rf", [RobustFuzzy(), RobustFuzzy(robust_gain=0.1), RobustFuzzy(learning_rate_f=3.0)]),
+        ("pe", [PayloadEstimator(), PayloadEstimator(initial_payload=0.5), PayloadEstimator(model=servo)]),
+    ]
+
+
+@pytest.mark.parametrize(("name", "controllers"), _laws(), ids=[name for name, _ in _laws()])
+def test_kernels_on_lanes_equal_the_single_lane_kernels(name, controllers):
+    """Three lanes side by side in the flat layout give each lane's single-lane result, over a few samples."""
+    L, n, dt = len(controllers), 2, 1e-3
+    k = controllers[0].kernels
+    rng = np.random.default_rng(7)
+    singles = [c.init_state() for c in controllers]
+    cs = _interleave(singles) if singles[0].size else np.zeros(0)
+    cp = _interleave([c.parameters() for c in controllers])
+    bp = _interleave([c.basis_parameters() for c in controllers])
+    for _ in range(4):
+        xs, refs = zip(*_samples(rng, L), strict=True)
+        m_true = rng.uniform(0.35, 2.0, L)
+        models, u_single, new = [], [], []
+        for c, x, ref, s, m in zip(controllers, xs, refs, singles, m_true, strict=True):
+            m_model = float(k.model_payload(c.parameters(), s, m, 0, 1))
+            models.append(model_rows(c.model_plant(), x, m_model))
+            u_cmd, u, s_new, _ = law_step(c, x, ref, s, m, dt, (ARM.input_min, ARM.input_max))
+            u_single.append((u_cmd, u))
+            new.append(s_new)
+        for l in range(L):
+            assert k.model_payload(cp, cs, m_true[l], l, L) == k.model_payload(
+                controllers[l].parameters(), singles[l], m_true[l], 0, 1
+            )
+        work = np.zeros(controllers[0].work_size() * L)
+        sums = np.zeros(len(k.SCRATCH_ROWS) * L)
+        xm, r, model = _interleave(xs), _interleave(refs), _interleave(models)
+        u_out = np.empty(L)
+        k.command(cp, bp, cs, work, sums, xm, r, model, u_out, L, n)
+        np.testing.assert_allclose(u_out, [u for u, _ in u_single], rtol=1e-13, atol=1e-15)
+        applied = np.clip(u_out, ARM.input_min, ARM.input_max)
+        k.update(cp, cs, work, sums, xm, r, model, applied, dt, L, n)
+        if cs.size:
+            np.testing.assert_allclose(cs, _interleave(new), rtol=1e-13, atol=1e-15)
+        singles = new
