@@ -8,7 +8,7 @@ table                     maps
 ========================  ==============================================================================
 :data:`SCENARIOS`         scenario name -> factory ``() -> Scenario`` (``paper_va``, ``paper_vb``, ...)
 :data:`PLANTS`            plant name -> plant class (``arm``, ``arm_full``, ``servo``, ``input_affine``)
-:data:`CONTROLLERS`       controller short name -> controller class (``smc``, ``afc``)
+:data:`CONTROLLERS`       controller short name -> controller class (``smc``, ``afc``, ``pid``, ...)
 :data:`SWITCHING`         switching-function name -> :class:`~payloadctl.controllers.Switching`
 ========================  ==============================================================================
 
@@ -29,6 +29,12 @@ from collections.abc import Callable
 
 from . import scenarios as sc
 from .controllers import AdaptiveFuzzy, SlidingMode, Switching
+from .controllers.adaptive_gain_smc import AdaptiveGainSMC
+from .controllers.computed_torque import ComputedTorque
+from .controllers.payload_estimation import PayloadEstimator
+from .controllers.pid import PID
+from .controllers.robust_fuzzy import RobustFuzzy
+from .controllers.super_twisting import SuperTwisting
 from .plants import DCServo, DelftArm, DelftArmFull, InputAffinePlant
 
 SCENARIOS: dict[str, Callable[[], sc.Scenario]] = {
@@ -49,7 +55,17 @@ PLANTS: dict[str, type] = {
 }
 """Plant name -> plant class."""
 
-CONTROLLERS: dict[str, type] = {"smc": SlidingMode, "afc": AdaptiveFuzzy}
+CONTROLLERS: dict[str, type] = {
+    "smc": SlidingMode,
+    "afc": AdaptiveFuzzy,
+    "pid": PID,
+    "ct_oracle": ComputedTorque,  # payload_known=True
+    "ct_nominal": ComputedTorque,  # payload_known=False
+    "st_smc": SuperTwisting,
+    "adaptive_smc": AdaptiveGainSMC,
+    "robust_afc": RobustFuzzy,
+    "payload_est": PayloadEstimator,
+}
 """Controller short name -> controller class."""
 
 SWITCHING: dict[str, Switching] = {"sgn": Switching.SIGN, "sat": Switching.SATURATION, "tanh": Switching.TANH}
@@ -144,7 +160,7 @@ SCENARIO_KEYS: dict[str, tuple[str, Callable, str]] = {
     "noise_std": ("floats", lambda v: all(x >= 0 for x in v), "one number >= 0 per state component"),
 }
 
-_SKIP_FIELDS = {"order", "nominal_plant", "basis", "lyapunov_q", "p_n", "kind"}
+_SKIP_FIELDS = {"order", "nominal_plant", "basis", "lyapunov_q", "p_n", "kind", "payload_known"}
 
 
 def _field_kind(value) -> str | None:

@@ -26,6 +26,12 @@ from typing import Any
 import numpy as np
 
 from .controllers import AdaptiveFuzzy, SlidingMode, Switching
+from .controllers.adaptive_gain_smc import AdaptiveGainSMC
+from .controllers.computed_torque import ComputedTorque
+from .controllers.payload_estimation import PayloadEstimator
+from .controllers.pid import PID
+from .controllers.robust_fuzzy import RobustFuzzy
+from .controllers.super_twisting import SuperTwisting
 from .fuzzy import GaussianBasis
 from .plants import DCServo, DelftArm
 from .schedules import Schedule
@@ -131,6 +137,51 @@ class Scenario:
         )
 
 
+def _baselines_va() -> tuple:
+    """The baseline laws (docs/guide/laws.rst) on the arm of V-A: their class defaults, the models the arm."""
+    arm = DelftArm()
+    return (
+        ("pid", PID()),
+        ("ct_oracle", ComputedTorque.oracle(arm)),
+        ("ct_nominal", ComputedTorque.fixed_payload(arm, 1.175)),
+        ("st_smc", SuperTwisting()),
+        ("adaptive_smc", AdaptiveGainSMC()),
+        ("robust_afc", RobustFuzzy()),
+        ("payload_est", PayloadEstimator()),
+    )
+
+
+def _baselines_vb(servo: DCServo) -> tuple:
+    """The baseline laws on the servo of V-B: SMC surface 15 1/s and the servo model at 30 g, as the paper's SMC;
+    the robust AFC on the paper's V-B AFC; the payload estimate starting at 50 g."""
+    return (
+        ("pid", PID.for_plant(servo, state=(0.0, 0.0), payload=0.03)),
+        ("ct_oracle", ComputedTorque.oracle(servo)),
+        ("ct_nominal", ComputedTorque.fixed_payload(servo, 0.03)),
+        ("st_smc", SuperTwisting(surface_slope=15.0, nominal_plant=servo, nominal_payload=0.03)),
+        ("adaptive_smc", AdaptiveGainSMC(surface_slope=15.0, nominal_plant=servo, nominal_payload=0.03)),
+        (
+            "robust_afc",
+            RobustFuzzy(
+                feedback=(50.0, 15.0),
+                learning_rate_f=100.0,
+                learning_rate_g=500.0,
+                gain_sign=1,
+                gain_bound=1.0,
+                initial_g_weights=20.0,
+                robust_gain=2.0,
+                robust_boundary_layer=0.5,
+            ),
+        ),
+        (
+            "payload_est",
+            PayloadEstimator(
+                model=servo, adaptation_rate=1e-3, initial_payload=0.05, min_payload=0.005, max_payload=0.2
+            ),
+        ),
+    )
+
+
 def paper_va() -> Scenario:
     """Section V-A: the arm with varying payload and set-points (Table I, Fig. 3)."""
     return Scenario(
@@ -150,6 +201,7 @@ def paper_va() -> Scenario:
                 ),
             ),
             ("afc", AdaptiveFuzzy()),
+            *_baselines_va(),
         ),
         x0=(PI / 2, 0.0),
         payload=Schedule.every(10.0, [0.35, 1.6, 0.35, 0.9, 0.35, 1.2, 0.35, 0.7, 0.35, 1.8]),
@@ -188,6 +240,7 @@ def paper_vb() -> Scenario:
                     initial_g_weights=20.0,
                 ),
             ),
+            *_baselines_vb(servo),
         ),
         x0=(0.0, 0.0),
         payload=Schedule.constant(0.03),

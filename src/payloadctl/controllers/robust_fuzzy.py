@@ -15,28 +15,28 @@ import numpy as np
 
 from .. import _validate as v
 from .._jit import jit_inline, row_count
-from . import _kernels as afc_kernels
+from . import adaptive_fuzzy as afc
 from ._law_tools import sat
 from .adaptive_fuzzy import AdaptiveFuzzy
 
-SCRATCH_ROWS = (0.0,) * afc_kernels.SUM_ROWS
+SCRATCH_ROWS = afc.SCRATCH_ROWS
 
 
 @jit_inline
 def command(cp, bp, cs, work, sums, xm, ref, model, u_out, L, n):
     """The AFC's input (eq. 7) plus ``sign(g) k_r sat(e_s / phi)``."""
-    afc_kernels.command(afc_kernels.ADAPTIVE_FUZZY, cp, bp, cs, work, sums, xm, ref, model, model, u_out, L, n)
-    R = row_count(cp[afc_kernels.AFC_RULES * L])
-    kr = afc_kernels.AFC_HEAD + 2 * n + 2 * R
+    afc.command(cp, bp, cs, work, sums, xm, ref, model, u_out, L, n)
+    R = row_count(cp[afc.AFC_RULES * L])
+    kr = afc.AFC_HEAD + 2 * n + 2 * R
     for l in range(L):
-        robust = cp[afc_kernels.AFC_SIGN * L + l] * cp[kr * L + l] * sat(work[l] * cp[(kr + 1) * L + l])
+        robust = cp[afc.AFC_SIGN * L + l] * cp[kr * L + l] * sat(work[l] * cp[(kr + 1) * L + l])
         u_out[l] += robust
 
 
 @jit_inline
 def update(cp, cs, work, sums, xm, ref, model, u, dt, L, n):
     """The AFC's adaptation (eqs. 13-14) with the applied input, which includes the robust term."""
-    afc_kernels.update(afc_kernels.ADAPTIVE_FUZZY, cp, cs, work, sums, u, dt, L, n)
+    afc.update(cp, cs, work, sums, xm, ref, model, u, dt, L, n)
 
 
 @jit_inline

@@ -1,0 +1,181 @@
+"""The baseline laws in the simulation loop: registered, single runs equal to batch lanes, compiled equal to
+plain Python, mixed in one batch, and a full run of each on the paper's scenarios."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+
+import payloadctl as pc
+from payloadctl import registry, scenarios
+from payloadctl.schedules import Schedule
+from payloadctl.simulation import simulate, simulate_batch
+
+LAWS = ("pid", "ct_oracle", "ct_nominal", "st_smc", "adaptive_smc", "robust_afc", "payload_est")
+DURATION = 2.0
+
+
+def test_every_law_is_registered_and_in_both_paper_scenarios():
+    for name in LAWS:
+        cls = registry.controller_class(name)
+        for scen in (scenarios.paper_va(), scenarios.paper_vb()):
+            c = scen.controller(name)
+            assert isinstance(c, cls)
+            assert c.kernels.__name__ == cls.__module__
+    assert scenarios.paper_va().controller("ct_oracle").payload_known
+    assert not scenarios.paper_va().controller("ct_nominal").payload_known
+
+
+def _common(scenario):
+    kw = scenario.simulation_kwargs()
+    kw["duration"] = DURATION
+    kw["output_disturbance"] = Schedule.pulse(1.3, 1.4, 0.2)
+    return kw
+
+
+def _members(count=11):
+    """More members than one small group of lanes: payload and set-point switches inside samples, perturbed
+    plants."""
+    rng = np.random.default_rng(11)
+    out = []
+    for i in range(count):
+        t_sw = 0.3 + 1.4 * rng.random()
+        m = dict(payload=Schedule((0.0, t_sw), (float(rng.uniform(0.35, 2.0)), float(rng.uniform(0.35, 2.0)))))
+        if i % 3 == 0:
+            m["setpoint"] = Schedule((0.0, float(0.2 + rng.random())), (1.2, float(rng.uniform(1.0, 2.0))))
+        if i % 4 == 1:
+            m["plant"] = pc.DelftArm(spring_constant=float(rng.uniform(450.0, 600.0)))
+        out.append(m)
+    return out
+
+
+def _single(scenario, controller, member):
+    kw = dict(_common(scenario))
+    kw.update(member)
+    return simulate(kw.pop("plant", scenario.plant), controller, **kw)
+
+
+def _assert_same(out, i, single):
+    assert out.status[i] == single.status, i
+    if single.ok:
+        np.testing.assert_allclose(out.metrics[i], list(single.metrics.as_dict().values()), rtol=1e-12, atol=1e-15)
+    size = single.controller_state.size
+    np.testing.assert_allclose(out.final_states[i][:size], single.controller_state, rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("name", LAWS)
+def test_single_runs_equal_batch_lanes(name):
+    va = scenarios.paper_va()
+    members = _members()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # payloads outside the paper's range
+        out = simulate_batch(va.plant, va.controller(name), members, threads=2, **_common(va))
+        assert out.ok.sum() >= len(members) - 2
+        for i, member in enumerate(members):
+            _assert_same(out, i, _single(va, va.controller(name), member))
+
+
+def test_laws_mixed_in_one_batch_each_get_their_single_run():
+    va = scenarios.paper_va()
+    names = ("pid", "payload_est", "ct_oracle", "pid", "robust_afc", "payload_est")
+    members = [dict(m, controller=va.controller(n)) for m, n in zip(_members(len(names)), names, strict=True)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        out = simulate_batch(va.plant, va.controller("smc"), members, threads=2, **_common(va))
+        for i, member in enumerate(members):
+            member = dict(member)
+            _assert_same(out, i, _single(va, member.pop("controller"), member))
+
+
+_JIT_SCRIPT = r"""
+import json, sys
+import payloadctl as pc
+from payloadctl import scenarios
+from payloadctl.schedules import Schedule
+out = {}
+for scen in (scenarios.paper_va(), scenarios.paper_vb()):
+    kw = scen.simulation_kwargs()
+    kw["duration"] = 1.5
+    if scen.name == "paper_va":
+        kw["payload"] = Schedule((0.0, 0.7), (0.35, 1.6))
+        kw["output_disturbance"] = Schedule.pulse(1.0, 1.1, 0.2)
+    for name in sys.argv[1].split(","):
+        r = pc.simulate(scen.plant, scen.controller(name), record_weights=True, **kw)
+        out[scen.name + "/" + name] = {"x": r.x.tolist(), "u": r.u.tolist(), "w": r.weights.tolist(),
+                                       "m": list(r.metrics.as_dict().values())}
+json.dump(out, sys.stdout)
+"""
+
+
+def _run(env_extra):
+    env = dict(os.environ, **env_extra)
+    p = subprocess.run(
+        [sys.executable, "-c", _JIT_SCRIPT, ",".join(LAWS)], capture_output=True, text=True, env=env, check=True
+    )
+    return json.loads(p.stdout)
+
+
+def test_compiled_path_equals_plain_python_path():
+    jit = _run({})
+    py = _run({"NUMBA_DISABLE_JIT": "1"})
+    assert set(jit) == set(py) and len(jit) == 2 * len(LAWS)
+    for key in jit:
+        for signal in ("x", "u", "w", "m"):
+            a, b = np.array(jit[key][signal], dtype=float), np.array(py[key][signal], dtype=float)
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12, err_msg=f"{key} {signal}")
+
+
+# one full run of each law on each paper scenario: status and bounds on the error (regression, loose on purpose)
+BOUNDS = {
+    # name: (V-A max|e| rad, V-A IAE rad, V-B max|e| rad, V-B IAE rad)
+    "pid": (0.25, 0.006, 0.12, 0.005),
+    "ct_oracle": (0.201, 0.001, 0.002, 1e-4),
+    "ct_nominal": (0.25, 0.15, 0.002, 1e-4),
+    "st_smc": (0.201, 0.002, 0.002, 1e-4),
+    "adaptive_smc": (0.201, 0.005, 0.002, 1e-4),
+    "robust_afc": (0.3, 0.03, 0.01, 5e-4),
+    "payload_est": (0.201, 0.006, 0.04, 2e-4),
+}
+
+
+@pytest.fixture(scope="module")
+def paper_runs():
+    out = {}
+    for scen in (scenarios.paper_va(), scenarios.paper_vb()):
+        for name in LAWS:
+            out[scen.name, name] = scen.simulate(name, record_weights=name == "payload_est")
+    return out
+
+
+@pytest.mark.parametrize("name", LAWS)
+def test_each_law_runs_the_paper_scenarios(paper_runs, name):
+    va_max, va_iae, vb_max, vb_iae = BOUNDS[name]
+    for scen, max_e, iae in (("paper_va", va_max, va_iae), ("paper_vb", vb_max, vb_iae)):
+        r = paper_runs[scen, name]
+        assert r.ok, (scen, r.message)
+        assert r.metrics.max_abs_error < max_e and r.metrics.iae < iae, (scen, r.metrics)
+        assert np.all((r.u >= r.u.min()) & np.isfinite(r.u))
+    va = paper_runs["paper_va", name]
+    assert va.u.min() >= 0.02 and va.u.max() <= 0.20  # the arm's actuator limits
+
+
+def test_payload_estimate_follows_the_payload_on_va(paper_runs):
+    r = paper_runs["paper_va", "payload_est"]
+    m_hat = r.weights[:, 0]
+    # 2 s after each payload change (every 10 s) the estimate is within 2 % of the new payload
+    for k in range(10):
+        i = int(round((10.0 * k + 9.9) / 1e-3))
+        assert m_hat[i] == pytest.approx(r.payload[i], rel=0.02), (k, m_hat[i], r.payload[i])
+    # the plot of it
+    from payloadctl.plotting.payload import plot_payload_estimate
+
+    fig = plot_payload_estimate(r)
+    top = fig.get_axes()[0]
+    assert len(top.get_lines()) == 2 and math.isclose(top.get_lines()[1].get_ydata()[-1], m_hat[-1])
