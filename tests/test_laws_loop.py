@@ -134,14 +134,14 @@ def test_compiled_path_equals_plain_python_path():
 
 # one full run of each law on each paper scenario: status and bounds on the error (regression, loose on purpose)
 BOUNDS = {
-    # name: (V-A max|e| rad, V-A IAE rad, V-B max|e| rad, V-B IAE rad)
-    "pid": (0.25, 0.006, 0.12, 0.005),
-    "ct_oracle": (0.201, 0.001, 0.002, 1e-4),
-    "ct_nominal": (0.25, 0.15, 0.002, 1e-4),
-    "st_smc": (0.201, 0.002, 0.002, 1e-4),
-    "adaptive_smc": (0.201, 0.005, 0.002, 1e-4),
-    "robust_afc": (0.3, 0.03, 0.01, 5e-4),
-    "payload_est": (0.201, 0.006, 0.04, 2e-4),
+    # name: (V-A max|e| rad, V-A IAE rad, V-B max|e| rad, V-B IAE rad), about 1.5 times the runs of December 2026
+    "pid": (0.13, 0.0055, 0.15, 0.0052),
+    "ct_oracle": (0.11, 3.2e-4, 5e-4, 2e-5),
+    "ct_nominal": (0.26, 0.16, 5e-4, 2e-5),
+    "st_smc": (0.18, 6.2e-4, 1e-4, 1e-5),
+    "adaptive_smc": (0.15, 0.0033, 2e-4, 1e-5),
+    "robust_afc": (0.35, 0.033, 0.0065, 1.7e-4),
+    "payload_est": (0.23, 0.0056, 0.04, 1e-4),
 }
 
 
