@@ -122,24 +122,27 @@ def _run(env_extra):
     return json.loads(p.stdout)
 
 
-# the switching laws: sgn(|sigma| - epsilon) of the adaptive gain and sgn(sigma), |sigma|^(1/2) of super-twisting
-# are discontinuous or not Lipschitz at a switch, so a last-bit difference (the compiled loop fuses multiply-adds)
-# can flip a switch and the runs then part by more than rounding; measured: adaptive_smc x by 4.5e-3 rad in 1.5 s,
-# st_smc by 4.6e-12. They are held to a loose bound; every other law to 1e-12.
-SWITCHING = {"adaptive_smc": 2e-2, "st_smc": 1e-8}
+# Laws that amplify rounding: the adaptive gain's sgn(|sigma| - epsilon) and super-twisting's sgn(sigma) and
+# |sigma|^(1/2) are discontinuous or not Lipschitz at a switch, so a last-bit difference (the compiled loop fuses
+# multiply-adds) can flip a switch; the payload estimator's regressor is a forward difference over dm = 1e-6 m,
+# which scales a last-bit difference of f, g by 1e6. Measured (x, any signal): adaptive_smc 4.5e-3 rad, 1e-2;
+# st_smc 4.6e-12 rad, 5.3e-11; payload_est 8.2e-12 rad, 7.1e-11. Bounds (signals, metrics relative) for them;
+# every other law to 1e-12.
+LOOSE = {"adaptive_smc": (2e-2, 0.2), "st_smc": (1e-8, 1e-8), "payload_est": (1e-9, 1e-9)}
 
 
-def test_compiled_path_equals_plain_python_path():
-    jit = _run({})
-    py = _run({"NUMBA_DISABLE_JIT": "1"})
+def _compare(jit, py):
     assert set(jit) == set(py) and len(jit) == 2 * len(LAWS)
     for key in jit:
-        tol = SWITCHING.get(key.split("/")[1], 1e-12)
+        tol, rtol = LOOSE.get(key.split("/")[1], (1e-12, 1e-12))
         for signal in ("x", "u", "w"):
             a, b = np.array(jit[key][signal], dtype=float), np.array(py[key][signal], dtype=float)
             np.testing.assert_allclose(a, b, rtol=tol, atol=tol, err_msg=f"{key} {signal}")
-        rtol = 1e-12 if tol == 1e-12 else 0.2
         np.testing.assert_allclose(jit[key]["m"], py[key]["m"], rtol=rtol, atol=1e-12, err_msg=f"{key} metrics")
+
+
+def test_compiled_path_equals_plain_python_path():
+    _compare(_run({}), _run({"NUMBA_DISABLE_JIT": "1"}))
 
 
 # one full run of each law on each paper scenario: status and bounds on the error (regression, loose on purpose)
