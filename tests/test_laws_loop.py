@@ -173,7 +173,8 @@ def test_each_law_runs_the_paper_scenarios(paper_runs, name):
     for scen, max_e, iae in (("paper_va", va_max, va_iae), ("paper_vb", vb_max, vb_iae)):
         r = paper_runs[scen, name]
         assert r.ok, (scen, r.message)
-        assert r.metrics.max_abs_error < max_e and r.metrics.iae < iae, (scen, r.metrics)
+        # the plant's own error (the V-A measured output carries the 0.2 rad pulse, whatever the law)
+        assert r.metrics.max_abs_state_error < max_e and r.metrics.iae_state < iae, (scen, r.metrics)
         assert np.all((r.u >= r.u.min()) & np.isfinite(r.u))
     va = paper_runs["paper_va", name]
     assert va.u.min() >= 0.02 and va.u.max() <= 0.20  # the arm's actuator limits

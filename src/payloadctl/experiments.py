@@ -170,9 +170,13 @@ def effort_unit(scenario: Scenario) -> str:
     return "V^2 s" if type(scenario.plant).__name__ == "DCServo" else "m^2 s"
 
 
-def run(scenario: Scenario, record_weights: bool = True) -> dict[str, SimulationResult]:
-    """Simulate ``scenario`` with each of its controllers; ``{short name: result}``."""
-    return {name: scenario.simulate(name, record_weights=record_weights) for name in scenario.controller_names}
+PAPER_CONTROLLERS = ("smc", "afc")
+"""The laws the paper compares (its tables' rows); the baselines are compared by ``payloadctl compare``."""
+
+
+def run(scenario: Scenario, record_weights: bool = True, names=PAPER_CONTROLLERS) -> dict[str, SimulationResult]:
+    """Simulate ``scenario`` with each of the controllers ``names``; ``{short name: result}``."""
+    return {name: scenario.simulate(name, record_weights=record_weights) for name in names}
 
 
 def make_table(title: str, scenario: Scenario, results: dict[str, SimulationResult], paper=()) -> Table:

@@ -69,12 +69,22 @@ def _rebind(functions: dict, module_globals: dict, replacements: dict, options: 
 
 
 def _law_tag(law) -> str:
-    """A name for the law's compiled loop: its module's name and a digest of its source (a changed law gets a
-    fresh cache entry; numba checks only the loop module's own source for staleness)."""
+    """A name for the law's compiled loop: its module's name and a digest of the sources it may inline (its own
+    file, the controllers package, the fuzzy basis and elementary functions). numba checks only the loop module's
+    own source for staleness, so a changed law or helper must get a fresh cache entry."""
     name = law.__name__.rsplit(".", 1)[-1]
     path = getattr(law, "__file__", None)
-    digest = hashlib.sha1(Path(path).read_bytes()).hexdigest()[:10] if path else "nosource"
-    return f"{name}_{digest}"
+    if not path:
+        return f"{name}_nosource"
+    own = Path(path)
+    package = Path(__file__).resolve().parents[1]
+    files = [own, *sorted((package / "controllers").glob("*.py"))]
+    files += [package / f for f in ("fuzzy.py", "_elementary.py", "_jit.py", "plants.py", "metrics.py")]
+    digest = hashlib.sha1()
+    for f in files:
+        if f.exists():
+            digest.update(f.read_bytes())
+    return f"{name}_{digest.hexdigest()[:10]}"
 
 
 def kernels_for(plant, law) -> SimpleNamespace:
