@@ -150,7 +150,9 @@ def test_format_shows_both_sources(rep):
 # ------------------------------------------------------------------------------------------ claims
 def test_claim_smc_smaller_transient_error_in_va_holds(rep):
     s, a = rep.table1.row("smc"), rep.table1.row("afc")
-    assert s.max_abs_error < 0.6 * a.max_abs_error and s.iae < 0.3 * a.iae
+    # measured output: both carry the 0.2 rad pulse at 53 s; the plant's own error shows the gap
+    assert s.max_abs_error < 0.8 * a.max_abs_error and s.iae < 0.3 * a.iae
+    assert s.max_abs_state_error < 0.6 * a.max_abs_state_error and s.iae_state < 0.3 * a.iae_state
     assert _claim(rep, "va_transient").holds
 
 
@@ -265,5 +267,5 @@ def test_effort_readings_scale_with_the_unit(rep):
 
 def test_markdown_table(rep):
     lines = rep.table3.to_markdown().splitlines()
-    assert len(lines) == 6 and lines[1].count("---") == 7
+    assert len(lines) == 6 and lines[1].count("---") == 11
     assert lines[2].startswith("| smc | paper | 0.12 |") and "max\\|e\\|" in lines[0]

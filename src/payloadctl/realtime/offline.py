@@ -109,7 +109,8 @@ def simulate_delayed(scenario, controller: str, *, duration: float, delay: float
             K.integrate_sample(plant.kind, pp, x, u, t, t + Ts, scenario.substeps, sch_t, sch_v, idx, cur, nxt, tol)
         u_prev = u
     us[N] = us[N - 1]
-    metrics = mt.evaluate(yr - xs[:, 0], us[:N], Ts, event_times(scenario, N * Ts))
+    e = yr - xs[:, 0]
+    metrics = mt.evaluate(e, us[:N], Ts, event_times(scenario, N * Ts), state_error=e)
     return DelayedRun(t=np.arange(N + 1) * Ts, x=xs, y_ref=yr, u=us, metrics=metrics)
 
 
@@ -220,7 +221,8 @@ def replay(log, scenario, controller: str, sample_time: float, max_step: float =
             f"the replay's watchdog ({watchdog} s) {'fired' if zeroed else 'did not fire'} but the device reported "
             f"{'no' if zeroed else 'a'} watchdog trip; allowed: watchdog the device's own watchdog time, s"
         )
+    e = yr_out - y_out
     metrics = mt.evaluate(
-        yr_out - y_out, u_out[: rows - 1], sample_time, event_times(scenario, (rows - 1) * sample_time)
+        e, u_out[: rows - 1], sample_time, event_times(scenario, (rows - 1) * sample_time), state_error=e
     )
     return Replay(y_ref=yr_out, y=y_out, u=u_out, metrics=metrics)

@@ -89,9 +89,10 @@ def difference_velocity(previous: float, angle: float, previous_angle: float, dt
 
 def log_metrics(log: RunLog, sample_time: float, events=()) -> mt.Metrics:
     """The Table III measures from the log, as :func:`payloadctl.simulate` defines them, with ``e = y_ref - y``
-    of the measured angle y, over the rows filled (NaN when fewer than two)."""
+    of the measured angle y, over the rows filled (NaN when fewer than two). A device reports only what it
+    measures, so the ``*_state`` columns are of the same angle (the device's reading is the plant's output)."""
     K = log.size - 1
     if K < 1:
         return mt.Metrics.from_array(np.full(len(mt.NAMES), np.nan))
     e = log.y_ref[: K + 1] - log.y[: K + 1]
-    return mt.evaluate(e, log.u[:K], sample_time, [t for t in events if t < K * sample_time])
+    return mt.evaluate(e, log.u[:K], sample_time, [t for t in events if t < K * sample_time], state_error=e)
