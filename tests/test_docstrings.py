@@ -51,13 +51,8 @@ PENDING = {
     "payloadctl.SimulationResult",  # PR01
     "payloadctl.SlidingModeDesign",  # PR01
     "payloadctl.design_sliding_mode",  # RT01
-    "payloadctl.controllers.feedback_from_poles",  # PR01, RT01
-    "payloadctl.controllers.lyapunov_p",  # PR01, RT01
     "payloadctl.montecarlo.MonteCarloResult",  # PR01
-    "payloadctl.montecarlo.concatenate",  # PR01, RT01
     "payloadctl.montecarlo.monte_carlo",  # PR01, RT01
-    "payloadctl.montecarlo.read_table",  # PR01, RT01
-    "payloadctl.montecarlo.write_table",  # PR01, RT01
 }
 
 

@@ -32,7 +32,18 @@ def companion(feedback) -> np.ndarray:
 
 
 def feedback_from_poles(poles) -> tuple[float, ...]:
-    """Coefficients ``(lambda_1, ..., lambda_n)`` of the monic polynomial with the given roots (1/s)."""
+    """Coefficients ``(lambda_1, ..., lambda_n)`` of the monic polynomial with the given roots.
+
+    Parameters
+    ----------
+    poles : array of float or complex, shape (n,)
+        Roots in the open left half-plane, 1/s (complex ones in conjugate pairs).
+
+    Returns
+    -------
+    tuple of float
+        ``lambda_k`` in 1/s^k: ``s^n + lambda_1 s^(n-1) + ... + lambda_n`` has the given roots.
+    """
     p = np.atleast_1d(np.asarray(poles, dtype=complex))
     if p.size == 0 or np.any(p.real >= 0):
         raise ValueError(f"poles={poles!r} is not allowed; allowed: roots in the open left half-plane")
@@ -43,7 +54,20 @@ def feedback_from_poles(poles) -> tuple[float, ...]:
 
 
 def lyapunov_p(feedback, q) -> np.ndarray:
-    """P solving ``Lambda_c^T P + P Lambda_c = -Q`` (eq. 11); ``q`` is diag(Q) or Q itself."""
+    """P solving ``Lambda_c^T P + P Lambda_c = -Q`` (eq. 11).
+
+    Parameters
+    ----------
+    feedback : sequence of float, shape (n,)
+        ``(lambda_1, ..., lambda_n)`` of the error dynamics (eq. 5), 1/s^k.
+    q : array, shape (n,) or (n, n)
+        diag(Q) or Q itself (symmetric positive definite).
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+        The symmetric P; its last column is ``p_n`` of eq. (12).
+    """
     A = companion(feedback)
     Q = np.diag(np.asarray(q, float)) if np.ndim(q) == 1 else np.asarray(q, float)
     if Q.shape != A.shape:

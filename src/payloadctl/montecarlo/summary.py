@@ -120,7 +120,18 @@ def summarize(
 
 
 def concatenate(results) -> BatchResult:
-    """One :class:`BatchResult` from batches run in chunks (in order)."""
+    """One :class:`BatchResult` from batches run in chunks (in order).
+
+    Parameters
+    ----------
+    results : sequence of BatchResult
+        The chunks, in run order.
+
+    Returns
+    -------
+    BatchResult
+        Their rows, concatenated; final states padded with zeros to the widest.
+    """
     results = list(results)
     if not results:
         raise ValueError("results=[] is not allowed; allowed: at least one batch")

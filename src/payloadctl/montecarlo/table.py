@@ -65,9 +65,21 @@ def has_parquet() -> bool:
 
 
 def write_table(path_stem, table: dict, fmt: str | None = None) -> Path:
-    """Write ``table`` atomically as ``<path_stem>.parquet`` (pyarrow) or ``<path_stem>.csv``; returns the path.
+    """Write ``table`` atomically as ``<path_stem>.parquet`` (pyarrow) or ``<path_stem>.csv``.
 
-    ``fmt`` forces "parquet" or "csv"; by default Parquet when pyarrow is installed.
+    Parameters
+    ----------
+    path_stem : str or path
+        The file's path without its suffix.
+    table : dict
+        Column name -> 1-D array, all of one length.
+    fmt : {"parquet", "csv"} or None
+        The format; by default Parquet when pyarrow is installed.
+
+    Returns
+    -------
+    Path
+        The file written.
     """
     fmt = fmt or ("parquet" if has_parquet() else "csv")
     if fmt not in ("parquet", "csv"):
@@ -105,7 +117,18 @@ _BOOLEAN = ("feasible", "failed")
 
 
 def read_table(path) -> dict:
-    """Read a table written by :func:`write_table` (name -> 1-D array)."""
+    """Read a table written by :func:`write_table`.
+
+    Parameters
+    ----------
+    path : str or path
+        A ``.parquet`` or ``.csv`` file.
+
+    Returns
+    -------
+    dict
+        Column name -> 1-D array (booleans, integers, floats, or objects for names).
+    """
     path = Path(path)
     if path.suffix == ".parquet":
         import pyarrow.parquet as pq
