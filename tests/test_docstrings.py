@@ -46,13 +46,10 @@ CHECKS = {
 # empties this set as those modules are finished. A name listed here that passes fails the test, so the set
 # only shrinks.
 PENDING = {
-    "payloadctl.BatchResult",  # PR01: fields under "Attributes", not "Parameters"
     "payloadctl.Metrics",  # PR01
     "payloadctl.SimulationResult",  # PR01
     "payloadctl.SlidingModeDesign",  # PR01
     "payloadctl.design_sliding_mode",  # RT01
-    "payloadctl.montecarlo.MonteCarloResult",  # PR01
-    "payloadctl.montecarlo.monte_carlo",  # PR01, RT01
 }
 
 

@@ -17,7 +17,7 @@ from .table import concatenate_tables, runs_table
 class MonteCarloResult:
     """Outcome of :func:`monte_carlo`, per controller short name.
 
-    Attributes
+    Parameters
     ----------
     batches : dict[str, BatchResult]
         All runs of each controller, in run order.
@@ -48,8 +48,31 @@ def monte_carlo(
     """Run the same ``runs`` random variations of ``scenario`` with each of ``controllers``.
 
     Run ``i`` is variation ``i`` of :func:`variations` with root ``seed`` for every controller (common random
-    numbers), whatever ``chunk`` and ``threads`` are. ``progress(n)`` is called after each chunk of ``n`` runs.
-    ``spec`` defaults to :meth:`RandomSpec.for_scenario`.
+    numbers), whatever ``chunk`` and ``threads`` are.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The base experiment.
+    controllers : sequence of str
+        Short names of the scenario's controllers.
+    runs : int
+        Random variations, >= 1.
+    seed : int
+        Root seed.
+    spec : RandomSpec or None
+        The distributions; default :meth:`RandomSpec.for_scenario`.
+    chunk : int
+        Runs per batch between progress calls.
+    threads : int or None
+        Worker threads (default: all cores); the results do not depend on it.
+    progress : callable or None
+        Called as ``progress(n)`` after each chunk of ``n`` runs.
+
+    Returns
+    -------
+    MonteCarloResult
+        Every run of every controller, with per-run tables (load ratio, feasibility, failures, metrics).
     """
     v.positive_int("runs", runs)
     v.positive_int("chunk", chunk)

@@ -27,9 +27,9 @@ SMALL_LANES = 8
 class BatchResult:
     """Per-scenario outcomes of a batch, in input order.
 
-    Attributes
+    Parameters
     ----------
-    metrics : ndarray, shape (S, 6)
+    metrics : ndarray, shape (S, len(NAMES))
         Columns as :data:`payloadctl.metrics.NAMES`; NaN rows for diverged runs.
     status : ndarray of int, shape (S,)
         :class:`Status` codes (0 = OK).
