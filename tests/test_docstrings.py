@@ -45,12 +45,7 @@ CHECKS = {
 # (simulation/, controllers/, montecarlo/, metrics.py, registry.py, scenarios.py, experiments.py): the lead
 # empties this set as those modules are finished. A name listed here that passes fails the test, so the set
 # only shrinks.
-PENDING = {
-    "payloadctl.Metrics",  # PR01
-    "payloadctl.SimulationResult",  # PR01
-    "payloadctl.SlidingModeDesign",  # PR01
-    "payloadctl.design_sliding_mode",  # RT01
-}
+PENDING: set[str] = set()  # every public name passes
 
 
 def public_names() -> dict[str, object]:

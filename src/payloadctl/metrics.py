@@ -117,7 +117,19 @@ def end_start_index(duration: float, sample_time: float, window: float = 1.0) ->
 
 @dataclass(frozen=True)
 class Metrics:
-    """The performance measures of one run (see the module docstring for definitions and units)."""
+    """The performance measures of one run (see the module docstring for definitions).
+
+    Parameters
+    ----------
+    max_abs_error, iae, steady_state_error, end_error : float
+        max|e|, (1/T) integral |e| dt, |e|ss and |e|end of the measured output's error, rad.
+    control_effort : float
+        integral u^2 dt, m^2 s (arm) or V^2 s (servo).
+    total_variation : float
+        sum |u_k - u_(k-1)|, m or V.
+    max_abs_state_error, iae_state, steady_state_error_state, end_error_state : float
+        The same four of the plant's own error y_r - x1, rad (NaN when not computed).
+    """
 
     max_abs_error: float
     iae: float

@@ -149,8 +149,16 @@ def _truncate(x: float, decimals: int | None) -> float:
 class SlidingModeDesign:
     """Result of :func:`design_sliding_mode`: nominal model, ranges and the gain bound (25).
 
-    ``f0``, ``f_min``, ``f_max``, ``F`` in units of x^(n); ``g0`` and ``g_abs_min``, ``g_abs_max`` in units of x^(n)
-    per input unit; ``beta`` dimensionless; ``u_eq`` = |f0 / g0| in input units.
+    Parameters
+    ----------
+    f0, f_min, f_max, F : float
+        Nominal drift, its range over the design region and F = f_max - f_min, units of x^(n).
+    g0, g_abs_min, g_abs_max : float
+        Nominal input gain and the range of |g|, units of x^(n) per input unit.
+    beta : float
+        sqrt(g_abs_max / g_abs_min), dimensionless.
+    u_eq : float
+        |f0 / g0|, input units.
     """
 
     f0: float
@@ -211,6 +219,11 @@ def design_sliding_mode(
         Truncate f and g values to this many decimals, as the paper does (2 reproduces its numbers).
     grid : int
         Grid points per range.
+
+    Returns
+    -------
+    SlidingModeDesign
+        f0, g0, the ranges, F, beta, u_eq and the bound (25) (the paper's numbers with ``decimals=2``).
     """
     lo_m, hi_m = (float(payload_range[0]), float(payload_range[1]))
     if not (0 < lo_m <= hi_m):

@@ -19,21 +19,40 @@ from .setup import Case, Status, prepare, status_message
 class SimulationResult:
     """One run. Arrays are sampled at ``t_k = k Ts``, ``k = 0..N`` (shape (N+1,) or (N+1, n)).
 
-    Attributes
+    Parameters
     ----------
-    t : time, s.
-    x : plant state (rad, rad/s, ...), shape (N+1, n).
-    y : output x1, rad. ``y_ref``: filtered reference y_r, rad. ``y_measured``: what the controller saw, rad.
-    e : tracking error ``y_ref - y``, rad.
-    u_cmd, u : commanded and applied (saturated) input held over ``[t_k, t_k+1)``, plant input units
-        (m for the arm, V for the servo); the last entry repeats the held value.
-    payload : scheduled payload, kg.
-    weights : controller state (adaptive weights ``[w_f, w_g]``) per sample, or None if not recorded.
-    metrics : :class:`~payloadctl.metrics.Metrics` (NaN when the run diverged).
-    ok : False when the run diverged; ``status`` and ``message`` say why; ``diverged_at`` is the time, s.
-    controller_state : final controller state (pass it to another run to continue adapting).
-    event_times : switching times of all schedules, s.
+    t : ndarray, shape (N+1,)
+        Time, s.
+    x : ndarray, shape (N+1, n)
+        Plant state (rad, rad/s, ...).
+    y_ref : ndarray, shape (N+1,)
+        Filtered reference y_r, rad.
+    y_measured : ndarray, shape (N+1,)
+        What the controller saw (noise, quantisation and output disturbance included), rad.
+    e : ndarray, shape (N+1,)
+        Tracking error ``y_ref - y_measured``, rad (the paper's convention).
+    u_cmd, u : ndarray, shape (N+1,)
+        Commanded and applied (saturated) input held over ``[t_k, t_k+1)``, plant input units (m for the arm,
+        V for the servo); the last entry repeats the held value.
+    payload : ndarray, shape (N+1,)
+        Scheduled payload, kg.
+    weights : ndarray, shape (N+1, state size), or None
+        Controller state (adaptive weights, estimates) per sample, or None if not recorded.
+    metrics : Metrics
+        The run's measures (NaN when the run diverged).
+    status : Status
+        Why the run ended; ``message`` says it in words, ``diverged_at`` is the time, s (None when OK).
+    message : str
+        The status in words.
+    diverged_at : float or None
+        Time of divergence, s.
+    controller_state : ndarray
+        Final controller state (pass it to another run to continue adapting).
+    event_times : ndarray
+        Switching times of all schedules, s.
 
+    Notes
+    -----
     The sampled arrays (``t`` to ``weights``) are views of one memory block, so keeping one keeps them all; a
     signal the run did not reach (after a divergence) is NaN.
     """
