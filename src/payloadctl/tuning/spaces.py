@@ -3,15 +3,28 @@
 Each entry maps a tunable field of the law's frozen dataclass to its :class:`Range` (bounds in the field's SI
 unit, linear or log scale). A new law joins tuning and comparison by adding its entry to :data:`SPACES`.
 
-========  ====================  =================  =====  ==================================================
-law       field                 bounds             scale  unit
-========  ====================  =================  =====  ==================================================
-smc       ``gain``              [1e-3, 100]        log    input unit (m for the arm, V for the servo)
-smc       ``boundary_layer``    [1e-2, 100]        log    units of sigma (rad/s for a second-order plant)
-smc       ``surface_slope``     [1, 1000]          log    1/s
-afc       ``learning_rate_f``   [1, 1e7]           log    gamma_f of eq. (13)
-afc       ``learning_rate_g``   [1, 1e8]           log    gamma_g of eq. (14)
-========  ====================  =================  =====  ==================================================
+============  =========================  ===========  =====  ==================================================
+law           field                      bounds       scale  unit
+============  =========================  ===========  =====  ==================================================
+smc           ``gain``                   [1e-3, 100]  log    input unit (m for the arm, V for the servo)
+smc           ``boundary_layer``         [1e-2, 100]  log    units of sigma (rad/s for a second-order plant)
+smc           ``surface_slope``          [1, 1000]    log    1/s
+afc           ``learning_rate_f``        [1, 1e7]     log    gamma_f of eq. (13)
+afc           ``learning_rate_g``        [1, 1e8]     log    gamma_g of eq. (14)
+st_smc        ``k1``                     [0.1, 1e4]   log    super-twisting gain on abs(sigma)^(1/2)
+st_smc        ``k2``                     [1, 1e6]     log    super-twisting integral gain
+st_smc        ``surface_slope``          [1, 1000]    log    1/s
+adaptive_smc  ``adaptation_rate``        [0.1, 1e4]   log    gain growth rate, input units per s
+adaptive_smc  ``threshold``              [1e-4, 1]    log    abs(sigma) below which the gain decreases
+adaptive_smc  ``boundary_layer``         [1e-3, 10]   log    units of sigma
+adaptive_smc  ``surface_slope``          [1, 1000]    log    1/s
+robust_afc    ``robust_gain``            [1e-4, 100]  log    k_r, input units (and the AFC's two rates)
+robust_afc    ``robust_boundary_layer``  [1e-3, 10]   log    phi of sat(e_s / phi)
+payload_est   ``adaptation_rate``        [1e-6, 100]  log    gamma of the payload estimate
+============  =========================  ===========  =====  ==================================================
+
+PID (signed gains, whose sign follows the plant's input gain) and computed torque (a feedback tuple) have no
+default space; give one with ``--space``.
 """
 
 from __future__ import annotations
@@ -61,6 +74,26 @@ SPACES: dict[str, dict[str, Range]] = {
     "afc": {
         "learning_rate_f": Range(1.0, 1e7, log=True),
         "learning_rate_g": Range(1.0, 1e8, log=True),
+    },
+    "st_smc": {
+        "k1": Range(0.1, 1e4, log=True),
+        "k2": Range(1.0, 1e6, log=True),
+        "surface_slope": Range(1.0, 1000.0, log=True),
+    },
+    "adaptive_smc": {
+        "adaptation_rate": Range(0.1, 1e4, log=True),
+        "threshold": Range(1e-4, 1.0, log=True),
+        "boundary_layer": Range(1e-3, 10.0, log=True),
+        "surface_slope": Range(1.0, 1000.0, log=True),
+    },
+    "robust_afc": {
+        "learning_rate_f": Range(1.0, 1e7, log=True),
+        "learning_rate_g": Range(1.0, 1e8, log=True),
+        "robust_gain": Range(1e-4, 100.0, log=True),
+        "robust_boundary_layer": Range(1e-3, 10.0, log=True),
+    },
+    "payload_est": {
+        "adaptation_rate": Range(1e-6, 100.0, log=True),
     },
 }
 """Controller short name -> {field -> Range}: the default search space of each law."""
