@@ -139,7 +139,7 @@ def test_cli_montecarlo_writes_tables_summary_and_figures(tmp_path, capsys):
     "extra, expected",
     [
         (["--runs", "0"], "--runs=0"),
-        (["--controllers", "smc,pid"], "'pid'"),
+        (["--controllers", "smc,nope"], "'nope'"),
         (["--parameter-spread", "1.5"], "--parameter-spread=1.5"),
         (["--scenario", "nowhere"], "'nowhere'"),
         (["--noise-std", "-1"], "--noise-std=-1"),
