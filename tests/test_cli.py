@@ -21,7 +21,9 @@ def test_list_prints_one_line_per_entry(capsys):
     names = [ln.split()[1] for ln in lines]
     assert names == [*registry.PLANTS, *registry.CONTROLLERS, *registry.SCENARIOS]
     assert [ln.split()[0] for ln in lines] == (
-        ["plant"] * len(registry.PLANTS) + ["controller"] * len(registry.CONTROLLERS) + ["scenario"] * len(registry.SCENARIOS)
+        ["plant"] * len(registry.PLANTS)
+        + ["controller"] * len(registry.CONTROLLERS)
+        + ["scenario"] * len(registry.SCENARIOS)
     )
 
 
