@@ -75,7 +75,7 @@ def test_reproduce_writes_tables_and_figures(tmp_path, capsys):
     "argv, expected",
     [
         (["simulate", "--scenario", "nope", "--controller", "smc"], "scenario='nope' is not known; allowed: paper_va"),
-        (["simulate", "--scenario", "paper_va", "--controller", "pid"], "controller='pid' is not known"),
+        (["simulate", "--scenario", "paper_va", "--controller", "nope"], "controller='nope' is not known"),
         (["simulate", "--scenario", "paper_va", "--controller", "smc", "--set", "smc.gian=3"], "allowed: duration"),
         (["simulate", "--scenario", "paper_va", "--controller", "smc", "--set", "smc.gain=-1"],
          "smc.gain='-1' is not allowed; allowed: a finite number >= 0"),
