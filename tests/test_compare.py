@@ -99,14 +99,14 @@ def test_cli_paper_and_tuned_gains(tmp_path, capsys):
     scen = registry.resolve_sets(registry.scenario("paper_va"), ["duration=2"])
     direct = compare(scen, {"smc": dataclasses.replace(scen.controller("smc"), **gains)}, 4, 2)
     assert float(row["cost"]) == direct.rows[0]["cost"]
-    assert main([*base, "--out", str(tmp_path / "paper")]) == 0
+    assert main([*base, "--controllers", "smc,afc", "--out", str(tmp_path / "paper")]) == 0
     assert [r["gains"] for r in _rows(tmp_path / "paper" / "league.csv")] == ["paper", "paper"]
 
 
 @pytest.mark.parametrize(
     ("extra", "message"),
     [
-        (["--controllers", "pid"], "--controllers contains 'pid', not a controller of 'paper_va'; allowed: all, smc"),
+        (["--controllers", "nope"], "--controllers contains 'nope', not a controller of 'paper_va'; allowed: all, smc"),
         (["--gains", "nowhere"], "--gains='nowhere' is not a folder"),
         (["--runs", "0"], "--runs=0 is not allowed"),
         (["--objective", "itae"], "objective='itae' is not known"),
@@ -122,14 +122,14 @@ def test_cli_errors_are_one_line(capsys, tmp_path, extra, message):
 def test_cli_tuned_gains_missing_for_a_law(capsys, tmp_path):
     assert main(["compare", "--scenario", "paper_va", *SHORT, "--gains", str(tmp_path)]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "no best.toml for 'smc', 'afc' on 'paper_va'" in err
+    assert err.count("\n") == 1 and "no best.toml for 'smc', 'afc', " in err
 
 
 def test_figures_structure():
     from payloadctl.plotting.compare import error_against_load, feasible_distributions
 
     scen = registry.resolve_sets(registry.scenario("paper_va"), ["duration=2"])
-    league = compare(scen, {n: scen.controller(n) for n in scen.controller_names}, 5, 1)
+    league = compare(scen, {n: scen.controller(n) for n in ("smc", "afc")}, 5, 1)
     fig = error_against_load(league.tables)
     assert [ax.get_title() for ax in fig.axes] == ["SMC", "AFC"]
     assert all(ax.get_xlabel().startswith("load ratio") for ax in fig.axes)

@@ -99,7 +99,7 @@ def test_difference_velocity_is_the_filtered_difference_quotient():
     "argv, message",
     [(["servo-sim", "--port", "70000"], "--port=70000"), (["servo-sim", "--port", "0", "--loss", "2"], "loss=2"),
      (["servo-sim", "--port", "0", "--scenario", "nope"], "nope"),
-     (["experiment", "--device", "udp://127.0.0.1:9", "--controller", "pid"], "controller='pid'"),
+     (["experiment", "--device", "udp://127.0.0.1:9", "--controller", "nope"], "controller='nope'"),
      (["experiment", "--device", "udp://127.0.0.1:9", "--controller", "smc", "--rate", "0"], "rate=0"),
      (["experiment", "--device", "udp://127.0.0.1:9", "--controller", "smc", "--velocity", "x"], "velocity='x'")],
 )  # fmt: skip

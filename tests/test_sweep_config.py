@@ -101,7 +101,10 @@ def test_random_sampling_is_deterministic_and_inside_the_range():
         (("runs = 2", "runs = 0"), "sweep.runs=0 is not allowed; allowed: an integer in [1, 10000000]"),
         (("runs = 2", 'runs = "2"'), "sweep.runs='2' is not allowed"),
         (("runs = 2", "runs = 2.0"), "sweep.runs=2.0 is not allowed"),
-        (('controller = "smc"', 'controller = "pid"'), "sweep.controller='pid' is not allowed; allowed: 'smc', 'afc'"),
+        (
+            ('controller = "smc"', 'controller = "nope"'),
+            "sweep.controller='nope' is not allowed; allowed: 'smc', 'afc'",
+        ),
         (("duration = 10.0", "duration = -1.0"), "scenario.duration=-1.0 is not allowed; allowed: a number > 0 (s)"),
         (("duration = 10.0", "duration = nan"), "scenario.duration=nan (float) is not allowed"),
         (("duration = 10.0", "durations = 1.0"), "unknown key 'scenario.durations'; allowed: duration, sample_time"),
