@@ -78,7 +78,7 @@ def summarize(
     confidence, resamples, seed :
         Bootstrap settings, see :func:`bootstrap_median_interval`.
     feasible : array of bool, shape (runs,), or None
-        Per run, whether its plant can hold its payloads (:func:`payloadctl.feasibility.feasible`); None counts
+        Per run, whether its plant can hold its payloads (``payloadctl.feasibility.feasible``); None counts
         every run as feasible.
 
     Returns

@@ -33,7 +33,7 @@ def runs_table(
 ) -> dict:
     """Columns (name -> 1-D array) for the runs ``start .. start+len(result)-1`` of one controller.
 
-    ``load`` and ``feasible`` (per run, from :mod:`payloadctl.feasibility`) default to NaN and True.
+    ``load`` and ``feasible`` (per run, from ``payloadctl.feasibility``) default to NaN and True.
     """
     n = len(result)
     feas = np.ones(n, dtype=bool) if feasible is None else np.asarray(feasible, dtype=bool)

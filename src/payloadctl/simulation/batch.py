@@ -127,7 +127,7 @@ def run_cases(cases: Sequence[Case], threads: int | None = None) -> BatchResult:
     Parameters
     ----------
     cases : sequence of Case
-        Runs packed by :func:`payloadctl.simulation.setup.prepare`.
+        Runs packed by ``payloadctl.simulation.setup.prepare``.
     threads : int or None
         Worker threads (default: all cores).
 
