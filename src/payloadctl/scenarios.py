@@ -10,7 +10,7 @@ factory                           what differs from its paper scenario
 :func:`paper_va_sgn`              SMC with sgn (eq. 24) in place of sat (eq. 27)
 :func:`paper_va_unnormalised`     AFC with un-normalised Gaussian memberships as its basis
 :func:`paper_vb_s15`              AFC with e'' + 15 e' + 50 e = 0 in place of the literal s^2 + 50 s + 15
-``paper_vb_pn_from_q``        AFC with p_n recomputed from Q = diag(2000, 20) for the V-B feedback, in
+``paper_vb_pn_from_q``            AFC with p_n recomputed from Q = diag(2000, 20) for the V-B feedback, in
                                   place of the stated p_n = [10, 1]
 :func:`paper_vb_experiment`       servo with sensor noise, encoder quantisation and the payload inertia
                                   m_L L^2 that eq. (28) (and so the SMC's nominal model) leaves out
