@@ -32,8 +32,9 @@ class ControllerBase:
     def parameters(self) -> np.ndarray:  # pragma: no cover - every controller defines it
         raise NotImplementedError
 
-    def basis_parameters(self) -> np.ndarray:  # pragma: no cover
-        raise NotImplementedError
+    def basis_parameters(self) -> np.ndarray:
+        """Kernel vector of the law's fuzzy basis; a law without one gets this one-element placeholder."""
+        return np.zeros(1)
 
     def work_size(self) -> int:  # pragma: no cover
         raise NotImplementedError

@@ -166,10 +166,6 @@ class AdaptiveGainSMC(ControllerBase):
         ]
         return np.concatenate([head, self.surface()])
 
-    def basis_parameters(self) -> np.ndarray:
-        """No fuzzy basis: a one-element placeholder."""
-        return np.zeros(1)
-
     def work_size(self) -> int:
         """Scratch rows: sigma, the commanded input."""
         return 2

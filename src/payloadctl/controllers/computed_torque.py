@@ -113,10 +113,6 @@ class ComputedTorque(ControllerBase):
         head = [self.order, 1.0 if self.payload_known else 0.0, self.nominal_payload]
         return np.concatenate([head, error_gains(self.feedback)])
 
-    def basis_parameters(self) -> np.ndarray:
-        """No fuzzy basis: a one-element placeholder."""
-        return np.zeros(1)
-
     def work_size(self) -> int:
         """One unused scratch row."""
         return 1

@@ -140,10 +140,6 @@ class PayloadEstimator(ControllerBase):
         head = [self.order, self.adaptation_rate, self.min_payload, self.max_payload]
         return np.concatenate([head, error_gains(self.feedback), self.pn()])
 
-    def basis_parameters(self) -> np.ndarray:
-        """No fuzzy basis: a one-element placeholder."""
-        return np.zeros(1)
-
     def work_size(self) -> int:
         """Scratch rows: e_s."""
         return 1

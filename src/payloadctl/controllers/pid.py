@@ -174,10 +174,6 @@ class PID(ControllerBase):
             dtype=float,
         )
 
-    def basis_parameters(self) -> np.ndarray:
-        """No fuzzy basis: a one-element placeholder."""
-        return np.zeros(1)
-
     def work_size(self) -> int:
         """Scratch rows: v, e, y_f."""
         return 3

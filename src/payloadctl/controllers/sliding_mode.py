@@ -126,10 +126,6 @@ class SlidingMode(ControllerBase):
         ]
         return np.concatenate([head, self.surface()])
 
-    def basis_parameters(self) -> np.ndarray:
-        """Sliding mode has no fuzzy basis: a one-element placeholder for the kernel."""
-        return np.zeros(1)
-
     def work_size(self) -> int:
         return 1
 
