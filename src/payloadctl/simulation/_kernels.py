@@ -79,7 +79,7 @@ def _law_tag(law) -> str:
     own = Path(path)
     package = Path(__file__).resolve().parents[1]
     files = [own, *sorted((package / "controllers").glob("*.py"))]
-    files += [package / f for f in ("fuzzy.py", "_elementary.py", "_jit.py", "plants.py", "metrics.py")]
+    files += [package / f for f in ("fuzzy.py", "_elementary.py", "_jit.py", "plants.py", "metrics.py", "schedules.py")]
     digest = hashlib.sha1()
     for f in files:
         if f.exists():
@@ -99,7 +99,9 @@ def kernels_for(plant, law) -> SimpleNamespace:
         if key not in _CACHE:
             tag = _law_tag(law)
             names = {n: getattr(_loop, n) for n in _loop._LAW_DEPENDENT}
-            loop = _rebind(names, vars(_loop), {"law": law}, {}, tag)
+            # cached on disk under the tag (numba's decorator keeps ``cache`` out of ``targetoptions``, so the
+            # copies must ask for it again)
+            loop = _rebind(names, vars(_loop), {"law": law}, {n: {"cache": True} for n in names}, tag)
             _CACHE[key] = SimpleNamespace(**{**vars(_BUILTIN), **loop})
         return _CACHE[key]
     fg = (plant.f_function, plant.g_function)
