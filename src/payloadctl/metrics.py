@@ -102,11 +102,11 @@ def finish(acc, l, N, Ts, out):
 
 def windows(event_times, duration: float, fraction: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
     """Ends of the intervals between events and the start of each interval's last ``fraction`` (s)."""
-    ev = np.unique(np.asarray([t for t in event_times if 0.0 < t < duration], dtype=float))
-    edges = np.concatenate([[0.0], ev, [duration]])
+    # plain floats (a few events per run): the same IEEE operations as numpy's, without its per-call cost
+    edges = [0.0, *sorted({float(t) for t in event_times if 0.0 < t < duration}), float(duration)]
     ends = edges[1:]
-    starts = ends - fraction * np.diff(edges)
-    return ends, starts
+    starts = [b - fraction * (b - a) for a, b in zip(edges[:-1], ends, strict=True)]
+    return np.array(ends), np.array(starts)
 
 
 def end_start_index(duration: float, sample_time: float, window: float = 1.0) -> int:

@@ -28,6 +28,17 @@ class Schedule:
     values: tuple
 
     def __post_init__(self) -> None:
+        if _plain_floats(self.times) and _plain_floats(self.values):  # the common case, checked without numpy
+            t, y = self.times, self.values
+            if len(t) == 0 or len(t) != len(y):
+                raise ValueError(f"times={self.times!r}, values={self.values!r}: allowed: equally long, non-empty")
+            if not all(map(math.isfinite, t)) or t[0] != 0.0 or any(b <= a for a, b in zip(t[:-1], t[1:], strict=True)):
+                raise ValueError(
+                    f"times={self.times!r} is not allowed; allowed: strictly increasing finite times starting at 0 s"
+                )
+            if not all(map(math.isfinite, y)):
+                raise ValueError(f"values={self.values!r} is not allowed; allowed: finite numbers")
+            return
         t = np.atleast_1d(np.asarray(self.times, dtype=float))
         y = np.atleast_1d(np.asarray(self.values, dtype=float))
         if t.ndim != 1 or t.size == 0 or t.size != y.size:
@@ -44,7 +55,10 @@ class Schedule:
     @classmethod
     def constant(cls, value: float) -> Schedule:
         """One value for the whole run."""
-        return cls((0.0,), (float(value),))
+        v = float(value)
+        if v == 0.0 and math.copysign(1.0, v) > 0 and cls is Schedule:
+            return _ZERO  # immutable: every run without a disturbance shares it
+        return cls((0.0,), (v,))
 
     @classmethod
     def every(cls, period: float, values) -> Schedule:
@@ -80,6 +94,13 @@ class Schedule:
         """Switching times in (0, duration)."""
         t = np.asarray(self.times[1:])
         return t[t < duration]
+
+
+def _plain_floats(a) -> bool:
+    return type(a) is tuple and all(type(x) is float for x in a)
+
+
+_ZERO = Schedule((0.0,), (0.0,))
 
 
 def pack(schedules) -> tuple[np.ndarray, np.ndarray]:

@@ -105,7 +105,7 @@ def variation(scenario, spec: RandomSpec, seed_sequence: np.random.SeedSequence)
     rng = np.random.default_rng(seed_sequence)
     T = scenario.duration
     times = _switch_times(rng, T, spec.payload_interval_low, spec.payload_interval_high)
-    masses = rng.uniform(spec.payload_low, spec.payload_high, len(times))
+    masses = rng.uniform(spec.payload_low, spec.payload_high, len(times)).tolist()  # plain floats: Schedule's fast path
     out: dict = {"payload": Schedule(tuple(times), tuple(masses))}
     if spec.setpoint_interval > 0:
         k = max(1, math.ceil(T / spec.setpoint_interval))

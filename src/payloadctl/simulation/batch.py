@@ -14,7 +14,7 @@ from ..metrics import NAMES, Metrics
 from ._kernels import kernels_for
 from ._loop import lanes_token, order_token
 from ._pack import controller_arguments, grid_arguments, outcome_arrays, plant_arguments, signal_arguments
-from .setup import Case, Status, prepare, status_message
+from .setup import Case, PackMemo, Status, prepare, status_message
 
 LANES = 32
 """Scenarios a thread runs side by side (SIMD across scenarios) in a large batch. A batch of fewer than
@@ -181,10 +181,11 @@ def simulate_batch(plant, controller, variations: Sequence[dict], threads: int |
         :func:`payloadctl.simulate` gives the same run (to 1e-12).
     """
     cases = []
+    memo = PackMemo()
     for var in variations:
         kw = dict(common)
         kw.update(var)
         p = kw.pop("plant", plant)
         c = kw.pop("controller", controller)
-        cases.append(prepare(p, c, **kw))
+        cases.append(prepare(p, c, memo=memo, **kw))
     return run_cases(cases, threads)

@@ -122,6 +122,57 @@ def _check_nominal_model(plant, controller) -> None:
         )
 
 
+_PREFILTERS: dict = {}
+
+
+def _prefilter(n: int, omega: float, Ts: float):
+    """``prefilter_matrices(n, omega)`` and the transition matrix over one sample, computed once per (n, omega,
+    Ts) in a process (the kernels only read them)."""
+    key = (n, omega, Ts)
+    hit = _PREFILTERS.get(key)
+    if hit is None:
+        pf_a, pf_np = prefilter_matrices(n, omega)
+        E_Ts = np.empty((n, n))
+        _loop._prefilter_transition(pf_np, omega, Ts, E_Ts)
+        if len(_PREFILTERS) >= 256:
+            _PREFILTERS.clear()
+        hit = _PREFILTERS[key] = (pf_a, pf_np, E_Ts)
+    return hit
+
+
+class PackMemo:
+    """What :func:`prepare` derives from a controller or a plant object, kept for the other runs of one batch that
+    share the object (the packers copy every array, so the runs may share them). Keyed by identity; each entry
+    holds its object, so an identity is not reused while the memo lives."""
+
+    def __init__(self) -> None:
+        self._controllers: dict = {}
+        self._plants: dict = {}
+
+    def controller(self, controller) -> dict:
+        """The controller's fields of a :class:`Case` (``cs``: its initial state)."""
+        hit = self._controllers.get(id(controller))
+        if hit is None or hit[0] is not controller:
+            model = controller.model_plant()
+            fields = dict(
+                law=controller.kernels, cp=controller.parameters(), bp=controller.basis_parameters(),
+                cs=controller.init_state(), work_size=controller.work_size(), layout=controller.layout(),
+                model_kind=-1 if model is None else int(model.kind),
+                mp=np.zeros(0) if model is None else model.parameters(),
+            )  # fmt: skip
+            hit = self._controllers[id(controller)] = (controller, fields)
+        return hit[1]
+
+    def plant(self, plant) -> dict:
+        """The plant's parameters, state box and actuator limits as fields of a :class:`Case`."""
+        hit = self._plants.get(id(plant))
+        if hit is None or hit[0] is not plant:
+            lo, hi = plant.state_bounds()
+            fields = dict(pp=plant.parameters(), xlo=lo, xhi=hi, ulo=float(plant.input_min), uhi=float(plant.input_max))
+            hit = self._plants[id(plant)] = (plant, fields)
+        return hit[1]
+
+
 def _schedule(name, value, default) -> Schedule:
     return Schedule.coerce(name, default if value is None else value)
 
@@ -145,8 +196,14 @@ def prepare(
     seed=0,
     max_error=math.inf,
     controller_state=None,
+    memo: PackMemo | None = None,
 ) -> Case:
-    """Check every argument and pack one scenario (see :func:`payloadctl.simulate` for the meaning)."""
+    """Check every argument and pack one scenario (see :func:`payloadctl.simulate` for the meaning).
+
+    ``memo`` (one per batch) keeps what is derived from a controller or plant object for the batch's other runs
+    that share the object; the cases are the same with or without it.
+    """
+    memo = PackMemo() if memo is None else memo
     T = v.positive("duration", duration, "s")
     Ts = v.positive("sample_time", sample_time, "s")
     N = int(round(T / Ts))
@@ -178,9 +235,7 @@ def prepare(
         raise ValueError("torque is not allowed for this plant; allowed: a torque schedule with DelftArmFull only")
     sch_t, sch_v = pack(schedules)
     omega = v.nonnegative("prefilter_frequency", prefilter_frequency, "rad/s")
-    pf_a, pf_np = prefilter_matrices(n, omega)
-    E_Ts = np.empty((n, n))
-    _loop._prefilter_transition(pf_np, omega, Ts, E_Ts)
+    pf_a, pf_np, E_Ts = _prefilter(n, omega, Ts)
     ns = (
         np.broadcast_to(np.asarray(noise_std, float), (n,)).copy()
         if np.ndim(noise_std) == 0
@@ -194,19 +249,16 @@ def prepare(
     max_err = float(max_error)
     if not max_err > 0:
         raise ValueError(f"max_error={max_error!r} is not allowed; allowed: a number > 0 (rad) or inf")
-    events = np.unique(np.concatenate([s.switch_times(T) for s in schedules]))
+    # the switching times in (0, T) of every channel, sorted and unique (``Schedule.switch_times``, in floats)
+    events = np.array(sorted({t for s in schedules for t in s.times[1:] if t < T}), dtype=float)
     ev_end, ev_ws = mt.windows(events, T)
-    cs = controller.init_state() if controller_state is None else np.array(controller_state, dtype=float)
-    if cs.shape != controller.init_state().shape:
-        raise ValueError(f"controller_state has shape {cs.shape}; allowed: {controller.init_state().shape}")
-    lo, hi = plant.state_bounds()
-    model = controller.model_plant()
+    packed = memo.controller(controller)
+    init = packed["cs"]
+    cs = init if controller_state is None else np.array(controller_state, dtype=float)
+    if cs.shape != init.shape:
+        raise ValueError(f"controller_state has shape {cs.shape}; allowed: {init.shape}")
     return Case(
-        plant=plant, pkind=plant.kind, pp=plant.parameters(), x0=x0.astype(float), xlo=lo, xhi=hi,
-        ulo=float(plant.input_min), uhi=float(plant.input_max),
-        law=controller.kernels, cp=controller.parameters(), bp=controller.basis_parameters(), cs=cs,
-        work_size=controller.work_size(), layout=controller.layout(),
-        model_kind=-1 if model is None else int(model.kind), mp=np.zeros(0) if model is None else model.parameters(),
+        plant=plant, pkind=plant.kind, **memo.plant(plant), x0=x0.astype(float), **{**packed, "cs": cs},
         sch_t=sch_t, sch_v=sch_v, Ts=Ts, N=N, substeps=substeps,
         pf_omega=omega, pf_a=pf_a, pf_np=pf_np, E_Ts=E_Ts, noise_std=ns, quant=quant, seed=int(seed),
         max_error=max_err, ev_end=ev_end, ev_ws=ev_ws, end_start=mt.end_start_index(T, Ts), event_times=events,

@@ -21,7 +21,7 @@ from ..metrics import NAMES
 from ..montecarlo import RandomSpec, variations
 from ..simulation import BatchResult
 from ..simulation.batch import run_cases
-from ..simulation.setup import prepare, with_controller
+from ..simulation.setup import PackMemo, prepare, with_controller
 
 
 @dataclass(frozen=True)
@@ -147,10 +147,11 @@ def _packed(problem: Problem) -> list:
     base = scen.controller(problem.controller)
     common = scen.simulation_kwargs()
     cases: list = []
+    memo = PackMemo()
     for var in problem.runs:
         kw = {**common, **var}
         plant = kw.pop("plant", scen.plant)
-        cases.append(prepare(plant, kw.pop("controller", base), **kw))
+        cases.append(prepare(plant, kw.pop("controller", base), memo=memo, **kw))
     while len(_PACKED) >= 4:
         _PACKED.pop(next(iter(_PACKED)))
     _PACKED[id(problem)] = (problem, cases)
