@@ -1,0 +1,120 @@
+"""Where the time of a Monte Carlo batch goes: generation, preparation, kernel, summary, writing.
+
+One batch of ``--runs`` random variations of a paper scenario (``RandomSpec.for_scenario``, seed 1), split into
+the phases ``payloadctl montecarlo`` runs, each timed on its own (wall time, median of ``--repeats``):
+
+- generation: ``variations`` (the random payload schedules, set-points and plant parameters of every run);
+- feasibility: the largest payload, load ratio and feasibility of every run (``payloadctl.feasibility``);
+- preparation: ``setup.prepare`` of every run (checks and packing into kernel arrays);
+- kernel: ``run_cases`` (packing the lanes and the numba loop on all threads);
+- summary: the run table and ``summarize`` (bootstrap of the median);
+- writing: the run table written as Parquet (or CSV without pyarrow), atomically.
+
+Printed: a Markdown table per controller with each phase's median time and share, and the scenario-steps per
+second of the kernel alone against the batch end to end (the phases' sum, and a separately timed
+``run_montecarlo``, which is generation + preparation + kernel).
+
+Usage::
+
+    python benchmarks/bench_batch_path.py [--scenario paper_va] [--runs 2000] [--repeats 3] [--laws smc,afc]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from _common import cpu_model, scenario_steps
+
+from payloadctl import registry
+from payloadctl.feasibility import variation_feasible, variation_load_ratio
+from payloadctl.montecarlo import RandomSpec, run_montecarlo, summarize
+from payloadctl.montecarlo.generate import largest_payload, variations
+from payloadctl.montecarlo.table import runs_table, write_table
+from payloadctl.simulation.batch import run_cases
+from payloadctl.simulation.setup import PackMemo, prepare
+
+
+def _median_time(fn, repeats: int):
+    times, out = [], None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), out
+
+
+def measure(scenario, law: str, runs: int, repeats: int, seed: int = 1) -> dict:
+    """Median seconds of each phase of one batch, the kernel's and the end-to-end throughput."""
+    spec = RandomSpec.for_scenario(scenario)
+    controller = scenario.controller(law)
+    common = scenario.simulation_kwargs()
+    run_montecarlo(scenario, law, 4, seed, spec)  # compile or load the loop; warm the caches
+
+    def prepare_all(var):
+        memo = PackMemo()
+        cases = []
+        for x in var:
+            kw = {**common, **x}
+            cases.append(prepare(kw.pop("plant", scenario.plant), controller, memo=memo, **kw))
+        return cases
+
+    t = {}
+    t["generation"], var = _median_time(lambda: variations(scenario, runs, seed, spec), repeats)
+    t["feasibility"], (largest, load, feasible) = _median_time(
+        lambda: (
+            [largest_payload(x, scenario) for x in var],
+            [variation_load_ratio(scenario, x) for x in var],
+            [variation_feasible(scenario, x) for x in var],
+        ),
+        repeats,
+    )
+    t["preparation"], cases = _median_time(lambda: prepare_all(var), repeats)
+    t["kernel"], result = _median_time(lambda: run_cases(cases), repeats)
+    t["summary"], table = _median_time(
+        lambda: (
+            summarize(result, feasible=np.asarray(feasible)),
+            runs_table(law, result, var, largest, 0, load, feasible),
+        )[1],
+        repeats,
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        t["writing"], _ = _median_time(lambda: write_table(Path(tmp) / "runs", table), repeats)
+    t_mc, result_mc = _median_time(lambda: run_montecarlo(scenario, law, runs, seed, spec), repeats)
+    assert np.array_equal(result_mc.metrics, result.metrics, equal_nan=True)  # the phases are the same batch
+    N = int(round(scenario.duration / scenario.sample_time))
+    steps = scenario_steps(result, N, scenario.sample_time)
+    return {"phases": t, "run_montecarlo": t_mc, "steps": steps, "diverged": float(np.mean(~result.ok))}
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--scenario", default="paper_va")
+    p.add_argument("--runs", type=int, default=2000)
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--laws", default="smc,afc", help="comma-separated controller names")
+    args = p.parse_args(argv)
+    sc = registry.scenario(args.scenario)
+    print(f"CPU: {cpu_model()}; scenario {sc.name}; {args.runs} runs; median of {args.repeats}\n")
+    for law in [n.strip() for n in args.laws.split(",") if n.strip()]:
+        r = measure(sc, law, args.runs, args.repeats)
+        total = sum(r["phases"].values())
+        print(f"{law} ({100 * r['diverged']:.1f} % of runs diverged)\n")
+        print("| phase | median time | share |\n|---|---:|---:|")
+        for name, secs in r["phases"].items():
+            print(f"| {name} | {secs * 1e3:.1f} ms | {100 * secs / total:.1f} % |")
+        print(f"| all phases | {total * 1e3:.1f} ms | 100 % |\n")
+        k, e2e = r["steps"] / r["phases"]["kernel"], r["steps"] / r["run_montecarlo"]
+        print(
+            f"kernel alone {k:.3g} scenario-steps/s; run_montecarlo {e2e:.3g} ({100 * (k / e2e - 1):.0f} % slower); "
+            f"all phases {r['steps'] / total:.3g}\n"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
