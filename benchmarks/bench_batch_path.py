@@ -36,7 +36,12 @@ from payloadctl.montecarlo import RandomSpec, run_montecarlo, summarize
 from payloadctl.montecarlo.generate import largest_payload, variations
 from payloadctl.montecarlo.table import runs_table, write_table
 from payloadctl.simulation.batch import run_cases
-from payloadctl.simulation.setup import PackMemo, prepare
+from payloadctl.simulation.setup import prepare
+
+try:
+    from payloadctl.simulation.setup import PackMemo
+except ImportError:  # a tree from before PackMemo, for before/after figures
+    PackMemo = None
 
 
 def _median_time(fn, repeats: int):
@@ -56,11 +61,11 @@ def measure(scenario, law: str, runs: int, repeats: int, seed: int = 1) -> dict:
     run_montecarlo(scenario, law, 4, seed, spec)  # compile or load the loop; warm the caches
 
     def prepare_all(var):
-        memo = PackMemo()
+        memo = {} if PackMemo is None else {"memo": PackMemo()}
         cases = []
         for x in var:
             kw = {**common, **x}
-            cases.append(prepare(kw.pop("plant", scenario.plant), controller, memo=memo, **kw))
+            cases.append(prepare(kw.pop("plant", scenario.plant), controller, **memo, **kw))
         return cases
 
     t = {}
