@@ -23,7 +23,7 @@ from .._elementary import _C1, _C2, _C3, _C4, _C5, _C6, _PIO2_1, _PIO2_2, _PIO2_
 from .._elementary import _S1, _S2, _S3, _S4, _S5, _S6  # isort: skip
 from .._jit import jit_inline, row_count
 
-kernel = numba.njit(cache=True, nogil=True, error_model="numpy", forceinline=True)
+kernel = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, forceinline=True)
 """Decorator of the arm kernels: compiled on their own and inlined by LLVM into a caller (as ``_jit.jit_leaf``),
 where the lane and joint counts are often compile-time constants; a division by zero gives inf/NaN, no
 exception check in the loops over lanes."""
@@ -50,38 +50,46 @@ def sincos(x):
     return (-sv if (q & 2) else sv), (-cv if (q & 2) else cv)
 
 
+# The scratch of one lane is n + 1 blocks of _block(n) components: block 0 the base (its velocity slots), block
+# i + 1 joint i. Every quantity of a joint is in its block, so that the accesses of a loop over lanes are a
+# constant number of rows apart (a multiple of L) and LLVM needs no run-time overlap checks between them (with
+# the quantities in separate regions it needed more than its limit and left every long loop scalar: measured).
+_CS = 0  # cos, sin of theta_i + q_i
+_W, _DW, _A = 2, 5, 8  # angular velocity, angular acceleration, origin acceleration of the link, in its frame
+_F, _N = 11, 14  # force and moment on the link at its origin; the CRBA then carries column i in these slots
+_IC = 17  # composite inertia of the subtree: mass, first moment (3), inertia about the origin (6)
+_RHS, _RD = 27, 28  # bias, then right-hand side and solution; 1 / D_i of the L D L' factors
+_MM = 29  # row i of the mass matrix, k <= i (the lower triangle)
+
+
+@jit_inline
+def _block(n):
+    return _MM + n
+
+
 @jit_inline
 def scratch_size(n):
     """Scratch components per lane of the dynamics kernels for ``n`` joints."""
-    return n * n + 19 * n + 9
-
-
-# slot offsets in the scratch, per lane (times L)
-@jit_inline
-def _slots(n):
-    cs = 0  # cos q_i at 2 i, sin q_i at 2 i + 1
-    wa = 2 * n  # the running angular velocity (3), angular acceleration (3), origin acceleration (3)
-    fo = wa + 9  # force on each link at its origin (3 n)
-    no = fo + 3 * n  # moment (3 n)
-    ic = no + 3 * n  # composite inertia of each subtree: mass, first moment (3), inertia (6): 10 n
-    mm = ic + 10 * n  # mass matrix (n n)
-    rhs = mm + n * n  # bias, then right-hand side and solution (n)
-    return cs, wa, fo, no, ic, mm, rhs
+    return (n + 1) * _block(n)
 
 
 @jit_inline
-def _down(P, b, c, s, v0, v1, v2):
-    """A vector of the parent frame in the child frame: ``Rz(theta + q)' Rx(alpha)' v``, alpha at ``P[b:b + 2]``."""
-    ca, sa = P[b], P[b + 1]
+def _at(n, L, i, slot):
+    """Offset of ``slot`` of joint ``i`` (-1: the base) for lane 0; lane ``l`` is ``l`` after it."""
+    return ((i + 1) * _block(n) + slot) * L
+
+
+@jit_inline
+def _down(ca, sa, c, s, v0, v1, v2):
+    """A vector of the parent frame in the child frame: ``Rz(theta + q)' Rx(alpha)' v``."""
     u1 = ca * v1 + sa * v2
     u2 = ca * v2 - sa * v1
     return c * v0 + s * u1, c * u1 - s * v0, u2
 
 
 @jit_inline
-def _up(P, b, c, s, v0, v1, v2):
+def _up(ca, sa, c, s, v0, v1, v2):
     """A vector of the child frame in the parent frame: ``Rx(alpha) Rz(theta + q) v``."""
-    ca, sa = P[b], P[b + 1]
     t0 = c * v0 - s * v1
     t1 = s * v0 + c * v1
     return t0, ca * t1 - sa * v2, sa * t1 + ca * v2
@@ -92,212 +100,255 @@ def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
+@jit_inline
+def _get3(sc, o, l, L):
+    return sc[o + l], sc[o + L + l], sc[o + 2 * L + l]
+
+
+@jit_inline
+def _set3(sc, o, l, L, v0, v1, v2):
+    sc[o + l], sc[o + L + l], sc[o + 2 * L + l] = v0, v1, v2
+
+
 @kernel
 def _sincos_lanes(params, x, sc, lo, hi, L, n):
     L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
     lo, hi = row_count(lo), min(row_count(hi), L)
-    cs = _slots(n)[0]
     for i in range(n):
-        theta = params[HEAD + BLOCK * i + 2]
+        theta, o = params[HEAD + BLOCK * i + 2], _at(n, L, i, _CS)
         for l in range(lo, hi):
             s, c = sincos(x[i * L + l] + theta)
-            sc[(cs + 2 * i) * L + l] = c
-            sc[(cs + 2 * i + 1) * L + l] = s
+            sc[o + l], sc[o + L + l] = c, s
+
+
+@jit_inline
+def _link(params, i):
+    """Joint ``i``'s fixed frame (cos alpha, sin alpha, p) and its link's mass, first moment, inertia."""
+    b = HEAD + BLOCK * i
+    return (params[b], params[b + 1], params[b + 3], params[b + 4], params[b + 5]), (
+        params[b + 6], params[b + 7], params[b + 8], params[b + 9], params[b + 10], params[b + 11],
+        params[b + 12], params[b + 13], params[b + 14], params[b + 15],
+    )  # fmt: skip
+
+
+@jit_inline
+def _tool(params):
+    """The payload point ``r`` (3) in the last link's frame and the inertia of a unit mass there (6)."""
+    rx, ry, rz = params[4], params[5], params[6]
+    return rx, ry, rz, ry * ry + rz * rz, rx * rx + rz * rz, rx * rx + ry * ry, -rx * ry, -rx * rz, -ry * rz
+
+
+@jit_inline
+def _with_payload(inertia, m, tool):
+    """``inertia`` (mass, m c, I about the origin) with a point mass ``m`` at the tool (:func:`_tool`) added."""
+    M, hx, hy, hz, Ixx, Iyy, Izz, Ixy, Ixz, Iyz = inertia
+    rx, ry, rz, pxx, pyy, pzz, pxy, pxz, pyz = tool
+    return (
+        M + m, hx + m * rx, hy + m * ry, hz + m * rz, Ixx + m * pxx, Iyy + m * pyy, Izz + m * pzz,
+        Ixy + m * pxy, Ixz + m * pxz, Iyz + m * pyz,
+    )  # fmt: skip
+
+
+@jit_inline
+def _outward(sc, x, ddq, frame, inertia, l, L, n, i):
+    """Velocities and accelerations of link ``i`` from its parent's, and the force on it (Newton-Euler), lane ``l``."""
+    ca, sa, px, py, pz = frame
+    M, hx, hy, hz, Ixx, Iyy, Izz, Ixy, Ixz, Iyz = inertia
+    op, o = _at(n, L, i - 1, 0), _at(n, L, i, 0)
+    c, s = sc[o + l], sc[o + L + l]
+    qd, qdd = x[(n + i) * L + l], ddq[i * L + l]
+    w0, w1, w2 = _get3(sc, op + _W * L, l, L)
+    d0, d1, d2 = _get3(sc, op + _DW * L, l, L)
+    a0, a1, a2 = _get3(sc, op + _A * L, l, L)
+    # acceleration of the joint origin in the parent frame: a + dw x p + w x (w x p)
+    e0, e1, e2 = _cross(w0, w1, w2, px, py, pz)
+    t0, t1, t2 = _cross(w0, w1, w2, e0, e1, e2)
+    u0, u1, u2 = _cross(d0, d1, d2, px, py, pz)
+    a0, a1, a2 = _down(ca, sa, c, s, a0 + u0 + t0, a1 + u1 + t1, a2 + u2 + t2)
+    w0, w1, w2 = _down(ca, sa, c, s, w0, w1, w2)
+    d0, d1, d2 = _down(ca, sa, c, s, d0, d1, d2)
+    d0, d1, d2 = d0 + qd * w1, d1 - qd * w0, d2 + qdd  # + (w_parent x z) dq + z ddq
+    w2 = w2 + qd
+    # f = M a + dw x h + w x (w x h);  n = I dw + w x (I w) + h x a
+    e0, e1, e2 = _cross(w0, w1, w2, hx, hy, hz)
+    t0, t1, t2 = _cross(w0, w1, w2, e0, e1, e2)
+    u0, u1, u2 = _cross(d0, d1, d2, hx, hy, hz)
+    _set3(sc, o + _F * L, l, L, M * a0 + u0 + t0, M * a1 + u1 + t1, M * a2 + u2 + t2)
+    j0 = Ixx * w0 + Ixy * w1 + Ixz * w2
+    j1 = Ixy * w0 + Iyy * w1 + Iyz * w2
+    j2 = Ixz * w0 + Iyz * w1 + Izz * w2
+    e0, e1, e2 = _cross(w0, w1, w2, j0, j1, j2)
+    u0, u1, u2 = _cross(hx, hy, hz, a0, a1, a2)
+    n0 = Ixx * d0 + Ixy * d1 + Ixz * d2 + e0 + u0
+    n1 = Ixy * d0 + Iyy * d1 + Iyz * d2 + e1 + u1
+    n2 = Ixz * d0 + Iyz * d1 + Izz * d2 + e2 + u2
+    _set3(sc, o + _N * L, l, L, n0, n1, n2)
+    _set3(sc, o + _W * L, l, L, w0, w1, w2)
+    _set3(sc, o + _DW * L, l, L, d0, d1, d2)
+    _set3(sc, o + _A * L, l, L, a0, a1, a2)
+
+
+@jit_inline
+def _inward(sc, frame, inertia, l, L, n, i):
+    """Force of subtree ``i`` onto its parent's link, and the parent subtree's composite inertia, lane ``l``."""
+    ca, sa, px, py, pz = frame
+    o, op = _at(n, L, i, 0), _at(n, L, i - 1, 0)
+    c, s = sc[o + l], sc[o + L + l]
+    f0, f1, f2 = _get3(sc, o + _F * L, l, L)
+    n0, n1, n2 = _get3(sc, o + _N * L, l, L)
+    f0, f1, f2 = _up(ca, sa, c, s, f0, f1, f2)
+    n0, n1, n2 = _up(ca, sa, c, s, n0, n1, n2)
+    e0, e1, e2 = _cross(px, py, pz, f0, f1, f2)
+    k = op + _F * L
+    sc[k + l] += f0
+    sc[k + L + l] += f1
+    sc[k + 2 * L + l] += f2
+    k = op + _N * L
+    sc[k + l] += n0 + e0
+    sc[k + L + l] += n1 + e1
+    sc[k + 2 * L + l] += n2 + e2
+    # composite inertia of subtree i, moved to the parent's frame and origin, plus the parent link's own
+    k = o + _IC * L
+    M = sc[k + l]
+    hx, hy, hz = _get3(sc, k + L, l, L)
+    hx, hy, hz = _up(ca, sa, c, s, hx, hy, hz)
+    Ixx, Iyy, Izz = _get3(sc, k + 4 * L, l, L)
+    Ixy, Ixz, Iyz = _get3(sc, k + 7 * L, l, L)
+    # Rz I Rz'
+    cc, ss, cs2 = c * c, s * s, c * s
+    Axx = cc * Ixx - 2.0 * cs2 * Ixy + ss * Iyy
+    Ayy = ss * Ixx + 2.0 * cs2 * Ixy + cc * Iyy
+    Axy = cs2 * (Ixx - Iyy) + (cc - ss) * Ixy
+    Axz, Ayz, Azz = c * Ixz - s * Iyz, s * Ixz + c * Iyz, Izz
+    # Rx(alpha) A Rx(alpha)'
+    caa, saa, csa = ca * ca, sa * sa, ca * sa
+    Bxx, Bxy, Bxz = Axx, ca * Axy - sa * Axz, sa * Axy + ca * Axz
+    Byy = caa * Ayy - 2.0 * csa * Ayz + saa * Azz
+    Bzz = saa * Ayy + 2.0 * csa * Ayz + caa * Azz
+    Byz = csa * (Ayy - Azz) + (caa - saa) * Ayz
+    # shift of origin by p: + M ((p.p) 1 - p p') + 2 (p.h) 1 - p h' - h p'
+    pp, ph = px * px + py * py + pz * pz, px * hx + py * hy + pz * hz
+    M0, h0x, h0y, h0z, I0xx, I0yy, I0zz, I0xy, I0xz, I0yz = inertia
+    k = op + _IC * L
+    sc[k + l] = M0 + M
+    _set3(sc, k + L, l, L, h0x + (hx + M * px), h0y + (hy + M * py), h0z + (hz + M * pz))
+    _set3(
+        sc, k + 4 * L, l, L, I0xx + (Bxx + M * (pp - px * px) + 2.0 * (ph - px * hx)),
+        I0yy + (Byy + M * (pp - py * py) + 2.0 * (ph - py * hy)), I0zz + (Bzz + M * (pp - pz * pz) + 2.0 * (ph - pz * hz)),
+    )  # fmt: skip
+    _set3(
+        sc, k + 7 * L, l, L, I0xy + (Bxy - M * px * py - px * hy - hx * py),
+        I0xz + (Bxz - M * px * pz - px * hz - hx * pz), I0yz + (Byz - M * py * pz - py * hz - hy * pz),
+    )  # fmt: skip
 
 
 @kernel
 def _rnea(params, x, ddq, m, sc, lo, hi, L, n):
-    """Recursive Newton-Euler: ``M ddq + C dq + g`` into the ``rhs`` slots, composite inertias into ``ic``."""
+    """Recursive Newton-Euler: ``M ddq + C dq + g`` into the ``_RHS`` slots, composite inertias into ``_IC``."""
     L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
     lo, hi = row_count(lo), min(row_count(hi), L)
-    cs, wa, fo, no, ic, mm, rhs = _slots(n)
-    gx, gy, gz, rx, ry, rz = params[1], params[2], params[3], params[4], params[5], params[6]
+    gx, gy, gz = params[1], params[2], params[3]
+    tool = _tool(params)
+    o = _at(n, L, -1, 0)
     for l in range(lo, hi):  # the base: at rest, accelerating against gravity
-        for j in range(6):
-            sc[(wa + j) * L + l] = 0.0
-        sc[(wa + 6) * L + l] = -gx
-        sc[(wa + 7) * L + l] = -gy
-        sc[(wa + 8) * L + l] = -gz
-    for i in range(n):  # outward: velocities and accelerations, then each link's own force
-        b = HEAD + BLOCK * i
-        px, py, pz = params[b + 3], params[b + 4], params[b + 5]
-        sel = 1.0 if i == n - 1 else 0.0  # the payload rides on the last link
-        M0, h0x, h0y, h0z = params[b + 6], params[b + 7], params[b + 8], params[b + 9]
-        I0xx, I0yy, I0zz = params[b + 10], params[b + 11], params[b + 12]
-        I0xy, I0xz, I0yz = params[b + 13], params[b + 14], params[b + 15]
-        pxx, pyy, pzz = sel * (ry * ry + rz * rz), sel * (rx * rx + rz * rz), sel * (rx * rx + ry * ry)
-        pxy, pxz, pyz = -sel * rx * ry, -sel * rx * rz, -sel * ry * rz
+        _set3(sc, o + _W * L, l, L, 0.0, 0.0, 0.0)
+        _set3(sc, o + _DW * L, l, L, 0.0, 0.0, 0.0)
+        _set3(sc, o + _A * L, l, L, -gx, -gy, -gz)
+    for i in range(n - 1):  # outward: velocities and accelerations, then each link's own force
+        frame, inertia = _link(params, i)
         for l in range(lo, hi):
-            c, s = sc[(cs + 2 * i) * L + l], sc[(cs + 2 * i + 1) * L + l]
-            qd, qdd = x[(n + i) * L + l], ddq[i * L + l]
-            w0, w1, w2 = sc[wa * L + l], sc[(wa + 1) * L + l], sc[(wa + 2) * L + l]
-            d0, d1, d2 = sc[(wa + 3) * L + l], sc[(wa + 4) * L + l], sc[(wa + 5) * L + l]
-            a0, a1, a2 = sc[(wa + 6) * L + l], sc[(wa + 7) * L + l], sc[(wa + 8) * L + l]
-            # acceleration of the joint origin in the parent frame: a + dw x p + w x (w x p)
-            e0, e1, e2 = _cross(w0, w1, w2, px, py, pz)
-            t0, t1, t2 = _cross(w0, w1, w2, e0, e1, e2)
-            u0, u1, u2 = _cross(d0, d1, d2, px, py, pz)
-            a0, a1, a2 = _down(params, b, c, s, a0 + u0 + t0, a1 + u1 + t1, a2 + u2 + t2)
-            w0, w1, w2 = _down(params, b, c, s, w0, w1, w2)
-            d0, d1, d2 = _down(params, b, c, s, d0, d1, d2)
-            d0, d1, d2 = d0 + qd * w1, d1 - qd * w0, d2 + qdd  # + (w_parent x z) dq + z ddq
-            w2 = w2 + qd
-            mp = sel * m[l]
-            M = M0 + mp
-            hx, hy, hz = h0x + mp * rx, h0y + mp * ry, h0z + mp * rz
-            Ixx, Iyy, Izz = I0xx + mp * pxx, I0yy + mp * pyy, I0zz + mp * pzz
-            Ixy, Ixz, Iyz = I0xy + mp * pxy, I0xz + mp * pxz, I0yz + mp * pyz
-            # f = M a + dw x h + w x (w x h);  n = I dw + w x (I w) + h x a
-            e0, e1, e2 = _cross(w0, w1, w2, hx, hy, hz)
-            t0, t1, t2 = _cross(w0, w1, w2, e0, e1, e2)
-            u0, u1, u2 = _cross(d0, d1, d2, hx, hy, hz)
-            f0, f1, f2 = M * a0 + u0 + t0, M * a1 + u1 + t1, M * a2 + u2 + t2
-            j0 = Ixx * w0 + Ixy * w1 + Ixz * w2
-            j1 = Ixy * w0 + Iyy * w1 + Iyz * w2
-            j2 = Ixz * w0 + Iyz * w1 + Izz * w2
-            e0, e1, e2 = _cross(w0, w1, w2, j0, j1, j2)
-            u0, u1, u2 = _cross(hx, hy, hz, a0, a1, a2)
-            n0 = Ixx * d0 + Ixy * d1 + Ixz * d2 + e0 + u0
-            n1 = Ixy * d0 + Iyy * d1 + Iyz * d2 + e1 + u1
-            n2 = Ixz * d0 + Iyz * d1 + Izz * d2 + e2 + u2
-            sc[wa * L + l], sc[(wa + 1) * L + l], sc[(wa + 2) * L + l] = w0, w1, w2
-            sc[(wa + 3) * L + l], sc[(wa + 4) * L + l], sc[(wa + 5) * L + l] = d0, d1, d2
-            sc[(wa + 6) * L + l], sc[(wa + 7) * L + l], sc[(wa + 8) * L + l] = a0, a1, a2
-            sc[(fo + 3 * i) * L + l], sc[(fo + 3 * i + 1) * L + l], sc[(fo + 3 * i + 2) * L + l] = f0, f1, f2
-            sc[(no + 3 * i) * L + l], sc[(no + 3 * i + 1) * L + l], sc[(no + 3 * i + 2) * L + l] = n0, n1, n2
-            o = ic + 10 * i
-            sc[o * L + l], sc[(o + 1) * L + l], sc[(o + 2) * L + l], sc[(o + 3) * L + l] = M, hx, hy, hz
-            sc[(o + 4) * L + l], sc[(o + 5) * L + l], sc[(o + 6) * L + l] = Ixx, Iyy, Izz
-            sc[(o + 7) * L + l], sc[(o + 8) * L + l], sc[(o + 9) * L + l] = Ixy, Ixz, Iyz
+            _outward(sc, x, ddq, frame, inertia, l, L, n, i)
+    frame, inertia = _link(params, n - 1)
+    k = _at(n, L, n - 1, _IC)
+    for l in range(lo, hi):  # the last link carries the payload: its composite inertia is its own
+        link = _with_payload(inertia, m[l], tool)
+        _outward(sc, x, ddq, frame, link, l, L, n, n - 1)
+        for j in range(10):
+            sc[k + j * L + l] = link[j]
     for i in range(n - 1, -1, -1):  # inward: each subtree's force on its joint, and its composite inertia
-        b = HEAD + BLOCK * i
-        px, py, pz = params[b + 3], params[b + 4], params[b + 5]
+        o = _at(n, L, i, 0)
         for l in range(lo, hi):
-            sc[(rhs + i) * L + l] = sc[(no + 3 * i + 2) * L + l]  # tau_i = z . n_i
+            sc[o + _RHS * L + l] = sc[o + (_N + 2) * L + l]  # tau_i = z . n_i
         if i == 0:
             break
+        frame, inertia = _link(params, i)[0], _link(params, i - 1)[1]
         for l in range(lo, hi):
-            c, s = sc[(cs + 2 * i) * L + l], sc[(cs + 2 * i + 1) * L + l]
-            f0, f1, f2 = _up(
-                params, b, c, s, sc[(fo + 3 * i) * L + l], sc[(fo + 3 * i + 1) * L + l], sc[(fo + 3 * i + 2) * L + l]
-            )
-            n0, n1, n2 = _up(
-                params, b, c, s, sc[(no + 3 * i) * L + l], sc[(no + 3 * i + 1) * L + l], sc[(no + 3 * i + 2) * L + l]
-            )
-            e0, e1, e2 = _cross(px, py, pz, f0, f1, f2)
-            k = 3 * (i - 1)
-            sc[(fo + k) * L + l] += f0
-            sc[(fo + k + 1) * L + l] += f1
-            sc[(fo + k + 2) * L + l] += f2
-            sc[(no + k) * L + l] += n0 + e0
-            sc[(no + k + 1) * L + l] += n1 + e1
-            sc[(no + k + 2) * L + l] += n2 + e2
-            # composite inertia of subtree i, moved to the parent's frame and origin
-            o = ic + 10 * i
-            M = sc[o * L + l]
-            hx, hy, hz = _up(params, b, c, s, sc[(o + 1) * L + l], sc[(o + 2) * L + l], sc[(o + 3) * L + l])
-            Ixx, Iyy, Izz = sc[(o + 4) * L + l], sc[(o + 5) * L + l], sc[(o + 6) * L + l]
-            Ixy, Ixz, Iyz = sc[(o + 7) * L + l], sc[(o + 8) * L + l], sc[(o + 9) * L + l]
-            # Rz I Rz'
-            cc, ss, cs2 = c * c, s * s, c * s
-            Axx = cc * Ixx - 2.0 * cs2 * Ixy + ss * Iyy
-            Ayy = ss * Ixx + 2.0 * cs2 * Ixy + cc * Iyy
-            Axy = cs2 * (Ixx - Iyy) + (cc - ss) * Ixy
-            Axz, Ayz, Azz = c * Ixz - s * Iyz, s * Ixz + c * Iyz, Izz
-            # Rx(alpha) A Rx(alpha)'
-            ca, sa = params[b], params[b + 1]
-            caa, saa, csa = ca * ca, sa * sa, ca * sa
-            Bxx, Bxy, Bxz = Axx, ca * Axy - sa * Axz, sa * Axy + ca * Axz
-            Byy = caa * Ayy - 2.0 * csa * Ayz + saa * Azz
-            Bzz = saa * Ayy + 2.0 * csa * Ayz + caa * Azz
-            Byz = csa * (Ayy - Azz) + (caa - saa) * Ayz
-            # shift of origin by p: + M ((p.p) 1 - p p') + 2 (p.h) 1 - p h' - h p'
-            pp, ph = px * px + py * py + pz * pz, px * hx + py * hy + pz * hz
-            op = ic + 10 * (i - 1)
-            sc[op * L + l] += M
-            sc[(op + 1) * L + l] += hx + M * px
-            sc[(op + 2) * L + l] += hy + M * py
-            sc[(op + 3) * L + l] += hz + M * pz
-            sc[(op + 4) * L + l] += Bxx + M * (pp - px * px) + 2.0 * (ph - px * hx)
-            sc[(op + 5) * L + l] += Byy + M * (pp - py * py) + 2.0 * (ph - py * hy)
-            sc[(op + 6) * L + l] += Bzz + M * (pp - pz * pz) + 2.0 * (ph - pz * hz)
-            sc[(op + 7) * L + l] += Bxy - M * px * py - px * hy - hx * py
-            sc[(op + 8) * L + l] += Bxz - M * px * pz - px * hz - hx * pz
-            sc[(op + 9) * L + l] += Byz - M * py * pz - py * hz - hy * pz
+            _inward(sc, frame, inertia, l, L, n, i)
 
 
 @kernel
 def _crba(params, sc, lo, hi, L, n):
-    """Composite-rigid-body algorithm: the lower triangle of the mass matrix into the ``mm`` slots.
+    """Composite-rigid-body algorithm: the lower triangle of the mass matrix into the ``_MM`` slots.
 
     The force that accelerates subtree ``j`` at one rad/s^2 about its joint is carried inward joint by joint;
     all columns cross joint ``i`` together (independent work side by side, for a single lane's latency), each in
-    the ``fo``/``no`` slots of its joint, free once the RNEA has left the bias in ``rhs``.
+    the force slots of its joint, free once the RNEA has left the bias in ``_RHS``.
     """
     L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
     lo, hi = row_count(lo), min(row_count(hi), L)
-    cs, wa, fo, no, ic, mm, rhs = _slots(n)
     for i in range(n - 1, -1, -1):
-        o, f, t = ic + 10 * i, fo + 3 * i, no + 3 * i
+        o = _at(n, L, i, 0)
         for l in range(lo, hi):  # column i starts at its own joint: (z x h, I z) of the composite inertia
-            sc[f * L + l] = -sc[(o + 2) * L + l]
-            sc[(f + 1) * L + l] = sc[(o + 1) * L + l]
-            sc[(f + 2) * L + l] = 0.0
-            sc[t * L + l] = sc[(o + 8) * L + l]
-            sc[(t + 1) * L + l] = sc[(o + 9) * L + l]
-            sc[(t + 2) * L + l] = sc[(o + 6) * L + l]
-            sc[(mm + i * n + i) * L + l] = sc[(o + 6) * L + l]
+            _set3(sc, o + _F * L, l, L, -sc[o + (_IC + 2) * L + l], sc[o + (_IC + 1) * L + l], 0.0)
+            sc[o + _N * L + l] = sc[o + (_IC + 8) * L + l]
+            sc[o + (_N + 1) * L + l] = sc[o + (_IC + 9) * L + l]
+            sc[o + (_N + 2) * L + l] = sc[o + (_IC + 6) * L + l]
+            sc[o + (_MM + i) * L + l] = sc[o + (_IC + 6) * L + l]
         if i == 0:
             break
-        b = HEAD + BLOCK * i
-        px, py, pz = params[b + 3], params[b + 4], params[b + 5]
+        ca, sa, px, py, pz = _link(params, i)[0]
         for j in range(i, n):  # every column j >= i carried across joint i to joint i - 1
-            f, t = fo + 3 * j, no + 3 * j
+            oj = _at(n, L, j, 0)
             for l in range(lo, hi):
-                c, s = sc[(cs + 2 * i) * L + l], sc[(cs + 2 * i + 1) * L + l]
-                f0, f1, f2 = _up(params, b, c, s, sc[f * L + l], sc[(f + 1) * L + l], sc[(f + 2) * L + l])
-                n0, n1, n2 = _up(params, b, c, s, sc[t * L + l], sc[(t + 1) * L + l], sc[(t + 2) * L + l])
+                c, s = sc[o + l], sc[o + L + l]
+                f0, f1, f2 = _get3(sc, oj + _F * L, l, L)
+                n0, n1, n2 = _get3(sc, oj + _N * L, l, L)
+                f0, f1, f2 = _up(ca, sa, c, s, f0, f1, f2)
+                n0, n1, n2 = _up(ca, sa, c, s, n0, n1, n2)
                 e0, e1, e2 = _cross(px, py, pz, f0, f1, f2)
-                sc[f * L + l], sc[(f + 1) * L + l], sc[(f + 2) * L + l] = f0, f1, f2
-                sc[t * L + l], sc[(t + 1) * L + l], sc[(t + 2) * L + l] = n0 + e0, n1 + e1, n2 + e2
-                sc[(mm + j * n + i - 1) * L + l] = n2 + e2  # the lower triangle only (the solve reads it)
+                _set3(sc, oj + _F * L, l, L, f0, f1, f2)
+                _set3(sc, oj + _N * L, l, L, n0 + e0, n1 + e1, n2 + e2)
+                sc[oj + (_MM + i - 1) * L + l] = n2 + e2  # the lower triangle only (the solve reads it)
 
 
 @kernel
 def _ldl_solve(sc, out, lo, hi, L, n):
-    """Solve ``M y = rhs`` (slots ``mm``, ``rhs``) by ``M = L D L'`` (no square roots on the path), ``M``
-    overwritten by the unit lower ``L`` and ``D`` on the diagonal, ``1 / D`` in the ``fo`` slots; ``y`` into ``out``."""
+    """Solve ``M y = rhs`` (slots ``_MM``, ``_RHS``) by ``M = L D L'`` (no square roots on the path), ``M``
+    overwritten by the unit lower ``L`` and ``D`` on the diagonal, ``1 / D`` in the ``_RD`` slots; ``y`` into ``out``."""
     L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
     lo, hi = row_count(lo), min(row_count(hi), L)
-    fo, mm, rhs = _slots(n)[2], _slots(n)[5], _slots(n)[6]
     for j in range(n):
-        jj, rj = (mm + j * n + j) * L, (fo + j) * L
+        oj = _at(n, L, j, 0)
+        jj, rj = oj + (_MM + j) * L, oj + _RD * L
         for k in range(j):
-            jk, kk = (mm + j * n + k) * L, (mm + k * n + k) * L
+            jk, kk = oj + (_MM + k) * L, _at(n, L, k, _MM + k)
             for l in range(lo, hi):
                 sc[jj + l] -= (sc[jk + l] * sc[jk + l]) * sc[kk + l]
         for l in range(lo, hi):
             sc[rj + l] = 1.0 / sc[jj + l]
         for i in range(j + 1, n):
-            ij = (mm + i * n + j) * L
+            oi = _at(n, L, i, 0)
+            ij = oi + (_MM + j) * L
             for k in range(j):
-                ik, jk, kk = (mm + i * n + k) * L, (mm + j * n + k) * L, (mm + k * n + k) * L
+                ik, jk, kk = oi + (_MM + k) * L, oj + (_MM + k) * L, _at(n, L, k, _MM + k)
                 for l in range(lo, hi):
                     sc[ij + l] -= (sc[ik + l] * sc[jk + l]) * sc[kk + l]
             for l in range(lo, hi):
                 sc[ij + l] *= sc[rj + l]
     for i in range(n):  # L z = rhs
-        ri = (rhs + i) * L
+        oi = _at(n, L, i, 0)
+        ri = oi + _RHS * L
         for k in range(i):
-            ik, rk = (mm + i * n + k) * L, (rhs + k) * L
+            ik, rk = oi + (_MM + k) * L, _at(n, L, k, _RHS)
             for l in range(lo, hi):
                 sc[ri + l] -= sc[ik + l] * sc[rk + l]
     for i in range(n - 1, -1, -1):  # L' y = z / D
-        ri, di = (rhs + i) * L, (fo + i) * L
+        oi = _at(n, L, i, 0)
+        ri, di = oi + _RHS * L, oi + _RD * L
         for l in range(lo, hi):
             sc[ri + l] *= sc[di + l]
         for k in range(i + 1, n):
-            ki, rk = (mm + k * n + i) * L, (rhs + k) * L
+            ki, rk = _at(n, L, k, _MM + i), _at(n, L, k, _RHS)
             for l in range(lo, hi):
                 sc[ri + l] -= sc[ki + l] * sc[rk + l]
         for l in range(lo, hi):
@@ -312,12 +363,12 @@ def arm_inverse_dynamics_lanes(params, x, ddq, m, out, scratch, lo, hi, L, n):
     """
     L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
     lo, hi = row_count(lo), min(row_count(hi), L)
-    rhs = _slots(n)[6]
     _sincos_lanes(params, x, scratch, lo, hi, L, n)
     _rnea(params, x, ddq, m, scratch, lo, hi, L, n)
     for i in range(n):
+        o = _at(n, L, i, _RHS)
         for l in range(lo, hi):
-            out[i * L + l] = scratch[(rhs + i) * L + l]
+            out[i * L + l] = scratch[o + l]
 
 
 @kernel
@@ -336,14 +387,14 @@ def arm_mass_matrix_lanes(params, x, m, out, scratch, lo, hi, L, n):
     """``M(q)`` (kg m^2) into ``out`` (n n L,), entry ``(i, j)`` of lane ``l`` at ``(i n + j) L + l``."""
     L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
     lo, hi = row_count(lo), min(row_count(hi), L)
-    mm = _slots(n)[5]
     _sincos_lanes(params, x, scratch, lo, hi, L, n)
     _rnea(params, x, x, m, scratch, lo, hi, L, n)  # for its composite inertias, which depend on q only
     _crba(params, scratch, lo, hi, L, n)
     for i in range(n):
         for j in range(i + 1):
+            o = _at(n, L, i, _MM + j)
             for l in range(lo, hi):
-                out[(i * n + j) * L + l] = out[(j * n + i) * L + l] = scratch[(mm + i * n + j) * L + l]
+                out[(i * n + j) * L + l] = out[(j * n + i) * L + l] = scratch[o + l]
 
 
 @kernel
@@ -355,7 +406,6 @@ def arm_accel_lanes(params, x, tau, m, out, scratch, lo, hi, L, n):
     """
     L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
     lo, hi = row_count(lo), min(row_count(hi), L)
-    rhs = _slots(n)[6]
     for i in range(n):
         for l in range(lo, hi):
             out[i * L + l] = 0.0
@@ -363,8 +413,7 @@ def arm_accel_lanes(params, x, tau, m, out, scratch, lo, hi, L, n):
     _rnea(params, x, out, m, scratch, lo, hi, L, n)
     _crba(params, scratch, lo, hi, L, n)
     for i in range(n):
-        damping = params[HEAD + BLOCK * i + 16]
+        damping, o = params[HEAD + BLOCK * i + 16], _at(n, L, i, _RHS)
         for l in range(lo, hi):
-            r = (rhs + i) * L + l
-            scratch[r] = tau[i * L + l] - damping * x[(n + i) * L + l] - scratch[r]
+            scratch[o + l] = tau[i * L + l] - damping * x[(n + i) * L + l] - scratch[o + l]
     _ldl_solve(scratch, out, lo, hi, L, n)

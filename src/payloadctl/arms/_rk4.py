@@ -11,7 +11,7 @@ import numba
 from .._jit import jit_inline
 from ._kernels import arm_accel_lanes, kernel, scratch_size
 
-driver = numba.njit(cache=True, nogil=True, error_model="numpy")
+driver = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 """Decorator of the entry points that fix the lane and joint counts at compile time (the kernels inline)."""
 
 
