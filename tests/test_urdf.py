@@ -134,6 +134,13 @@ def _two(joint2="", link2=None, extra_links=""):
         (_two(_joint("slider", "prismatic", "b", "c")), {}, r"joint 'slider': type='prismatic' is not allowed"),
         (_two(_joint("j2", "floating", "b", "c")), {}, r"joint 'j2': type='floating'"),
         (_two(_joint("j2", "revolute", "b", "nowhere")), {}, r"joint 'j2': child link='nowhere' is not defined"),
+        (_two(_joint("j2", "revolute", "gone", "c")), {}, r"joint 'j2': parent link='gone' is not defined; allowed"),
+        (_two(_joint("j2", "revolute", "b", "c").replace(' type="revolute"', "")), {}, r"joint 'j2': type=None"),
+        (
+            _two(extra_links=_LINK.format("d")).replace("</robot>", _joint("j3", "revolute", "d", "c") + "</robot>"),
+            {},
+            r"joint 'j\d': link 'c' is already the child of joint 'j\d'",
+        ),
         (_two(extra_links=_LINK.format("loose")), {}, r"link 'loose' is not attached to the chain by any joint"),
         (
             _two(link2='<link name="c">' + _inertial(-1.0, (0, 0, 0), (0, 0, 0), (0.01, 0.01, 0.01)) + "</link>"),
@@ -154,6 +161,16 @@ def _two(joint2="", link2=None, extra_links=""):
             {},
             r"link 'c': inertia=.* allowed: a positive definite matrix",
         ),
+        (
+            _two(link2='<link name="c"><inertial><mass value="1.0"/></inertial></link>'),
+            {},
+            r"link 'c': <inertial> has no <inertia>",
+        ),
+        (
+            _two(link2=_LINK.format("c").replace("value", "v")),
+            {},
+            r"link 'c': attribute 'value' is missing",
+        ),
         (_two(), {"tool_link": "flange"}, r"tool_link='flange' is not a link of the URDF; allowed: one of"),
         (_two(), {"tool_link": "b"}, r"tool_link='b' does not ride on the last moving link; allowed: 'c'"),
         (
@@ -167,6 +184,8 @@ def _two(joint2="", link2=None, extra_links=""):
         (_two(_joint("j2", "revolute", "b", "c", axis=(0, 0, 0))), {}, r"joint 'j2': axis=\[0.0, 0.0, 0.0\]"),
         (_two().replace('xyz="0.3 0 0"', 'xyz="0.3 0"'), {}, r"joint 'j2': xyz='0.3 0' is not allowed"),
         ("<robot><link name='a'/></robot>", {}, r"has no revolute or continuous joint"),
+        ("<robot><link/></robot>", {}, r"a <link> has no name"),
+        ("<model><link name='a'/></model>", {}, r"has root <model>; allowed: a URDF file with root <robot>"),
         ("<robot><link name='a'></robot>", {}, r"is not well-formed XML"),
     ],
 )
