@@ -158,13 +158,19 @@ def _composite(params, m, sc, lo, hi, L, n):
 
 
 @kernel
-def _rnea(params, x, ddq, m, sc, lo, hi, L, n):
-    """Recursive Newton-Euler: ``M ddq + C dq + g`` into the ``RHS`` slots, from the ``CS`` slots (:func:`_angles`)."""
+def _rnea(params, x, ddq, m, sc, lo, hi, L, n, factor):
+    """Recursive Newton-Euler: ``M ddq + C dq + g`` into the ``RHS`` slots, from the ``CS`` slots (:func:`_angles`).
+
+    With ``factor``, also ``M = L D L'`` (slots ``MM``, :func:`_ldl_column`), a column after each joint of the
+    outward pass: in one lane, the core then overlaps the factors' chain of divisions with the RNEA's work.
+    """
     L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
     lo, hi = row_count(lo), min(row_count(hi), L)
     g, tool, inertia = (params[1], params[2], params[3]), tool_of(params), inertia_of(params, 0)
     for l in range(lo, hi):  # outward: velocities and accelerations, then each link's own force
         _first(sc, x, ddq, g, with_payload(inertia, m[l], tool) if n == 1 else inertia, l, L, n)
+    if factor:
+        _ldl_column(sc, 0, lo, hi, L, n)
     for i in range(1, n):
         frame, inertia = frame_of(params, i), inertia_of(params, i)
         if i < n - 1:
@@ -173,6 +179,8 @@ def _rnea(params, x, ddq, m, sc, lo, hi, L, n):
         else:  # the last link carries the payload
             for l in range(lo, hi):
                 _outward(sc, x, ddq, frame, with_payload(inertia, m[l], tool), l, L, n, i)
+        if factor:
+            _ldl_column(sc, i, lo, hi, L, n)
     for i in range(n - 1, 1, -1):  # inward: each subtree's force added to its parent link's
         frame, o, op = frame_of(params, i), at(n, L, i, 0), at(n, L, i - 1, 0)
         for l in range(lo, hi):
@@ -221,35 +229,32 @@ def _crba(params, sc, lo, hi, L, n):
         sc[MM * L + l] = sc[(IC + 6) * L + l]
 
 
-@kernel
-def _ldl_factor(sc, lo, hi, L, n):
-    """``M = L D L'`` (slots ``MM``; no square roots on the path): ``M`` overwritten by the unit lower ``L`` and
-    ``D`` on the diagonal, ``1 / D`` into the ``RD`` slots."""
-    L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
-    lo, hi = row_count(lo), min(row_count(hi), L)
-    for j in range(n):
-        oj = at(n, L, j, 0)
-        jj, rj = oj + (MM + j) * L, oj + RD * L
-        for k in range(j):
-            jk, kk = oj + (MM + k) * L, at(n, L, k, MM + k)
-            for l in range(lo, hi):
-                sc[jj + l] -= (sc[jk + l] * sc[jk + l]) * sc[kk + l]
+@jit_inline
+def _ldl_column(sc, j, lo, hi, L, n):
+    """Column ``j`` of ``M = L D L'`` (slots ``MM``, columns ``k < j`` done; no square roots on the path): ``M``'s
+    column overwritten by the unit lower ``L``'s and ``D_j`` on the diagonal, ``1 / D_j`` into the ``RD`` slot."""
+    oj = at(n, L, j, 0)
+    jj, rj = oj + (MM + j) * L, oj + RD * L
+    for k in range(j):
+        jk, kk = oj + (MM + k) * L, at(n, L, k, MM + k)
         for l in range(lo, hi):
-            sc[rj + l] = 1.0 / sc[jj + l]
-        for i in range(j + 1, n):
-            oi = at(n, L, i, 0)
-            ij = oi + (MM + j) * L
-            for k in range(j):
-                ik, jk, kk = oi + (MM + k) * L, oj + (MM + k) * L, at(n, L, k, MM + k)
-                for l in range(lo, hi):
-                    sc[ij + l] -= (sc[ik + l] * sc[jk + l]) * sc[kk + l]
+            sc[jj + l] -= (sc[jk + l] * sc[jk + l]) * sc[kk + l]
+    for l in range(lo, hi):
+        sc[rj + l] = 1.0 / sc[jj + l]
+    for i in range(j + 1, n):
+        oi = at(n, L, i, 0)
+        ij = oi + (MM + j) * L
+        for k in range(j):
+            ik, jk, kk = oi + (MM + k) * L, oj + (MM + k) * L, at(n, L, k, MM + k)
             for l in range(lo, hi):
-                sc[ij + l] *= sc[rj + l]
+                sc[ij + l] -= (sc[ik + l] * sc[jk + l]) * sc[kk + l]
+        for l in range(lo, hi):
+            sc[ij + l] *= sc[rj + l]
 
 
 @kernel
 def _ldl_solve(sc, out, lo, hi, L, n):
-    """Solve ``M y = rhs`` (slot ``RHS``) with the factors of :func:`_ldl_factor`; ``y`` into ``out``."""
+    """Solve ``M y = rhs`` (slot ``RHS``) with the factors of :func:`_ldl_column`; ``y`` into ``out``."""
     L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
     lo, hi = row_count(lo), min(row_count(hi), L)
     for i in range(n):  # L z = rhs
@@ -281,7 +286,7 @@ def arm_inverse_dynamics_lanes(params, x, ddq, m, out, scratch, lo, hi, L, n):
     L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
     lo, hi = row_count(lo), min(row_count(hi), L)
     _angles(params, x, scratch, lo, hi, L, n)
-    _rnea(params, x, ddq, m, scratch, lo, hi, L, n)
+    _rnea(params, x, ddq, m, scratch, lo, hi, L, n, False)
     for i in range(n):
         o = at(n, L, i, RHS)
         for l in range(lo, hi):
@@ -326,11 +331,10 @@ def arm_accel_lanes(params, x, tau, m, out, scratch, lo, hi, L, n):
     _angles(params, x, scratch, lo, hi, L, n)
     _composite(params, m, scratch, lo, hi, L, n)
     _crba(params, scratch, lo, hi, L, n)
-    _ldl_factor(scratch, lo, hi, L, n)  # first: a single lane's core overlaps its divisions with the RNEA
     for i in range(n):
         for l in range(lo, hi):
             out[i * L + l] = 0.0
-    _rnea(params, x, out, m, scratch, lo, hi, L, n)
+    _rnea(params, x, out, m, scratch, lo, hi, L, n, True)  # and the L D L' factors of M
     for i in range(n):
         damping, o = params[HEAD + BLOCK * i + 16], at(n, L, i, RHS)
         for l in range(lo, hi):
