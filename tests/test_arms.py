@@ -164,10 +164,12 @@ def test_puma_link1_inertia_off_the_joint_axis_does_not_enter_the_dynamics():
 
 ENERGY_DRIFT = 2e-3
 """Bound on |E(t) - E(0)| over 10 s of RK4 at 1 ms, relative to the run's largest kinetic energy. Measured: at most
-1.8e-4 for the PUMA 560 over seeds 0 to 7 of this setup (seed 3 below: 1.8e-4, the free wrist reaching ~100
-rad/s, where RK4's error per step grows like (omega h)^4), 2.3e-7 for the 2-link arm; the bound leaves a margin
-of 10. The free PUMA is chaotic: a change in the last bits of the kernels moves the measured drift by a factor of
-several (it was 3.2e-5 with general rotations in the kernels). RK4 is not symplectic: the drift grows with t."""
+4.1e-5 for the PUMA 560 over seeds 0 to 7 of this setup (seed 3 below: 5.8e-6; 1.8e-4 with the kernels before
+their rework for speed, the free wrist reaching ~100 rad/s, where RK4's error per step grows like (omega h)^4),
+at most 2.0e-6 for the 2-link arm (seed 3: 2.3e-7); the bound leaves a margin of 10 over the largest drift
+measured (1.8e-4). The free PUMA is chaotic: a change in the last bits of the kernels moves the measured
+drift by a factor of several (it was 3.2e-5 with general rotations in the kernels). RK4 is not symplectic: the
+drift grows with t."""
 
 
 @pytest.mark.parametrize("name", list(MODELS))
