@@ -36,14 +36,15 @@ def _first(sc, x, ddq, g, inertia, l, L, n):
     """Joint 0, lane ``l``: its link's motion, and of the link's own force only the moment about the joint (the
     rest goes to the base, not to a joint). Its parent is the base, at rest and accelerating against gravity."""
     c, s = sc[CS * L + l], sc[(CS + 1) * L + l]
-    qd, qdd = x[n * L + l], ddq[l]
+    qd, qdd = x[n * L + l], 0.0 if ddq is None else ddq[l]
     gx, gy, gz = g
     a0, a1, a2 = -(c * gx + s * gy), s * gx - c * gy, -gz  # Rz(q)' (-g)
     _, hx, hy, _, _, _, Izz, _, _, _ = inertia
     set3(sc, W * L, l, L, 0.0, 0.0, qd)
     set3(sc, DW * L, l, L, 0.0, 0.0, qdd)
     set3(sc, A * L, l, L, a0, a1, a2)
-    sc[(N + 2) * L + l] = Izz * qdd + (hx * a1 - hy * a0)  # z . (I dw + w x (I w) + h x a), w and dw along z
+    nz = hx * a1 - hy * a0  # z . (I dw + w x (I w) + h x a), w and dw along z
+    sc[(N + 2) * L + l] = nz if ddq is None else Izz * qdd + nz
 
 
 @jit_inline
@@ -53,7 +54,7 @@ def _outward(sc, x, ddq, frame, inertia, l, L, n, i):
     M, hx, hy, hz, Ixx, Iyy, Izz, Ixy, Ixz, Iyz = inertia
     op, o = at(n, L, i - 1, 0), at(n, L, i, 0)
     c, s = sc[o + CS * L + l], sc[o + (CS + 1) * L + l]
-    qd, qdd = x[(n + i) * L + l], ddq[i * L + l]
+    qd = x[(n + i) * L + l]
     w0, w1, w2 = get3(sc, op + W * L, l, L)
     d0, d1, d2 = get3(sc, op + DW * L, l, L)
     a0, a1, a2 = get3(sc, op + A * L, l, L)
@@ -64,7 +65,8 @@ def _outward(sc, x, ddq, frame, inertia, l, L, n, i):
     a0, a1, a2 = down(ca, sa, c, s, a0 + u0 + t0, a1 + u1 + t1, a2 + u2 + t2)
     w0, w1, w2 = down(ca, sa, c, s, w0, w1, w2)
     d0, d1, d2 = down(ca, sa, c, s, d0, d1, d2)
-    d0, d1, d2 = d0 + qd * w1, d1 - qd * w0, d2 + qdd  # + (w_parent x z) dq + z ddq
+    d0, d1 = d0 + qd * w1, d1 - qd * w0  # + (w_parent x z) dq + z ddq (None: ddq = 0)
+    d2 = d2 if ddq is None else d2 + ddq[i * L + l]
     w2 = w2 + qd
     # f = M a + dw x h + w x (w x h);  n = I dw + w x (I w) + h x a
     e0, e1, e2 = cross(w0, w1, w2, hx, hy, hz)
@@ -281,7 +283,7 @@ def _ldl_solve(sc, out, lo, hi, L, n):
 def arm_inverse_dynamics_lanes(params, x, ddq, m, out, scratch, lo, hi, L, n):
     """``tau = M(q) ddq + C(q, dq) dq + g(q)`` (N m, no friction) into ``out`` (n L,) for lanes ``lo..hi``.
 
-    ``x`` (2 n L,) the state, ``ddq`` (n L,) accelerations (rad/s^2), ``m`` (L,) payloads (kg).
+    ``x`` (2 n L,) the state, ``ddq`` (n L,) accelerations (rad/s^2) or None for zero, ``m`` (L,) payloads (kg).
     """
     L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
     lo, hi = row_count(lo), min(row_count(hi), L)
@@ -295,13 +297,10 @@ def arm_inverse_dynamics_lanes(params, x, ddq, m, out, scratch, lo, hi, L, n):
 
 @kernel
 def arm_bias_lanes(params, x, m, out, scratch, lo, hi, L, n):
-    """``b = C(q, dq) dq + g(q)`` (N m) into ``out`` (n L,) for lanes ``lo..hi``; ``out`` is read as ddq = 0."""
+    """``b = C(q, dq) dq + g(q)`` (N m) into ``out`` (n L,) for lanes ``lo..hi``."""
     L, n = row_count(L), row_count(n)  # bounded counts: LLVM proves every index >= 0 and vectorises
     lo, hi = row_count(lo), min(row_count(hi), L)
-    for i in range(n):
-        for l in range(lo, hi):
-            out[i * L + l] = 0.0
-    arm_inverse_dynamics_lanes(params, x, out, m, out, scratch, lo, hi, L, n)
+    arm_inverse_dynamics_lanes(params, x, None, m, out, scratch, lo, hi, L, n)
 
 
 @kernel
@@ -331,10 +330,7 @@ def arm_accel_lanes(params, x, tau, m, out, scratch, lo, hi, L, n):
     _angles(params, x, scratch, lo, hi, L, n)
     _composite(params, m, scratch, lo, hi, L, n)
     _crba(params, scratch, lo, hi, L, n)
-    for i in range(n):
-        for l in range(lo, hi):
-            out[i * L + l] = 0.0
-    _rnea(params, x, out, m, scratch, lo, hi, L, n, True)  # and the L D L' factors of M
+    _rnea(params, x, None, m, scratch, lo, hi, L, n, True)  # ddq = 0, for the bias; and the L D L' factors of M
     for i in range(n):
         damping, o = params[HEAD + BLOCK * i + 16], at(n, L, i, RHS)
         for l in range(lo, hi):
