@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 
 from payloadctl.feasibility import (
@@ -136,3 +137,42 @@ def test_load_ratio_is_payload_over_holdable_limit_for_the_built_in_plants():
     # feasible exactly when the ratio is at most 1 (for plants without a lower limit above zero)
     for m in (0.5, 2.0, 5.0):
         assert feasible(SERVO, m, 1.2, 1.0) == (load_ratio(SERVO, m, 1.2, 1.0) <= 1.0)
+
+
+class _OnlyFG:
+    """A plant seen only through ``order``, ``f``, ``g`` and its limits (the documented minimum): the slow path."""
+
+    def __init__(self, plant):
+        self._p = plant
+        self.order, self.input_min, self.input_max = plant.order, plant.input_min, plant.input_max
+
+    def f(self, x, payload=None):
+        return self._p.f(x, payload)
+
+    def g(self, x, payload=None):
+        return self._p.g(x, payload)
+
+
+@pytest.mark.parametrize("name", ["paper_va", "paper_vb"])
+def test_built_in_plants_evaluated_once_equal_their_f_and_g(name):
+    from payloadctl import registry
+    from payloadctl.feasibility import variation_feasible, variation_load_ratio
+    from payloadctl.montecarlo import RandomSpec
+    from payloadctl.montecarlo.generate import variations
+
+    sc = registry.scenario(name)
+    for var in variations(sc, 60, 3, RandomSpec.for_scenario(sc)):
+        plant = var.get("plant", sc.plant)
+        slow = {**var, "plant": _OnlyFG(plant)}
+        assert variation_load_ratio(sc, var) == variation_load_ratio(sc, slow)
+        assert variation_feasible(sc, var) == variation_feasible(sc, slow)
+
+
+def test_pieces_are_the_schedules_values_on_every_constant_interval():
+    from payloadctl.feasibility import _pieces
+
+    pay = Schedule((0.0, 2.0, 5.0, 9.0), (0.5, 1.0, 1.5, 2.0))
+    ref = Schedule((0.0, 2.0, 3.0), (0.1, 0.2, 0.3))
+    starts = np.unique(np.concatenate([[0.0], pay.switch_times(8.0), ref.switch_times(8.0)]))
+    expected = [(float(t), float(pay(t)), float(ref(t))) for t in starts]
+    assert _pieces(pay, ref, 8.0) == expected == [(0.0, 0.5, 0.1), (2.0, 1.0, 0.2), (3.0, 1.0, 0.3), (5.0, 1.5, 0.3)]

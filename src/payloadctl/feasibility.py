@@ -16,10 +16,12 @@ the paper's constants, so the limit ``u_max = 0.20 m`` holds at most 2.17 kg; fo
 
 from __future__ import annotations
 
+import bisect
 import math
 
 import numpy as np
 
+from .plants import GENERIC, plant_fg
 from .schedules import Schedule
 
 _SEARCH_LOW, _SEARCH_HIGH = 1e-6, 1e6  # payloads searched by largest_holdable_payload, kg
@@ -58,11 +60,25 @@ def hold_input(plant, payload: float, setpoint: float) -> float:
     ValueError
         For a payload that is not a finite number > 0 or a set-point that is not finite.
     """
+    return _hold(plant, _parameters(plant), payload, setpoint)
+
+
+def _parameters(plant):
+    """A built-in plant's parameter vector (its ``f``, ``g`` are ``plant_fg`` of it); None for a user plant."""
+    return None if getattr(plant, "kind", GENERIC) == GENERIC else plant.parameters()
+
+
+def _hold(plant, params, payload, setpoint) -> float:
+    """:func:`hold_input`, with the built-in plant's parameters ``params`` packed once by the caller."""
     m = _payload(payload)
     if not math.isfinite(float(setpoint)):
         raise ValueError(f"setpoint={setpoint!r} is not allowed; allowed: a finite number (state units)")
     x = _rest_state(plant, setpoint)
-    f, g = float(plant.f(x, m)), float(plant.g(x, m))
+    if params is None:
+        f, g = float(plant.f(x, m)), float(plant.g(x, m))
+    else:  # plant.f and plant.g, from one evaluation
+        fg = plant_fg(plant.kind, params, x, 0, 1, m)
+        f, g = float(fg[0]), float(fg[1])
     if g == 0.0 or not math.isfinite(g):
         return float("nan")
     return -f / g
@@ -85,8 +101,13 @@ def admissible(plant, u: float) -> bool:
 
 def _pieces(payload: Schedule, setpoint: Schedule, duration: float) -> list[tuple[float, float, float]]:
     """``(start, payload, setpoint)`` of every interval of ``[0, duration)`` on which both schedules are constant."""
-    starts = np.unique(np.concatenate([[0.0], payload.switch_times(duration), setpoint.switch_times(duration)]))
-    return [(float(t), float(payload(t)), float(setpoint(t))) for t in starts]
+    # in floats: the schedules' switching times in (0, duration), their values right-continuous (Schedule.__call__)
+    starts = sorted({0.0, *(t for s in (payload, setpoint) for t in s.times[1:] if t < duration)})
+    return [(t, _value(payload, t), _value(setpoint, t)) for t in starts]
+
+
+def _value(schedule: Schedule, t: float) -> float:
+    return float(schedule.values[max(bisect.bisect_right(schedule.times, t) - 1, 0)])
 
 
 def feasible(plant, payload, setpoint, duration: float) -> bool:
@@ -115,8 +136,9 @@ def feasible(plant, payload, setpoint, duration: float) -> bool:
         raise ValueError(f"duration={duration!r} is not allowed; allowed: a finite number > 0 (s)")
     pay = Schedule.coerce("payload", payload)
     ref = Schedule.coerce("setpoint", setpoint)
+    params = _parameters(plant)
     for _, m, r in _pieces(pay, ref, float(duration)):
-        if not admissible(plant, hold_input(plant, m, r)):
+        if not admissible(plant, _hold(plant, params, m, r)):
             return False
     return True
 
@@ -190,8 +212,9 @@ def load_ratio(plant, payload, setpoint, duration: float) -> float:
     pay = Schedule.coerce("payload", payload)
     ref = Schedule.coerce("setpoint", setpoint)
     worst = 0.0
+    params = _parameters(plant)
     for _, m, r in _pieces(pay, ref, float(duration)):
-        u = hold_input(plant, m, r)
+        u = _hold(plant, params, m, r)
         limit = plant.input_max if u >= 0 else plant.input_min
         if math.isnan(u) or limit == 0 or (u != 0 and math.copysign(1.0, limit) != math.copysign(1.0, u)):
             return float("inf")
