@@ -22,13 +22,17 @@ ROOT = Path(__file__).resolve().parents[1]
 
 PACKAGES = (
     "payloadctl",
+    "payloadctl.arms",
     "payloadctl.cli",
     "payloadctl.controllers",
+    "payloadctl.feasibility",
     "payloadctl.interop",
     "payloadctl.montecarlo",
     "payloadctl.plotting",
+    "payloadctl.realtime",
     "payloadctl.simulation",
     "payloadctl.sweep",
+    "payloadctl.tuning",
 )
 
 # The checks that tell a user how to call a name and what it returns. Style checks (SS05 verb form, PR09 final
@@ -48,6 +52,13 @@ CHECKS = {
 PENDING: set[str] = set()  # every public name passes
 
 
+def _ours(obj) -> bool:
+    """False for a class or function imported from another library (``Callable`` for an annotation)."""
+    if inspect.isclass(obj) or inspect.isfunction(obj):
+        return obj.__module__.split(".")[0] == "payloadctl"
+    return True
+
+
 def public_names() -> dict[str, object]:
     """``{public name: object}`` for every name the packages export; an object exported twice counts once."""
     out: dict[str, object] = {}
@@ -58,6 +69,7 @@ def public_names() -> dict[str, object]:
         if names is None:  # the names the package's __init__ imports or defines
             names = [n for n, o in vars(mod).items() if not n.startswith("_") and not inspect.ismodule(o)]
             names = [n for n in names if n != "annotations"]  # from __future__ import annotations
+            names = [n for n in names if _ours(vars(mod)[n])]
         for n in names:
             obj = getattr(mod, n)
             if inspect.isclass(obj) or inspect.isfunction(obj):

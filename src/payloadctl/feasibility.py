@@ -79,7 +79,19 @@ def _payload(payload) -> float:
 
 
 def admissible(plant, u: float) -> bool:
-    """Whether the input ``u`` lies within ``[plant.input_min, plant.input_max]`` (False for NaN)."""
+    """Whether the input ``u`` lies within ``[plant.input_min, plant.input_max]`` (False for NaN).
+
+    Parameters
+    ----------
+    plant : plant object
+        Any plant with ``input_min`` and ``input_max`` (its input unit: m for the arm, V for the servo).
+    u : float
+        The input, in the plant's input unit.
+
+    Returns
+    -------
+    bool
+    """
     return bool(plant.input_min <= u <= plant.input_max)
 
 
@@ -162,7 +174,20 @@ def largest_holdable_payload(plant, setpoint: float) -> float:
 
 
 def variation_feasible(scenario, variation: dict) -> bool:
-    """:func:`feasible` for one Monte Carlo variation of ``scenario`` (its true, possibly perturbed, plant)."""
+    """:func:`feasible` for one Monte Carlo variation of ``scenario`` (its true, possibly perturbed, plant).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The base scenario: its duration, and the plant, payload and set-point the variation does not replace.
+    variation : dict
+        One entry of :func:`payloadctl.montecarlo.variations` (keys ``plant``, ``payload``, ``setpoint``, ...).
+
+    Returns
+    -------
+    bool
+        Whether the variation's true plant can hold every piece of its schedules.
+    """
     plant = variation.get("plant", scenario.plant)
     payload = variation.get("payload", scenario.payload)
     setpoint = variation.get("setpoint", scenario.setpoint)
@@ -200,7 +225,18 @@ def load_ratio(plant, payload, setpoint, duration: float) -> float:
 
 
 def variation_load_ratio(scenario, variation: dict) -> float:
-    """:func:`load_ratio` of one Monte Carlo variation of ``scenario`` (its true plant)."""
+    """:func:`load_ratio` of one Monte Carlo variation of ``scenario`` (its true plant).
+
+    Parameters
+    ----------
+    scenario, variation :
+        As :func:`variation_feasible`.
+
+    Returns
+    -------
+    float
+        Dimensionless, >= 0 (1 = the feasibility limit).
+    """
     plant = variation.get("plant", scenario.plant)
     payload = variation.get("payload", scenario.payload)
     setpoint = variation.get("setpoint", scenario.setpoint)

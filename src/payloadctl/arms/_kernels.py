@@ -4,13 +4,14 @@ composite-rigid-body algorithm (mass matrix) and an ``L D L'`` solve (forward dy
 Layout (as the plants of :mod:`payloadctl.plants`): every array is flat, component ``i`` of lane ``l`` at
 ``i * L + l``; the kernels work on lanes ``lo <= l < hi`` of ``L``. The state is ``x = (q_1..q_n, dq_1..dq_n)``
 (rad, rad/s), torques ``tau`` (N m) have ``n`` components, the payload ``m`` (kg) has shape (L,), the mass matrix
-entry ``(i, j)`` is component ``i * n + j``. ``scratch`` holds :func:`scratch_size` ``(n)`` components.
+entry ``(i, j)`` is component ``i * n + j``. ``scratch`` holds :func:`~payloadctl.arms.scratch_size` ``(n)`` components.
 Every step of the algorithms is a loop over lanes with a straight body (the loops over joints are outside it),
 so that LLVM vectorises it over lanes whatever ``n`` is.
 
-Parameter vector (:meth:`SerialArm.parameters`, shared by all lanes): ``[n, gravity (3), tool_offset (3)]``
-then for each joint a block of ``BLOCK`` numbers: ``cos alpha``, ``sin alpha``, ``theta`` and the origin ``p``
-(3) of the joint's frame in the parent's, which is ``Rx(alpha) Rz(theta + q)`` away (modified Denavit-Hartenberg
+Parameter vector (:meth:`~payloadctl.arms.SerialArm.parameters`, shared by all lanes):
+``[n, gravity (3), tool_offset (3)]`` then for each joint a block of ``BLOCK`` numbers: ``cos alpha``,
+``sin alpha``, ``theta`` and the origin ``p`` (3) of the joint's frame in the parent's, which is
+``Rx(alpha) Rz(theta + q)`` away (modified Denavit-Hartenberg
 frames, see ``_pack.py``); the link's mass, first moment ``m c`` (3) and inertia about the frame's origin
 ``(xx, yy, zz, xy, xz, yz)``; the joint's damping. Gravity is given in the base frame, frame 0 at q = 0.
 """

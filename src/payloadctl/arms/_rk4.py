@@ -68,5 +68,16 @@ def arm_run_lanes(params, x, tau, m, h, steps, scratch, lanes, joints):
 
 
 def token(count: int) -> tuple:
-    """A tuple of ``count`` zeros: the ``lanes`` or ``joints`` argument of :func:`arm_run_lanes`."""
+    """A tuple of ``count`` zeros: the ``lanes`` or ``joints`` argument of :func:`arm_run_lanes`.
+
+    Parameters
+    ----------
+    count : int
+        Number of lanes or of joints.
+
+    Returns
+    -------
+    tuple of float
+        ``(0.0,) * count``; numba compiles one version of :func:`arm_run_lanes` per length.
+    """
     return (0.0,) * int(count)

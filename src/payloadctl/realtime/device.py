@@ -46,7 +46,13 @@ class Reading(NamedTuple):
 
 
 class Device:
-    """Base of the devices: the protocol over ``_send`` and ``_receive`` (see the module docstring)."""
+    """Base of the devices: the protocol over ``_send`` and ``_receive`` (see the module docstring).
+
+    Parameters
+    ----------
+    open_timeout : float
+        How long :meth:`open` waits for the device's first answer, s.
+    """
 
     url = ""
 
@@ -253,7 +259,24 @@ class SerialDevice(Device):
 def open_device(url: str, open_timeout: float = 1.0) -> Device:
     """The device at ``url`` (not yet opened): ``udp://HOST:PORT`` or ``serial:///dev/ttyX[?baud=B]``.
 
-    Raises ValueError naming the address and the forms allowed.
+    Parameters
+    ----------
+    url : str
+        ``udp://HOST:PORT`` (port 1..65535) or ``serial:///dev/ttyX`` with an optional ``?baud=B`` (default
+        115200).
+    open_timeout : float
+        How long :meth:`Device.open` waits for the device's first answer, s.
+
+    Returns
+    -------
+    Device
+        A :class:`UdpDevice` or a :class:`SerialDevice`; use it as a context manager (``with``) to open it and
+        stop it at the end.
+
+    Raises
+    ------
+    ValueError
+        Naming the address and the forms allowed.
     """
     allowed = "udp://HOST:PORT or serial:///dev/ttyX[?baud=B]"
     parts = urllib.parse.urlsplit(url)

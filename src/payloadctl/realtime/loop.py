@@ -127,10 +127,12 @@ class LoopConfig:
 class RunResult:
     """A real-time run: the log, how it ended, the metrics and the timing.
 
-    Attributes
+    Parameters
     ----------
     log : RunLog
+        Every sample of the run.
     outcome : Outcome
+        How the run ended.
     message : str
         One line: why the run ended.
     metrics : Metrics

@@ -145,7 +145,7 @@ def replay(log, scenario, controller: str, sample_time: float, max_step: float =
     instants, as :class:`~payloadctl.realtime.servo_sim.ServoEngine`), the law and reference are
     :class:`~payloadctl.realtime.stepper.Stepper` and :class:`~payloadctl.realtime.stepper.Reference`. Rows
     without a reading (missed, no reply) repeat the last reading and input, as the loop does. The plant is the
-    device's own :class:`~payloadctl.realtime.servo_sim.HeldPlant` driven by the same events (inputs, their
+    device's own ``HeldPlant`` (:mod:`payloadctl.realtime.servo_sim`) driven by the same events (inputs, their
     watchdog), so, started from ``log.initial`` (the state the device reported when the run opened it), it takes
     the same RK4 steps as servo-sim and gives bitwise its states; a replay whose watchdog fires where the device
     reported none, or the reverse, raises. Without ``log.initial`` it starts from the

@@ -18,6 +18,7 @@ VELOCITY_ESTIMATED = 16  # the velocity is the filtered difference of the angle
 DEVICE_WATCHDOG = 32  # the device's watchdog zeroed the input since the last reading (its flag or its count)
 FLAG_NAMES = {MISSED: "missed", NO_REPLY: "no_reply", OVERRUN: "overrun", CLAMPED: "clamped",
               VELOCITY_ESTIMATED: "velocity_estimated", DEVICE_WATCHDOG: "device_watchdog"}  # fmt: skip
+"""Bit -> name of the flags of a log row (``RunLog.flags``; a row's flags are the sum of its bits)."""
 
 
 class RunLog:
@@ -30,6 +31,11 @@ class RunLog:
     ``compute_latency``, ``write_latency`` (s); ``y`` measured angle (rad); ``velocity`` (rad/s); ``y_ref``
     (rad); ``u_cmd`` and ``u`` commanded and applied input (V, held over the sample); ``flags`` (uint32 bits of
     :data:`FLAG_NAMES`).
+
+    Parameters
+    ----------
+    rows : int
+        Rows allocated: the most samples the log can hold.
     """
 
     FLOAT_COLUMNS = ("t", "t_start", "t_device", "t_applied", "read_latency", "compute_latency", "write_latency",
@@ -88,9 +94,27 @@ def difference_velocity(previous: float, angle: float, previous_angle: float, dt
 
 
 def log_metrics(log: RunLog, sample_time: float, events=()) -> mt.Metrics:
-    """The Table III measures from the log, as :func:`payloadctl.simulate` defines them, with ``e = y_ref - y``
-    of the measured angle y, over the rows filled (NaN when fewer than two). A device reports only what it
-    measures, so the ``*_state`` columns are of the same angle (the device's reading is the plant's output)."""
+    """The Table III measures from the log, as :func:`payloadctl.simulate` defines them.
+
+    The error is ``e = y_ref - y`` of the measured angle y, over the rows filled (NaN when fewer than two). A
+    device reports only what it measures, so the ``*_state`` columns are of the same angle (the device's reading
+    is the plant's output).
+
+    Parameters
+    ----------
+    log : RunLog
+        The run's samples (its first ``log.size`` rows).
+    sample_time : float
+        Ts, s.
+    events : sequence of float
+        Times of payload, set-point and disturbance switches, s (as :func:`payloadctl.metrics.evaluate` takes
+        them); those past the log's end are ignored.
+
+    Returns
+    -------
+    Metrics
+        One value per name of :data:`payloadctl.metrics.NAMES`.
+    """
     K = log.size - 1
     if K < 1:
         return mt.Metrics.from_array(np.full(len(mt.NAMES), np.nan))

@@ -1,7 +1,7 @@
 """One controller sample and the reference, with buffers allocated once: the real-time loop's compute step.
 
 :class:`Stepper` runs the law's own loop kernels (``controller.kernels``: ``command``, ``update``,
-``model_payload``; one lane, as :meth:`ControllerBase.step`). :class:`Reference` is the simulation's
+``model_payload``; one lane, as ``ControllerBase.step``). :class:`Reference` is the simulation's
 critically damped prefilter ``(s + omega)^n`` (the loop's ``_prefilter_transition``, ``_prefilter_apply`` and
 ``_reference``), exact for the piecewise-constant set-point, started at x(0), split exactly at set-point switches
 inside a sample.
@@ -23,7 +23,7 @@ class Stepper:
     """A controller's law, sample by sample, without allocation of arrays after construction.
 
     The law's own loop kernels (``controller.kernels``: ``command``, ``update``, ``model_payload``, one lane, as
-    :meth:`ControllerBase.step`); a law with a model plant gets its model rows (f, g, df/dm, dg/dm) exactly as
+    ``ControllerBase.step``); a law with a model plant gets its model rows (f, g, df/dm, dg/dm) exactly as
     the simulation loop computes them.
 
     Parameters
@@ -35,7 +35,7 @@ class Stepper:
     input_limits : (float, float)
         Actuator limits, plant input units (V for the servo).
     state : array or None
-        Initial controller state (default ``controller.init_state()``); :attr:`state` is updated in place.
+        Initial controller state (default ``controller.init_state()``); ``state`` is updated in place.
     payload : float or None
         The payload, kg, that an oracle law is told (default: the model plant's ``default_payload``).
     """
@@ -81,7 +81,7 @@ class Stepper:
         Returns
         -------
         u_cmd, u : float
-            Commanded and applied (clamped to the input limits) input, plant input units. :attr:`state` has
+            Commanded and applied (clamped to the input limits) input, plant input units. ``state`` has
             been advanced over one sample with the applied input.
         """
         self._xm[:] = x

@@ -158,7 +158,7 @@ def compare(
     objective, penalty, gains :
         As :func:`league_rows`.
     spec : RandomSpec or None
-        Distributions (default :meth:`RandomSpec.for_scenario`).
+        Distributions (default :meth:`~payloadctl.montecarlo.RandomSpec.for_scenario`).
     threads : int or None
         numba threads (default: all cores).
     """

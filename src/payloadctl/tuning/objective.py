@@ -64,9 +64,33 @@ def make_problem(
 ) -> Problem:
     """Draw ``runs`` variations of ``scenario`` with root ``seed`` and mark the feasible ones.
 
-    ``spec`` defaults to :meth:`payloadctl.montecarlo.RandomSpec.for_scenario` (payloads over the plant's range,
-    +-20 % plant parameters). Raises ValueError for a bad objective, penalty, run count or controller name, and
-    when no run is feasible.
+    Parameters
+    ----------
+    scenario : Scenario
+        The base scenario.
+    controller : str
+        Short name of the tuned law in ``scenario`` (``scenario.controller(controller)`` must know it).
+    runs : int
+        Number of random scenarios, >= 1.
+    seed : int
+        Root seed of the variations.
+    objective : str
+        Metric of :data:`payloadctl.metrics.NAMES` to minimise (``iae``, rad, by default).
+    penalty : float
+        Cost of a diverged feasible run, metric units, > 0.
+    spec : RandomSpec or None
+        What is drawn; default :meth:`payloadctl.montecarlo.RandomSpec.for_scenario` (payloads over the plant's
+        range, +-20 % plant parameters).
+
+    Returns
+    -------
+    Problem
+        The variations, which of them are feasible, and how a trial is scored.
+
+    Raises
+    ------
+    ValueError
+        For a bad objective, penalty, run count or controller name, and when no run is feasible.
     """
     check_objective(objective)
     v.positive("penalty", penalty)
@@ -110,10 +134,26 @@ def controller_with(problem: Problem, params: dict):
 
 
 def evaluate(problem: Problem, params: dict, threads: int | None = None) -> dict[str, float]:
-    """Run one trial: the scenario's law with ``params`` on every run of ``problem``; its :func:`score`.
+    """Run one trial: the scenario's law with ``params`` on every run of ``problem``; its score.
 
     A parameter combination the law refuses (its constructor raises ValueError) is scored ``inf`` with
     ``invalid = 1``: failure is data, the study goes on.
+
+    Parameters
+    ----------
+    problem : Problem
+        The runs and the objective (:func:`make_problem`).
+    params : dict[str, float]
+        Field of the law -> value (SI units of the field), set by ``dataclasses.replace``.
+    threads : int or None
+        Worker threads of the batch (None: numba's default).
+
+    Returns
+    -------
+    dict[str, float]
+        ``cost`` (the objective's median over the feasible runs that finished, ``penalty`` when none did, plus
+        ``penalty`` times the share of feasible runs that diverged), ``median``, and the counts ``feasible``,
+        ``failed``, ``infeasible``, ``infeasible_diverged`` and ``invalid`` (1.0 when the law refused ``params``).
     """
     try:
         controller = controller_with(problem, params)
@@ -127,7 +167,7 @@ def evaluate(problem: Problem, params: dict, threads: int | None = None) -> dict
 def run_trial(problem: Problem, controller, threads: int | None = None) -> BatchResult:
     """The batch of ``problem``'s runs with ``controller`` (a variant of the scenario's law by ``replace``).
 
-    The runs are packed once per problem (:func:`payloadctl.simulation.setup.prepare`, about 0.6 ms a run); a
+    The runs are packed once per problem (``payloadctl.simulation.setup.prepare``, about 0.6 ms a run); a
     trial swaps in its controller's kernel parameters and initial state only, which are all that a variant made by
     ``dataclasses.replace`` of numeric fields changes. Bitwise equal to ``run_variations`` (tested).
     """

@@ -53,7 +53,7 @@ class TuneConfig:
     sampler : {"cmaes", "tpe"}
         CMA-ES with learning-rate adaptation (default) or multivariate TPE.
     space : dict[str, Range] or None
-        Search space replacing :data:`payloadctl.tuning.spaces.SPACES` ``[controller]``.
+        Search space replacing :data:`payloadctl.tuning.SPACES` ``[controller]``.
     """
 
     scenario: Any
@@ -135,10 +135,12 @@ def distributions(space: dict[str, Range]) -> dict:
 class TuneReport:
     """Outcome of :func:`tune`.
 
-    Attributes
+    Parameters
     ----------
     config : TuneConfig
+        The study's settings.
     folder : Path
+        Where the study, ``best.toml`` and the trials table are.
     trials : list of optuna FrozenTrial
         Every stored trial, in storage order (user attributes hold the score of each).
     best_params : dict[str, float]
