@@ -1,8 +1,8 @@
 """Serial arms of revolute joints with a payload at the tool: model, URDF reader and numba dynamics kernels.
 
 The kernels (``arm_accel_lanes`` and friends in :mod:`payloadctl.arms._kernels`) take the lane layout of the
-simulation engine; :class:`SerialArm` wraps them for one state. ``ARM_MODELS`` maps the names of the shipped
-models to their factories (for the registry and ``payloadctl list``).
+simulation engine; :class:`SerialArm` wraps them for one state. :data:`ARM_MODELS` maps the names of the shipped
+models to their factories.
 """
 
 from __future__ import annotations
