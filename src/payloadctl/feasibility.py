@@ -21,7 +21,8 @@ import math
 
 import numpy as np
 
-from .plants import GENERIC, plant_fg
+from .plants import GENERIC as _GENERIC
+from .plants import plant_fg as _plant_fg
 from .schedules import Schedule
 
 _SEARCH_LOW, _SEARCH_HIGH = 1e-6, 1e6  # payloads searched by largest_holdable_payload, kg
@@ -65,7 +66,7 @@ def hold_input(plant, payload: float, setpoint: float) -> float:
 
 def _parameters(plant):
     """A built-in plant's parameter vector (its ``f``, ``g`` are ``plant_fg`` of it); None for a user plant."""
-    return None if getattr(plant, "kind", GENERIC) == GENERIC else plant.parameters()
+    return None if getattr(plant, "kind", _GENERIC) == _GENERIC else plant.parameters()
 
 
 def _hold(plant, params, payload, setpoint) -> float:
@@ -77,7 +78,7 @@ def _hold(plant, params, payload, setpoint) -> float:
     if params is None:
         f, g = float(plant.f(x, m)), float(plant.g(x, m))
     else:  # plant.f and plant.g, from one evaluation
-        fg = plant_fg(plant.kind, params, x, 0, 1, m)
+        fg = _plant_fg(plant.kind, params, x, 0, 1, m)
         f, g = float(fg[0]), float(fg[1])
     if g == 0.0 or not math.isfinite(g):
         return float("nan")
