@@ -1,7 +1,8 @@
 """Sliding-mode control whose switching gain adapts: it grows while |sigma| exceeds a threshold, shrinks inside.
 
-Parameter layout ``cp``: order, adaptation rate, threshold epsilon, k_min, k_max, 1/boundary layer, model flag,
-f0, g0, nominal payload (kg), then the surface coefficients ``c_0 .. c_(n-1)``. Controller state ``cs``: the
+Parameter layout ``cp``: order, adaptation rate, threshold epsilon, k_min, k_max, 1/boundary layer, then the
+nominal block of ``_sliding_surface`` (model flag, f0, g0, nominal payload in kg, the surface coefficients
+``c_0 .. c_(n-1)``). Controller state ``cs``: the
 gain K (input units). ``work`` rows: sigma, the commanded input.
 """
 
@@ -17,12 +18,12 @@ import numpy as np
 
 from .. import _validate as v
 from .._jit import jit_inline
-from ._base import ControllerBase
-from ._law_tools import check_model_plant, nonzero, sat, sgn, surface_coefficients
+from ._law_tools import sat, sgn
+from ._sliding_surface import SurfaceLaw, block_payload, sliding_terms
 
 SCRATCH_ROWS = (0.0,)
 
-N, RATE, EPS, K_MIN, K_MAX, INV_PHI, USE_MODEL, F0, G0, M0, HEAD = range(11)
+N, RATE, EPS, K_MIN, K_MAX, INV_PHI, HEAD = range(7)
 
 _SIGN_SLOPE = 1e300  # 1 / boundary_layer for sgn: sat(sigma * 1e300) is sgn(sigma) for every double, 0 at 0
 
@@ -31,16 +32,7 @@ _SIGN_SLOPE = 1e300  # 1 / boundary_layer for sgn: sat(sigma * 1e300) is sgn(sig
 def command(cp, bp, cs, work, sums, xm, ref, model, u_out, L, n):
     """``u = (y_r^(n) + sum_i c_(i-1) e^(i) - f0) / g0 + sign(g0) K sat(sigma / phi)`` (the paper's eqs. 22-23)."""
     for l in range(L):
-        sigma = 0.0
-        lam_de = 0.0
-        for i in range(n):
-            e_i = ref[i * L + l] - xm[i * L + l]  # e = y_r - x
-            sigma += cp[(HEAD + i) * L + l] * e_i
-            if i >= 1:
-                lam_de += cp[(HEAD + i - 1) * L + l] * e_i
-        use = cp[USE_MODEL * L + l]
-        f0 = use * model[l] + (1.0 - use) * cp[F0 * L + l]
-        g0 = use * model[L + l] + (1.0 - use) * cp[G0 * L + l]
+        sigma, lam_de, f0, g0 = sliding_terms(cp, xm, ref, model, HEAD, l, L, n)
         u = (ref[n * L + l] + lam_de - f0) / g0 + math.copysign(cs[l], g0) * sat(sigma * cp[INV_PHI * L + l])
         work[l] = sigma
         work[L + l] = u
@@ -62,11 +54,11 @@ def update(cp, cs, work, sums, xm, ref, model, u, dt, L, n):
 @jit_inline
 def model_payload(cp, cs, m_true, l, L):
     """The nominal payload of the model, kg (used only with a model plant)."""
-    return cp[M0 * L + l]
+    return block_payload(cp, HEAD, l, L)
 
 
 @dataclass(frozen=True)
-class AdaptiveGainSMC(ControllerBase):
+class AdaptiveGainSMC(SurfaceLaw):
     """Sliding mode with the adaptive gain of Plestan et al. (2010) on the paper's surface and nominal model.
 
     ``sigma = (d/dt + lambda)^(n-1) e``, ``e = y_r - x``;
@@ -120,8 +112,7 @@ class AdaptiveGainSMC(ControllerBase):
     nominal_payload: float = 1.175
 
     def __post_init__(self) -> None:
-        v.positive_int("order", self.order)
-        v.positive("surface_slope", self.surface_slope, "1/s")
+        self.check_surface_and_model()
         v.positive("adaptation_rate", self.adaptation_rate)
         v.positive("threshold", self.threshold)
         v.nonnegative("min_gain", self.min_gain)
@@ -134,37 +125,17 @@ class AdaptiveGainSMC(ControllerBase):
                 f"initial_gain={self.initial_gain!r} is not allowed; allowed: in [{self.min_gain}, {self.max_gain}]"
             )
         v.nonnegative("boundary_layer", self.boundary_layer)
-        v.finite("nominal_drift", self.nominal_drift)
-        nonzero("nominal_gain", self.nominal_gain)
-        v.positive("nominal_payload", self.nominal_payload, "kg")
-        if self.nominal_plant is not None:
-            check_model_plant("nominal_plant", self.nominal_plant, self.order)
 
     @property
     def kernels(self) -> ModuleType:
         """This law's kernel module."""
         return sys.modules[__name__]
 
-    def surface(self) -> np.ndarray:
-        """Coefficients ``c_i = C(n-1, i) lambda^(n-1-i)`` of ``sigma = sum_i c_i e^(i)``, shape (n,)."""
-        return surface_coefficients(self.order, self.surface_slope)
-
     def parameters(self) -> np.ndarray:
         """Kernel parameter vector ``[n, rate, eps, k_min, k_max, 1/phi, model, f0, g0, m0, c_0, ..., c_(n-1)]``."""
         inv_phi = _SIGN_SLOPE if self.boundary_layer == 0.0 else 1.0 / self.boundary_layer
-        head = [
-            self.order,
-            self.adaptation_rate,
-            self.threshold,
-            self.min_gain,
-            self.max_gain,
-            inv_phi,
-            0.0 if self.nominal_plant is None else 1.0,
-            self.nominal_drift,
-            self.nominal_gain,
-            self.nominal_payload,
-        ]
-        return np.concatenate([head, self.surface()])
+        head = [self.order, self.adaptation_rate, self.threshold, self.min_gain, self.max_gain, inv_phi]
+        return np.concatenate([head, self.nominal_block()])
 
     def work_size(self) -> int:
         """Scratch rows: sigma, the commanded input."""
@@ -173,7 +144,3 @@ class AdaptiveGainSMC(ControllerBase):
     def init_state(self) -> np.ndarray:
         """``[K(0)]``."""
         return np.array([float(self.initial_gain)])
-
-    def model_plant(self):
-        """The nominal plant, or None for the constant f0, g0."""
-        return self.nominal_plant

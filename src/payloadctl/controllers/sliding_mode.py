@@ -6,22 +6,22 @@ import math
 import sys
 from dataclasses import dataclass
 from enum import IntEnum
-from math import comb
 from typing import Any
 
 import numpy as np
 
 from .. import _validate as v
 from .._jit import jit_inline
-from ._base import ControllerBase
+from ._sliding_surface import SurfaceLaw, block_payload, sliding_terms
 
 # switching functions psi (the values of :class:`Switching`)
 SIGN = 0
 SATURATION = 1
 TANH = 2
 
-# parameter layout of parameters(): a head, then the surface coefficients c_0 .. c_(n-1)
-SMC_N, SMC_LAM, SMC_K, SMC_PHI, SMC_SWITCH, SMC_F0, SMC_G0, SMC_MODEL, SMC_M0, SMC_HEAD = range(10)
+# parameter layout of parameters(): a head, then the nominal block of ``_sliding_surface`` (flag, f0, g0, m0,
+# c_0 .. c_(n-1)) from row SMC_HEAD
+SMC_N, SMC_LAM, SMC_K, SMC_PHI, SMC_SWITCH, SMC_HEAD = range(6)
 SCRATCH_ROWS = (0.0,)
 """Rows of lane values in the loop's ``sums`` scratch (the law uses none; the loop allocates at least one)."""
 
@@ -35,7 +35,7 @@ class Switching(IntEnum):
 
 
 @dataclass(frozen=True)
-class SlidingMode(ControllerBase):
+class SlidingMode(SurfaceLaw):
     """Sliding-mode controller with surface ``sigma = (d/dt + lambda)^(n-1) e``, ``e = x_d - x`` (eq. 18).
 
     ``u = u_eq + sign(g0) k psi(sigma / boundary_layer)`` with
@@ -77,13 +77,9 @@ class SlidingMode(ControllerBase):
     nominal_payload: float = 1.175
 
     def __post_init__(self) -> None:
-        v.positive_int("order", self.order)
-        v.positive("surface_slope", self.surface_slope, "1/s")
+        self.check_surface_and_model()
         v.nonnegative("gain", self.gain)
         v.positive("boundary_layer", self.boundary_layer)
-        v.finite("nominal_drift", self.nominal_drift)
-        if not math.isfinite(self.nominal_gain) or self.nominal_gain == 0.0:
-            raise ValueError(f"nominal_gain={self.nominal_gain!r} is not allowed; allowed: a finite number != 0")
         if not isinstance(self.switching, Switching):
             try:
                 object.__setattr__(self, "switching", Switching(self.switching))
@@ -91,40 +87,16 @@ class SlidingMode(ControllerBase):
                 raise ValueError(
                     f"switching={self.switching!r} is not allowed; allowed: {', '.join(s.name for s in Switching)}"
                 ) from None
-        if self.nominal_plant is not None:
-            v.positive("nominal_payload", self.nominal_payload, "kg")
-            if self.nominal_plant.order != self.order:
-                raise ValueError(f"nominal_plant has order {self.nominal_plant.order}; allowed: {self.order}")
-
-    def surface(self) -> np.ndarray:
-        """Coefficients ``c_i = C(n-1, i) lambda^(n-1-i)`` of ``sigma = sum_i c_i e^(i)``."""
-        n = self.order
-        return np.array([comb(n - 1, i) * self.surface_slope ** (n - 1 - i) for i in range(n)], dtype=float)
 
     @property
     def kernels(self):
         """The module holding this law's loop kernels (``command``, ``update``, ``model_payload``)."""
         return sys.modules[__name__]
 
-    def model_plant(self):
-        """The nominal plant whose ``f``, ``g`` at ``nominal_payload`` replace f0, g0 (None: the constants)."""
-        return self.nominal_plant
-
     def parameters(self) -> np.ndarray:
-        """Kernel parameter vector."""
-        model = self.nominal_plant is not None
-        head = [
-            self.order,
-            self.surface_slope,
-            self.gain,
-            self.boundary_layer,
-            float(int(self.switching)),
-            self.nominal_drift,
-            self.nominal_gain,
-            1.0 if model else 0.0,
-            self.nominal_payload,
-        ]
-        return np.concatenate([head, self.surface()])
+        """Kernel parameter vector ``[n, lambda, k, phi, psi, model, f0, g0, m0, c_0, ..., c_(n-1)]``."""
+        head = [self.order, self.surface_slope, self.gain, self.boundary_layer, float(int(self.switching))]
+        return np.concatenate([head, self.nominal_block()])
 
     def work_size(self) -> int:
         return 1
@@ -263,21 +235,10 @@ def switching(code, s):
 
 
 @jit_inline
-def _sliding_mode(cp, xm, ref, f_model, g_model, l, L, n):
+def _sliding_mode(cp, xm, ref, model, l, L, n):
     """Sliding-mode input of lane ``l``; sigma = (d/dt + lambda)^(n-1) e (eq. 18), c_i = C(n-1, i) lambda^(n-1-i)."""
     k, boundary, code = cp[SMC_K * L + l], cp[SMC_PHI * L + l], int(cp[SMC_SWITCH * L + l])
-    if cp[SMC_MODEL * L + l] == 1.0:
-        f0, g0 = f_model, g_model
-    else:
-        f0, g0 = cp[SMC_F0 * L + l], cp[SMC_G0 * L + l]
-    sigma = 0.0
-    lam_de = 0.0
-    for i in range(n):
-        c_i = cp[(SMC_HEAD + i) * L + l]
-        e_i = ref[i * L + l] - xm[i * L + l]
-        sigma += c_i * e_i
-        if i >= 1:
-            lam_de += cp[(SMC_HEAD + i - 1) * L + l] * e_i
+    sigma, lam_de, f0, g0 = sliding_terms(cp, xm, ref, model, SMC_HEAD, l, L, n)
     u_eq = (-f0 + ref[n * L + l] + lam_de) / g0  # eq. (22) for e = x_d - x
     psi = switching(code, sigma if code == SIGN else sigma / boundary)
     return u_eq + math.copysign(k, g0) * psi  # eq. (23): the switching term opposes the sign of g0
@@ -291,7 +252,7 @@ def command(cp, bp, cs, work, sums, xm, ref, model, u_out, L, n):
     the nominal plant's f and g at the measured state and ``nominal_payload`` when the law uses a model.
     """
     for l in range(L):
-        u_out[l] = _sliding_mode(cp, xm, ref, model[l], model[L + l], l, L, n)
+        u_out[l] = _sliding_mode(cp, xm, ref, model, l, L, n)
 
 
 @jit_inline
@@ -303,4 +264,4 @@ def update(cp, cs, work, sums, xm, ref, model, u, dt, L, n):
 @jit_inline
 def model_payload(cp, cs, m_true, l, L):
     """Payload at which the nominal model is evaluated: ``nominal_payload``, kg."""
-    return cp[SMC_M0 * L + l]
+    return block_payload(cp, SMC_HEAD, l, L)

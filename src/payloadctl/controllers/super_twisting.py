@@ -1,7 +1,7 @@
 """Super-twisting sliding-mode control: a continuous input that drives sigma and sigma' to zero in finite time.
 
-Parameter layout ``cp``: order, k1, k2, model flag (1: f0, g0 from the model rows), f0, g0, integral limit,
-nominal payload (kg), then the surface coefficients ``c_0 .. c_(n-1)``. Controller state ``cs``: the integral
+Parameter layout ``cp``: order, k1, k2, integral limit, then the nominal block of ``_sliding_surface`` (model
+flag, f0, g0, nominal payload in kg, the surface coefficients ``c_0 .. c_(n-1)``). Controller state ``cs``: the integral
 term z (units of x^(n)). ``work`` row 0: sigma of this sample.
 """
 
@@ -17,28 +17,19 @@ import numpy as np
 
 from .. import _validate as v
 from .._jit import jit_inline
-from ._base import ControllerBase
-from ._law_tools import check_model_plant, nonzero, sgn, surface_coefficients
+from ._law_tools import sgn
+from ._sliding_surface import SurfaceLaw, block_payload, sliding_terms
 
 SCRATCH_ROWS = (0.0,)
 
-N, K1, K2, USE_MODEL, F0, G0, Z_MAX, M0, HEAD = range(9)
+N, K1, K2, Z_MAX, HEAD = range(5)
 
 
 @jit_inline
 def command(cp, bp, cs, work, sums, xm, ref, model, u_out, L, n):
     """``u = (y_r^(n) + sum_i c_(i-1) e^(i) - f0 + k1 |sigma|^(1/2) sgn(sigma) + z) / g0``."""
     for l in range(L):
-        sigma = 0.0
-        lam_de = 0.0
-        for i in range(n):
-            e_i = ref[i * L + l] - xm[i * L + l]  # e = y_r - x
-            sigma += cp[(HEAD + i) * L + l] * e_i
-            if i >= 1:
-                lam_de += cp[(HEAD + i - 1) * L + l] * e_i
-        use = cp[USE_MODEL * L + l]
-        f0 = use * model[l] + (1.0 - use) * cp[F0 * L + l]  # a select by arithmetic: the model rows are finite
-        g0 = use * model[L + l] + (1.0 - use) * cp[G0 * L + l]
+        sigma, lam_de, f0, g0 = sliding_terms(cp, xm, ref, model, HEAD, l, L, n)
         w = cp[K1 * L + l] * math.sqrt(abs(sigma)) * sgn(sigma) + cs[l]
         work[l] = sigma
         u_out[l] = (ref[n * L + l] + lam_de - f0 + w) / g0
@@ -56,11 +47,11 @@ def update(cp, cs, work, sums, xm, ref, model, u, dt, L, n):
 @jit_inline
 def model_payload(cp, cs, m_true, l, L):
     """The nominal payload of the model, kg (used only with a model plant)."""
-    return cp[M0 * L + l]
+    return block_payload(cp, HEAD, l, L)
 
 
 @dataclass(frozen=True)
-class SuperTwisting(ControllerBase):
+class SuperTwisting(SurfaceLaw):
     """Super-twisting sliding mode on ``sigma = (d/dt + lambda)^(n-1) e``, ``e = y_r - x`` (as the paper's eq. 18).
 
     ``u = (y_r^(n) + sum_(i>=1) c_(i-1) e^(i) - f0 + k1 |sigma|^(1/2) sgn(sigma) + z) / g0`` and
@@ -111,17 +102,11 @@ class SuperTwisting(ControllerBase):
     integral_limit: float = math.inf
 
     def __post_init__(self) -> None:
-        v.positive_int("order", self.order)
-        v.positive("surface_slope", self.surface_slope, "1/s")
+        self.check_surface_and_model()
         v.positive("k1", self.k1)
         v.positive("k2", self.k2)
-        v.finite("nominal_drift", self.nominal_drift)
-        nonzero("nominal_gain", self.nominal_gain)
-        v.positive("nominal_payload", self.nominal_payload, "kg")
         if not self.integral_limit > 0:  # inf allowed
             raise ValueError(f"integral_limit={self.integral_limit!r} is not allowed; allowed: a number > 0 or inf")
-        if self.nominal_plant is not None:
-            check_model_plant("nominal_plant", self.nominal_plant, self.order)
 
     @property
     def kernels(self) -> ModuleType:
@@ -138,23 +123,10 @@ class SuperTwisting(ControllerBase):
         c = v.positive("bound", bound)
         return cls(k1=1.5 * math.sqrt(c), k2=1.1 * c, **kwargs)
 
-    def surface(self) -> np.ndarray:
-        """Coefficients ``c_i = C(n-1, i) lambda^(n-1-i)`` of ``sigma = sum_i c_i e^(i)``, shape (n,)."""
-        return surface_coefficients(self.order, self.surface_slope)
-
     def parameters(self) -> np.ndarray:
-        """Kernel parameter vector ``[n, k1, k2, model, f0, g0, z_max, m0, c_0, ..., c_(n-1)]``."""
-        head = [
-            self.order,
-            self.k1,
-            self.k2,
-            0.0 if self.nominal_plant is None else 1.0,
-            self.nominal_drift,
-            self.nominal_gain,
-            self.integral_limit,
-            self.nominal_payload,
-        ]
-        return np.concatenate([head, self.surface()])
+        """Kernel parameter vector ``[n, k1, k2, z_max, model, f0, g0, m0, c_0, ..., c_(n-1)]``."""
+        head = [self.order, self.k1, self.k2, self.integral_limit]
+        return np.concatenate([head, self.nominal_block()])
 
     def work_size(self) -> int:
         """Scratch rows: sigma."""
@@ -163,7 +135,3 @@ class SuperTwisting(ControllerBase):
     def init_state(self) -> np.ndarray:
         """``[z(0)] = [0]``."""
         return np.zeros(1)
-
-    def model_plant(self):
-        """The nominal plant, or None for the constant f0, g0."""
-        return self.nominal_plant
