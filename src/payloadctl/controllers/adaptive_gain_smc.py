@@ -86,11 +86,12 @@ class AdaptiveGainSMC(SurfaceLaw):
     boundary_layer : float
         phi of sat(sigma / phi), units of sigma, >= 0 (0: sgn).
     nominal_drift, nominal_gain : float
-        Constant f0 and g0 != 0 without a nominal plant.
+        Constant f0 (units of x^(n), rad/s^2 for the arm) and g0 != 0 (units of x^(n) per input unit) without a
+        nominal plant.
     nominal_plant : plant or None
         Model plant of order n evaluated at ``nominal_payload``.
     nominal_payload : float
-        kg, > 0.
+        m0, kg, > 0.
 
     References
     ----------

@@ -69,7 +69,8 @@ class PID(ControllerBase):
 
     The gains carry the sign of the plant's input gain (negative for the arm, whose input lowers the joint's
     acceleration). The law uses only ``x1`` of the measured state, so it fits a plant of any order ``n``
-    (for ``n > 2`` a PID may not stabilise it). See :meth:`for_plant` for gains from a desired bandwidth.
+    (for ``n > 2`` a PID may not stabilise it). See :meth:`for_plant` for gains from a desired bandwidth; the
+    defaults are ``PID.for_plant(DelftArm())`` (bandwidth 10 rad/s at x1 = pi/2, 1.175 kg) to four digits.
 
     Parameters
     ----------
@@ -88,8 +89,6 @@ class PID(ControllerBase):
         Td = Kd/Kp).
     initial_integral : float
         I(0), input units (e.g. the input that holds the plant at its start).
-
-    The defaults are ``PID.for_plant(DelftArm())`` (bandwidth 10 rad/s at x1 = pi/2, 1.175 kg) to four digits.
 
     References
     ----------

@@ -58,12 +58,28 @@ class RobustFuzzy(AdaptiveFuzzy):
 
     Parameters
     ----------
+    feedback : tuple of float
+        ``(lambda_1, ..., lambda_n)`` of the error dynamics (eq. 5), 1/s^k; its length is the order n.
+    lyapunov_q : tuple of float or array
+        Q of eq. (11), diagonal or full; ``p_n`` is the last column of P.
+    p_n : tuple of float or None
+        Set ``p_n`` directly (overrides ``lyapunov_q``).
+    learning_rate_f, learning_rate_g : float
+        gamma_f, gamma_g of eqs. (13)-(14), >= 0.
+    basis : GaussianBasis
+        Fuzzy basis phi(x) of f_hat and g_hat (centres in rad and rad/s).
+    gain_sign : int
+        Sign of the plant's input gain g(x): -1 for the arm, +1 for the servo.
+    gain_bound : float
+        Projection bound on ``|w_g,i|``, units of g (rad/s^2 per input unit), > 0.
+    initial_f_weights, initial_g_weights : float or tuple
+        ``w_f(0)`` (units of f, rad/s^2) and ``w_g(0)`` (units of g): one value for all rules or one per rule.
+    leakage : float
+        sigma-modification rate, 1/s, >= 0 (0: off).
     robust_gain : float
         k_r, input units, >= 0 (m for the arm, V for the servo).
     robust_boundary_layer : float
         phi, units of e_s (rad for the arm with p_n = [10, 1]: 10 e + e' in rad and rad/s), > 0.
-    (the other fields) :
-        As :class:`~payloadctl.controllers.AdaptiveFuzzy`.
 
     References
     ----------

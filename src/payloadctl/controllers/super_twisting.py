@@ -61,6 +61,7 @@ class SuperTwisting(SurfaceLaw):
     discontinuity is integrated into z. With a ``nominal_plant``, f0 and g0 are its f and g at the measured state and
     ``nominal_payload``, else the constants ``nominal_drift`` and ``nominal_gain``; dividing by g0 handles the sign
     of the plant's input gain. z is bounded by ``integral_limit`` (an anti-windup while the actuator saturates).
+    See :meth:`from_perturbation_bound` for gains from a bound on the perturbation's derivative.
 
     Parameters
     ----------
@@ -80,8 +81,6 @@ class SuperTwisting(SurfaceLaw):
         kg, > 0.
     integral_limit : float
         Bound on |z|, units of x^(n), > 0 (inf: none).
-
-    See :meth:`from_perturbation_bound` for gains from a bound on the perturbation's derivative.
 
     References
     ----------
