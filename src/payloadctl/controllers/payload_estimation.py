@@ -21,6 +21,8 @@ from ._law_tools import check_model_plant, error_gains, hurwitz_feedback
 from .adaptive_fuzzy import lyapunov_p
 
 SCRATCH_ROWS = (0.0,)
+MODEL_SENSITIVITY = True
+"""The update reads the model's df/dm and dg/dm rows (the loop computes them only for laws that say so)."""
 
 N, GAMMA, M_MIN, M_MAX, HEAD = range(5)
 

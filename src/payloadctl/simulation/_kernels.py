@@ -101,7 +101,8 @@ def kernels_for(plant, law) -> SimpleNamespace:
             names = {n: getattr(_loop, n) for n in _loop._LAW_DEPENDENT}
             # cached on disk under the tag (numba's decorator keeps ``cache`` out of ``targetoptions``, so the
             # copies must ask for it again)
-            loop = _rebind(names, vars(_loop), {"law": law}, {n: {"cache": True} for n in names}, tag)
+            bound = {"law": law, "_SENSITIVITY": bool(getattr(law, "MODEL_SENSITIVITY", False))}
+            loop = _rebind(names, vars(_loop), bound, {n: {"cache": True} for n in names}, tag)
             _CACHE[key] = SimpleNamespace(**{**vars(_BUILTIN), **loop})
         return _CACHE[key]
     fg = (plant.f_function, plant.g_function)
@@ -112,7 +113,12 @@ def kernels_for(plant, law) -> SimpleNamespace:
         loop = _rebind(
             {n: getattr(_loop, n) for n in _loop._PLANT_DEPENDENT},
             vars(_loop),
-            {"plant_fg": plant_fg, "plant_accel": accel, "law": law},
+            {
+                "plant_fg": plant_fg,
+                "plant_accel": accel,
+                "law": law,
+                "_SENSITIVITY": bool(getattr(law, "MODEL_SENSITIVITY", False)),
+            },
             {},
             tag,
         )

@@ -143,6 +143,9 @@ law = None
 compiled against each law's module in turn (``_kernels.kernels_for``), never against this placeholder."""
 
 _BLOWUP = 1e9  # a state component beyond this is treated as diverged
+_SENSITIVITY = True
+"""Whether the law reads the model's df/dm, dg/dm rows (``MODEL_SENSITIVITY`` of its module, default False):
+rebound with ``law`` for each law's loop."""
 
 
 @_inline
@@ -664,20 +667,25 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
 @_inline
 def _model(model_kind, mpl, csl, cpl, cur, xm, model, L):
     """The law's model rows for every lane: f, g, df/dm, dg/dm of its model plant at the measured state ``xm``
-    and the payload the law asks for (``law.model_payload``); df/dm, dg/dm by a forward difference."""
+    and the payload the law asks for (``law.model_payload``); df/dm, dg/dm by a forward difference, only for a law
+    that reads them (``_SENSITIVITY``: its module's ``MODEL_SENSITIVITY``, bound per law by ``_kernels``; the
+    rows stay zero otherwise)."""
     for l in range(L):
         m = law.model_payload(cpl, csl, cur[PAYLOAD * L + l], l, L)
-        dm = 1e-6 * max(m, 1e-3)  # controllers._base.model_step
         if model_kind == GENERIC:  # the simulated user plant's own f and g
             f, g = plant_fg(model_kind, mpl, xm, l, L, m)
-            f2, g2 = plant_fg(model_kind, mpl, xm, l, L, m + dm)
         else:
             f, g = _builtin_plant_fg(model_kind, mpl, xm, l, L, m)
-            f2, g2 = _builtin_plant_fg(model_kind, mpl, xm, l, L, m + dm)
         model[l] = f
         model[L + l] = g
-        model[2 * L + l] = (f2 - f) / dm
-        model[3 * L + l] = (g2 - g) / dm
+        if _SENSITIVITY:
+            dm = 1e-6 * max(m, 1e-3)  # controllers._base.model_step
+            if model_kind == GENERIC:
+                f2, g2 = plant_fg(model_kind, mpl, xm, l, L, m + dm)
+            else:
+                f2, g2 = _builtin_plant_fg(model_kind, mpl, xm, l, L, m + dm)
+            model[2 * L + l] = (f2 - f) / dm
+            model[3 * L + l] = (g2 - g) / dm
 
 
 @jit
