@@ -14,31 +14,14 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import platform
 import statistics
-import subprocess
 import time
 
 import numpy as np
+from _common import cpu_model, scenario_steps
 
 from payloadctl import registry
 from payloadctl.montecarlo import RandomSpec, run_montecarlo
-
-
-def _cpu_model() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-    except (OSError, subprocess.CalledProcessError):
-        return platform.processor() or "unknown"
-    for line in out.splitlines():
-        if line.startswith("Model name"):
-            return line.split(":", 1)[1].strip()
-    return "unknown"
-
-
-def _steps(result, N: int, Ts: float) -> float:
-    done = np.where(result.ok, N, np.nan_to_num(result.diverged_at / Ts))
-    return float(np.sum(done))
 
 
 def main(argv=None) -> int:
@@ -53,7 +36,7 @@ def main(argv=None) -> int:
     if "smc" not in names:
         names.insert(0, "smc")
     N = int(round(sc.duration / sc.sample_time))
-    print(f"CPU: {_cpu_model()}; scenario {sc.name}; {args.runs} runs x {N} steps; median of {args.repeats}")
+    print(f"CPU: {cpu_model()}; scenario {sc.name}; {args.runs} runs x {N} steps; median of {args.repeats}")
     rates = {}
     for name in names:
         run_montecarlo(sc, name, 4, 1, RandomSpec())  # compile and warm
@@ -63,7 +46,7 @@ def main(argv=None) -> int:
             out = run_montecarlo(sc, name, args.runs, 1, RandomSpec())
             times.append(time.perf_counter() - t0)
         seconds = statistics.median(times)
-        rates[name] = _steps(out, N, sc.sample_time) / seconds
+        rates[name] = scenario_steps(out, N, sc.sample_time) / seconds
         diverged = int(np.sum(~out.ok))
         print(f"  {name:>12}: {seconds:8.3f} s  {rates[name]:.3g} scenario-steps/s  diverged {diverged}", flush=True)
     print("ratio to smc (target >= 0.8):")

@@ -23,6 +23,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from _common import cpu_model
 
 from payloadctl import registry
 from payloadctl.realtime import LoopConfig, open_device, run
@@ -30,17 +31,6 @@ from payloadctl.realtime import LoopConfig, open_device, run
 BEGIN, END = "<!-- realtime:begin -->", "<!-- realtime:end -->"
 KEYS = ("period_p50", "period_p99", "period_p99.9", "period_max", "period_std", "overrun_rate", "missed_rate",
         "no_reply", "read_to_write_p50", "read_to_write_p99", "compute_p50", "compute_p99")  # fmt: skip
-
-
-def cpu_model() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-    except (OSError, subprocess.CalledProcessError):
-        return platform.processor() or "unknown"
-    for line in out.splitlines():
-        if line.startswith("Model name"):
-            return line.split(":", 1)[1].strip()
-    return "unknown"
 
 
 class Servo:
