@@ -1,0 +1,355 @@
+"""Closed-loop control of a serial arm: joint laws, the controller structure, scenarios, single runs and batches.
+
+One kernel (:func:`payloadctl.arms._loop.run_arm_lanes`) serves a single run and a batch: a single run is a batch
+of one. Each joint is a lane of the simulation engine with its own law instance (any law of the registry for a
+second-order plant whose ``model_plant()`` is None), so schedules, the prefilter, the metrics and the control laws
+are the engine's own; see ``_loop.py``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from enum import IntEnum
+from pathlib import Path
+from types import SimpleNamespace
+
+import numba
+import numpy as np
+
+from .. import _validate as v
+from .. import metrics as mt
+from ..schedules import Schedule, pack
+from ..simulation import _kernels
+from ..simulation.setup import _prefilter
+from . import _loop
+from ._model import SerialArm
+
+
+class Structure(IntEnum):
+    """How the joint laws' outputs become joint torques."""
+
+    DECENTRALISED = _loop.DECENTRALISED  #: each law's output is its joint's torque, N m
+    COMPUTED_TORQUE = _loop.COMPUTED_TORQUE  #: outputs are accelerations v; tau = M v + C dq + g + D dq
+    GRAVITY_COMPENSATION = _loop.GRAVITY_COMPENSATION  #: tau = u + g(q, m)
+
+
+@dataclass(frozen=True)
+class ArmController:
+    """Controller of an arm: one control law per joint and the structure that turns their outputs into torques.
+
+    Parameters
+    ----------
+    joints : tuple of controller dataclasses
+        One law per joint, all of the same class and of order 2 (each with its own gains; state and error in
+        rad, rad/s). Their outputs are N m (decentralised, gravity compensation) or rad/s^2 (computed torque).
+        A law that evaluates a one-joint model plant (``model_plant()`` not None, e.g. an SMC with a
+        ``nominal_plant``) is refused: on an arm give the SMC constant ``nominal_drift`` (rad/s^2) and
+        ``nominal_gain`` (rad/s^2 per N m), the joint seen as an inertia. Under computed torque the laws see a
+        unit double integrator as their model (f = 0, g = 1: what the inverse dynamics leaves of each joint).
+    structure : Structure
+        ``DECENTRALISED``, ``COMPUTED_TORQUE`` or ``GRAVITY_COMPENSATION``.
+    model_payload : float or None
+        Payload (kg) of the arm model used by computed torque and gravity compensation; None: the true payload
+        m(t) (an oracle). Unused by decentralised control.
+    """
+
+    joints: tuple
+    structure: Structure = Structure.DECENTRALISED
+    model_payload: float | None = None
+
+    def __post_init__(self) -> None:
+        try:
+            object.__setattr__(self, "structure", Structure(self.structure))
+        except ValueError:
+            allowed = ", ".join(s.name for s in Structure)
+            raise ValueError(f"structure={self.structure!r} is not allowed; allowed: {allowed}") from None
+        joints = tuple(self.joints)
+        if not joints:
+            raise ValueError("joints=() is not allowed; allowed: one control law per joint")
+        kinds = {type(j) for j in joints}
+        if len(kinds) != 1:
+            names = sorted(k.__name__ for k in kinds)
+            raise ValueError(f"joints mix the laws {names}; allowed: one law class for every joint of an arm")
+        for i, law in enumerate(joints):
+            if getattr(law, "order", None) != 2:
+                raise ValueError(f"joints[{i}] has order {getattr(law, 'order', None)!r}; allowed: 2 (q, dq)")
+            if law.model_plant() is not None and self.structure != Structure.COMPUTED_TORQUE:
+                raise ValueError(
+                    f"joints[{i}] ({type(law).__name__}) evaluates a one-joint model plant; allowed on an arm: a law "
+                    "without model_plant (an SMC with nominal_plant=None and constant nominal_drift, nominal_gain)"
+                )
+            if getattr(law.kernels, "MODEL_SENSITIVITY", False):
+                raise ValueError(f"joints[{i}] ({type(law).__name__}) estimates a payload per joint; not allowed on an arm")
+        object.__setattr__(self, "joints", joints)
+        if self.model_payload is not None:
+            object.__setattr__(self, "model_payload", v.nonnegative("model_payload", self.model_payload, "kg"))
+
+    @classmethod
+    def decentralised(cls, law, joints: int) -> ArmController:
+        """The same law (gains) at each of ``joints`` joints; pass a tuple to ``ArmController`` for per-joint gains."""
+        return cls(joints=(law,) * v.positive_int("joints", joints))
+
+    @property
+    def law(self):
+        """The joints' law kernel module."""
+        return self.joints[0].kernels
+
+
+@dataclass(frozen=True, eq=False)
+class ArmScenario:
+    """One closed-loop run of an arm (SI units).
+
+    Parameters
+    ----------
+    arm : SerialArm
+        The arm (its torque limits saturate the input, its position limits bound the state).
+    controller : ArmController
+        One law per joint (``arm.dof`` of them) and the structure.
+    setpoints : tuple of Schedule
+        Joint set-points, rad, one per joint, each through the prefilter (as the one-joint engine).
+    payload : Schedule
+        Payload at the tool, kg.
+    x0 : tuple of float or None
+        Initial ``(q, dq)`` (rad, rad/s), 2 n numbers; None: at rest at the first set-points.
+    duration, sample_time : float
+        s; ``duration / sample_time`` a whole number.
+    substeps : int
+        RK4 steps per sample.
+    prefilter_frequency : float
+        rad/s, critically damped second-order prefilter of each set-point (0: none).
+    max_error : float
+        rad; a joint error beyond it ends the run as diverged (``ERROR_BOUND``).
+    name : str
+    """
+
+    arm: SerialArm
+    controller: ArmController
+    setpoints: tuple
+    payload: Schedule = field(default_factory=lambda: Schedule.constant(0.0))
+    x0: tuple | None = None
+    duration: float = 10.0
+    sample_time: float = 1e-3
+    substeps: int = 1
+    prefilter_frequency: float = 4.0
+    max_error: float = math.inf
+    name: str = "arm"
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.arm, SerialArm):
+            raise ValueError(f"arm={self.arm!r} is not allowed; allowed: a SerialArm")
+        if not isinstance(self.controller, ArmController):
+            raise ValueError(f"controller={self.controller!r} is not allowed; allowed: an ArmController")
+        n = self.arm.dof
+        if len(self.controller.joints) != n:
+            raise ValueError(f"controller has {len(self.controller.joints)} joint laws; allowed: {n} (the arm's joints)")
+        sps = tuple(Schedule.coerce(f"setpoints[{i}]", s) for i, s in enumerate(self.setpoints))
+        if len(sps) != n:
+            raise ValueError(f"setpoints has {len(sps)} schedules; allowed: {n} (one per joint)")
+        object.__setattr__(self, "setpoints", sps)
+        pay = Schedule.coerce("payload", self.payload)
+        if min(pay.values) < 0:
+            raise ValueError(f"payload={pay.values!r} is not allowed; allowed: masses >= 0 kg")
+        object.__setattr__(self, "payload", pay)
+        x0 = [s.values[0] for s in sps] + [0.0] * n if self.x0 is None else self.x0
+        x0 = v.finite_array("x0", x0)
+        if x0.size != 2 * n:
+            raise ValueError(f"x0={x0.tolist()!r} has {x0.size} components; allowed: {2 * n} (q and dq)")
+        object.__setattr__(self, "x0", tuple(x0.tolist()))
+        T, Ts = v.positive("duration", self.duration, "s"), v.positive("sample_time", self.sample_time, "s")
+        N = int(round(T / Ts))
+        if N < 1 or abs(N * Ts - T) > 1e-9 * T:
+            raise ValueError(
+                f"sample_time={self.sample_time!r} does not divide duration={self.duration!r}; allowed: a whole number"
+            )
+        v.positive_int("substeps", self.substeps)
+        v.nonnegative("prefilter_frequency", self.prefilter_frequency, "rad/s")
+        if not float(self.max_error) > 0:
+            raise ValueError(f"max_error={self.max_error!r} is not allowed; allowed: a number > 0 (rad) or inf")
+
+    @property
+    def samples(self) -> int:
+        """N, the number of sample periods."""
+        return int(round(self.duration / self.sample_time))
+
+
+@dataclass
+class ArmBatchResult:
+    """Outcome of arm runs (S scenarios of ``n`` joints).
+
+    ``metrics`` (S, n, len(metrics.NAMES)): per joint, the one-joint engine's measures (rad, N^2 m^2 s, N m; the
+    measured and state columns agree: the arm has no sensor model); ``tool_max_error``, ``tool_mean_error`` (S,):
+    max and time mean of the tool's distance to the point its reference angles put it at, m; ``status`` (S,),
+    ``last`` (S,): why and at which sample each run ended (as ``payloadctl.Status``); NaN metrics when diverged.
+    """
+
+    metrics: np.ndarray
+    tool_max_error: np.ndarray
+    tool_mean_error: np.ndarray
+    status: np.ndarray
+    last: np.ndarray
+    final_state: np.ndarray
+
+    @property
+    def ok(self) -> np.ndarray:
+        return self.status == 0
+
+    def column(self, name: str) -> np.ndarray:
+        """Metric ``name`` (of ``metrics.NAMES``), shape (S, n)."""
+        if name not in mt.NAMES:
+            raise ValueError(f"metric {name!r} is not known; allowed: {', '.join(mt.NAMES)}")
+        return self.metrics[:, :, mt.NAMES.index(name)]
+
+
+@dataclass
+class ArmRun:
+    """One recorded arm run: ``t`` (N+1,) s, ``q``/``dq`` (N+1, n) rad, rad/s, ``q_ref`` (N+1, n) rad, ``torque``
+    (N+1, n) N m (applied, after the limits), ``payload`` (N+1,) kg, ``tool_error`` (N+1,) m, and ``result`` (one
+    scenario of :class:`ArmBatchResult`). NaN where a diverged run did not reach."""
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    q_ref: np.ndarray
+    torque: np.ndarray
+    payload: np.ndarray
+    tool_error: np.ndarray
+    result: ArmBatchResult
+
+
+_LOOPS: dict = {}
+
+
+def _kernel(law):
+    """``run_arm_lanes`` compiled against ``law`` (cached on disk under a digest of the sources it inlines)."""
+    if law not in _LOOPS:
+        here = Path(__file__).resolve().parent
+        digest = hashlib.sha1()
+        for f in sorted(here.glob("*.py")):
+            digest.update(f.read_bytes())
+        tag = f"arm_{_kernels._law_tag(law)}_{digest.hexdigest()[:8]}"
+        names = {"run_arm_lanes": _loop.run_arm_lanes}
+        bound = _kernels._rebind(names, vars(_loop), {"law": law}, {"run_arm_lanes": {"cache": True}}, tag)
+        _LOOPS[law] = SimpleNamespace(**bound)
+    return _LOOPS[law].run_arm_lanes
+
+
+def _shared(scenarios: Sequence[ArmScenario]) -> ArmScenario:
+    """The first scenario, after checking that every scenario can share one kernel call with it."""
+    s0 = scenarios[0]
+    for i, s in enumerate(scenarios[1:], start=1):
+        for name in ("duration", "sample_time", "substeps", "prefilter_frequency"):
+            if getattr(s, name) != getattr(s0, name):
+                raise ValueError(
+                    f"scenarios[{i}].{name}={getattr(s, name)!r} differs from scenarios[0]'s {getattr(s0, name)!r}; "
+                    "allowed: one value for a batch (run the others as another batch)"
+                )
+        if s.arm is not s0.arm and not np.array_equal(s.arm.parameters(), s0.arm.parameters()):
+            raise ValueError(f"scenarios[{i}].arm differs from scenarios[0]'s; allowed: one arm for a batch")
+        if s.controller.law is not s0.controller.law or s.controller.structure != s0.controller.structure:
+            raise ValueError(
+                f"scenarios[{i}] runs {type(s.controller.joints[0]).__name__} {s.controller.structure.name}, "
+                f"scenarios[0] {type(s0.controller.joints[0]).__name__} {s0.controller.structure.name}; "
+                "allowed: one law and structure for a batch"
+            )
+    return s0
+
+
+def _rows(arrays: list[np.ndarray]) -> np.ndarray:
+    """Stack per-row vectors; every law instance of one class packs the same sizes."""
+    sizes = {a.size for a in arrays}
+    if len(sizes) != 1:
+        raise ValueError(f"the joint laws pack {sorted(sizes)} numbers; allowed: one size for a batch (same basis)")
+    return np.stack([np.asarray(a, float).reshape(-1) for a in arrays])
+
+
+def run_arm_batch(scenarios: Sequence[ArmScenario], *, record: bool = False, threads: int | None = None, lanes=None):
+    """Run arm scenarios in one kernel; returns ``(ArmBatchResult, recorded arrays or None)``.
+
+    Every scenario must share the arm, the law class and structure, the sampling and the prefilter (refused
+    otherwise, naming the field); gains, set-points, payloads and x0 are per scenario.
+    """
+    scenarios = list(scenarios)
+    if not scenarios:
+        raise ValueError("scenarios is empty; allowed: at least one ArmScenario")
+    s0 = _shared(scenarios)
+    arm, n, S = s0.arm, s0.arm.dof, len(scenarios)
+    laws = [law for s in scenarios for law in s.controller.joints]
+    cp = _rows([law.parameters() for law in laws])
+    bp = _rows([law.basis_parameters() for law in laws])
+    cs = _rows([np.r_[law.init_state(), 0.0] for law in laws])[:, :-1].copy()
+    work = laws[0].work_size()
+    sched = [pack([s.payload, sp]) for s in scenarios for sp in s.setpoints]  # channels payload, set-point
+    P = max(t.shape[1] for t, _ in sched)
+    C = 5
+    sch_t, sch_v = np.full((S * n, C, P), np.inf), np.zeros((S * n, C, P))
+    for r, (t, vals) in enumerate(sched):
+        sch_t[r, :, 0] = 0.0
+        sch_t[r, :2, : t.shape[1]] = t
+        sch_v[r, :2, : t.shape[1]] = vals
+        sch_v[r, :2, t.shape[1] :] = vals[:, -1:]
+    T, Ts = float(s0.duration), float(s0.sample_time)
+    N = s0.samples
+    events = [sorted({tt for sc in (s.payload, *s.setpoints) for tt in sc.times[1:] if tt < T}) for s in scenarios]
+    E = max(len(e) for e in events) + 1
+    ev_end, ev_ws = np.full((S, E), np.inf), np.full((S, E), np.inf)
+    for i, e in enumerate(events):
+        a, b = mt.windows(np.array(e, float), T)
+        ev_end[i, : a.size], ev_ws[i, : b.size] = a, b
+        ev_end[i, a.size :], ev_ws[i, b.size :] = a[-1], b[-1]
+    omega = float(s0.prefilter_frequency)
+    pf_a, pf_np, E_Ts = _prefilter(2, omega, Ts)
+    x0 = np.array([s.x0 for s in scenarios], float)
+    xlo = np.r_[arm.position_lower, np.full(n, -np.inf)]
+    xhi = np.r_[arm.position_upper, np.full(n, np.inf)]
+    mp = np.array([np.nan if s.controller.model_payload is None else s.controller.model_payload for s in scenarios])
+    max_error = np.repeat([float(s.max_error) for s in scenarios], n)
+    metrics = np.full((S * n, len(mt.NAMES)), np.nan)
+    task = np.full((S, 2), np.nan)
+    status, last = np.zeros(S, np.int64), np.zeros(S, np.int64)
+    shape = (S, N + 1) if record else (1, 1)
+    out_x = np.full((*shape, 2 * n), np.nan)
+    out_ref, out_u = np.full((*shape, n), np.nan), np.full((*shape, n), np.nan)
+    out_m, out_tool = np.full(shape, np.nan), np.full(shape, np.nan)
+    args = (
+        (arm.parameters(), x0, xlo, xhi, np.asarray(arm.torque_limit, float)),
+        (cp, bp, cs, work, int(s0.controller.structure), mp),
+        (sch_t, sch_v),
+        (Ts, N, int(s0.substeps), omega, pf_a, pf_np, E_Ts, max_error, ev_end, ev_ws, mt.end_start_index(T, Ts)),
+        (bool(record), out_x, out_ref, out_u, out_m, out_tool, metrics, task, status, last),
+    )
+    La = int(lanes) if lanes is not None else (1 if S == 1 else 4)
+    run = _kernel(s0.controller.law)
+    jt, lt = (0.0,) * n, (0.0,) * La
+    workers = numba.get_num_threads() if threads is None else v.positive_int("threads", threads)
+    if workers == 1 or S <= La or numba.config.DISABLE_JIT:  # type: ignore[attr-defined]
+        run(jt, lt, 0, S, *args)
+    else:
+        size = La * max(1, math.ceil(S / (8 * workers * La)))
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            jobs = [pool.submit(run, jt, lt, lo, min(lo + size, S), *args) for lo in range(0, S, size)]
+            for f in jobs:
+                f.result()
+    result = ArmBatchResult(
+        metrics=metrics.reshape(S, n, -1), tool_max_error=task[:, 0], tool_mean_error=task[:, 1],
+        status=status, last=last, final_state=cs.reshape(S, n, -1),
+    )  # fmt: skip
+    recorded = (out_x, out_ref, out_u, out_m, out_tool) if record else None
+    return result, recorded
+
+
+def simulate_arm(scenario: ArmScenario) -> ArmRun:
+    """One recorded run of ``scenario`` (the batch kernel with one lane)."""
+    result, (xs, qr, u, m, tool) = run_arm_batch([scenario], record=True, lanes=1)
+    n = scenario.arm.dof
+    t = np.arange(scenario.samples + 1) * scenario.sample_time
+    return ArmRun(t, xs[0, :, :n], xs[0, :, n:], qr[0], u[0], m[0], tool[0], result)
+
+
+def with_controller(scenario: ArmScenario, controller: ArmController) -> ArmScenario:
+    """``scenario`` with another controller (everything else as it is)."""
+    return dataclasses.replace(scenario, controller=controller)

@@ -1,0 +1,229 @@
+"""Arm scenarios (``two_link_payload``, ``six_joint_payload``), their controllers, Monte Carlo and league table.
+
+Each scenario is a pick-and-place cycle: the arm moves to a pick pose, a load of mass m is attached at the tool
+at ``t1`` (the payload schedule jumps 0 -> m), the arm carries it to a place pose and lets it go at ``t2``
+(m -> 0), then returns. Monte Carlo draws m and the poses; every controller runs on the same draws.
+
+Controllers (``ARM_CONTROLLERS``), gains derived from the joint inertias ``J_i = M_ii(q_home, m_nominal)`` and
+one bandwidth ``w`` (rad/s) per scenario, so that a reader can rescale them:
+
+- ``pid``: decentralised PID per joint, poles at ``-w`` for ``J_i ddq = tau`` (the ``PID.for_plant`` rule);
+- ``smc``: decentralised sliding mode (the paper's law per joint, model ``ddq = tau / J_i``, gain
+  ``min(tau_max / 2, 50 J_i w^2)`` N m, a sat boundary layer of 0.5 rad/s);
+- ``afc``: decentralised adaptive fuzzy control (the paper's law per joint, basis over the joint angle,
+  ``g`` initialised at ``1 / J_i``);
+- ``ct_oracle``, ``ct_nominal``: centralised computed torque with the true payload and with a fixed nominal one;
+- ``pd_gravity``: PD per joint plus the gravity torque of the model at the nominal payload.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import _validate as v
+from ..controllers import PID, AdaptiveFuzzy, ComputedTorque, SlidingMode
+from ..fuzzy import GaussianBasis
+from ..schedules import Schedule
+from . import planar_2link, puma560
+from ._model import SerialArm
+from .control import ArmBatchResult, ArmController, ArmScenario, Structure, run_arm_batch
+
+
+@dataclass(frozen=True)
+class ArmCase:
+    """A scenario family: the arm, the poses, timing, payload range (kg) and the controllers' design values."""
+
+    name: str
+    arm_factory: object
+    home: tuple
+    pick: tuple
+    place: tuple
+    pose_spread: float  # rad, Monte Carlo spread of the pick and place poses
+    mass: float  # kg, the load of the nominal scenario
+    mass_range: tuple  # kg, Monte Carlo range
+    nominal_payload: float  # kg, the model-based laws' fixed payload
+    bandwidth: float  # rad/s
+    times: tuple  # s: move to pick, attach, move to place, release, return
+    duration: float  # s
+
+    def arm(self) -> SerialArm:
+        return self.arm_factory()
+
+
+CASES = {
+    "two_link_payload": ArmCase(
+        "two_link_payload", planar_2link, home=(0.0, 0.0), pick=(-0.6, 1.2), place=(0.7, 0.6), pose_spread=0.3,
+        mass=2.0, mass_range=(0.5, 4.0), nominal_payload=1.0, bandwidth=15.0,
+        times=(0.5, 2.0, 2.5, 5.0, 5.5), duration=8.0,
+    ),
+    "six_joint_payload": ArmCase(
+        "six_joint_payload", puma560, home=(0.0, -0.5, 0.5, 0.0, 0.3, 0.0), pick=(0.8, -0.2, 0.9, 0.3, -0.5, 0.4),
+        place=(-0.6, -0.8, 0.3, -0.3, 0.6, -0.4), pose_spread=0.2, mass=2.0, mass_range=(0.0, 4.0),
+        nominal_payload=1.0, bandwidth=10.0, times=(0.5, 2.0, 2.5, 4.5, 5.0), duration=7.0,
+    ),
+}
+"""Arm scenario families by name."""
+
+
+def _inertias(arm: SerialArm, case: ArmCase) -> np.ndarray:
+    return np.diag(arm.mass_matrix(np.array(case.home), case.nominal_payload)).copy()
+
+
+def _joint_laws(name: str, arm: SerialArm, case: ArmCase) -> tuple:
+    w = case.bandwidth
+    J = _inertias(arm, case)
+    if name == "pid" or name == "pd_gravity":
+        ki = (lambda j: j * w**3) if name == "pid" else (lambda j: 0.0)
+        return tuple(
+            PID(proportional_gain=3 * j * w * w, integral_gain=ki(j), derivative_gain=3 * j * w,
+                derivative_filter=0.1 / w, tracking_time=1.0 / w, initial_integral=0.0)
+            for j in J
+        )  # fmt: skip
+    if name == "smc":
+        return tuple(
+            SlidingMode(surface_slope=w, gain=min(0.5 * float(lim), 50.0 * j * w * w), boundary_layer=0.5, nominal_drift=0.0,
+                        nominal_gain=1.0 / j, nominal_plant=None)
+            for j, lim in zip(J, arm.torque_limit, strict=True)
+        )  # fmt: skip
+    if name == "afc":
+        basis = GaussianBasis.evenly_spaced(-math.pi, math.pi, 13, math.pi / 6, 0, True)
+        return tuple(
+            AdaptiveFuzzy(feedback=(2 * w, w * w), lyapunov_q=(100.0, 1.0), learning_rate_f=1e5, learning_rate_g=0.01,
+                          basis=basis, gain_sign=1, gain_bound=0.2 / j, initial_f_weights=0.0,
+                          initial_g_weights=1.0 / j)
+            for j in J
+        )  # fmt: skip
+    if name in ("ct_oracle", "ct_nominal"):
+        return (ComputedTorque(feedback=(2 * w, w * w)),) * arm.dof
+    raise ValueError(f"controller={name!r} is not known for arms; allowed: {', '.join(ARM_CONTROLLERS)}")
+
+
+ARM_CONTROLLERS = ("pid", "smc", "afc", "ct_oracle", "ct_nominal", "pd_gravity")
+"""Controller names of the arm scenarios (see the module docstring)."""
+
+
+def arm_controller(name: str, arm: SerialArm, case: ArmCase) -> ArmController:
+    """The controller ``name`` of :data:`ARM_CONTROLLERS` with the gains of ``case`` for ``arm``."""
+    laws = _joint_laws(name, arm, case)
+    if name in ("ct_oracle", "ct_nominal"):
+        payload = None if name == "ct_oracle" else case.nominal_payload
+        return ArmController(laws, Structure.COMPUTED_TORQUE, payload)
+    if name == "pd_gravity":
+        return ArmController(laws, Structure.GRAVITY_COMPENSATION, case.nominal_payload)
+    return ArmController(laws)
+
+
+def _case(name: str) -> ArmCase:
+    if name not in CASES:
+        raise ValueError(f"scenario={name!r} is not an arm scenario; allowed: {', '.join(CASES)}")
+    return CASES[name]
+
+
+def _cycle(case: ArmCase, pick, place, mass) -> tuple[tuple, Schedule]:
+    t_pick, t_attach, t_place, t_release, t_return = case.times
+    n = len(case.home)
+    setpoints = tuple(
+        Schedule((0.0, t_pick, t_place, t_return), (case.home[j], pick[j], place[j], case.home[j])) for j in range(n)
+    )
+    return setpoints, Schedule((0.0, t_attach, t_release), (0.0, float(mass), 0.0))
+
+
+def arm_scenario(name: str, controller: str = "smc", mass: float | None = None) -> ArmScenario:
+    """The nominal scenario ``name`` (``two_link_payload``, ``six_joint_payload``) under ``controller``.
+
+    ``mass`` (kg) replaces the scenario's load.
+    """
+    case = _case(name)
+    arm = case.arm()
+    m = case.mass if mass is None else v.nonnegative("mass", mass, "kg")
+    setpoints, payload = _cycle(case, case.pick, case.place, m)
+    return ArmScenario(
+        arm=arm, controller=arm_controller(controller, arm, case), setpoints=setpoints, payload=payload,
+        duration=case.duration, name=name,
+    )  # fmt: skip
+
+
+def random_arm_scenarios(name: str, controller: str, runs: int, seed: int = 0) -> list[ArmScenario]:
+    """``runs`` random cycles of ``name``: load uniform in the case's range, poses spread uniformly around the
+    nominal ones (``pose_spread`` rad); the draws depend only on ``seed``, not on ``controller``."""
+    case = _case(name)
+    runs = v.positive_int("runs", runs)
+    arm = case.arm()
+    ctrl = arm_controller(controller, arm, case)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed={seed!r} is not allowed; allowed: an integer >= 0")
+    rng = np.random.default_rng(int(seed))
+    n = len(case.home)
+    masses = rng.uniform(*case.mass_range, size=runs)
+    picks = np.array(case.pick) + rng.uniform(-case.pose_spread, case.pose_spread, size=(runs, n))
+    places = np.array(case.place) + rng.uniform(-case.pose_spread, case.pose_spread, size=(runs, n))
+    out = []
+    for i in range(runs):
+        setpoints, payload = _cycle(case, picks[i], places[i], masses[i])
+        out.append(
+            ArmScenario(arm=arm, controller=ctrl, setpoints=setpoints, payload=payload, duration=case.duration, name=name)
+        )
+    return out
+
+
+def feasible(scenario: ArmScenario) -> bool:
+    """Whether the arm can hold the scenario's loads at rest at its set-points: ``|g_j(q, m)| <=`` the torque
+    limit of every joint, at every set-point pose with the largest load held while the arm is at it (a necessary
+    condition, static: the same for every law)."""
+    arm = scenario.arm
+    times = sorted({t for s in scenario.setpoints for t in s.times})
+    ok = True
+    for t in times:
+        q = np.array([s(t).item() for s in scenario.setpoints])
+        m = max(scenario.payload.values)
+        ok = ok and bool(np.all(np.abs(arm.bias(q, np.zeros(arm.dof), m)) <= arm.torque_limit))
+    return ok
+
+
+class JointSum:
+    """An :class:`ArmBatchResult` seen as one-joint results for the league table: each metric summed over the
+    joints (rad, N^2 m^2 s, N m), max|e| the largest joint's (rad)."""
+
+    def __init__(self, result: ArmBatchResult) -> None:
+        self.result = result
+
+    def __len__(self) -> int:
+        return len(self.result.status)
+
+    @property
+    def ok(self) -> np.ndarray:
+        return self.result.ok
+
+    def column(self, name: str) -> np.ndarray:
+        x = self.result.column(name)
+        return x.max(axis=1) if name.startswith("max_abs") else x.sum(axis=1)
+
+
+def compare_arms(name: str, controllers=ARM_CONTROLLERS, runs: int = 200, seed: int = 0, threads=None):
+    """Every controller on the same ``runs`` random cycles of ``name``; a :class:`~payloadctl.tuning.League`.
+
+    The objective is the IAE summed over the joints (rad); ``tables`` hold per law the tool errors (m).
+    """
+    from ..tuning.compare import League, league_rows
+
+    controllers = tuple(controllers)
+    for c in controllers:
+        if c not in ARM_CONTROLLERS:
+            raise ValueError(f"controller={c!r} is not known for arms; allowed: {', '.join(ARM_CONTROLLERS)}")
+    results, tables = {}, {}
+    feas = None
+    for c in controllers:
+        scen = random_arm_scenarios(name, c, runs, seed)
+        if feas is None:
+            feas = np.array([feasible(s) for s in scen])
+        res, _ = run_arm_batch(scen, threads=threads)
+        results[c] = JointSum(res)
+        tables[c] = {"tool_max_error": res.tool_max_error, "tool_mean_error": res.tool_mean_error}
+    rows = league_rows(results, feas, gains={c: "shipped" for c in controllers})
+    for r in rows:
+        t = tables[r["controller"]]["tool_mean_error"]
+        r["tool_mean_error_median"] = float(np.nanmedian(t)) if np.isfinite(t).any() else math.nan
+    return League(rows=rows, tables=tables, objective="iae", runs=runs, seed=seed)
