@@ -19,11 +19,15 @@ def test_list_prints_one_line_per_entry(capsys):
     assert main(["list"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
     names = [ln.split()[1] for ln in lines]
-    assert names == [*registry.PLANTS, *registry.CONTROLLERS, *registry.SCENARIOS]
+    from payloadctl.arms import ARM_MODELS
+    from payloadctl.arms.scenarios import CASES
+
+    assert names == [*registry.PLANTS, *registry.CONTROLLERS, *registry.SCENARIOS, *CASES, *ARM_MODELS]
     assert [ln.split()[0] for ln in lines] == (
         ["plant"] * len(registry.PLANTS)
         + ["controller"] * len(registry.CONTROLLERS)
-        + ["scenario"] * len(registry.SCENARIOS)
+        + ["scenario"] * (len(registry.SCENARIOS) + len(CASES))
+        + ["arm"] * len(ARM_MODELS)
     )
 
 

@@ -27,6 +27,7 @@ import dataclasses
 import math
 from collections.abc import Callable
 
+from .arms import ARM_MODELS
 from . import scenarios as sc
 from .controllers import AdaptiveFuzzy, SlidingMode, Switching
 from .controllers.adaptive_gain_smc import AdaptiveGainSMC
@@ -108,8 +109,23 @@ def descriptions() -> dict[str, dict[str, str]]:
     return {
         "plants": {k: _describe(c) for k, c in PLANTS.items()},
         "controllers": {k: _describe(c) for k, c in CONTROLLERS.items()},
-        "scenarios": {k: f().description for k, f in SCENARIOS.items()},
+        "scenarios": {**{k: f().description for k, f in SCENARIOS.items()}, **_arm_scenarios()},
+        "arms": {k: _describe(f) for k, f in ARM_MODELS.items()},
     }
+
+
+def _arm_scenarios() -> dict[str, str]:
+    from .arms.scenarios import ARM_CONTROLLERS, CASES
+
+    out = {}
+    for name, case in CASES.items():
+        lo, hi = case.mass_range
+        out[name] = (
+            f"{case.arm().name} ({len(case.home)} joints): pick up {case.mass:g} kg at {case.times[1]:g} s, put it "
+            f"down at {case.times[3]:g} s (Monte Carlo: {lo:g}-{hi:g} kg, poses +-{case.pose_spread:g} rad); "
+            f"controllers {', '.join(ARM_CONTROLLERS)}"
+        )
+    return out
 
 
 # ---------------------------------------------------------------------------------------------- --set overrides

@@ -322,7 +322,7 @@ def run_arm_batch(scenarios: Sequence[ArmScenario], *, record: bool = False, thr
         (Ts, N, int(s0.substeps), omega, pf_a, pf_np, E_Ts, max_error, ev_end, ev_ws, mt.end_start_index(T, Ts)),
         (bool(record), out_x, out_ref, out_u, out_m, out_tool, metrics, task, status, last),
     )
-    La = int(lanes) if lanes is not None else (1 if S == 1 else 4)
+    La = int(lanes) if lanes is not None else (16 if S >= 32 else min(S, 4))
     run = _kernel(s0.controller.law)
     jt, lt = (0.0,) * n, (0.0,) * La
     workers = numba.get_num_threads() if threads is None else v.positive_int("threads", threads)

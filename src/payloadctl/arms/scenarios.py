@@ -9,7 +9,8 @@ one bandwidth ``w`` (rad/s) per scenario, so that a reader can rescale them:
 
 - ``pid``: decentralised PID per joint, poles at ``-w`` for ``J_i ddq = tau`` (the ``PID.for_plant`` rule);
 - ``smc``: decentralised sliding mode (the paper's law per joint, model ``ddq = tau / J_i``, gain
-  ``min(tau_max / 2, 50 J_i w^2)`` N m, a sat boundary layer of 0.5 rad/s);
+  ``min(tau_max / 2, 50 J_i w^2)`` N m, a sat boundary layer of 1 rad/s: at 0.5 rad/s the two joints of the
+  planar arm chatter, total variation of u 7.7e4 N m against 143 N m);
 - ``afc``: decentralised adaptive fuzzy control (the paper's law per joint, basis over the joint angle,
   ``g`` initialised at ``1 / J_i``);
 - ``ct_oracle``, ``ct_nominal``: centralised computed torque with the true payload and with a fixed nominal one;
@@ -84,7 +85,7 @@ def _joint_laws(name: str, arm: SerialArm, case: ArmCase) -> tuple:
         )  # fmt: skip
     if name == "smc":
         return tuple(
-            SlidingMode(surface_slope=w, gain=min(0.5 * float(lim), 50.0 * j * w * w), boundary_layer=0.5, nominal_drift=0.0,
+            SlidingMode(surface_slope=w, gain=min(0.5 * float(lim), 50.0 * j * w * w), boundary_layer=1.0, nominal_drift=0.0,
                         nominal_gain=1.0 / j, nominal_plant=None)
             for j, lim in zip(J, arm.torque_limit, strict=True)
         )  # fmt: skip

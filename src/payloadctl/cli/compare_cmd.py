@@ -130,7 +130,11 @@ def run(args) -> int:
     from ..montecarlo.table import concatenate_tables, write_table
     from ..tuning.compare import compare, markdown
     from ..tuning.objective import check_objective
+    from . import arm_cmds
 
+    if arm_cmds.is_arm(args.scenario):
+        _check(args)
+        return arm_cmds.compare(args)
     scenario = registry.resolve_sets(registry.scenario(args.scenario), args.overrides)
     _check(args)
     check_objective(args.objective)

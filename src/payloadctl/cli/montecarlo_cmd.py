@@ -23,7 +23,8 @@ def add_parser(subparsers) -> None:
     p.add_argument("--runs", type=int, default=1000, help="random scenarios per controller (>= 1)")
     p.add_argument("--seed", type=int, default=1, help="root seed; run i is the same for any --runs >= i + 1")
     p.add_argument("--scenario", default="paper_va", help="base scenario (see `payloadctl list`)")
-    p.add_argument("--parameter-spread", type=float, default=0.2, help="+- relative plant perturbation (0.2)")
+    p.add_argument("--parameter-spread", type=float, default=None,
+                   help="+- relative plant perturbation (0.2; not for arm scenarios)")  # fmt: skip
     p.add_argument("--noise-std", type=float, default=0.0, help="sensor noise on x1, rad (0)")
     p.add_argument("--chunk", type=int, default=500, help="runs per batch between progress updates (500)")
     p.add_argument("--threads", type=int, default=None, help="worker threads (default: all cores)")
@@ -47,6 +48,9 @@ def _scenario(name: str):
     return registry.scenario(name)
 
 
+DEFAULT_SPREAD = 0.2
+"""``--parameter-spread`` when not given."""
+
 MAX_RUNS = 1_000_000
 """Largest ``--runs`` per controller: a V-A run costs about 1e5 scenario-steps, so a million runs is about half an
 hour of both cores; the same kind of cap as a sweep's ``MAX_POINTS``."""
@@ -62,6 +66,18 @@ def _check(args, scenario) -> list[str]:
                 f"--controllers contains {c!r}, not a controller of {scenario.name!r}; allowed: "
                 f"{', '.join(scenario.controller_names)}"
             )
+    _check_common(args)
+    if args.parameter_spread is None:
+        args.parameter_spread = DEFAULT_SPREAD
+    if not (math.isfinite(args.parameter_spread) and 0 <= args.parameter_spread < 1):
+        raise UsageError(f"--parameter-spread={args.parameter_spread!r} is not allowed; allowed: a number in [0, 1)")
+    if not (math.isfinite(args.noise_std) and args.noise_std >= 0):
+        raise UsageError(f"--noise-std={args.noise_std!r} is not allowed; allowed: a number >= 0 (rad)")
+    return names
+
+
+def _check_common(args) -> None:
+    """The options every scenario checks the same way: runs, chunk, seed, threads."""
     if not 1 <= args.runs <= MAX_RUNS:
         raise UsageError(
             f"--runs={args.runs!r} is not allowed; allowed: an integer in [1, {MAX_RUNS}] (split a bigger study "
@@ -73,11 +89,6 @@ def _check(args, scenario) -> list[str]:
         raise UsageError(f"--seed={args.seed!r} is not allowed; allowed: an integer in [0, 2**63)")
     if args.threads is not None and args.threads < 1:
         raise UsageError(f"--threads={args.threads!r} is not allowed; allowed: an integer >= 1")
-    if not (math.isfinite(args.parameter_spread) and 0 <= args.parameter_spread < 1):
-        raise UsageError(f"--parameter-spread={args.parameter_spread!r} is not allowed; allowed: a number in [0, 1)")
-    if not (math.isfinite(args.noise_std) and args.noise_std >= 0):
-        raise UsageError(f"--noise-std={args.noise_std!r} is not allowed; allowed: a number >= 0 (rad)")
-    return names
 
 
 def summary_lines(summaries: dict[str, dict[str, float]]) -> list[str]:
@@ -118,7 +129,11 @@ def run(args) -> int:
     """Run the Monte Carlo, print the summary table, write the tables and figures."""
     from ..montecarlo import RandomSpec, monte_carlo
     from ..montecarlo.table import concatenate_tables, write_table
+    from . import arm_cmds
 
+    if arm_cmds.is_arm(args.scenario):
+        _check_common(args)
+        return arm_cmds.montecarlo(args)
     scenario = _scenario(args.scenario)
     names = _check(args, scenario)
     out = output_dir(args.out)

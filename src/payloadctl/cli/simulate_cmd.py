@@ -29,7 +29,10 @@ def run(args) -> int:
     from .. import registry
     from .._io import write_json
     from ..experiments import effort_unit
+    from . import arm_cmds
 
+    if arm_cmds.is_arm(args.scenario):
+        return arm_cmds.simulate(args)
     scenario = registry.resolve_sets(registry.scenario(args.scenario), args.overrides)
     if args.controller not in scenario.controller_names:
         raise UsageError(

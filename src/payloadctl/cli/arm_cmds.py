@@ -1,0 +1,214 @@
+"""The arm scenarios (``two_link_payload``, ``six_joint_payload``) under ``simulate``, ``montecarlo`` and ``compare``.
+
+Each command hands a scenario name of :data:`payloadctl.arms.scenarios.CASES` to the function of the same name
+here; the options mean what they mean for the one-joint scenarios, and those an arm scenario has no use for
+(``--parameter-spread``, ``--noise-std``, ``--gains`` other than ``paper``, ``--objective`` other than ``iae``) are
+refused, never ignored.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from . import UsageError
+from ._common import json_number, output_dir
+
+
+def is_arm(name: str) -> bool:
+    """Whether ``name`` is an arm scenario."""
+    from ..arms.scenarios import CASES
+
+    return name in CASES
+
+
+def _controllers(text: str) -> list[str]:
+    from ..arms.scenarios import ARM_CONTROLLERS
+
+    if text.strip() == "all":
+        return list(ARM_CONTROLLERS)
+    names = [c.strip() for c in text.split(",") if c.strip()]
+    if not names or len(set(names)) != len(names):
+        raise UsageError(f"--controllers={text!r} is not allowed; allowed: all, or distinct names, e.g. smc,afc")
+    for c in names:
+        if c not in ARM_CONTROLLERS:
+            raise UsageError(f"--controllers contains {c!r}; allowed for arm scenarios: {', '.join(ARM_CONTROLLERS)}")
+    return names
+
+
+def _overrides(scenario, assignments):
+    """``--set mass=KG`` and ``--set duration=S``: the only keys of an arm scenario."""
+    from ..arms.scenarios import arm_scenario
+
+    mass, duration = None, None
+    for a in assignments:
+        key, sep, value = a.partition("=")
+        try:
+            number = float(value)
+        except ValueError:
+            number = None
+        if not sep or key.strip() not in ("mass", "duration") or number is None:
+            raise UsageError(f"--set {a!r} is not allowed for an arm scenario; allowed: mass=KG, duration=S")
+        if key.strip() == "mass":
+            mass = number
+        else:
+            duration = number
+    try:
+        out = arm_scenario(scenario.name, scenario.controller_name, mass) if mass is not None else scenario.base
+        return dataclasses.replace(out, duration=duration) if duration is not None else out
+    except ValueError as exc:
+        raise UsageError(f"--set: {exc}") from None
+
+
+def simulate(args) -> int:
+    """One recorded run: metrics per joint and of the tool, printed and in JSON, and the figure."""
+    from types import SimpleNamespace
+
+    from .._io import write_json
+    from ..arms.control import simulate_arm
+    from ..arms.scenarios import arm_scenario
+    from ..simulation.setup import status_message
+
+    names = _controllers(args.controller)
+    if len(names) != 1:
+        raise UsageError(f"--controller={args.controller!r} is not allowed; allowed: one controller name")
+    base = arm_scenario(args.scenario, names[0])
+    sc = _overrides(SimpleNamespace(name=args.scenario, controller_name=names[0], base=base), args.overrides)
+    out = output_dir(args.out)
+    run = simulate_arm(sc)
+    res = run.result
+    status = int(res.status[0])
+    message = status_message(status, float(res.last[0]) * sc.sample_time)
+    print(f"{sc.name} / {names[0]}: {message}")
+    from ..metrics import NAMES
+
+    for j in range(sc.arm.dof):
+        iae, emax, eff = (res.metrics[0, j, NAMES.index(k)] for k in ("iae", "max_abs_error", "control_effort"))
+        print(f"  joint {j + 1}: iae {iae:.6g} rad, max|e| {emax:.6g} rad, effort {eff:.6g} N^2 m^2 s")
+    print(f"  tool: max error {res.tool_max_error[0]:.6g} m, mean error {res.tool_mean_error[0]:.6g} m")
+    stem = f"{sc.name}_{names[0]}"
+    record = {
+        "scenario": sc.name, "controller": names[0], "overrides": list(args.overrides), "ok": status == 0,
+        "message": message,
+        "joints": [{k: json_number(res.metrics[0, j, i]) for i, k in enumerate(NAMES)} for j in range(sc.arm.dof)],
+        "tool_max_error": json_number(res.tool_max_error[0]), "tool_mean_error": json_number(res.tool_mean_error[0]),
+    }  # fmt: skip
+    try:
+        write_json(out / f"{stem}.json", record)
+        written = [out / f"{stem}.json"]
+        if not args.no_figure:
+            from ..plotting.arm import arm_run_figure
+            from ..plotting.paper import save
+
+            save(arm_run_figure(run, f"{sc.name} / {names[0]}"), out / f"{stem}.png")
+            written.append(out / f"{stem}.png")
+    except OSError as exc:
+        raise UsageError(f"--out={args.out!r} cannot be written: {exc.strerror or exc}") from None
+    print("wrote " + ", ".join(str(p) for p in written))
+    return 0 if status == 0 else 1
+
+
+def _runs_table(name: str, scen, res, feas) -> dict:
+    from ..metrics import NAMES
+
+    table = {
+        "controller": np.array([name] * len(scen)), "run": np.arange(len(scen)),
+        "payload": np.array([max(s.payload.values) for s in scen]), "status": res.status.astype(np.int64),
+        "feasible": np.asarray(feas, bool), "tool_max_error": res.tool_max_error,
+        "tool_mean_error": res.tool_mean_error,
+    }  # fmt: skip
+    for j in range(res.metrics.shape[1]):
+        for k in ("iae", "max_abs_error", "control_effort", "total_variation"):
+            table[f"{k}_joint{j + 1}"] = res.metrics[:, j, NAMES.index(k)]
+    return table
+
+
+def _refuse(args, **allowed) -> None:
+    for option, default in allowed.items():
+        value = getattr(args, option, default)
+        if value != default:
+            flag = "--" + option.replace("_", "-")
+            raise UsageError(f"{flag}={value!r} is not allowed for the arm scenario {args.scenario!r}; allowed: {default!r}")
+
+
+def montecarlo(args) -> int:
+    """Random pick-and-place cycles per controller: the run table and a summary per controller."""
+    from .._io import write_json
+    from ..arms.control import run_arm_batch
+    from ..arms.scenarios import feasible, random_arm_scenarios
+    from ..montecarlo.table import concatenate_tables, write_table
+
+    _refuse(args, parameter_spread=None, noise_std=0.0)
+    names = _controllers(args.controllers)
+    out = output_dir(args.out)
+    tables, summary = {}, {}
+    for c in names:
+        scen = random_arm_scenarios(args.scenario, c, args.runs, args.seed)
+        feas = np.array([feasible(s) for s in scen])
+        res, _ = run_arm_batch(scen, threads=args.threads)
+        tables[c] = _runs_table(c, scen, res, feas)
+        iae = res.column("iae").sum(axis=1)
+        ok = res.ok
+        summary[c] = {
+            "iae_sum_median": float(np.median(iae[ok])) if ok.any() else float("nan"),
+            "tool_mean_error_median": float(np.median(res.tool_mean_error[ok])) if ok.any() else float("nan"),
+            "tool_max_error_p95": float(np.percentile(res.tool_max_error[ok], 95)) if ok.any() else float("nan"),
+            "failure_rate": float((~ok & feas).mean()), "infeasible_rate": float((~ok & ~feas).mean()),
+        }  # fmt: skip
+        s = summary[c]
+        print(
+            f"{c:<11} median IAE (sum over joints) {s['iae_sum_median']:.4g} rad, median tool error "
+            f"{1e3 * s['tool_mean_error_median']:.4g} mm, p95 max tool error {1e3 * s['tool_max_error_p95']:.4g} mm, "
+            f"failed {100 * s['failure_rate']:.1f} %, infeasible {100 * s['infeasible_rate']:.1f} %"
+        )
+    try:
+        written = [write_table(out / "runs", concatenate_tables(tables.values()), args.format)]
+        meta = {"scenario": args.scenario, "controllers": names, "runs": args.runs, "seed": args.seed}
+        write_json(out / "summary.json", {**meta, "summary": {c: {k: json_number(x) for k, x in s.items()}
+                                                              for c, s in summary.items()}})  # fmt: skip
+        written.append(out / "summary.json")
+    except OSError as exc:
+        raise UsageError(f"--out={args.out!r} cannot be written: {exc.strerror or exc}") from None
+    print("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
+def league_markdown(league, title: str) -> str:
+    """The arm league table: the one-joint table's columns on the joints' summed IAE, and the tool's error."""
+    def f(x):
+        return "n/a" if x != x else f"{x:.4g}"
+
+    head = "| rank | law | cost | median IAE, sum over joints [95 % CI] (rad) | CI overlaps | median tool error (mm) | effort (N^2 m^2 s) | TV of u (N m) | failed | infeasible |"
+    lines = [title, "", head, "|" + "---|" * 10]
+    for r in league.rows:
+        lines.append(
+            f"| {r['rank']} | {r['controller']} | {f(r['cost'])} | {f(r['median'])} [{f(r['ci_low'])}, "
+            f"{f(r['ci_high'])}] | {r['ties'] or '-'} | {f(1e3 * r['tool_mean_error_median'])} | "
+            f"{f(r['control_effort_median'])} | {f(r['total_variation_median'])} | {100 * r['failed_rate']:.1f} % | "
+            f"{100 * r['infeasible_rate']:.1f} % |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def compare(args) -> int:
+    """The league table of the arm controllers on the same random cycles."""
+    from .._io import write_text
+    from ..arms.scenarios import compare_arms
+    from .compare_cmd import league_csv
+
+    _refuse(args, gains="paper", objective="iae", overrides=[])
+    names = _controllers(args.controllers)
+    out = output_dir(args.out or f"results/compare/{args.scenario}")
+    league = compare_arms(args.scenario, names, args.runs, args.seed, threads=args.threads)
+    title = f"{args.scenario}, shipped gains: {args.runs} random pick-and-place cycles (seed {args.seed})"
+    text = league_markdown(league, title)
+    print(text, end="")
+    try:
+        write_text(out / "league.md", text)
+        write_text(out / "league.csv", league_csv(league.rows))
+    except OSError as exc:
+        raise UsageError(f"--out={str(out)!r} cannot be written: {exc.strerror or exc}") from None
+    print(f"wrote {out / 'league.md'}, {out / 'league.csv'}")
+    return 0
+

@@ -1,0 +1,57 @@
+"""The arm scenarios through ``payloadctl simulate``, ``montecarlo`` and ``compare``: outputs and one-line errors."""
+
+import json
+
+import pytest
+
+from payloadctl.cli import main
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def test_simulate_an_arm_scenario_writes_metrics_per_joint_and_the_figure(tmp_path, capsys):
+    out = tmp_path / "arm"
+    argv = ["simulate", "--scenario", "two_link_payload", "--controller", "ct_oracle", "--set", "mass=3",
+            "--set", "duration=3", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "two_link_payload / ct_oracle: completed" in text and "joint 2:" in text and "tool:" in text
+    record = json.loads((out / "two_link_payload_ct_oracle.json").read_text())
+    assert record["ok"] and len(record["joints"]) == 2 and 0 < record["tool_mean_error"] < 1e-3
+    assert (out / "two_link_payload_ct_oracle.png").read_bytes()[:8] == PNG_MAGIC
+
+
+def test_montecarlo_and_compare_on_an_arm(tmp_path, capsys):
+    mc = tmp_path / "mc"
+    argv = ["montecarlo", "--scenario", "two_link_payload", "--controllers", "ct_oracle,ct_nominal", "--runs", "6",
+            "--out", str(mc), "--no-progress", "--format", "csv"]  # fmt: skip
+    assert main(argv) == 0
+    summary = json.loads((mc / "summary.json").read_text())["summary"]
+    assert summary["ct_oracle"]["iae_sum_median"] < summary["ct_nominal"]["iae_sum_median"]
+    rows = (mc / "runs.csv").read_text().strip().splitlines()
+    assert len(rows) == 1 + 12 and "tool_mean_error" in rows[0] and "iae_joint2" in rows[0]
+    cmp = tmp_path / "cmp"
+    argv = ["compare", "--scenario", "two_link_payload", "--controllers", "ct_oracle,ct_nominal", "--runs", "6",
+            "--out", str(cmp)]  # fmt: skip
+    assert main(argv) == 0
+    table = (cmp / "league.md").read_text()
+    assert table.index("| 1 | ct_oracle |") < table.index("| 2 | ct_nominal |")
+    capsys.readouterr()
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["simulate", "--scenario", "two_link_payload", "--controller", "lqr"], "allowed for arm scenarios: pid"),
+        (["simulate", "--scenario", "two_link_payload", "--controller", "smc", "--set", "gain=2"], "allowed: mass=KG"),
+        (["simulate", "--scenario", "two_link_payload", "--controller", "smc", "--set", "mass=-1"], "mass=-1.0"),
+        (["montecarlo", "--scenario", "two_link_payload", "--parameter-spread", "0.1"], "--parameter-spread=0.1"),
+        (["montecarlo", "--scenario", "two_link_payload", "--runs", "0"], "--runs=0"),
+        (["compare", "--scenario", "six_joint_payload", "--gains", "tuned"], "--gains='tuned' is not allowed"),
+        (["compare", "--scenario", "six_joint_payload", "--runs", "-3"], "--runs=-3"),
+    ],
+)
+def test_bad_arm_input_is_one_line_exit_2(argv, message, capsys, tmp_path):
+    assert main([*argv, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.strip().count("\n") == 0
