@@ -73,3 +73,17 @@ def puma560(tool_offset=(0.0, 0.0, 0.0)) -> SerialArm:
 
 ARM_MODELS: dict[str, Callable[..., SerialArm]] = {"planar-2link": planar_2link, "puma560": puma560}
 """Shipped arm models by name: each a factory ``f(tool_offset=(0, 0, 0)) -> SerialArm`` (offset in m)."""
+
+# closed-loop control (after the factories above: the scenarios build their arms with them)
+from .control import ArmBatchResult as ArmBatchResult  # noqa: E402
+from .control import ArmController as ArmController  # noqa: E402
+from .control import ArmRun as ArmRun  # noqa: E402
+from .control import ArmScenario as ArmScenario  # noqa: E402
+from .control import Structure as Structure  # noqa: E402
+from .control import run_arm_batch as run_arm_batch  # noqa: E402
+from .control import simulate_arm as simulate_arm  # noqa: E402
+from .scenarios import ARM_CONTROLLERS as ARM_CONTROLLERS  # noqa: E402
+from .scenarios import CASES as CASES  # noqa: E402
+from .scenarios import arm_scenario as arm_scenario  # noqa: E402
+from .scenarios import compare_arms as compare_arms  # noqa: E402
+from .scenarios import random_arm_scenarios as random_arm_scenarios  # noqa: E402

@@ -179,12 +179,21 @@ class ArmScenario:
 
 @dataclass
 class ArmBatchResult:
-    """Outcome of arm runs (S scenarios of ``n`` joints).
+    """Outcome of ``S`` arm runs of ``n`` joints; NaN metrics where a run diverged.
 
-    ``metrics`` (S, n, len(metrics.NAMES)): per joint, the one-joint engine's measures (rad, N^2 m^2 s, N m; the
-    measured and state columns agree: the arm has no sensor model); ``tool_max_error``, ``tool_mean_error`` (S,):
-    max and time mean of the tool's distance to the point its reference angles put it at, m; ``status`` (S,),
-    ``last`` (S,): why and at which sample each run ended (as ``payloadctl.Status``); NaN metrics when diverged.
+    Parameters
+    ----------
+    metrics : ndarray, shape (S, n, len(payloadctl.metrics.NAMES))
+        Per joint, the one-joint engine's measures (rad; effort N^2 m^2 s; total variation N m). The measured and
+        state columns agree: the arm has no sensor model.
+    tool_max_error, tool_mean_error : ndarray, shape (S,)
+        Maximum and time mean of the tool's distance to the point its reference angles put it at, m.
+    status : ndarray of int, shape (S,)
+        Why each run ended (the values of ``payloadctl.Status``; 0: completed).
+    last : ndarray of int, shape (S,)
+        The sample at which each run ended.
+    final_state : ndarray, shape (S, n, controller state size)
+        Each joint law's state at the end.
     """
 
     metrics: np.ndarray
@@ -207,9 +216,25 @@ class ArmBatchResult:
 
 @dataclass
 class ArmRun:
-    """One recorded arm run: ``t`` (N+1,) s, ``q``/``dq`` (N+1, n) rad, rad/s, ``q_ref`` (N+1, n) rad, ``torque``
-    (N+1, n) N m (applied, after the limits), ``payload`` (N+1,) kg, ``tool_error`` (N+1,) m, and ``result`` (one
-    scenario of :class:`ArmBatchResult`). NaN where a diverged run did not reach."""
+    """One recorded arm run of ``N`` samples; NaN where a diverged run did not reach.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N + 1,)
+        Sample times, s.
+    q, dq : ndarray, shape (N + 1, n)
+        Joint angles (rad) and velocities (rad/s).
+    q_ref : ndarray, shape (N + 1, n)
+        Reference angles from the prefilter, rad.
+    torque : ndarray, shape (N + 1, n)
+        Applied joint torques (after the limits, held over each sample), N m.
+    payload : ndarray, shape (N + 1,)
+        Payload at the tool, kg.
+    tool_error : ndarray, shape (N + 1,)
+        Distance of the tool to its reference point, m.
+    result : ArmBatchResult
+        The run's metrics and status (one scenario).
+    """
 
     t: np.ndarray
     q: np.ndarray
@@ -268,10 +293,29 @@ def _rows(arrays: list[np.ndarray]) -> np.ndarray:
 
 
 def run_arm_batch(scenarios: Sequence[ArmScenario], *, record: bool = False, threads: int | None = None, lanes=None):
-    """Run arm scenarios in one kernel; returns ``(ArmBatchResult, recorded arrays or None)``.
+    """Run arm scenarios in one kernel.
 
     Every scenario must share the arm, the law class and structure, the sampling and the prefilter (refused
     otherwise, naming the field); gains, set-points, payloads and x0 are per scenario.
+
+    Parameters
+    ----------
+    scenarios : sequence of ArmScenario
+        The runs.
+    record : bool
+        Record the trajectories (memory: about 8 (3 n + 2) (N + 1) bytes per run).
+    threads : int or None
+        Worker threads (None: numba's thread count).
+    lanes : int or None
+        Arms side by side in one thread (None: 16 for 32 runs or more, else up to 4).
+
+    Returns
+    -------
+    result : ArmBatchResult
+        Metrics, tool errors and status of every run.
+    recorded : tuple of ndarray or None
+        With ``record``: states (S, N + 1, 2 n) in rad and rad/s, references (S, N + 1, n) in rad, torques
+        (S, N + 1, n) in N m, payloads (S, N + 1) in kg and tool errors (S, N + 1) in m.
     """
     scenarios = list(scenarios)
     if not scenarios:
@@ -343,7 +387,18 @@ def run_arm_batch(scenarios: Sequence[ArmScenario], *, record: bool = False, thr
 
 
 def simulate_arm(scenario: ArmScenario) -> ArmRun:
-    """One recorded run of ``scenario`` (the batch kernel with one lane)."""
+    """One recorded run (the batch kernel with one lane).
+
+    Parameters
+    ----------
+    scenario : ArmScenario
+        The run.
+
+    Returns
+    -------
+    ArmRun
+        Its trajectories (SI units) and metrics.
+    """
     result, (xs, qr, u, m, tool) = run_arm_batch([scenario], record=True, lanes=1)
     n = scenario.arm.dof
     t = np.arange(scenario.samples + 1) * scenario.sample_time

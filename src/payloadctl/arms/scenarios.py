@@ -133,9 +133,20 @@ def _cycle(case: ArmCase, pick, place, mass) -> tuple[tuple, Schedule]:
 
 
 def arm_scenario(name: str, controller: str = "smc", mass: float | None = None) -> ArmScenario:
-    """The nominal scenario ``name`` (``two_link_payload``, ``six_joint_payload``) under ``controller``.
+    """The nominal cycle of an arm scenario under one of its controllers.
 
-    ``mass`` (kg) replaces the scenario's load.
+    Parameters
+    ----------
+    name : str
+        ``two_link_payload`` or ``six_joint_payload``.
+    controller : str
+        One of :data:`ARM_CONTROLLERS`.
+    mass : float or None
+        The load, kg (None: the scenario's, 2 kg).
+
+    Returns
+    -------
+    ArmScenario
     """
     case = _case(name)
     arm = case.arm()
@@ -148,8 +159,24 @@ def arm_scenario(name: str, controller: str = "smc", mass: float | None = None) 
 
 
 def random_arm_scenarios(name: str, controller: str, runs: int, seed: int = 0) -> list[ArmScenario]:
-    """``runs`` random cycles of ``name``: load uniform in the case's range, poses spread uniformly around the
-    nominal ones (``pose_spread`` rad); the draws depend only on ``seed``, not on ``controller``."""
+    """Random cycles of an arm scenario: the load uniform in the case's range (kg), the pick and place poses
+    uniform within ``pose_spread`` (rad) of the nominal ones.
+
+    Parameters
+    ----------
+    name : str
+        ``two_link_payload`` or ``six_joint_payload``.
+    controller : str
+        One of :data:`ARM_CONTROLLERS`; the draws do not depend on it (common random numbers).
+    runs : int
+        Number of cycles, >= 1.
+    seed : int
+        Seed of the draws, >= 0.
+
+    Returns
+    -------
+    list of ArmScenario
+    """
     case = _case(name)
     runs = v.positive_int("runs", runs)
     arm = case.arm()
@@ -204,9 +231,26 @@ class JointSum:
 
 
 def compare_arms(name: str, controllers=ARM_CONTROLLERS, runs: int = 200, seed: int = 0, threads=None):
-    """Every controller on the same ``runs`` random cycles of ``name``; a :class:`~payloadctl.tuning.League`.
+    """The league table of arm controllers on the same random cycles.
 
-    The objective is the IAE summed over the joints (rad); ``tables`` hold per law the tool errors (m).
+    Parameters
+    ----------
+    name : str
+        ``two_link_payload`` or ``six_joint_payload``.
+    controllers : sequence of str
+        Names of :data:`ARM_CONTROLLERS`.
+    runs : int
+        Random cycles (:func:`random_arm_scenarios`), the same for every controller.
+    seed : int
+        Seed of the draws.
+    threads : int or None
+        Worker threads.
+
+    Returns
+    -------
+    payloadctl.tuning.League
+        Rows ranked by the IAE summed over the joints (rad) plus the penalty per failed feasible run, each with
+        ``tool_mean_error_median`` (m); ``tables`` hold each law's tool errors per run (m).
     """
     from ..tuning.compare import League, league_rows
 

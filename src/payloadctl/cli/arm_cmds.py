@@ -206,7 +206,7 @@ def compare(args) -> int:
     print(text, end="")
     try:
         write_text(out / "league.md", text)
-        write_text(out / "league.csv", league_csv(league.rows))
+        write_text(out / "league.csv", league_csv(league.rows, ("tool_mean_error_median",)))
     except OSError as exc:
         raise UsageError(f"--out={str(out)!r} cannot be written: {exc.strerror or exc}") from None
     print(f"wrote {out / 'league.md'}, {out / 'league.csv'}")

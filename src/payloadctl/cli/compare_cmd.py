@@ -110,15 +110,17 @@ def _check(args) -> None:
         raise UsageError(f"--threads={args.threads!r} is not allowed; allowed: an integer >= 1")
 
 
-def league_csv(rows: list[dict]) -> str:
-    """``league.csv``: the columns of :data:`payloadctl.tuning.compare.COLUMNS`, floats in full precision."""
+def league_csv(rows: list[dict], extra: tuple = ()) -> str:
+    """``league.csv``: the columns of :data:`payloadctl.tuning.compare.COLUMNS` and ``extra``, floats in full
+    precision."""
     from ..tuning.compare import COLUMNS
 
+    columns = (*COLUMNS, *extra)
     buf = io.StringIO()
     w = csv.writer(buf)
-    w.writerow(COLUMNS)
+    w.writerow(columns)
     for r in rows:
-        w.writerow([repr(r[k]) if isinstance(r[k], float) else r[k] for k in COLUMNS])
+        w.writerow([repr(r[k]) if isinstance(r[k], float) else r[k] for k in columns])
     return buf.getvalue()
 
 
