@@ -24,7 +24,6 @@ import dataclasses
 import json
 import statistics
 import sys
-import time
 from importlib import resources
 from pathlib import Path
 
@@ -32,21 +31,11 @@ import numpy as np
 from scipy.linalg import expm
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import cpu_model  # noqa: E402
+from _common import cpu_model, timed  # noqa: E402
 
 from payloadctl import arms  # noqa: E402
 from payloadctl.arms.control import run_arm_batch, simulate_arm  # noqa: E402
 from payloadctl.arms.scenarios import arm_scenario, random_arm_scenarios  # noqa: E402
-
-
-def _timed(fn, repeats):
-    wall, cpu = [], []
-    for _ in range(repeats):
-        t0, c0 = time.perf_counter(), time.process_time()
-        fn()
-        wall.append(time.perf_counter() - t0)
-        cpu.append(time.process_time() - c0)
-    return statistics.median(wall), statistics.median(cpu)
 
 
 def batch(name: str, controller: str, runs: int, threads: int, repeats: int) -> dict:
@@ -57,7 +46,7 @@ def batch(name: str, controller: str, runs: int, threads: int, repeats: int) -> 
     def go():
         out["r"], _ = run_arm_batch(scen, threads=threads)
 
-    wall, cpu = _timed(go, repeats)
+    wall, cpu = timed(go, repeats)
     steps = float(np.sum(np.where(out["r"].ok, scen[0].samples, out["r"].last)))
     return {
         "scenario": name, "controller": controller, "runs": runs, "threads": threads, "samples": scen[0].samples,
@@ -87,7 +76,7 @@ def _pinocchio_closed_loop(sc, model_of, steps):
         v = ref_dd + kd * (z[:, 1] - dq) + kp * (z[:, 0] - q)
         tau = np.clip(pin.rnea(model, data, q, dq, v), -lim, lim)
 
-        def f(y):
+        def f(y, model=model, data=data, tau=tau):
             return np.concatenate([y[n:], pin.aba(model, data, y[:n], y[n:], tau)])
 
         k1 = f(x)
@@ -127,7 +116,7 @@ def single_run(repeats: int) -> dict:
     def theirs():
         result["pinocchio"] = _pinocchio_closed_loop(sc, model_of, steps)[: sc.arm.dof]
 
-    pairs = [_timed(ours, 1) + _timed(theirs, 1) for _ in range(repeats)]
+    pairs = [timed(ours, 1) + timed(theirs, 1) for _ in range(repeats)]
     t_ours, c_ours, t_pin, c_pin = (statistics.median(p[j] for p in pairs) for j in range(4))
     return {
         "scenario": "six_joint_payload (10 s, ct_oracle)", "samples": steps, "pairs": repeats,

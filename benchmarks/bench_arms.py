@@ -27,28 +27,20 @@ import os
 import platform
 import statistics
 import sys
-import time
 from concurrent.futures import ThreadPoolExecutor
 from importlib import resources
+from pathlib import Path
 
 import numpy as np
 
 from payloadctl import _io, arms
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import timed  # noqa: E402
+
 H = 1e-3
 DAMPING = (2.0, 2.0, 1.0, 0.05, 0.05, 0.005)
 """Joint friction of run (b), N m s/rad: time constants of 0.1 to 8 ms at 1 kg, all stable for RK4 at 1 ms."""
-
-
-def _timed(fn, repeats):
-    """Median wall time and median CPU time of this process (all threads), s."""
-    wall, cpu = [], []
-    for _ in range(repeats):
-        t0, c0 = time.perf_counter(), time.process_time()
-        fn()
-        wall.append(time.perf_counter() - t0)
-        cpu.append(time.process_time() - c0)
-    return statistics.median(wall), statistics.median(cpu)
 
 
 def _groups(arm, scenarios, lanes, seed=0):
@@ -76,7 +68,7 @@ def batch_throughput(name, scenarios, lanes, threads, steps, repeats):
         arms.arm_run_lanes(p, x, tau, m, H, steps, sc, lt, jt)
 
     with ThreadPoolExecutor(max_workers=threads) as pool:
-        wall, cpu = _timed(lambda: list(pool.map(one, groups)), repeats)
+        wall, cpu = timed(lambda: list(pool.map(one, groups)), repeats)
     finite = all(np.all(np.isfinite(g[0])) for g in groups)
     total = len(groups) * lanes * steps
     return {
@@ -139,7 +131,7 @@ def single_run(repeats):
 
     pairs = []  # interleaved, so that a change of the machine's load falls on both
     for _ in range(repeats):
-        pairs.append(_timed(ours, 1) + _timed(theirs, 1))
+        pairs.append(timed(ours, 1) + timed(theirs, 1))
     t_ours, c_ours, t_pin, c_pin = (statistics.median(p[j] for p in pairs) for j in range(4))
     diff = float(np.max(np.abs(result["ours"] - result["pinocchio"])) / np.max(np.abs(result["pinocchio"])))
     return {

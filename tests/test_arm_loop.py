@@ -1,4 +1,4 @@
-"""The arm's closed loop (``arms/_loop.py``) against a plain numpy transcription, and its batches against single runs."""
+"""The arm's closed loop (``arms/_loop.py``) against a numpy transcription, and its batches against single runs."""
 
 from __future__ import annotations
 
@@ -64,7 +64,7 @@ def _reference_run(sc: ArmScenario, torque):
         tau, state = torque(k, x, ref, state)
         tau = np.clip(tau, -sc.arm.torque_limit, sc.arm.torque_limit)
         cuts = [t] + [s for s in switches if t + 1e-12 < s < t1 - 1e-12] + [t1]
-        for a, b in zip(cuts[:-1], cuts[1:]):
+        for a, b in zip(cuts[:-1], cuts[1:], strict=True):
             x = rk4(x, tau, sc.payload(a + 1e-12).item(), b - a)
         for j in range(n):
             z[j] = r[j] * np.array([1.0, 0.0]) + E @ (z[j] - r[j] * np.array([1.0, 0.0]))
@@ -101,7 +101,9 @@ def test_payload_switch_inside_a_sample_is_exact():
     run = simulate_arm(sc)
     ref = _reference_run(sc, _decentralised(PIDS.joints))
     np.testing.assert_allclose(run.q, ref, rtol=0, atol=1e-10)
-    late = _reference_run(dataclass_replace(sc, payload=Schedule((0.0, 0.124), (0.3, 2.5))), _decentralised(PIDS.joints))
+    late = _reference_run(
+        dataclass_replace(sc, payload=Schedule((0.0, 0.124), (0.3, 2.5))), _decentralised(PIDS.joints)
+    )
     assert np.max(np.abs(late - ref)) > 1e-9  # the split matters at this resolution
 
 
@@ -166,7 +168,7 @@ def test_batch_lanes_equal_single_runs(lanes):
     masses = [0.0, 1.0, 3.0, 40.0, 2.0]  # 40 kg at the tool: joint 1 cannot hold it (a run that ends early)
     scen = [_scenario(payload=Schedule((0.0, 0.2), (0.0, m)), duration=0.5, max_error=0.5) for m in masses]
     gains = [ArmController((_pid(1.0 + 0.1 * i), _pid(0.15))) for i in range(len(masses))]
-    scen = [dataclass_replace(s, controller=c) for s, c in zip(scen, gains)]
+    scen = [dataclass_replace(s, controller=c) for s, c in zip(scen, gains, strict=True)]
     batch, rec = run_arm_batch(scen, record=True, lanes=lanes, threads=2)
     assert batch.status[3] != 0 and np.all(batch.status[[0, 1, 2, 4]] == 0)
     for i, s in enumerate(scen):

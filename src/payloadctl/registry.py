@@ -27,8 +27,8 @@ import dataclasses
 import math
 from collections.abc import Callable
 
-from .arms import ARM_MODELS
 from . import scenarios as sc
+from .arms import ARM_MODELS
 from .controllers import AdaptiveFuzzy, SlidingMode, Switching
 from .controllers.adaptive_gain_smc import AdaptiveGainSMC
 from .controllers.computed_torque import ComputedTorque

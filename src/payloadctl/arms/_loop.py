@@ -352,4 +352,3 @@ def _retire_arm(s, a, La, J, st, k, csl, cs, metrics, task, status, last):
     task[s, 1] = np.nan
     status[s] = st
     last[s] = k
-

@@ -84,7 +84,9 @@ class ArmController:
                     "without model_plant (an SMC with nominal_plant=None and constant nominal_drift, nominal_gain)"
                 )
             if getattr(law.kernels, "MODEL_SENSITIVITY", False):
-                raise ValueError(f"joints[{i}] ({type(law).__name__}) estimates a payload per joint; not allowed on an arm")
+                raise ValueError(
+                    f"joints[{i}] ({type(law).__name__}) estimates a payload per joint; not allowed on an arm"
+                )
         object.__setattr__(self, "joints", joints)
         if self.model_payload is not None:
             object.__setattr__(self, "model_payload", v.nonnegative("model_payload", self.model_payload, "kg"))
@@ -146,7 +148,9 @@ class ArmScenario:
             raise ValueError(f"controller={self.controller!r} is not allowed; allowed: an ArmController")
         n = self.arm.dof
         if len(self.controller.joints) != n:
-            raise ValueError(f"controller has {len(self.controller.joints)} joint laws; allowed: {n} (the arm's joints)")
+            raise ValueError(
+                f"controller has {len(self.controller.joints)} joint laws; allowed: {n} (the arm's joints)"
+            )
         sps = tuple(Schedule.coerce(f"setpoints[{i}]", s) for i, s in enumerate(self.setpoints))
         if len(sps) != n:
             raise ValueError(f"setpoints has {len(sps)} schedules; allowed: {n} (one per joint)")

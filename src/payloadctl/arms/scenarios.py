@@ -56,14 +56,32 @@ class ArmCase:
 
 CASES = {
     "two_link_payload": ArmCase(
-        "two_link_payload", planar_2link, home=(0.0, 0.0), pick=(-0.6, 1.2), place=(0.7, 0.6), pose_spread=0.3,
-        mass=2.0, mass_range=(0.5, 4.0), nominal_payload=1.0, bandwidth=15.0,
-        times=(0.5, 2.0, 2.5, 5.0, 5.5), duration=8.0,
+        "two_link_payload",
+        planar_2link,
+        home=(0.0, 0.0),
+        pick=(-0.6, 1.2),
+        place=(0.7, 0.6),
+        pose_spread=0.3,
+        mass=2.0,
+        mass_range=(0.5, 4.0),
+        nominal_payload=1.0,
+        bandwidth=15.0,
+        times=(0.5, 2.0, 2.5, 5.0, 5.5),
+        duration=8.0,
     ),
     "six_joint_payload": ArmCase(
-        "six_joint_payload", puma560, home=(0.0, -0.5, 0.5, 0.0, 0.3, 0.0), pick=(0.8, -0.2, 0.9, 0.3, -0.5, 0.4),
-        place=(-0.6, -0.8, 0.3, -0.3, 0.6, -0.4), pose_spread=0.2, mass=2.0, mass_range=(0.0, 4.0),
-        nominal_payload=1.0, bandwidth=10.0, times=(0.5, 2.0, 2.5, 4.5, 5.0), duration=7.0,
+        "six_joint_payload",
+        puma560,
+        home=(0.0, -0.5, 0.5, 0.0, 0.3, 0.0),
+        pick=(0.8, -0.2, 0.9, 0.3, -0.5, 0.4),
+        place=(-0.6, -0.8, 0.3, -0.3, 0.6, -0.4),
+        pose_spread=0.2,
+        mass=2.0,
+        mass_range=(0.0, 4.0),
+        nominal_payload=1.0,
+        bandwidth=10.0,
+        times=(0.5, 2.0, 2.5, 4.5, 5.0),
+        duration=7.0,
     ),
 }
 """Arm scenario families by name."""
@@ -85,8 +103,8 @@ def _joint_laws(name: str, arm: SerialArm, case: ArmCase) -> tuple:
         )  # fmt: skip
     if name == "smc":
         return tuple(
-            SlidingMode(surface_slope=w, gain=min(0.5 * float(lim), 50.0 * j * w * w), boundary_layer=1.0, nominal_drift=0.0,
-                        nominal_gain=1.0 / j, nominal_plant=None)
+            SlidingMode(surface_slope=w, gain=min(0.5 * float(lim), 50.0 * j * w * w), boundary_layer=1.0,
+                        nominal_drift=0.0, nominal_gain=1.0 / j, nominal_plant=None)
             for j, lim in zip(J, arm.torque_limit, strict=True)
         )  # fmt: skip
     if name == "afc":
@@ -192,7 +210,9 @@ def random_arm_scenarios(name: str, controller: str, runs: int, seed: int = 0) -
     for i in range(runs):
         setpoints, payload = _cycle(case, picks[i], places[i], masses[i])
         out.append(
-            ArmScenario(arm=arm, controller=ctrl, setpoints=setpoints, payload=payload, duration=case.duration, name=name)
+            ArmScenario(
+                arm=arm, controller=ctrl, setpoints=setpoints, payload=payload, duration=case.duration, name=name
+            )
         )
     return out
 

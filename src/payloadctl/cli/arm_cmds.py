@@ -129,7 +129,9 @@ def _refuse(args, **allowed) -> None:
         value = getattr(args, option, default)
         if value != default:
             flag = "--" + option.replace("_", "-")
-            raise UsageError(f"{flag}={value!r} is not allowed for the arm scenario {args.scenario!r}; allowed: {default!r}")
+            raise UsageError(
+                f"{flag}={value!r} is not allowed for the arm scenario {args.scenario!r}; allowed: {default!r}"
+            )
 
 
 def montecarlo(args) -> int:
@@ -176,10 +178,14 @@ def montecarlo(args) -> int:
 
 def league_markdown(league, title: str) -> str:
     """The arm league table: the one-joint table's columns on the joints' summed IAE, and the tool's error."""
+
     def f(x):
         return "n/a" if x != x else f"{x:.4g}"
 
-    head = "| rank | law | cost | median IAE, sum over joints [95 % CI] (rad) | CI overlaps | median tool error (mm) | effort (N^2 m^2 s) | TV of u (N m) | failed | infeasible |"
+    head = (
+        "| rank | law | cost | median IAE, sum over joints [95 % CI] (rad) | CI overlaps | median tool error (mm) | "
+        "effort (N^2 m^2 s) | TV of u (N m) | failed | infeasible |"
+    )
     lines = [title, "", head, "|" + "---|" * 10]
     for r in league.rows:
         lines.append(
@@ -211,4 +217,3 @@ def compare(args) -> int:
         raise UsageError(f"--out={str(out)!r} cannot be written: {exc.strerror or exc}") from None
     print(f"wrote {out / 'league.md'}, {out / 'league.csv'}")
     return 0
-
