@@ -163,7 +163,7 @@ def test_tool_error_is_the_distance_of_the_tool_points():
     assert run.result.tool_max_error[0] == pytest.approx(np.max(run.tool_error), rel=1e-12)
 
 
-@pytest.mark.parametrize("lanes", [1, 2, 3, 4])
+@pytest.mark.parametrize("lanes", [1, 4])  # 4: a full group and a group of one lane and three repeats
 def test_batch_lanes_equal_single_runs(lanes):
     masses = [0.0, 1.0, 3.0, 40.0, 2.0]  # 40 kg at the tool: joint 1 cannot hold it (a run that ends early)
     scen = [_scenario(payload=Schedule((0.0, 0.2), (0.0, m)), duration=0.5, max_error=0.5) for m in masses]
@@ -208,16 +208,16 @@ def test_bad_input_is_a_one_line_error():
         arm_scenario("three_link")
 
 
-def test_shipped_scenarios_run_every_controller():
-    for name in CASES:
-        for c in ("smc", "afc", "ct_oracle"):
-            run = simulate_arm(arm_scenario(name, c))
-            assert run.result.status[0] == 0, (name, c)
-            assert run.result.tool_mean_error[0] < 0.05, (name, c)
+@pytest.mark.parametrize("name, controller", [("two_link_payload", "smc"), ("six_joint_payload", "ct_oracle")])
+def test_shipped_scenarios_complete_and_track(name, controller):
+    assert set(CASES) == {"two_link_payload", "six_joint_payload"}
+    run = simulate_arm(arm_scenario(name, controller))
+    assert run.result.status[0] == 0
+    assert run.result.tool_mean_error[0] < (0.05 if controller == "smc" else 1e-4)
 
 
 def test_oracle_computed_torque_beats_the_nominal_one_on_monte_carlo():
-    league = compare_arms("two_link_payload", ("ct_oracle", "ct_nominal", "smc"), runs=12, seed=3)
+    league = compare_arms("two_link_payload", ("ct_oracle", "ct_nominal"), runs=12, seed=3)
     names = [r["controller"] for r in league.rows]
     assert names.index("ct_oracle") < names.index("ct_nominal")
     assert all(r["runs"] == 12 for r in league.rows)

@@ -311,7 +311,7 @@ def run_arm_batch(scenarios: Sequence[ArmScenario], *, record: bool = False, thr
     threads : int or None
         Worker threads (None: numba's thread count).
     lanes : int or None
-        Arms side by side in one thread (None: 16 for 32 runs or more, else up to 4).
+        Arms side by side in one thread (None: 1 for one run, 4 below 32 runs, else 16).
 
     Returns
     -------
@@ -370,7 +370,8 @@ def run_arm_batch(scenarios: Sequence[ArmScenario], *, record: bool = False, thr
         (Ts, N, int(s0.substeps), omega, pf_a, pf_np, E_Ts, max_error, ev_end, ev_ws, mt.end_start_index(T, Ts)),
         (bool(record), out_x, out_ref, out_u, out_m, out_tool, metrics, task, status, last),
     )
-    La = int(lanes) if lanes is not None else (16 if S >= 32 else min(S, 4))
+    # three lane counts by default (each count is a compiled loop): one run, small batches, large ones
+    La = int(lanes) if lanes is not None else (1 if S == 1 else 4 if S < 32 else 16)
     run = _kernel(s0.controller.law)
     jt, lt = (0.0,) * n, (0.0,) * La
     workers = numba.get_num_threads() if threads is None else v.positive_int("threads", threads)
