@@ -204,6 +204,9 @@ def test_bad_input_is_a_one_line_error():
         run_arm_batch([_scenario(), _scenario(sample_time=2e-3)])
     with pytest.raises(ValueError, match="allowed: one law and structure"):
         run_arm_batch([_scenario(), _scenario(ArmController((SlidingMode(nominal_plant=None),) * 2))])
+    weak = dataclass_replace(ARM, torque_limit=(10.0, 10.0))
+    with pytest.raises(ValueError, match=r"scenarios\[1\].arm differs .* in its torque_limit"):
+        run_arm_batch([_scenario(), dataclass_replace(_scenario(), arm=weak)])
     with pytest.raises(ValueError, match="allowed: two_link_payload, six_joint_payload"):
         arm_scenario("three_link")
 

@@ -277,8 +277,14 @@ def _shared(scenarios: Sequence[ArmScenario]) -> ArmScenario:
                     f"scenarios[{i}].{name}={getattr(s, name)!r} differs from scenarios[0]'s {getattr(s0, name)!r}; "
                     "allowed: one value for a batch (run the others as another batch)"
                 )
-        if s.arm is not s0.arm and not np.array_equal(s.arm.parameters(), s0.arm.parameters()):
-            raise ValueError(f"scenarios[{i}].arm differs from scenarios[0]'s; allowed: one arm for a batch")
+        if s.arm is not s0.arm:
+            for name in ("parameters", "torque_limit", "position_lower", "position_upper"):
+                a, b = getattr(s.arm, name), getattr(s0.arm, name)
+                a, b = (a(), b()) if callable(a) else (a, b)
+                if not np.array_equal(a, b):
+                    raise ValueError(
+                        f"scenarios[{i}].arm differs from scenarios[0]'s in its {name}; allowed: one arm for a batch"
+                    )
         if s.controller.law is not s0.controller.law or s.controller.structure != s0.controller.structure:
             raise ValueError(
                 f"scenarios[{i}] runs {type(s.controller.joints[0]).__name__} {s.controller.structure.name}, "
@@ -327,6 +333,10 @@ def run_arm_batch(scenarios: Sequence[ArmScenario], *, record: bool = False, thr
     s0 = _shared(scenarios)
     arm, n, S = s0.arm, s0.arm.dof, len(scenarios)
     laws = [law for s in scenarios for law in s.controller.joints]
+    for what in ("layout", "work_size"):
+        kinds = {getattr(law, what)() for law in laws}
+        if len(kinds) > 1:
+            raise ValueError(f"the joint laws differ in their {what} {sorted(map(str, kinds))}; allowed: one for a batch")
     cp = _rows([law.parameters() for law in laws])
     bp = _rows([law.basis_parameters() for law in laws])
     cs = _rows([np.r_[law.init_state(), 0.0] for law in laws])[:, :-1].copy()
