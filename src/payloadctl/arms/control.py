@@ -336,7 +336,8 @@ def run_arm_batch(scenarios: Sequence[ArmScenario], *, record: bool = False, thr
     for what in ("layout", "work_size"):
         kinds = {getattr(law, what)() for law in laws}
         if len(kinds) > 1:
-            raise ValueError(f"the joint laws differ in their {what} {sorted(map(str, kinds))}; allowed: one for a batch")
+            found = sorted(map(str, kinds))
+            raise ValueError(f"the joint laws differ in their {what} {found}; allowed: one for a batch")
     cp = _rows([law.parameters() for law in laws])
     bp = _rows([law.basis_parameters() for law in laws])
     cs = _rows([np.r_[law.init_state(), 0.0] for law in laws])[:, :-1].copy()
