@@ -256,9 +256,11 @@ _LOOPS: dict = {}
 def _kernel(law):
     """``run_arm_lanes`` compiled against ``law`` (cached on disk under a digest of the sources it inlines)."""
     if law not in _LOOPS:
+        # numba checks only the loop's own file for staleness: digest every file whose code it inlines (the arm's
+        # modules and the engine's helpers in simulation/; the law's sources are in its tag)
         here = Path(__file__).resolve().parent
         digest = hashlib.sha1()
-        for f in sorted(here.glob("*.py")):
+        for f in [*sorted(here.glob("*.py")), *sorted((here.parent / "simulation").glob("*.py"))]:
             digest.update(f.read_bytes())
         tag = f"arm_{_kernels._law_tag(law)}_{digest.hexdigest()[:8]}"
         names = {"run_arm_lanes": _loop.run_arm_lanes}
