@@ -47,7 +47,9 @@ def test_montecarlo_and_compare_on_an_arm(tmp_path, capsys):
         (["simulate", "--scenario", "two_link_payload", "--controller", "smc", "--set", "mass=-1"], "mass=-1.0"),
         (["montecarlo", "--scenario", "two_link_payload", "--parameter-spread", "0.1"], "--parameter-spread=0.1"),
         (["montecarlo", "--scenario", "two_link_payload", "--runs", "0"], "--runs=0"),
-        (["compare", "--scenario", "six_joint_payload", "--gains", "tuned"], "--gains='tuned' is not allowed"),
+        (["compare", "--scenario", "six_joint_payload", "--gains", "/nonexistent"], "is not a folder"),
+        (["tune", "--scenario", "two_link_payload", "--controller", "pid", "--set", "mass=2"], "--set is not allowed"),
+        (["tune", "--scenario", "two_link_payload", "--controller", "smc", "--space", "gain=1,2"], "'smc.gain'"),
         (["compare", "--scenario", "six_joint_payload", "--runs", "-3"], "--runs=-3"),
     ],
 )
@@ -55,3 +57,30 @@ def test_bad_arm_input_is_one_line_exit_2(argv, message, capsys, tmp_path):
     assert main([*argv, "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert message in err and err.strip().count("\n") == 0
+
+
+def test_tune_an_arm_controller_then_simulate_and_compare_its_best_gains(tmp_path, capsys):
+    out = tmp_path / "tune"
+    argv = ["tune", "--scenario", "two_link_payload", "--controller", "ct_nominal", "--trials", "5", "--runs", "4",
+            "--out", str(out), "--no-progress", "--no-figure", "--format", "csv"]  # fmt: skip
+    assert main(argv) == 0
+    best = (out / "best.toml").read_text()
+    assert "ct_nominal.bandwidth = " in best and "ct_nominal.damping_ratio = " in best
+    sets = [line.split(" = ") for line in best.splitlines() if line.startswith("ct_nominal.")]
+    argv = ["simulate", "--scenario", "two_link_payload", "--controller", "ct_nominal", "--no-figure",
+            "--out", str(tmp_path / "sim")]  # fmt: skip
+    for key, value in sets:
+        argv += ["--set", f"{key}={value}"]
+    assert main(argv) == 0
+    argv = ["compare", "--scenario", "two_link_payload", "--controllers", "ct_nominal", "--gains", str(tmp_path),
+            "--runs", "4", "--seed", "0", "--out", str(tmp_path / "cmp")]  # fmt: skip
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "ct_nominal: tuned: bandwidth=" in text
+    # the tuned cost on the tuning set (seed 0, 4 runs) is what compare reports on the same runs
+    cost = float(next(ln for ln in best.splitlines() if ln.startswith("cost = ")).split(" = ")[1])
+    import csv
+
+    with (tmp_path / "cmp" / "league.csv").open() as fh:
+        row = next(csv.DictReader(fh))
+    assert float(row["cost"]) == pytest.approx(cost, rel=1e-12)

@@ -87,3 +87,6 @@ from .scenarios import CASES as CASES  # noqa: E402
 from .scenarios import arm_scenario as arm_scenario  # noqa: E402
 from .scenarios import compare_arms as compare_arms  # noqa: E402
 from .scenarios import random_arm_scenarios as random_arm_scenarios  # noqa: E402
+from .tuning import ARM_SPACES as ARM_SPACES  # noqa: E402
+from .tuning import ArmDesign as ArmDesign  # noqa: E402
+from .tuning import ArmFamily as ArmFamily  # noqa: E402

@@ -5,12 +5,14 @@ at ``t1`` (the payload schedule jumps 0 -> m), the arm carries it to a place pos
 (m -> 0), then returns. Monte Carlo draws m and the poses; every controller runs on the same draws.
 
 Controllers (``ARM_CONTROLLERS``), gains derived from the joint inertias ``J_i = M_ii(q_home, m_nominal)`` and
-one bandwidth ``w`` (rad/s) per scenario, so that a reader can rescale them:
+the design knobs of :class:`~payloadctl.arms.ArmDesign` (one bandwidth ``w`` in rad/s per scenario, and a
+few per law), which ``payloadctl tune`` searches:
 
-- ``pid``: decentralised PID per joint, poles at ``-w`` for ``J_i ddq = tau`` (the ``PID.for_plant`` rule);
+- ``pid``: decentralised PID per joint, poles at ``-w`` for ``J_i ddq = tau`` (the ``PID.for_plant`` rule,
+  integral gain times ``integral_fraction``);
 - ``smc``: decentralised sliding mode (the paper's law per joint, model ``ddq = tau / J_i``, gain
-  ``min(tau_max / 2, 50 J_i w^2)`` N m, a sat boundary layer of 1 rad/s: at 0.5 rad/s the two joints of the
-  planar arm chatter, total variation of u 7.7e4 N m against 143 N m);
+  ``f min(tau_max, 100 J_i w^2)`` N m with ``f = 0.5``, a sat boundary layer of 1 rad/s: at 0.5 rad/s the two
+  joints of the planar arm chatter, total variation of u 7.7e4 N m against 143 N m);
 - ``afc``: decentralised adaptive fuzzy control (the paper's law per joint, basis over the joint angle,
   ``g`` initialised at ``1 / J_i``);
 - ``ct_oracle``, ``ct_nominal``: centralised computed torque with the true payload and with a fixed nominal one;
@@ -19,6 +21,7 @@ one bandwidth ``w`` (rad/s) per scenario, so that a reader can rescale them:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -91,32 +94,34 @@ def _inertias(arm: SerialArm, case: ArmCase) -> np.ndarray:
     return np.diag(arm.mass_matrix(np.array(case.home), case.nominal_payload)).copy()
 
 
-def _joint_laws(name: str, arm: SerialArm, case: ArmCase) -> tuple:
-    w = case.bandwidth
+def _joint_laws(name: str, arm: SerialArm, case: ArmCase, design) -> tuple:
+    w = design.bandwidth
     J = _inertias(arm, case)
     if name == "pid" or name == "pd_gravity":
-        ki = (lambda j: j * w**3) if name == "pid" else (lambda j: 0.0)
+        fi = design.integral_fraction if name == "pid" else 0.0
+        zeta = design.damping_ratio if name == "pd_gravity" else 1.0
         return tuple(
-            PID(proportional_gain=3 * j * w * w, integral_gain=ki(j), derivative_gain=3 * j * w,
+            PID(proportional_gain=3 * j * w * w, integral_gain=fi * j * w**3, derivative_gain=3 * zeta * j * w,
                 derivative_filter=0.1 / w, tracking_time=1.0 / w, initial_integral=0.0)
             for j in J
         )  # fmt: skip
     if name == "smc":
+        f, phi = design.gain_fraction, design.boundary_layer
         return tuple(
-            SlidingMode(surface_slope=w, gain=min(0.5 * float(lim), 50.0 * j * w * w), boundary_layer=1.0,
+            SlidingMode(surface_slope=w, gain=min(f * float(lim), 100.0 * f * j * w * w), boundary_layer=phi,
                         nominal_drift=0.0, nominal_gain=1.0 / j, nominal_plant=None)
             for j, lim in zip(J, arm.torque_limit, strict=True)
         )  # fmt: skip
     if name == "afc":
         basis = GaussianBasis.evenly_spaced(-math.pi, math.pi, 13, math.pi / 6, 0, True)
         return tuple(
-            AdaptiveFuzzy(feedback=(2 * w, w * w), lyapunov_q=(100.0, 1.0), learning_rate_f=1e5, learning_rate_g=0.01,
-                          basis=basis, gain_sign=1, gain_bound=0.2 / j, initial_f_weights=0.0,
-                          initial_g_weights=1.0 / j)
+            AdaptiveFuzzy(feedback=(2 * w, w * w), lyapunov_q=(100.0, 1.0), learning_rate_f=design.learning_rate_f,
+                          learning_rate_g=design.learning_rate_g, basis=basis, gain_sign=1, gain_bound=0.2 / j,
+                          initial_f_weights=0.0, initial_g_weights=1.0 / j)
             for j in J
         )  # fmt: skip
     if name in ("ct_oracle", "ct_nominal"):
-        return (ComputedTorque(feedback=(2 * w, w * w)),) * arm.dof
+        return (ComputedTorque(feedback=(2 * design.damping_ratio * w, w * w)),) * arm.dof
     raise ValueError(f"controller={name!r} is not known for arms; allowed: {', '.join(ARM_CONTROLLERS)}")
 
 
@@ -124,9 +129,14 @@ ARM_CONTROLLERS = ("pid", "smc", "afc", "ct_oracle", "ct_nominal", "pd_gravity")
 """Controller names of the arm scenarios (see the module docstring)."""
 
 
-def arm_controller(name: str, arm: SerialArm, case: ArmCase) -> ArmController:
-    """The controller ``name`` of :data:`ARM_CONTROLLERS` with the gains of ``case`` for ``arm``."""
-    laws = _joint_laws(name, arm, case)
+def arm_controller(name: str, arm: SerialArm, case: ArmCase, design=None) -> ArmController:
+    """The controller ``name`` of :data:`ARM_CONTROLLERS` for ``arm``, its gains from the joint inertias of
+    ``case`` and ``design`` (a :class:`~payloadctl.arms.ArmDesign`; None: the shipped one)."""
+    if design is None:
+        from .tuning import ArmDesign
+
+        design = ArmDesign(bandwidth=case.bandwidth)
+    laws = _joint_laws(name, arm, case, design)
     if name in ("ct_oracle", "ct_nominal"):
         payload = None if name == "ct_oracle" else case.nominal_payload
         return ArmController(laws, Structure.COMPUTED_TORQUE, payload)
@@ -250,7 +260,9 @@ class JointSum:
         return x.max(axis=1) if name.startswith("max_abs") else x.sum(axis=1)
 
 
-def compare_arms(name: str, controllers=ARM_CONTROLLERS, runs: int = 200, seed: int = 0, threads=None):
+def compare_arms(
+    name: str, controllers=ARM_CONTROLLERS, runs: int = 200, seed: int = 0, threads=None, designs=None, sources=None
+):
     """The league table of arm controllers on the same random cycles.
 
     Parameters
@@ -265,6 +277,10 @@ def compare_arms(name: str, controllers=ARM_CONTROLLERS, runs: int = 200, seed: 
         Seed of the draws.
     threads : int or None
         Worker threads.
+    designs : dict or None
+        Controller name -> :class:`~payloadctl.arms.ArmDesign` (tuned knobs); the shipped design otherwise.
+    sources : dict or None
+        Controller name -> where its gains come from, for the ``gains`` column (default "shipped").
 
     Returns
     -------
@@ -280,14 +296,19 @@ def compare_arms(name: str, controllers=ARM_CONTROLLERS, runs: int = 200, seed: 
             raise ValueError(f"controller={c!r} is not known for arms; allowed: {', '.join(ARM_CONTROLLERS)}")
     results, tables = {}, {}
     feas = None
+    designs, sources = designs or {}, sources or {}
+    case = _case(name)
     for c in controllers:
         scen = random_arm_scenarios(name, c, runs, seed)
+        if c in designs:
+            ctrl = arm_controller(c, scen[0].arm, case, designs[c])
+            scen = [dataclasses.replace(s, controller=ctrl) for s in scen]
         if feas is None:
             feas = np.array([feasible(s) for s in scen])
         res, _ = run_arm_batch(scen, threads=threads)
         results[c] = JointSum(res)
         tables[c] = {"tool_max_error": res.tool_max_error, "tool_mean_error": res.tool_mean_error}
-    rows = league_rows(results, feas, gains={c: "shipped" for c in controllers})
+    rows = league_rows(results, feas, gains={c: sources.get(c, "shipped") for c in controllers})
     for r in rows:
         t = tables[r["controller"]]["tool_mean_error"]
         r["tool_mean_error_median"] = float(np.nanmedian(t)) if np.isfinite(t).any() else math.nan

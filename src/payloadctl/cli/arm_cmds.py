@@ -2,13 +2,15 @@
 
 Each command hands a scenario name of :data:`payloadctl.arms.scenarios.CASES` to the function of the same name
 here; the options mean what they mean for the one-joint scenarios, and those an arm scenario has no use for
-(``--parameter-spread``, ``--noise-std``, ``--gains`` other than ``paper``, ``--objective`` other than ``iae``) are
-refused, never ignored.
+(``--parameter-spread``, ``--noise-std``, ``--objective`` other than ``iae``, ``--set`` under ``compare`` and
+``tune``) are refused, never ignored. ``tune`` and ``compare --gains tuned`` work on the controllers' design knobs
+(``payloadctl.arms.tuning``).
 """
 
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 
@@ -37,25 +39,37 @@ def _controllers(text: str) -> list[str]:
     return names
 
 
-def _overrides(scenario, assignments):
-    """``--set mass=KG`` and ``--set duration=S``: the only keys of an arm scenario."""
-    from ..arms.scenarios import arm_scenario
+def _overrides(name: str, controller: str, assignments):
+    """The scenario with ``--set mass=KG``, ``duration=S`` and ``<controller>.<knob>=VALUE`` (a design knob of
+    :class:`~payloadctl.arms.ArmDesign`, as ``tune`` writes them in best.toml)."""
+    from ..arms.control import with_controller
+    from ..arms.scenarios import CASES, arm_controller, arm_scenario
+    from ..arms.tuning import ArmFamily
 
-    mass, duration = None, None
+    design = ArmFamily(name).controller(controller)
+    knobs = [f.name for f in dataclasses.fields(design)]
+    allowed = "mass=KG, duration=S, " + ", ".join(f"{controller}.{k}=VALUE" for k in knobs)
+    mass, duration, changes = None, None, {}
     for a in assignments:
-        key, sep, value = a.partition("=")
+        key, sep, value = (p.strip() for p in a.partition("="))
         try:
             number = float(value)
         except ValueError:
             number = None
-        if not sep or key.strip() not in ("mass", "duration") or number is None:
-            raise UsageError(f"--set {a!r} is not allowed for an arm scenario; allowed: mass=KG, duration=S")
-        if key.strip() == "mass":
+        knob = key.removeprefix(f"{controller}.") if key.startswith(f"{controller}.") else None
+        if not sep or number is None or not (key in ("mass", "duration") or knob in knobs):
+            raise UsageError(f"--set {a!r} is not allowed for an arm scenario; allowed: {allowed}")
+        if key == "mass":
             mass = number
-        else:
+        elif key == "duration":
             duration = number
+        else:
+            changes[knob] = number
     try:
-        out = arm_scenario(scenario.name, scenario.controller_name, mass) if mass is not None else scenario.base
+        out = arm_scenario(name, controller, mass)
+        if changes:
+            ctrl = arm_controller(controller, out.arm, CASES[name], dataclasses.replace(design, **changes))
+            out = with_controller(out, ctrl)
         return dataclasses.replace(out, duration=duration) if duration is not None else out
     except ValueError as exc:
         raise UsageError(f"--set: {exc}") from None
@@ -63,18 +77,14 @@ def _overrides(scenario, assignments):
 
 def simulate(args) -> int:
     """One recorded run: metrics per joint and of the tool, printed and in JSON, and the figure."""
-    from types import SimpleNamespace
-
     from .._io import write_json
     from ..arms.control import simulate_arm
-    from ..arms.scenarios import arm_scenario
     from ..simulation.setup import status_message
 
     names = _controllers(args.controller)
     if len(names) != 1:
         raise UsageError(f"--controller={args.controller!r} is not allowed; allowed: one controller name")
-    base = arm_scenario(args.scenario, names[0])
-    sc = _overrides(SimpleNamespace(name=args.scenario, controller_name=names[0], base=base), args.overrides)
+    sc = _overrides(args.scenario, names[0], args.overrides)
     out = output_dir(args.out)
     run = simulate_arm(sc)
     res = run.result
@@ -178,6 +188,7 @@ def montecarlo(args) -> int:
 
 def league_markdown(league, title: str) -> str:
     """The arm league table: the one-joint table's columns on the joints' summed IAE, and the tool's error."""
+    gains = {r["controller"]: r["gains"] for r in league.rows if r["gains"] != "shipped"}
 
     def f(x):
         return "n/a" if x != x else f"{x:.4g}"
@@ -194,7 +205,36 @@ def league_markdown(league, title: str) -> str:
             f"{f(r['control_effort_median'])} | {f(r['total_variation_median'])} | {100 * r['failed_rate']:.1f} % | "
             f"{100 * r['infeasible_rate']:.1f} % |"
         )
+    for law, text in gains.items():
+        lines.append(f"\n{law}: {text}")
     return "\n".join(lines) + "\n"
+
+
+def _tuned(args, names: list[str]) -> tuple[dict, dict]:
+    """Designs and their sources from ``--gains`` (paper: none, the shipped designs)."""
+    if args.gains == "paper":
+        return {}, {}
+    from ..arms.tuning import ArmFamily
+    from .compare_cmd import TUNE_ROOT, tuned_gains
+
+    folder = TUNE_ROOT if args.gains == "tuned" else Path(args.gains)
+    found = tuned_gains(folder, args.scenario)
+    missing = [n for n in names if n not in found]
+    if missing:
+        raise UsageError(
+            f"--gains={args.gains!r}: no best.toml for {', '.join(map(repr, missing))} on {args.scenario!r} in "
+            f"{str(folder)!r}; allowed: run `payloadctl tune --scenario {args.scenario} --controller {missing[0]}` "
+            f"first (found: {', '.join(found) or 'none'})"
+        )
+    family, designs, sources = ArmFamily(args.scenario), {}, {}
+    for n in names:
+        gains, path = found[n]
+        try:
+            designs[n] = dataclasses.replace(family.controller(n), **gains)
+        except (TypeError, ValueError) as exc:
+            raise UsageError(f"--gains file {str(path)!r} does not fit {n!r}: {exc}") from None
+        sources[n] = "tuned: " + ", ".join(f"{k}={x:.4g}" for k, x in gains.items())
+    return designs, sources
 
 
 def compare(args) -> int:
@@ -203,11 +243,14 @@ def compare(args) -> int:
     from ..arms.scenarios import compare_arms
     from .compare_cmd import league_csv
 
-    _refuse(args, gains="paper", objective="iae", overrides=[])
+    _refuse(args, objective="iae", overrides=[])
     names = _controllers(args.controllers)
-    out = output_dir(args.out or f"results/compare/{args.scenario}")
-    league = compare_arms(args.scenario, names, args.runs, args.seed, threads=args.threads)
-    title = f"{args.scenario}, shipped gains: {args.runs} random pick-and-place cycles (seed {args.seed})"
+    designs, sources = _tuned(args, names)
+    label = args.gains if args.gains in ("paper", "tuned") else Path(args.gains).name
+    out = output_dir(args.out or f"results/compare/{args.scenario}_{label}")
+    league = compare_arms(args.scenario, names, args.runs, args.seed, args.threads, designs, sources)
+    kind = "shipped" if args.gains == "paper" else "tuned"
+    title = f"{args.scenario}, {kind} gains: {args.runs} random pick-and-place cycles (seed {args.seed})"
     text = league_markdown(league, title)
     print(text, end="")
     try:

@@ -50,7 +50,16 @@ def config_from_args(args):
     from ..tuning.spaces import parse_range
     from ..tuning.study import check_config
 
-    scenario = registry.resolve_sets(registry.scenario(args.scenario), args.overrides)
+    from . import arm_cmds
+
+    if arm_cmds.is_arm(args.scenario):  # the design knobs of an arm controller (payloadctl.arms.tuning)
+        from ..arms.tuning import ArmFamily
+
+        if args.overrides:
+            raise UsageError(f"--set is not allowed for the arm scenario {args.scenario!r}; allowed: none")
+        scenario = ArmFamily(args.scenario)
+    else:
+        scenario = registry.resolve_sets(registry.scenario(args.scenario), args.overrides)
     if args.controller not in scenario.controller_names:
         raise UsageError(
             f"--controller={args.controller!r} is not a controller of {scenario.name!r}; allowed: "
@@ -72,6 +81,8 @@ def config_from_args(args):
         space = dict(parse_range(text) for text in args.space)
         if len(space) != len(args.space):
             raise UsageError(f"--space names a field twice in {args.space!r}; allowed: each field once")
+    if space is None and arm_cmds.is_arm(args.scenario):
+        space = scenario.space(args.controller)
     config = TuneConfig(
         scenario=scenario,
         controller=args.controller,

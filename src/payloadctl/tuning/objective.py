@@ -95,6 +95,10 @@ def make_problem(
     check_objective(objective)
     v.positive("penalty", penalty)
     v.positive_int("runs", runs)
+    if _is_arm(scenario):  # an arm scenario: its random pick-and-place cycles (``payloadctl.arms.tuning``)
+        from ..arms.tuning import make_arm_problem
+
+        return make_arm_problem(scenario, controller, runs, seed, objective, float(penalty))
     scenario.controller(controller)
     spec = RandomSpec.for_scenario(scenario) if spec is None else spec
     var = variations(scenario, runs, seed, spec)
@@ -105,6 +109,12 @@ def make_problem(
             "holds their payloads); allowed: a payload range the plant can hold"
         )
     return Problem(scenario, controller, tuple(var), ok, objective, float(penalty))
+
+
+def _is_arm(scenario) -> bool:
+    from ..arms.tuning import ArmFamily
+
+    return isinstance(scenario, ArmFamily)
 
 
 def score(problem: Problem, result: BatchResult) -> dict[str, float]:
@@ -155,6 +165,10 @@ def evaluate(problem: Problem, params: dict, threads: int | None = None) -> dict
         ``penalty`` times the share of feasible runs that diverged), ``median``, and the counts ``feasible``,
         ``failed``, ``infeasible``, ``infeasible_diverged`` and ``invalid`` (1.0 when the law refused ``params``).
     """
+    if _is_arm(problem.scenario):
+        from ..arms.tuning import evaluate_arm
+
+        return evaluate_arm(problem, params, threads)
     try:
         controller = controller_with(problem, params)
     except ValueError:

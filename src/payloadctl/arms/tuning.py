@@ -1,0 +1,162 @@
+"""Tuning the arm scenarios' controllers: their design knobs, searched by ``payloadctl tune`` as a law's gains.
+
+An arm controller has one law per joint, whose gains follow from the joint inertias and a few design knobs
+(:class:`ArmDesign`, see :mod:`payloadctl.arms.scenarios`). ``tune`` searches the knobs: :class:`ArmFamily` stands
+for an arm scenario where the tuning package expects a scenario (``name``, ``controller(name)``), and
+:func:`make_arm_problem` / :func:`evaluate_arm` are its objective, scored as the one-joint objective (the median
+of the metric summed over the joints plus the penalty per failed feasible cycle).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import _validate as v
+from ..tuning.spaces import Range
+from .control import run_arm_batch, with_controller
+from .scenarios import ARM_CONTROLLERS, CASES, JointSum, arm_controller, feasible, random_arm_scenarios
+
+
+@dataclass(frozen=True)
+class ArmDesign:
+    """The design knobs of an arm scenario's controller (SI units); each law reads the ones it uses.
+
+    Parameters
+    ----------
+    bandwidth : float
+        w, rad/s, > 0: the closed-loop poles of PID, PD and computed torque, the SMC's surface slope, the AFC's
+        error dynamics.
+    damping_ratio : float
+        zeta, > 0: computed torque's ``v = y_r'' + 2 zeta w e' + w^2 e``; PD plus gravity's derivative gain
+        ``3 zeta J w``.
+    integral_fraction : float
+        PID's integral gain over ``J w^3``, >= 0.
+    boundary_layer : float
+        SMC's sat boundary layer, rad/s, > 0.
+    gain_fraction : float
+        SMC's switching gain as a fraction of the joint's torque limit, in (0, 1].
+    learning_rate_f, learning_rate_g : float
+        AFC's adaptation rates, >= 0.
+    """
+
+    bandwidth: float
+    damping_ratio: float = 1.0
+    integral_fraction: float = 1.0
+    boundary_layer: float = 1.0
+    gain_fraction: float = 0.5
+    learning_rate_f: float = 1e5
+    learning_rate_g: float = 0.01
+
+    def __post_init__(self) -> None:
+        v.positive("bandwidth", self.bandwidth, "rad/s")
+        v.positive("damping_ratio", self.damping_ratio)
+        v.nonnegative("integral_fraction", self.integral_fraction)
+        v.positive("boundary_layer", self.boundary_layer, "rad/s")
+        if not 0.0 < self.gain_fraction <= 1.0:
+            raise ValueError(f"gain_fraction={self.gain_fraction!r} is not allowed; allowed: a number in (0, 1]")
+        v.nonnegative("learning_rate_f", self.learning_rate_f)
+        v.nonnegative("learning_rate_g", self.learning_rate_g)
+
+
+ARM_SPACES: dict[str, dict[str, Range]] = {
+    "pid": {"bandwidth": Range(2.0, 60.0, log=True), "integral_fraction": Range(0.01, 10.0, log=True)},
+    "smc": {
+        "bandwidth": Range(2.0, 60.0, log=True),
+        "boundary_layer": Range(0.05, 20.0, log=True),
+        "gain_fraction": Range(0.05, 1.0, log=True),
+    },
+    "afc": {
+        "bandwidth": Range(2.0, 60.0, log=True),
+        "learning_rate_f": Range(1e2, 1e7, log=True),
+        "learning_rate_g": Range(1e-4, 10.0, log=True),
+    },
+    "ct_oracle": {"bandwidth": Range(2.0, 100.0, log=True), "damping_ratio": Range(0.3, 3.0, log=True)},
+    "ct_nominal": {"bandwidth": Range(2.0, 100.0, log=True), "damping_ratio": Range(0.3, 3.0, log=True)},
+    "pd_gravity": {"bandwidth": Range(2.0, 60.0, log=True), "damping_ratio": Range(0.3, 3.0, log=True)},
+}
+"""Default search space of each arm controller (design knob -> Range)."""
+
+
+@dataclass(frozen=True)
+class ArmFamily:
+    """An arm scenario as the tuning package sees a scenario: a name and a "controller" per law, its design.
+
+    Parameters
+    ----------
+    name : str
+        ``two_link_payload`` or ``six_joint_payload``.
+    """
+
+    name: str
+
+    def __post_init__(self) -> None:
+        if self.name not in CASES:
+            raise ValueError(f"scenario={self.name!r} is not an arm scenario; allowed: {', '.join(CASES)}")
+
+    @property
+    def controller_names(self) -> tuple:
+        return ARM_CONTROLLERS
+
+    def controller(self, name: str) -> ArmDesign:
+        """The shipped design of controller ``name`` (its knobs at their defaults)."""
+        if name not in ARM_CONTROLLERS:
+            raise ValueError(f"controller={name!r} is not known for arms; allowed: {', '.join(ARM_CONTROLLERS)}")
+        return ArmDesign(bandwidth=CASES[self.name].bandwidth)
+
+    def space(self, name: str) -> dict[str, Range]:
+        """The default search space of controller ``name``."""
+        self.controller(name)
+        return dict(ARM_SPACES[name])
+
+
+@dataclass(frozen=True, eq=False)
+class ArmProblem:
+    """Fixed random cycles of an arm scenario and how a trial is scored on them (picklable)."""
+
+    scenario: ArmFamily
+    controller: str
+    runs: tuple
+    feasible: tuple
+    objective: str = "iae"
+    penalty: float = 1.0
+
+
+def make_arm_problem(family: ArmFamily, controller: str, runs: int, seed: int, objective: str, penalty: float):
+    """``runs`` random cycles (seed ``seed``) of ``family`` and their feasibility; see ``tuning.make_problem``."""
+    family.controller(controller)
+    scen = tuple(random_arm_scenarios(family.name, controller, v.positive_int("runs", runs), seed))
+    feas = tuple(feasible(s) for s in scen)
+    if not any(feas):
+        raise ValueError(f"runs={runs}, seed={seed}: no random cycle is feasible; allowed: loads the arm can hold")
+    return ArmProblem(family, controller, scen, feas, objective, float(penalty))
+
+
+def evaluate_arm(problem: ArmProblem, params: dict, threads: int | None = None) -> dict[str, float]:
+    """One trial: the controller built from the design with ``params`` on every cycle; the score (as
+    ``payloadctl.tuning.evaluate``: ``cost``, ``median``, ``feasible``, ``failed``, ``infeasible``,
+    ``infeasible_diverged``, ``invalid``)."""
+    feas = np.asarray(problem.feasible, bool)
+    try:
+        design = dataclasses.replace(problem.scenario.controller(problem.controller), **params)
+        s0 = problem.runs[0]
+        case = CASES[problem.scenario.name]
+        ctrl = arm_controller(problem.controller, s0.arm, case, design)
+    except ValueError:
+        return {"cost": math.inf, "median": math.nan, "feasible": float(feas.sum()), "failed": math.nan,
+                "infeasible": float((~feas).sum()), "infeasible_diverged": math.nan, "invalid": 1.0}  # fmt: skip
+    result, _ = run_arm_batch([with_controller(s, ctrl) for s in problem.runs], threads=threads)
+    view = JointSum(result)
+    ok = view.ok
+    x = view.column(problem.objective)[ok & feas]
+    x = x[np.isfinite(x)]
+    n_feasible, failed = int(feas.sum()), int((~ok & feas).sum())
+    median = float(np.median(x)) if x.size else math.nan
+    cost = (median if x.size else problem.penalty) + problem.penalty * failed / n_feasible
+    return {
+        "cost": float(cost), "median": median, "feasible": float(n_feasible), "failed": float(failed),
+        "infeasible": float((~feas).sum()), "infeasible_diverged": float((~ok & ~feas).sum()), "invalid": 0.0,
+    }  # fmt: skip
