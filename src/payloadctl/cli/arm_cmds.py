@@ -215,26 +215,9 @@ def _tuned(args, names: list[str]) -> tuple[dict, dict]:
     if args.gains == "paper":
         return {}, {}
     from ..arms.tuning import ArmFamily
-    from .compare_cmd import TUNE_ROOT, tuned_gains
+    from .compare_cmd import with_tuned_gains
 
-    folder = TUNE_ROOT if args.gains == "tuned" else Path(args.gains)
-    found = tuned_gains(folder, args.scenario)
-    missing = [n for n in names if n not in found]
-    if missing:
-        raise UsageError(
-            f"--gains={args.gains!r}: no best.toml for {', '.join(map(repr, missing))} on {args.scenario!r} in "
-            f"{str(folder)!r}; allowed: run `payloadctl tune --scenario {args.scenario} --controller {missing[0]}` "
-            f"first (found: {', '.join(found) or 'none'})"
-        )
-    family, designs, sources = ArmFamily(args.scenario), {}, {}
-    for n in names:
-        gains, path = found[n]
-        try:
-            designs[n] = dataclasses.replace(family.controller(n), **gains)
-        except (TypeError, ValueError) as exc:
-            raise UsageError(f"--gains file {str(path)!r} does not fit {n!r}: {exc}") from None
-        sources[n] = "tuned: " + ", ".join(f"{k}={x:.4g}" for k, x in gains.items())
-    return designs, sources
+    return with_tuned_gains(args.gains, args.scenario, names, ArmFamily(args.scenario).controller)
 
 
 def compare(args) -> int:

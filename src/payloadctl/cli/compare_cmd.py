@@ -79,24 +79,30 @@ def resolve(args, scenario, names: list[str]) -> tuple[dict, dict[str, str]]:
     """Controllers to run and where their gains come from."""
     if args.gains == "paper":
         return {n: scenario.controller(n) for n in names}, {n: "paper" for n in names}
-    folder = TUNE_ROOT if args.gains == "tuned" else Path(args.gains)
-    found = tuned_gains(folder, scenario.name)
+    return with_tuned_gains(args.gains, scenario.name, names, scenario.controller)
+
+
+def with_tuned_gains(gains: str, scenario_name: str, names: list[str], base) -> tuple[dict, dict[str, str]]:
+    """``base(name)`` of each law with the gains of its ``best.toml`` (``--gains tuned`` or a folder), and the
+    gains column's text; a law without a file, or a file that does not fit, is a one-line UsageError."""
+    folder = TUNE_ROOT if gains == "tuned" else Path(gains)
+    found = tuned_gains(folder, scenario_name)
     missing = [n for n in names if n not in found]
     if missing:
         raise UsageError(
-            f"--gains={args.gains!r}: no best.toml for {', '.join(map(repr, missing))} on {scenario.name!r} in "
-            f"{str(folder)!r}; allowed: run `payloadctl tune --scenario {scenario.name} --controller "
+            f"--gains={gains!r}: no best.toml for {', '.join(map(repr, missing))} on {scenario_name!r} in "
+            f"{str(folder)!r}; allowed: run `payloadctl tune --scenario {scenario_name} --controller "
             f"{missing[0]}` first (found: {', '.join(found) or 'none'})"
         )
-    controllers, sources = {}, {}
+    objects, sources = {}, {}
     for n in names:
-        gains, path = found[n]
+        values, path = found[n]
         try:
-            controllers[n] = dataclasses.replace(scenario.controller(n), **gains)
+            objects[n] = dataclasses.replace(base(n), **values)
         except (TypeError, ValueError) as exc:
             raise UsageError(f"--gains file {str(path)!r} does not fit {n!r}: {exc}") from None
-        sources[n] = "tuned: " + ", ".join(f"{k}={x:.4g}" for k, x in gains.items())
-    return controllers, sources
+        sources[n] = "tuned: " + ", ".join(f"{k}={x:.4g}" for k, x in values.items())
+    return objects, sources
 
 
 def _check(args) -> None:

@@ -49,7 +49,6 @@ def config_from_args(args):
     from ..tuning import TuneConfig
     from ..tuning.spaces import parse_range
     from ..tuning.study import check_config
-
     from . import arm_cmds
 
     if arm_cmds.is_arm(args.scenario):  # the design knobs of an arm controller (payloadctl.arms.tuning)
