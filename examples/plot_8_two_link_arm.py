@@ -6,8 +6,8 @@ A two-link arm with a payload at the tool
 payload at the tool, and evaluates their dynamics with numba kernels (recursive Newton-Euler, composite rigid
 body, checked against Pinocchio in the tests). Here the shipped planar 2-link arm, its joint friction set to
 zero, falls freely from rest carrying 0.5 kg at its tip, integrated by RK4 at 1 ms; without friction and torque
-its energy is conserved, which the plot shows to the integrator's error. (The arms do not run in the
-closed-loop engine yet.)
+its energy is conserved, which the plot shows to the integrator's error. The next example runs the arm in closed
+loop.
 """
 
 import dataclasses
