@@ -84,3 +84,27 @@ def test_tune_an_arm_controller_then_simulate_and_compare_its_best_gains(tmp_pat
     with (tmp_path / "cmp" / "league.csv").open() as fh:
         row = next(csv.DictReader(fh))
     assert float(row["cost"]) == pytest.approx(cost, rel=1e-12)
+
+
+def test_sweep_of_an_arm_design_equals_its_points_run_alone(tmp_path, capsys):
+    import sqlite3
+
+    from payloadctl.arms import ArmDesign, ArmFamily
+    from payloadctl.arms.tuning import design_summary
+
+    toml = tmp_path / "arm.toml"
+    toml.write_text(
+        '[sweep]\nname = "arm"\nscenario = "two_link_payload"\ncontroller = "ct_nominal"\nruns = 4\nseed = 5\n'
+        "common_random_numbers = true\n[controller]\ndamping_ratio = 1.5\n"
+        "[axes.controller.bandwidth]\nvalues = [15.0, 40.0]\n"
+    )
+    assert main(["sweep", str(toml), "--out", str(tmp_path / "out"), "--no-plot", "--quiet"]) == 0
+    db = sqlite3.connect(tmp_path / "out" / "sweep.sqlite")
+    rows = db.execute('select seed, "controller.bandwidth", iae_median, tool_mean_error_median from points').fetchall()
+    db.close()
+    assert len(rows) == 2 and rows[0][0] == rows[1][0]  # common random numbers: one seed
+    for seed, w, iae, tool in rows:
+        alone = design_summary(ArmFamily("two_link_payload"), "ct_nominal", ArmDesign(w, damping_ratio=1.5), 4, seed)
+        assert (iae, tool) == (alone["iae_median"], alone["tool_mean_error_median"])
+    assert rows[1][2] < rows[0][2]  # a higher bandwidth: less error from the wrong payload
+    capsys.readouterr()

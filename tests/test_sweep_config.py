@@ -70,6 +70,25 @@ def test_packaged_examples_load(name, points):
     assert s.common_random_numbers
 
 
+def test_packaged_arm_example_loads_and_refuses_what_an_arm_has_not():
+    from importlib import resources
+
+    s = load_sweep(resources.files("payloadctl") / "examples" / "two_link_smc_design.toml")
+    assert (s.scenario, s.controller, s.points, [a.key for a in s.axes]) == (
+        "two_link_payload",
+        "smc",
+        25,
+        ["controller.boundary_layer", "controller.bandwidth"],
+    )
+    head = '[sweep]\nscenario = "two_link_payload"\ncontroller = "smc"\n'
+    with pytest.raises(ValueError, match="unknown key 'random.payload_low'; allowed: none"):
+        load_sweep_text(head + "[random]\npayload_low = 0.1\n[axes.controller.bandwidth]\nvalues = [10.0]\n")
+    with pytest.raises(ValueError, match="unknown key 'axes.controller.gain'; allowed: bandwidth"):
+        load_sweep_text(head + "[axes.controller.gain]\nvalues = [1.0]\n")
+    with pytest.raises(ValueError, match=r"sweep point 1 \(controller.gain_fraction=2.0\): gain_fraction=2.0"):
+        load_sweep_text(head + "[axes.controller.gain_fraction]\nvalues = [0.5, 2.0]\n")
+
+
 def test_default_name_from_the_file_name():
     text = SMALL.replace('name = "small"\n', "")
     assert load_sweep_text(text, default_name="my sweep (2)").name == "my_sweep__2_"

@@ -255,6 +255,10 @@ class JointSum:
     def ok(self) -> np.ndarray:
         return self.result.ok
 
+    @property
+    def status(self) -> np.ndarray:
+        return self.result.status
+
     def column(self, name: str) -> np.ndarray:
         x = self.result.column(name)
         return x.max(axis=1) if name.startswith("max_abs") else x.sum(axis=1)

@@ -160,3 +160,20 @@ def evaluate_arm(problem: ArmProblem, params: dict, threads: int | None = None) 
         "cost": float(cost), "median": median, "feasible": float(n_feasible), "failed": float(failed),
         "infeasible": float((~feas).sum()), "infeasible_diverged": float((~ok & ~feas).sum()), "invalid": 0.0,
     }  # fmt: skip
+
+
+def design_summary(family: ArmFamily, controller: str, design: ArmDesign, runs: int, seed: int, threads=None) -> dict:
+    """One sweep point: ``runs`` random cycles (seed ``seed``) under the controller built from ``design``; the
+    one-joint summary (:func:`payloadctl.montecarlo.summarize`) of the metrics summed over the joints (``iae_median``
+    in rad, ``divergence_rate``, ...) plus the tool's errors (``tool_mean_error_median``, ``tool_max_error_p95``, m)."""
+    from ..montecarlo import summarize
+
+    scen = random_arm_scenarios(family.name, controller, runs, seed)
+    ctrl = arm_controller(controller, scen[0].arm, CASES[family.name], design)
+    result, _ = run_arm_batch([with_controller(s, ctrl) for s in scen], threads=threads)
+    feas = np.array([feasible(s) for s in scen])
+    out = summarize(JointSum(result), feasible=feas)
+    ok = result.ok
+    out["tool_mean_error_median"] = float(np.median(result.tool_mean_error[ok])) if ok.any() else math.nan
+    out["tool_max_error_p95"] = float(np.percentile(result.tool_max_error[ok], 95)) if ok.any() else math.nan
+    return out

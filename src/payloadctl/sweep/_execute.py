@@ -18,7 +18,7 @@ from pathlib import Path
 from ..montecarlo import run_montecarlo, summarize
 from . import _fields as fl
 from ._config import Sweep
-from ._points import build, point_seed, point_values
+from ._points import arm_design, base_scenario, build, is_arm, point_seed, point_values
 from ._store import SweepStore
 
 
@@ -40,8 +40,14 @@ def run_point(sweep: Sweep, i: int, threads: int | None = None) -> dict:
         :func:`payloadctl.montecarlo.summarize` of the batch (``iae_median`` in rad, ``divergence_rate``, ...).
     """
     values = point_values(sweep, i)
-    scenario, spec = build(sweep, values)
     seed = point_seed(sweep, i)
+    if is_arm(sweep):  # random pick-and-place cycles under the point's design (payloadctl.arms.tuning)
+        from ..arms.tuning import design_summary
+
+        family = base_scenario(sweep.scenario)
+        summary = design_summary(family, sweep.controller, arm_design(sweep, values), sweep.runs, seed, threads)
+        return {"point": i, "seed": seed, **{k: fl.to_json(x) for k, x in values}, **summary}
+    scenario, spec = build(sweep, values)
     result = run_montecarlo(scenario, sweep.controller, sweep.runs, seed, spec, threads=threads)
     return {"point": i, "seed": seed, **{k: fl.to_json(x) for k, x in values}, **summarize(result)}
 

@@ -24,6 +24,9 @@ def registry_key(section: str, field: str, controller: str) -> str:
 def section_kinds(scenario, controller: str) -> dict[str, dict[str, str]]:
     """``{section: {field: kind}}`` of everything a sweep of ``scenario`` with ``controller`` may set."""
     out: dict[str, dict[str, str]] = {s: {} for s in SECTIONS}
+    if _is_arm(scenario):  # an arm scenario: its controller's design knobs (payloadctl.arms.ArmDesign), floats
+        out["controller"] = {f.name: "float" for f in dataclasses.fields(scenario.controller(controller))}
+        return out
     for key, kind in registry.settable_keys(scenario).items():
         prefix, dot, field = key.partition(".")
         if not dot:
@@ -36,6 +39,12 @@ def section_kinds(scenario, controller: str) -> dict[str, dict[str, str]]:
         value = getattr(_random_spec(), f.name)
         out["random"][f.name] = "names" if isinstance(value, tuple) else "float"
     return out
+
+
+def _is_arm(scenario) -> bool:
+    from ..arms.tuning import ArmFamily
+
+    return isinstance(scenario, ArmFamily)
 
 
 def _random_spec():

@@ -21,14 +21,34 @@ from . import _fields as fl
 
 
 def scenario_names() -> tuple[str, ...]:
-    """Names of the scenarios a sweep can start from (:data:`payloadctl.registry.SCENARIOS`)."""
-    return tuple(registry.SCENARIOS)
+    """Names of the scenarios a sweep can start from (:data:`payloadctl.registry.SCENARIOS` and the arm
+    scenarios of :data:`payloadctl.arms.CASES`)."""
+    from ..arms.scenarios import CASES
+
+    return (*registry.SCENARIOS, *CASES)
 
 
 @functools.cache
 def base_scenario(name: str):
-    """The named scenario (frozen, so one shared copy)."""
-    return registry.scenario(name)
+    """The named scenario (frozen, so one shared copy); an arm scenario as a :class:`payloadctl.arms.ArmFamily`."""
+    from ..arms.scenarios import CASES
+    from ..arms.tuning import ArmFamily
+
+    return ArmFamily(name) if name in CASES else registry.scenario(name)
+
+
+def is_arm(sweep) -> bool:
+    """Whether the sweep starts from an arm scenario (its axes are the controller's design knobs)."""
+    from ..arms.scenarios import CASES
+
+    return sweep.scenario in CASES
+
+
+def arm_design(sweep, values: tuple):
+    """The design of an arm sweep's point: the shipped one with the fixed settings and ``values`` set."""
+    base = base_scenario(sweep.scenario).controller(sweep.controller)
+    changes = {key.split(".", 1)[1]: float(x) for key, x in sweep.settings + tuple(values)}
+    return replace(base, **changes)
 
 
 def derived_seed(seed: int, stream: int, index: int) -> int:
@@ -147,6 +167,16 @@ def check_points(sweep) -> None:
     probed: set = set()
     for i in range(sweep.points):
         values = point_values(sweep, i)
+        if is_arm(sweep):
+            from ..arms.scenarios import CASES, arm_controller
+
+            try:
+                case = CASES[sweep.scenario]
+                arm_controller(sweep.controller, case.arm(), case, arm_design(sweep, values))
+            except (ValueError, TypeError, ArithmeticError) as exc:
+                msg = " ".join(str(exc).split()) or type(exc).__name__
+                raise ValueError(f"sweep point {i} ({_describe(values)}): {msg}") from None
+            continue
         try:
             scenario, spec = build(sweep, values)
             _check_sizes(scenario, spec)
