@@ -19,7 +19,13 @@ def run(args) -> int:
     from ..experiments import reproduce
 
     out = output_dir(args.out)
-    rep = reproduce()
+    from ..scenarios import paper_va, paper_vb
+    from ..simulation.warmup import precompile
+
+    # a cold first run: each law's loop compiled in its own process, on both cores (a warm run starts none)
+    va, vb = paper_va(), paper_vb()
+    precompile([[(va, name), (vb, name)] for name in ("smc", "afc")])
+    rep = reproduce(va, vb)
     print(rep.table1.format())
     print()
     print(rep.table3.format())

@@ -1,0 +1,43 @@
+"""``simulation.warmup.precompile``: each law's loop compiled in a child process, then loaded from the cache."""
+
+import json
+import os
+import subprocess
+import sys
+
+from payloadctl import scenarios
+from payloadctl.simulation import warmup
+
+CHILD = """
+import json, sys
+from payloadctl import scenarios
+from payloadctl.simulation import warmup
+from payloadctl.simulation._kernels import kernels_for
+vb = scenarios.paper_vb()
+groups = [[(vb, "smc")], [(vb, "pid")]]
+before = [warmup._cached(vb, n) for n in ("smc", "pid")]
+done = warmup.precompile(groups, workers=2)
+after = [warmup._cached(vb, n) for n in ("smc", "pid")]
+short = warmup._short(vb)
+short.simulate("smc")
+stats = kernels_for(vb.plant, vb.controller("smc").kernels).run_lanes.stats
+again = warmup.precompile(groups, workers=2)
+print(json.dumps([before, done, after, stats.cache_hits and sum(stats.cache_hits.values()),
+                  sum(stats.cache_misses.values()), again]))
+"""
+
+
+def test_precompile_compiles_in_children_and_the_parent_loads_the_cache(tmp_path):
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    out = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True, text=True, check=True)
+    before, done, after, hits, misses, again = json.loads(out.stdout.strip().splitlines()[-1])
+    assert before == [False, False] and done == 2 and after == [True, True]
+    assert hits == 1 and misses == 0  # the parent compiled nothing: it loaded the children's loop
+    assert again == 0  # a warm cache starts no process
+
+
+def test_nothing_is_started_with_one_worker_or_without_jit(monkeypatch):
+    vb = scenarios.paper_vb()
+    assert warmup.precompile([[(vb, "smc")], [(vb, "afc")]], workers=1) == 0
+    monkeypatch.setattr(warmup.numba.config, "DISABLE_JIT", True)
+    assert warmup.precompile([[(vb, "smc")], [(vb, "afc")]], workers=2) == 0
