@@ -14,7 +14,7 @@ from payloadctl import scenarios
 from payloadctl.simulation import warmup
 from payloadctl.simulation._kernels import kernels_for
 vb = scenarios.paper_vb()
-groups = [[(vb, "smc")], [(vb, "pid")]]
+groups = [[warmup.single(vb, "smc")], [warmup.batch(vb, "pid", 8)]]
 before = [warmup._cached(vb, n) for n in ("smc", "pid")]
 done = warmup.precompile(groups, workers=2)
 after = [warmup._cached(vb, n) for n in ("smc", "pid")]
@@ -28,7 +28,7 @@ print(json.dumps([before, done, after, stats.cache_hits and sum(stats.cache_hits
 
 
 def test_precompile_compiles_in_children_and_the_parent_loads_the_cache(tmp_path):
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PAYLOADCTL_PRECOMPILE": "1"}
     out = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True, text=True, check=True)
     before, done, after, hits, misses, again = json.loads(out.stdout.strip().splitlines()[-1])
     assert before == [False, False] and done == 2 and after == [True, True]
@@ -37,7 +37,13 @@ def test_precompile_compiles_in_children_and_the_parent_loads_the_cache(tmp_path
 
 
 def test_nothing_is_started_with_one_worker_or_without_jit(monkeypatch):
+    monkeypatch.setenv("PAYLOADCTL_PRECOMPILE", "1")
     vb = scenarios.paper_vb()
-    assert warmup.precompile([[(vb, "smc")], [(vb, "afc")]], workers=1) == 0
+    groups = [[warmup.single(vb, "smc")], [warmup.single(vb, "afc")]]
+    assert warmup.precompile(groups, workers=1) == 0
+    monkeypatch.setenv("PAYLOADCTL_PRECOMPILE", "0")
+    assert warmup.precompile(groups, workers=2) == 0
+    monkeypatch.setenv("PAYLOADCTL_PRECOMPILE", "1")
     monkeypatch.setattr(warmup.numba.config, "DISABLE_JIT", True)
-    assert warmup.precompile([[(vb, "smc")], [(vb, "afc")]], workers=2) == 0
+    assert warmup.precompile(groups, workers=2) == 0
+    assert warmup.batch(vb, "smc", 10_000)[3] == 64 and warmup.single(vb, "smc")[1].duration == 2e-3

@@ -150,6 +150,9 @@ def run(args) -> int:
     controllers, sources = resolve(args, scenario, names)
     label = args.gains if args.gains in ("paper", "tuned") else Path(args.gains).name
     out = output_dir(args.out or str(Path("results") / "compare" / f"{scenario.name}_{label}"))
+    from ..simulation.warmup import batch, precompile
+
+    precompile([[batch(scenario, n, args.runs)] for n in names])  # a cold cache: one process per law, both cores
     league = compare(scenario, controllers, args.runs, args.seed, args.objective, args.penalty, sources,
                      threads=args.threads)  # fmt: skip
     title = (

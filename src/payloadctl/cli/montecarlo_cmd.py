@@ -138,6 +138,9 @@ def run(args) -> int:
     names = _check(args, scenario)
     out = output_dir(args.out)
     spec = RandomSpec.for_scenario(scenario, args.parameter_spread, args.noise_std)
+    from ..simulation.warmup import batch, precompile
+
+    precompile([[batch(scenario, n, min(args.chunk, args.runs), spec)] for n in names])  # one process per law
     if not args.no_progress:
         from tqdm import tqdm
 

@@ -20,11 +20,11 @@ def run(args) -> int:
 
     out = output_dir(args.out)
     from ..scenarios import paper_va, paper_vb
-    from ..simulation.warmup import precompile
+    from ..simulation.warmup import precompile, single
 
     # a cold first run: each law's loop compiled in its own process, on both cores (a warm run starts none)
     va, vb = paper_va(), paper_vb()
-    precompile([[(va, name), (vb, name)] for name in ("smc", "afc")])
+    precompile([[single(va, name), single(vb, name)] for name in ("smc", "afc")])
     rep = reproduce(va, vb)
     print(rep.table1.format())
     print()

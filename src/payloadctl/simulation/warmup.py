@@ -1,11 +1,12 @@
 """Compile the loops a command is about to run in parallel processes, so that a first run waits less.
 
-A cold first run compiles one loop per control law (and one specialisation per plant kind) one after the
-other, and compilation is single-threaded: on a machine with two cores the second idles. :func:`precompile`
-compiles each law's loop in its own process (a short run of the very scenarios the command will run, so the
-specialisations are the ones it needs) and numba's disk cache hands them to the command. One process per law:
-numba keeps one index file per compiled function, and two processes adding entries to the same index at once
-could lose one. A law whose loop is in the cache already is skipped, so a warm run starts no process.
+A cold first run compiles one loop per control law (and one specialisation per plant kind and lane count) one
+after the other, and compilation is single-threaded: on a machine with two cores the second idles.
+:func:`precompile` compiles each law's loop in its own child process, at most one per core at a time, by a short
+run of the very scenarios the command will run (two samples, the same argument types: the same specialisations),
+and numba's disk cache hands them to the command. One process per law: numba keeps one index file per compiled
+function, and two processes adding entries to the same index at once could lose one. A law whose loop is in the
+cache already is skipped, so a warm run starts no process.
 """
 
 from __future__ import annotations
@@ -24,14 +25,34 @@ def _short(scenario):
     return dataclasses.replace(scenario, duration=2 * scenario.sample_time)
 
 
-def _compile(runs) -> int:
-    for scenario, name in runs:
+def single(scenario, name: str) -> tuple:
+    """A job: one run of ``scenario`` with its controller ``name`` (the loop of a single run, one lane)."""
+    return ("single", _short(scenario), name, 1, None)
+
+
+def batch(scenario, name: str, runs: int, spec=None) -> tuple:
+    """A job: a Monte Carlo batch of ``runs`` variations (drawn by ``spec``) with controller ``name``.
+
+    Only the lane count a batch of ``runs`` picks matters, so at most ``2 * LANES`` short runs are made.
+    """
+    from .batch import LANES
+
+    return ("batch", _short(scenario), name, min(int(runs), 2 * LANES), spec)
+
+
+def _run(job) -> None:
+    kind, scenario, name, runs, spec = job
+    if kind == "single":
         scenario.simulate(name)
-    return len(runs)
+        return
+    from ..montecarlo import RandomSpec, run_montecarlo
+
+    run_montecarlo(scenario, name, runs, 0, RandomSpec.for_scenario(scenario) if spec is None else spec)
 
 
 def _worker() -> None:  # pragma: no cover - runs in the child processes
-    _compile(pickle.load(sys.stdin.buffer))
+    for job in pickle.load(sys.stdin.buffer):
+        _run(job)
 
 
 def _cached(scenario, name: str) -> bool:
@@ -46,39 +67,43 @@ def _cached(scenario, name: str) -> bool:
 
 
 def precompile(groups, workers: int | None = None) -> int:
-    """Compile the loops of ``groups`` in parallel processes; returns how many groups were compiled there.
+    """Compile the loops of ``groups`` in child processes, at most ``workers`` at a time; returns how many
+    groups were compiled there.
 
     Parameters
     ----------
-    groups : sequence of sequences of (Scenario, str)
-        One group per control law: the (scenario, controller name) pairs whose runs will follow.
+    groups : sequence of sequences of jobs
+        One group per control law: the jobs (:func:`single`, :func:`batch`) whose runs will follow.
     workers : int or None
-        Processes (None: the number of cores, at most the number of groups). With one, or without JIT
-        (``NUMBA_DISABLE_JIT=1``), nothing is started.
+        Processes at a time (None: the number of cores). With one, without JIT (``NUMBA_DISABLE_JIT=1``) or with
+        the environment variable ``PAYLOADCTL_PRECOMPILE=0`` (the test suite's setting: its workers already use
+        every core), nothing is started.
 
     Returns
     -------
     int
-        Groups compiled in worker processes (0: none needed or possible; the command compiles what it runs).
+        Groups compiled in child processes (0: none needed or possible; the command compiles what it runs).
     """
-    if numba.config.DISABLE_JIT:  # type: ignore[attr-defined]
+    if numba.config.DISABLE_JIT or os.environ.get("PAYLOADCTL_PRECOMPILE", "1") == "0":  # type: ignore[attr-defined]
         return 0
-    todo = [[(_short(s), n) for s, n in g] for g in groups if not all(_cached(s, n) for s, n in g)]
-    workers = min(len(todo), os.cpu_count() or 1) if workers is None else min(int(workers), len(todo))
-    if workers < 2:
+    todo = [g for g in groups if g and not all(_cached(job[1], job[2]) for job in g)]
+    workers = (os.cpu_count() or 1) if workers is None else int(workers)
+    if workers < 2 or len(todo) < 2:
         return 0
     # plain child interpreters fed a pickle on stdin: unlike multiprocessing's spawn they do not import the
     # caller's __main__ (a user's script without a main guard would run again in every worker)
     try:
-        jobs = [pickle.dumps(g) for g in todo]
+        jobs = [pickle.dumps(list(g)) for g in todo]
     except Exception:  # noqa: BLE001 - e.g. a user plant's functions do not pickle: compile in the command
         return 0
     code = "from payloadctl.simulation.warmup import _worker; _worker()"
-    procs = []
-    for job in jobs[:workers]:  # the groups beyond the cores are left to the command
+    running, done = [], 0
+    for job in jobs:
+        if len(running) == workers:
+            done += running.pop(0).wait() == 0
         p = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
                              stderr=subprocess.DEVNULL)  # fmt: skip
         p.stdin.write(job)  # type: ignore[union-attr]
         p.stdin.close()  # type: ignore[union-attr]
-        procs.append(p)
-    return sum(p.wait() == 0 for p in procs)
+        running.append(p)
+    return done + sum(p.wait() == 0 for p in running)
