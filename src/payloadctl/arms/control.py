@@ -12,7 +12,6 @@ import dataclasses
 import hashlib
 import math
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from enum import IntEnum
 from pathlib import Path
@@ -25,6 +24,7 @@ from .. import _validate as v
 from .. import metrics as mt
 from ..schedules import Schedule, pack
 from ..simulation import _kernels
+from ..simulation.batch import run_ranges
 from ..simulation.setup import _prefilter
 from . import _loop
 from ._model import SerialArm
@@ -388,14 +388,7 @@ def run_arm_batch(scenarios: Sequence[ArmScenario], *, record: bool = False, thr
     run = _kernel(s0.controller.law)
     jt, lt = (0.0,) * n, (0.0,) * La
     workers = numba.get_num_threads() if threads is None else v.positive_int("threads", threads)
-    if workers == 1 or S <= La or numba.config.DISABLE_JIT:  # type: ignore[attr-defined]
-        run(jt, lt, 0, S, *args)
-    else:
-        size = La * max(1, math.ceil(S / (8 * workers * La)))
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            jobs = [pool.submit(run, jt, lt, lo, min(lo + size, S), *args) for lo in range(0, S, size)]
-            for f in jobs:
-                f.result()
+    run_ranges(run, (jt, lt), S, La, workers, args)  # the one-joint batches' dispatch
     result = ArmBatchResult(
         metrics=metrics.reshape(S, n, -1), tool_max_error=task[:, 0], tool_mean_error=task[:, 1],
         status=status, last=last, final_state=cs.reshape(S, n, -1),

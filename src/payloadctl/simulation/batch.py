@@ -101,17 +101,26 @@ def _run_group(cases: Sequence[Case], workers: int) -> tuple[np.ndarray, np.ndar
     K = kernels_for(c0.plant, c0.law)
     lanes = 1 if np.any(c0.noise_std > 0.0) else (LANES if S >= 2 * LANES else min(SMALL_LANES, LANES))
     order, lanes_t = order_token(n), lanes_token(lanes)
-    # without JIT the kernel is plain Python: no parallelism, and numpy's global noise generator is shared
-    if workers == 1 or S <= lanes or numba.config.DISABLE_JIT:  # type: ignore[attr-defined]
-        K.run_lanes(order, lanes_t, 0, S, *args)
-    else:
-        # disjoint ranges of whole lane groups, handed out dynamically (runs that diverge early are short)
-        size = lanes * max(1, math.ceil(S / (8 * workers * lanes)))
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            jobs = [pool.submit(K.run_lanes, order, lanes_t, lo, min(lo + size, S), *args) for lo in range(0, S, size)]
-            for f in jobs:
-                f.result()
+    run_ranges(K.run_lanes, (order, lanes_t), S, lanes, workers, args)
     return metrics, status, last, controller[2]
+
+
+def run_ranges(kernel, tokens: tuple, S: int, lanes: int, workers: int, args: tuple) -> None:
+    """``kernel(*tokens, lo, hi, *args)`` over scenarios ``0 .. S - 1``, on ``workers`` threads.
+
+    The ranges are disjoint runs of whole lane groups, handed out dynamically (runs that diverge early are short);
+    the kernel releases the GIL. One call, in this thread, for a batch of one group, one worker or without JIT
+    (the kernel is then plain Python: no parallelism, and numpy's global noise generator is shared). The one
+    dispatch of the one-joint loop and the arms' loop (``payloadctl.arms.control``).
+    """
+    if workers == 1 or S <= lanes or numba.config.DISABLE_JIT:  # type: ignore[attr-defined]
+        kernel(*tokens, 0, S, *args)
+        return
+    size = lanes * max(1, math.ceil(S / (8 * workers * lanes)))
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        jobs = [pool.submit(kernel, *tokens, lo, min(lo + size, S), *args) for lo in range(0, S, size)]
+        for f in jobs:
+            f.result()
 
 
 def run_cases(cases: Sequence[Case], threads: int | None = None) -> BatchResult:
