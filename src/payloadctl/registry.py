@@ -182,7 +182,8 @@ def _object_keys(prefix: str, obj) -> dict[str, str]:
     keys = {}
     for f in dataclasses.fields(obj):
         if f.init and f.name not in _SKIP_FIELDS:
-            kind = _field_kind(getattr(obj, f.name))
+            value = getattr(obj, f.name)  # an optional float left unset (computed torque's bandwidth) is a float
+            kind = "float" if value is None and f.type == "float | None" else _field_kind(value)
             if kind is not None:
                 keys[f"{prefix}.{f.name}"] = kind
     if isinstance(obj, AdaptiveFuzzy):

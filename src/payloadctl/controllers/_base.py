@@ -9,6 +9,9 @@ law's module (``controller.kernels``), so adding a law changes no loop; see ``si
 
 from __future__ import annotations
 
+import dataclasses
+from typing import Any
+
 import numpy as np
 
 MODEL_ROWS = 4
@@ -45,6 +48,15 @@ class ControllerBase:
     def model_plant(self):
         """The plant model the law evaluates (its ``f``, ``g``), or None when it uses none."""
         return None
+
+    def tunable(self) -> dict[str, float]:
+        """Field -> value of every float field a search space may tune (a law may add a derived one)."""
+        law: Any = self  # every law is a frozen dataclass
+        return {
+            f.name: getattr(law, f.name)
+            for f in dataclasses.fields(law)
+            if f.init and isinstance(getattr(law, f.name), float)
+        }
 
     def layout(self) -> tuple:
         """What runs of this law in one kernel call must share besides the array sizes (a batch groups by it)."""

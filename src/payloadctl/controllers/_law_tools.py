@@ -27,6 +27,19 @@ def surface_coefficients(order: int, slope: float) -> np.ndarray:
     return np.array([comb(order - 1, i) * slope ** (order - 1 - i) for i in range(order)], dtype=float)
 
 
+def pole_feedback(order: int, bandwidth: float) -> tuple[float, ...]:
+    """``(lambda_1, ..., lambda_n)`` of ``(s + w)^n``: ``lambda_k = C(n, k) w^k``, every pole at ``-w``."""
+    return tuple(float(x) for x in surface_coefficients(order + 1, bandwidth)[::-1][1:])
+
+
+def repeated_pole(feedback) -> float | None:
+    """w > 0 if ``feedback`` is ``(s + w)^n`` to rounding (as :func:`pole_feedback` makes it), else None."""
+    w = feedback[0] / len(feedback)
+    if not w > 0 or not np.allclose(pole_feedback(len(feedback), w), feedback, rtol=1e-12, atol=0.0):
+        return None
+    return float(w)
+
+
 def error_gains(feedback) -> np.ndarray:
     """``k_i`` of ``v = y_r^(n) + sum_i k_i e^(i)`` from ``(lambda_1, ..., lambda_n)``: ``k_i = lambda_(n-i)``."""
     return np.asarray(feedback, dtype=float)[::-1].copy()

@@ -17,7 +17,7 @@ from .. import _validate as v
 from .._jit import jit_inline
 from ..plants import DelftArm
 from ._base import ControllerBase
-from ._law_tools import check_model_plant, error_gains, hurwitz_feedback
+from ._law_tools import check_model_plant, error_gains, hurwitz_feedback, pole_feedback, repeated_pole
 
 SCRATCH_ROWS = (0.0,)
 
@@ -62,7 +62,7 @@ class ComputedTorque(ControllerBase):
         Plant order n >= 1; ``feedback`` has n entries.
     feedback : tuple of float
         ``(lambda_1, ..., lambda_n)``, 1/s^k, of a Hurwitz polynomial (default (20, 100): a double pole at -10 rad/s,
-        the AFC's error dynamics).
+        the AFC's error dynamics). Set by ``bandwidth`` when that is given.
     model : plant
         The model plant (DelftArm, DCServo or InputAffinePlant of order n); the loop evaluates its f and g.
     payload_known : bool
@@ -70,6 +70,12 @@ class ComputedTorque(ControllerBase):
         (``ct_nominal``).
     nominal_payload : float
         m0, kg, > 0 (1.175 kg, the paper's nominal payload of the arm).
+    bandwidth : float or None
+        w, rad/s, > 0: if given, every pole of the error dynamics at -w, ``feedback = (C(n,1) w, C(n,2) w^2, ...,
+        w^n)`` (critically damped; n = 2: Kd = 2 w, Kp = w^2), Hurwitz for every w > 0. This is what ``payloadctl
+        tune`` searches. The ``feedback`` given with it must have all its poles equal (the default does, as does
+        the one an earlier bandwidth set: ``dataclasses.replace(c, bandwidth=w)`` works); another is refused. So
+        ``dataclasses.replace`` of ``feedback`` on a controller with a bandwidth needs ``bandwidth=None`` too.
 
     References
     ----------
@@ -82,10 +88,21 @@ class ComputedTorque(ControllerBase):
     model: Any = DelftArm()
     payload_known: bool = True
     nominal_payload: float = 1.175
+    bandwidth: float | None = None
 
     def __post_init__(self) -> None:
         v.positive_int("order", self.order)
-        object.__setattr__(self, "feedback", hurwitz_feedback("feedback", self.feedback))
+        feedback = hurwitz_feedback("feedback", self.feedback)
+        if self.bandwidth is not None:
+            w = v.positive("bandwidth", self.bandwidth, "rad/s")
+            if repeated_pole(feedback) is None:
+                raise ValueError(
+                    f"feedback={feedback!r} with bandwidth={self.bandwidth!r} is not allowed; allowed: bandwidth=None "
+                    "to keep this feedback (a bandwidth replaces only a feedback with all poles equal)"
+                )
+            object.__setattr__(self, "bandwidth", w)
+            feedback = pole_feedback(self.order, w)
+        object.__setattr__(self, "feedback", feedback)
         if len(self.feedback) != self.order:
             raise ValueError(f"feedback={self.feedback!r} is not allowed; allowed: {self.order} numbers (the order)")
         check_model_plant("model", self.model, self.order)
@@ -107,6 +124,14 @@ class ComputedTorque(ControllerBase):
     def fixed_payload(cls, model, nominal_payload: float, **kwargs) -> ComputedTorque:
         """Computed torque with the payload fixed at ``nominal_payload`` kg (registry name ``ct_nominal``)."""
         return cls(order=model.order, model=model, payload_known=False, nominal_payload=nominal_payload, **kwargs)
+
+    def tunable(self) -> dict[str, float]:
+        """The float fields, and ``bandwidth`` when unset but ``feedback`` has all poles at one -w (the default)."""
+        out = super().tunable()
+        w = repeated_pole(self.feedback) if self.bandwidth is None else None
+        if w is not None:
+            out["bandwidth"] = w
+        return out
 
     def parameters(self) -> np.ndarray:
         """Kernel parameter vector ``[n, oracle, m0, k_0, ..., k_(n-1)]``."""

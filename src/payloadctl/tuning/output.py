@@ -16,6 +16,7 @@ import numpy as np
 
 from .._io import write_text
 from ..montecarlo.table import write_table
+from .spaces import mirror
 
 BEST = "best.toml"
 TRIALS = "trials"
@@ -91,13 +92,14 @@ def trials_table(report) -> dict[str, np.ndarray]:
     """One row per stored trial: number, state, the swept fields, the score columns and the best cost so far."""
     trials = report.trials
     names = list(report.best_params)
+    space = report.config.resolved_space()
     table: dict[str, np.ndarray] = {
         "trial": np.arange(len(trials), dtype=np.int64),
         "state": np.array([t.state.name for t in trials], dtype=object),
         "paper": np.array([bool(t.user_attrs.get("paper", False)) for t in trials]),
     }
     for k in names:
-        table[k] = np.array([float(t.params.get(k, math.nan)) for t in trials])
+        table[k] = np.array([mirror(space, t.params).get(k, math.nan) for t in trials])  # the field values
     for k in SCORE_COLUMNS:
         table[k] = np.array([_float(t.user_attrs.get("score", {}).get(k)) for t in trials])
     cost = np.where(np.isfinite(table["cost"]), table["cost"], np.inf)

@@ -21,15 +21,35 @@ adaptive_smc  ``surface_slope``          [1, 1000]    log    1/s
 robust_afc    ``robust_gain``            [1e-4, 100]  log    k_r, input units (and the AFC's two rates)
 robust_afc    ``robust_boundary_layer``  [1e-3, 10]   log    phi of sat(e_s / phi)
 payload_est   ``adaptation_rate``        [1e-6, 100]  log    gamma of the payload estimate
+pid           ``proportional_gain``      [1e-2, 1e3]  log    abs(Kp), input units per rad; signed (below)
+pid           ``integral_gain``          [0.1, 1e6]   log    abs(Ki), input units per (rad s); signed
+pid           ``derivative_gain``        [1e-3, 100]  log    abs(Kd), input units per (rad/s); signed
+ct_oracle     ``bandwidth``              [0.1, 1e3]   log    w, rad/s: every error pole at -w (below)
+ct_nominal    ``bandwidth``              [0.1, 1e3]   log    w, rad/s: every error pole at -w
 ============  =========================  ===========  =====  ==================================================
 
-PID (signed gains, whose sign follows the plant's input gain) and computed torque (a feedback tuple) have no
-default space; give one with ``--space``.
+**Signed ranges (PID).** The PID gains carry the sign of the plant's input gain (negative for the arm, positive
+for the servo), so one interval cannot serve every scenario. A ``signed`` range bounds the magnitude, on a log scale
+as for the other gains, and :func:`search_space` gives it the sign of the scenario's own value: ``[1e-2, 1e3]``
+becomes ``[-1e3, -1e-2]`` for the arm's ``Kp = -1.324``. The bounds hold the shipped gains of both plants
+(``abs(Kp)`` 1.3 and 10, ``abs(Ki)`` 4.4 and 34, ``abs(Kd)`` 0.13 and 1.0) with two decades below and the gains
+tuned in earlier hand-bounded studies; the wider ``[1e-3, 1e4] x [1e-3, 1e6] x [1e-4, 1e3]`` left CMA-ES on V-B
+at a five times worse optimum (training cost 9.4e-5 against 1.7e-5 rad). A log range with negative bounds (also accepted from
+``--space``, e.g. ``proportional_gain=-150,-0.01,log``) has ``log(abs(x))`` uniform: the sampler draws
+``abs(x)`` and :func:`mirror` maps it back. The filter and tracking time constants stay at the scenario's.
+
+**Computed torque: a bandwidth, not the feedback tuple.** The law's gains are the coefficients
+``(lambda_1, ..., lambda_n)`` of its error polynomial, which must be Hurwitz. Positive bounds on each make it
+Hurwitz for n <= 2 only, and say little about the poles. The space tunes the one number a control engineer sets
+for computed torque instead: the closed-loop bandwidth w, with every pole of the error dynamics at -w
+(critically damped, ``(s + w)^n``; for n = 2, ``Kd = 2 w`` and ``Kp = w^2``). ``ComputedTorque.bandwidth``, if
+given, sets ``feedback``, so every point of the space is Hurwitz for every order. The shipped ``feedback = (20,
+100)`` is ``(s + 10)^2``: the first trial, w = 10 rad/s, is exactly the shipped gains. One field: tune it with
+``--sampler tpe`` (CMA-ES needs two).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -41,25 +61,39 @@ class Range:
     Parameters
     ----------
     low, high : float
-        Inclusive bounds, the field's SI unit; ``low < high``, both finite (``low > 0`` on a log scale).
+        Inclusive bounds, the field's SI unit; ``low < high``, both finite, of one sign on a log scale (``low > 0``
+        or ``high < 0``).
     log : bool
-        Sample the logarithm of the field uniformly (for gains spanning decades).
+        Sample the logarithm of the field's magnitude uniformly (for gains spanning decades).
+    signed : bool
+        The bounds are of the magnitude (``low >= 0``) and the field takes the sign of the scenario's value
+        (:func:`search_space` resolves it to an ordinary range).
     """
 
     low: float
     high: float
     log: bool = False
+    signed: bool = False
 
     def check(self, name: str) -> None:
-        """Raise ValueError naming ``name`` for bounds that are not finite, not ordered, or not positive on log."""
+        """Raise ValueError naming ``name`` for bounds that are not finite, not ordered, or of two signs on log."""
         lo, hi = self.low, self.high
         numbers = isinstance(lo, int | float) and isinstance(hi, int | float)
         if not (numbers and math.isfinite(lo) and math.isfinite(hi)):
             raise ValueError(f"space {name}=[{lo!r}, {hi!r}] is not allowed; allowed: finite bounds")
         if not lo < hi:
             raise ValueError(f"space {name}=[{lo!r}, {hi!r}] is not allowed; allowed: low < high")
-        if self.log and lo <= 0:
-            raise ValueError(f"space {name}=[{lo!r}, {hi!r}] on a log scale is not allowed; allowed: low > 0")
+        if self.log and not (lo > 0 or hi < 0):
+            raise ValueError(
+                f"space {name}=[{lo!r}, {hi!r}] on a log scale is not allowed; allowed: low > 0 or high < 0"
+            )
+        if self.signed and lo < 0:
+            raise ValueError(f"space {name}=[{lo!r}, {hi!r}] is signed; allowed: bounds of the magnitude, low >= 0")
+
+    @property
+    def mirrored(self) -> bool:
+        """A log range of negative bounds: the sampler draws the magnitude (see :func:`mirror`)."""
+        return self.log and self.high < 0
 
     def to_dict(self) -> dict:
         return {"low": float(self.low), "high": float(self.high), "log": bool(self.log)}
@@ -95,6 +129,13 @@ SPACES: dict[str, dict[str, Range]] = {
     "payload_est": {
         "adaptation_rate": Range(1e-6, 100.0, log=True),
     },
+    "pid": {
+        "proportional_gain": Range(1e-2, 1e3, log=True, signed=True),
+        "integral_gain": Range(0.1, 1e6, log=True, signed=True),
+        "derivative_gain": Range(1e-3, 100.0, log=True, signed=True),
+    },
+    "ct_oracle": {"bandwidth": Range(0.1, 1e3, log=True)},
+    "ct_nominal": {"bandwidth": Range(0.1, 1e3, log=True)},
 }
 """Controller short name -> {field -> Range}: the default search space of each law."""
 
@@ -121,20 +162,22 @@ def search_space(controller_name: str, controller, space: dict[str, Range] | Non
     controller_name : str
         Registry short name ("smc", "afc"): selects the default space in :data:`SPACES`.
     controller : frozen dataclass
-        The scenario's controller, whose values (the paper's gains) must lie inside the bounds.
+        The scenario's controller, whose values (the paper's gains, its ``tunable()``) must lie inside the bounds
+        and give a signed range its sign.
     space : dict or None
         Field -> Range replacing the default space (None: :data:`SPACES` ``[controller_name]``).
 
     Returns
     -------
     dict[str, Range]
-        Field -> Range, in the order given.
+        Field -> Range, in the order given, signed ranges resolved to the sign of the controller's value.
 
     Raises
     ------
     ValueError
-        One line naming the law or field: no space for the law, an empty space, a field that is not a float field
-        of the controller, bad bounds, or bounds that leave out the controller's own value.
+        One line naming the law or field: no space for the law, an empty space, a field that is not a tunable
+        float of the controller, bad bounds, a signed range for a value of 0, or bounds that leave out the
+        controller's own value.
     """
     if space is None:
         if controller_name not in SPACES:
@@ -145,18 +188,24 @@ def search_space(controller_name: str, controller, space: dict[str, Range] | Non
         space = SPACES[controller_name]
     if not space:
         raise ValueError(f"the search space of {controller_name!r} is empty; allowed: at least one field")
-    floats = [
-        f.name for f in dataclasses.fields(controller) if f.init and isinstance(getattr(controller, f.name), float)
-    ]
+    values = controller.tunable()
     out: dict[str, Range] = {}
     for name, rng in space.items():
         key = f"{controller_name}.{name}"
-        if name not in floats:
-            raise ValueError(f"space field {key!r} is not known; allowed: {', '.join(floats)}")
+        if name not in values:
+            raise ValueError(f"space field {key!r} is not known; allowed: {', '.join(values)}")
         if not isinstance(rng, Range):
             raise ValueError(f"space {key}={rng!r} is not allowed; allowed: a Range(low, high, log)")
         rng.check(key)
-        value = getattr(controller, name)
+        value = values[name]
+        if rng.signed:
+            if value == 0:
+                raise ValueError(
+                    f"space {key} takes the sign of the scenario's value {value!r}; allowed: a value != 0, "
+                    "or --space with bounds in the sign wanted"
+                )
+            rng = Range(rng.low, rng.high, rng.log) if value > 0 else Range(-rng.high, -rng.low, rng.log)
+            rng.check(key)
         if not rng.low <= value <= rng.high:
             raise ValueError(
                 f"space {key}=[{rng.low!r}, {rng.high!r}] leaves out the scenario's value {value!r}; "
@@ -164,6 +213,11 @@ def search_space(controller_name: str, controller, space: dict[str, Range] | Non
             )
         out[name] = rng
     return out
+
+
+def mirror(space: dict[str, Range], values: dict) -> dict[str, float]:
+    """Field values <-> the sampler's parameters: a :attr:`Range.mirrored` field is negated (its own inverse)."""
+    return {k: -float(x) if k in space and space[k].mirrored else float(x) for k, x in values.items()}
 
 
 def space_dict(space: dict[str, Range]) -> dict[str, dict]:

@@ -25,7 +25,7 @@ import numpy as np
 from .. import _validate as v
 from ._store import add_finished, locked, open_store
 from .objective import Problem, check_objective, evaluate, make_problem
-from .spaces import Range, search_space, space_dict
+from .spaces import Range, mirror, search_space, space_dict
 
 SAMPLERS = ("cmaes", "tpe")
 
@@ -128,7 +128,10 @@ def distributions(space: dict[str, Range]) -> dict:
     """Optuna distributions of a search space."""
     from optuna.distributions import FloatDistribution
 
-    return {k: FloatDistribution(r.low, r.high, log=r.log) for k, r in space.items()}
+    return {
+        k: FloatDistribution(-r.high, -r.low, log=True) if r.mirrored else FloatDistribution(r.low, r.high, log=r.log)
+        for k, r in space.items()
+    }
 
 
 @dataclass(frozen=True)
@@ -142,7 +145,8 @@ class TuneReport:
     folder : Path
         Where the study, ``best.toml`` and the trials table are.
     trials : list of optuna FrozenTrial
-        Every stored trial, in storage order (user attributes hold the score of each).
+        Every stored trial, in storage order (user attributes hold the score of each; ``params`` are the
+        sampler's, :func:`~payloadctl.tuning.spaces.mirror` gives the field values).
     best_params : dict[str, float]
         Field -> value of the best trial (SI units of the fields).
     best_cost, paper_cost : float
@@ -258,7 +262,8 @@ def tune(
     space = check_config(config)
     folder = Path(folder)
     base = config.scenario.controller(config.controller)
-    paper = {k: float(getattr(base, k)) for k in space}
+    own = base.tunable()
+    paper = mirror(space, {k: own[k] for k in space})  # the sampler's parameters of the scenario's gains
     c = config
     problem = make_problem(c.scenario, c.controller, c.runs, c.seed, c.objective, c.penalty)
     dist = distributions(space)
@@ -282,11 +287,11 @@ def tune(
         if scheduler is None:
             while count[0] < config.trials:
                 trial = _ask(memory, config, dist)
-                persist(_tell(memory, trial, evaluate(problem, trial.params, threads)))
+                persist(_tell(memory, trial, evaluate(problem, mirror(space, trial.params), threads)))
         else:
-            _run_dask(config, problem, memory, dist, scheduler, threads, persist, config.trials - count[0])
+            _run_dask(config, problem, memory, space, scheduler, threads, persist, config.trials - count[0])
         trials = study.get_trials(deepcopy=False)
-    return _report(config, folder, trials, problem, done0, threads)
+    return _report(config, folder, trials, space, done0, threads)
 
 
 def _best(trials) -> float:
@@ -294,10 +299,11 @@ def _best(trials) -> float:
     return float(min(costs)) if costs else math.nan
 
 
-def _run_dask(config, problem: Problem, memory, dist, scheduler, threads, persist, missing: int) -> None:
+def _run_dask(config, problem: Problem, memory, space, scheduler, threads, persist, missing: int) -> None:
     """Ask/tell over a Dask client: one trial per worker thread in flight until ``missing`` more are stored."""
     from distributed import Client, as_completed
 
+    dist = distributions(space)
     if missing <= 0:
         return
     own = not isinstance(scheduler, Client)
@@ -309,7 +315,7 @@ def _run_dask(config, problem: Problem, memory, dist, scheduler, threads, persis
 
         def submit():
             trial = _ask(memory, config, dist)
-            future = client.submit(evaluate, shared, trial.params, threads or 1, pure=False)
+            future = client.submit(evaluate, shared, mirror(space, trial.params), threads or 1, pure=False)
             pending[future] = trial
             return future
 
@@ -326,7 +332,7 @@ def _run_dask(config, problem: Problem, memory, dist, scheduler, threads, persis
             client.close()
 
 
-def _report(config: TuneConfig, folder: Path, trials: list, problem: Problem, done0: int, threads) -> TuneReport:
+def _report(config: TuneConfig, folder: Path, trials: list, space: dict, done0: int, threads) -> TuneReport:
     done = [t for t in trials if t.value is not None]
     if not done:
         raise ValueError("every trial was refused by the controller; allowed: a search space of valid gains")
@@ -335,14 +341,15 @@ def _report(config: TuneConfig, folder: Path, trials: list, problem: Problem, do
         config.scenario, config.controller, config.runs, config.seed + 1, config.objective, config.penalty
     )
     first = next(t for t in trials if t.user_attrs.get("paper"))
+    best_params = mirror(space, best.params)
     return TuneReport(
         config=config,
         folder=folder,
         trials=list(trials),
-        best_params=dict(best.params),
+        best_params=best_params,
         best_cost=float(best.value),
         paper_cost=float(first.value) if first.value is not None else math.inf,
-        heldout_best=evaluate(heldout, best.params, threads),
-        heldout_paper=evaluate(heldout, first.params, threads),
+        heldout_best=evaluate(heldout, best_params, threads),
+        heldout_paper=evaluate(heldout, mirror(space, first.params), threads),
         computed=len(trials) - done0,
     )
