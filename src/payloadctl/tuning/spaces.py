@@ -216,7 +216,8 @@ def search_space(controller_name: str, controller, space: dict[str, Range] | Non
 
 
 def mirror(space: dict[str, Range], values: dict) -> dict[str, float]:
-    """Field values <-> the sampler's parameters: a :attr:`Range.mirrored` field is negated (its own inverse)."""
+    """Field values <-> the sampler's parameters: a field of a log range with negative bounds is negated (an
+    involution: the same call maps either way)."""
     return {k: -float(x) if k in space and space[k].mirrored else float(x) for k, x in values.items()}
 
 
