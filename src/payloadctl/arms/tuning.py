@@ -61,6 +61,10 @@ class ArmDesign:
         v.nonnegative("learning_rate_f", self.learning_rate_f)
         v.nonnegative("learning_rate_g", self.learning_rate_g)
 
+    def tunable(self) -> dict[str, float]:
+        """Knob -> value of every knob a search space may tune (all of them), as a law's ``tunable``."""
+        return {f.name: float(getattr(self, f.name)) for f in dataclasses.fields(self)}
+
 
 ARM_SPACES: dict[str, dict[str, Range]] = {
     "pid": {"bandwidth": Range(2.0, 60.0, log=True), "integral_fraction": Range(0.01, 10.0, log=True)},
