@@ -103,3 +103,21 @@ def test_row_counts_are_clamped_to_what_the_kernels_index():
         MAX_ROWS,
         MAX_ROWS,
     ]
+
+
+@pytest.mark.parametrize("far", [40.0, np.nan])
+def test_a_lane_far_from_the_centres_does_not_change_the_memberships_of_the_others(far):
+    """Each lane's memberships are its own: a lane of a batch whose state left the recurrence's range (or is NaN,
+    a diverged run) takes the exp path alone; the others keep the numbers they have in a lane of their own."""
+    from payloadctl.fuzzy import basis_lanes
+
+    b = GaussianBasis.paper(normalised=True)
+    R, L = b.size, 4
+    x1 = np.array([0.3, far, 1.9, 2.8])
+    x = np.concatenate([x1, np.zeros(L)])
+    work = np.full(2 * R * L, np.nan)
+    basis_lanes(np.repeat(b.parameters(), L), x, L, work, R, work, 0, np.zeros(4 * L))  # parameters per lane
+    for lane in (0, 2, 3):
+        alone = np.full(2 * R, np.nan)
+        basis_lanes(b.parameters(), np.array([x1[lane], 0.0]), 1, alone, R, alone, 0, np.zeros(4))
+        np.testing.assert_array_equal(work[lane : R * L : L], alone[:R])

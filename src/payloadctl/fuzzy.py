@@ -164,8 +164,9 @@ def basis_lanes(bp, x, L, mu, mu_off, phi, phi_off, scratch):
     The structure of the basis (inputs, counts, spacing) is the same in every lane. For one evenly spaced input
     component (the paper's basis) the memberships follow from two exponentials per lane and a recurrence over the
     rules (:func:`_recurrence_start`), loops over lanes that LLVM vectorises; ``scratch`` holds 4 rows of ``L``
-    (best an array no other overlaps). A group of lanes where any lane's state lies so far from the centres that
-    the recurrence would leave the range of doubles takes one ``exp`` per membership instead.
+    (best an array no other overlaps). A lane whose state lies so far from the centres that the recurrence would
+    leave the range of doubles takes one ``exp`` per membership instead: each lane's memberships are its own,
+    whatever the other lanes hold (a lane of a batch gives the numbers of a single run).
     """
     if single_even(bp, L):
         normalised = bp[0] == 1.0
@@ -175,20 +176,16 @@ def basis_lanes(bp, x, L, mu, mu_off, phi, phi_off, scratch):
         for l in range(L):
             m0, rho0, gamma, lowest = _recurrence_start(bp, x[comp * L + l], l, L, normalised)
             scratch[l], scratch[L + l], scratch[2 * L + l], scratch[3 * L + l] = m0, rho0, gamma, lowest
-        safe = True
-        for l in range(L):
-            safe = safe and scratch[3 * L + l] > -700.0
-        if safe:
-            for r in range(rules):
-                for l in range(L):
-                    m, rho = scratch[l], scratch[L + l]
-                    phi[(phi_off + r) * L + l] = m
-                    scratch[l] = m * rho
-                    scratch[L + l] = rho * scratch[2 * L + l]
-            return
         for r in range(rules):
             for l in range(L):
-                phi[(phi_off + r) * L + l] = even_membership(bp, _HEADER, x[comp * L + l], l, L, normalised, r)
+                m, rho = scratch[l], scratch[L + l]
+                phi[(phi_off + r) * L + l] = m
+                scratch[l] = m * rho
+                scratch[L + l] = rho * scratch[2 * L + l]
+        for l in range(L):
+            if not scratch[3 * L + l] > -700.0:  # this lane's recurrence left the range of doubles (or x is NaN)
+                for r in range(rules):
+                    phi[(phi_off + r) * L + l] = even_membership(bp, _HEADER, x[comp * L + l], l, L, normalised, r)
         return
     for l in range(L):
         basis_raw_into(bp, x, l, L, mu, mu_off, phi, phi_off)
