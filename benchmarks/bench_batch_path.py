@@ -14,9 +14,16 @@ Printed: a Markdown table per controller with each phase's median time and share
 second of the kernel alone against the batch end to end (the phases' sum, and a separately timed
 ``run_montecarlo``, which is generation + preparation + kernel).
 
+With ``--kernel-only`` only the kernel is timed (``run_cases`` on the prepared runs, on ``--threads`` threads), and
+the figures are the batch's wall and CPU time (medians), the share of runs that diverged and the scenario-steps
+simulated per second (a diverged run counts up to its divergence): the figure a change to the lanes moves. The
+CLI's spec, ``RandomSpec.for_scenario`` with ``--parameter-spread 0.2``, diverges about 20 % of the V-A runs;
+with 0 none diverge.
+
 Usage::
 
     python benchmarks/bench_batch_path.py [--scenario paper_va] [--runs 2000] [--repeats 3] [--laws smc,afc]
+    python benchmarks/bench_batch_path.py --kernel-only [--parameter-spread 0.2] [--threads 2] [--runs 2000]
 """
 
 from __future__ import annotations
@@ -53,20 +60,22 @@ def _median_time(fn, repeats: int):
     return statistics.median(times), out
 
 
+def _prepare_all(scenario, controller, var: list[dict]) -> list:
+    """``setup.prepare`` of every variation ``var`` of ``scenario`` under ``controller``."""
+    common = scenario.simulation_kwargs()
+    memo = {} if PackMemo is None else {"memo": PackMemo()}
+    cases = []
+    for x in var:
+        kw = {**common, **x}
+        cases.append(prepare(kw.pop("plant", scenario.plant), controller, **memo, **kw))
+    return cases
+
+
 def measure(scenario, law: str, runs: int, repeats: int, seed: int = 1) -> dict:
     """Median seconds of each phase of one batch, the kernel's and the end-to-end throughput."""
     spec = RandomSpec.for_scenario(scenario)
     controller = scenario.controller(law)
-    common = scenario.simulation_kwargs()
     run_montecarlo(scenario, law, 4, seed, spec)  # compile or load the loop; warm the caches
-
-    def prepare_all(var):
-        memo = {} if PackMemo is None else {"memo": PackMemo()}
-        cases = []
-        for x in var:
-            kw = {**common, **x}
-            cases.append(prepare(kw.pop("plant", scenario.plant), controller, **memo, **kw))
-        return cases
 
     t = {}
     t["generation"], var = _median_time(lambda: variations(scenario, runs, seed, spec), repeats)
@@ -78,7 +87,7 @@ def measure(scenario, law: str, runs: int, repeats: int, seed: int = 1) -> dict:
         ),
         repeats,
     )
-    t["preparation"], cases = _median_time(lambda: prepare_all(var), repeats)
+    t["preparation"], cases = _median_time(lambda: _prepare_all(scenario, controller, var), repeats)
     t["kernel"], result = _median_time(lambda: run_cases(cases), repeats)
     t["summary"], table = _median_time(
         lambda: (
@@ -96,15 +105,48 @@ def measure(scenario, law: str, runs: int, repeats: int, seed: int = 1) -> dict:
     return {"phases": t, "run_montecarlo": t_mc, "steps": steps, "diverged": float(np.mean(~result.ok))}
 
 
+def measure_kernel(scenario, law: str, runs: int, repeats: int, threads: int | None, spread: float) -> dict:
+    """Median wall and CPU time of ``run_cases`` on one prepared batch (``RandomSpec.for_scenario`` with this
+    parameter spread, seed 1), the runs' scenario-steps and divergence rate."""
+    var = variations(scenario, runs, 1, RandomSpec.for_scenario(scenario, spread))
+    cases = _prepare_all(scenario, scenario.controller(law), var)
+    run_cases(cases[:4], threads)  # compile or load the loop
+    wall, cpu, result = [], [], None
+    for _ in range(repeats):
+        t0, c0 = time.perf_counter(), time.process_time()
+        result = run_cases(cases, threads)
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    N = int(round(scenario.duration / scenario.sample_time))
+    steps = scenario_steps(result, N, scenario.sample_time)
+    return {"seconds": statistics.median(wall), "cpu_seconds": statistics.median(cpu), "steps": steps,
+            "diverged": float(np.mean(~result.ok))}  # fmt: skip
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--scenario", default="paper_va")
     p.add_argument("--runs", type=int, default=2000)
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--laws", default="smc,afc", help="comma-separated controller names")
+    p.add_argument("--kernel-only", action="store_true", help="time the kernel alone (run_cases)")
+    p.add_argument("--threads", type=int, default=None, help="worker threads of run_cases (default: all cores)")
+    p.add_argument("--parameter-spread", type=float, default=0.2, help="with --kernel-only: RandomSpec.for_scenario's "
+                   "plant perturbation (0.2, the CLI's default, diverges about 20 %% of V-A runs; 0 none)")  # fmt: skip
     args = p.parse_args(argv)
     sc = registry.scenario(args.scenario)
     print(f"CPU: {cpu_model()}; scenario {sc.name}; {args.runs} runs; median of {args.repeats}\n")
+    if args.kernel_only:
+        print(f"parameter spread {args.parameter_spread}; threads {args.threads or 'all'}\n")
+        print("| law | diverged | wall time | CPU time | scenario-steps | per second | per CPU-second |")
+        print("|---|---:|---:|---:|---:|---:|---:|")
+        for law in [n.strip() for n in args.laws.split(",") if n.strip()]:
+            r = measure_kernel(sc, law, args.runs, args.repeats, args.threads, args.parameter_spread)
+            print(
+                f"| {law} | {100 * r['diverged']:.1f} % | {r['seconds']:.3f} s | {r['cpu_seconds']:.3f} s | "
+                f"{r['steps']:.4g} | {r['steps'] / r['seconds']:.3g} | {r['steps'] / r['cpu_seconds']:.3g} |"
+            )
+        return 0
     for law in [n.strip() for n in args.laws.split(",") if n.strip()]:
         r = measure(sc, law, args.runs, args.repeats)
         total = sum(r["phases"].values())
