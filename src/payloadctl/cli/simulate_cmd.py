@@ -10,7 +10,7 @@ def add_parser(subparsers) -> None:
     """Register ``simulate``."""
     p = subparsers.add_parser("simulate", help="run one scenario with one controller")
     p.add_argument("--scenario", required=True, help="scenario name (see `payloadctl list`)")
-    p.add_argument("--controller", required=True, help="controller short name: smc or afc")
+    p.add_argument("--controller", required=True, help="controller short name (see `payloadctl list`)")
     p.add_argument(
         "--set",
         dest="overrides",
