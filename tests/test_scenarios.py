@@ -127,7 +127,10 @@ def test_registry_tables():
     assert registry.switching("sat") is Switching.SATURATION
     assert registry.switching("tanh") is Switching.TANH
     d = registry.descriptions()
-    assert set(d) == {"plants", "controllers", "scenarios"}
+    assert set(d) == {"plants", "controllers", "scenarios", "arms"}
+    from payloadctl.arms import ARM_MODELS, CASES
+
+    assert set(CASES) <= set(d["scenarios"]) and set(d["arms"]) == set(ARM_MODELS)
     assert all(text and "\n" not in text for table in d.values() for text in table.values())
 
 
