@@ -35,7 +35,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _common import cpu_model, scenario_steps
+from _common import cpu_model, scenario_steps, timed
 
 from payloadctl import registry
 from payloadctl.feasibility import variation_feasible, variation_load_ratio
@@ -111,16 +111,16 @@ def measure_kernel(scenario, law: str, runs: int, repeats: int, threads: int | N
     var = variations(scenario, runs, 1, RandomSpec.for_scenario(scenario, spread))
     cases = _prepare_all(scenario, scenario.controller(law), var)
     run_cases(cases[:4], threads)  # compile or load the loop
-    wall, cpu, result = [], [], None
-    for _ in range(repeats):
-        t0, c0 = time.perf_counter(), time.process_time()
-        result = run_cases(cases, threads)
-        wall.append(time.perf_counter() - t0)
-        cpu.append(time.process_time() - c0)
+    out = {}
+
+    def batch():
+        out["result"] = run_cases(cases, threads)
+
+    wall, cpu = timed(batch, repeats)
+    result = out["result"]
     N = int(round(scenario.duration / scenario.sample_time))
     steps = scenario_steps(result, N, scenario.sample_time)
-    return {"seconds": statistics.median(wall), "cpu_seconds": statistics.median(cpu), "steps": steps,
-            "diverged": float(np.mean(~result.ok))}  # fmt: skip
+    return {"seconds": wall, "cpu_seconds": cpu, "steps": steps, "diverged": float(np.mean(~result.ok))}
 
 
 def main(argv=None) -> int:

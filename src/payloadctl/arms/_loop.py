@@ -297,9 +297,10 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
             _integrate_arms(params, x, uu, mvec, t, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xsave,
                             split, dyn, La, J, L)  # fmt: skip
             law.update(cpl, csl, work, sums, xm, ref, model, ulaw, Ts, L, n)
-            for kl in range(L):
-                s = sida[kl % La]
-                _add_input(acc, kl, k, t, ael[kl], ael[kl], uu[kl], Ts, ev_end[s], ev_ws[s], end_start, tol)
+            for j in range(J):
+                for a in range(La):
+                    kl, s = j * La + a, sida[a]
+                    _add_input(acc, kl, k, t, ael[kl], ael[kl], uu[kl], Ts, ev_end[s], ev_ws[s], end_start, tol)
             if record:
                 for a in range(La):
                     if live[a]:

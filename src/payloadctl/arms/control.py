@@ -342,7 +342,7 @@ def run_arm_batch(scenarios: Sequence[ArmScenario], *, record: bool = False, thr
             raise ValueError(f"the joint laws differ in their {what} {found}; allowed: one for a batch")
     cp = _rows([law.parameters() for law in laws])
     bp = _rows([law.basis_parameters() for law in laws])
-    cs = _rows([np.r_[law.init_state(), 0.0] for law in laws])[:, :-1].copy()
+    cs = _rows([law.init_state() for law in laws])  # (rows, 0) for a static law
     work = laws[0].work_size()
     sched = [pack([s.payload, sp]) for s in scenarios for sp in s.setpoints]  # channels payload, set-point
     P = max(t.shape[1] for t, _ in sched)

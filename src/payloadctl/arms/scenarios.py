@@ -299,16 +299,13 @@ def compare_arms(
         if c not in ARM_CONTROLLERS:
             raise ValueError(f"controller={c!r} is not known for arms; allowed: {', '.join(ARM_CONTROLLERS)}")
     results, tables = {}, {}
-    feas = None
     designs, sources = designs or {}, sources or {}
     case = _case(name)
+    draws = random_arm_scenarios(name, controllers[0], runs, seed)  # the same cycles for every controller
+    feas = np.array([feasible(s) for s in draws])
     for c in controllers:
-        scen = random_arm_scenarios(name, c, runs, seed)
-        if c in designs:
-            ctrl = arm_controller(c, scen[0].arm, case, designs[c])
-            scen = [dataclasses.replace(s, controller=ctrl) for s in scen]
-        if feas is None:
-            feas = np.array([feasible(s) for s in scen])
+        ctrl = arm_controller(c, draws[0].arm, case, designs.get(c))
+        scen = [dataclasses.replace(s, controller=ctrl) for s in draws]
         res, _ = run_arm_batch(scen, threads=threads)
         results[c] = JointSum(res)
         tables[c] = {"tool_max_error": res.tool_max_error, "tool_mean_error": res.tool_mean_error}

@@ -34,8 +34,8 @@ as for the other gains, and :func:`search_space` gives it the sign of the scenar
 becomes ``[-1e3, -1e-2]`` for the arm's ``Kp = -1.324``. The bounds hold the shipped gains of both plants
 (``abs(Kp)`` 1.3 and 10, ``abs(Ki)`` 4.4 and 34, ``abs(Kd)`` 0.13 and 1.0) with two decades below and the gains
 tuned in earlier hand-bounded studies; the wider ``[1e-3, 1e4] x [1e-3, 1e6] x [1e-4, 1e3]`` left CMA-ES on V-B
-at a five times worse optimum (training cost 9.4e-5 against 1.7e-5 rad). A log range with negative bounds (also accepted from
-``--space``, e.g. ``proportional_gain=-150,-0.01,log``) has ``log(abs(x))`` uniform: the sampler draws
+at a five times worse optimum (training cost 9.4e-5 against 1.7e-5 rad). A log range with negative bounds (also
+accepted from ``--space``, e.g. ``proportional_gain=-150,-0.01,log``) has ``log(abs(x))`` uniform: the sampler draws
 ``abs(x)`` and :func:`mirror` maps it back. The filter and tracking time constants stay at the scenario's.
 
 **Computed torque: a bandwidth, not the feedback tuple.** The law's gains are the coefficients
