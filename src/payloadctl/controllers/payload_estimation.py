@@ -1,7 +1,8 @@
 """Certainty-equivalence computed torque that estimates the payload mass online (adaptive computed torque).
 
 Parameter layout ``cp``: order, adaptation rate gamma, m_min, m_max (kg), then the error gains ``k_0 .. k_(n-1)``
-and ``p_n`` (n entries). Controller state ``cs``: the estimate m_hat (kg). ``work`` row 0: e_s of this sample.
+and ``p_n`` (n entries). Controller state ``cs``: the estimate m_hat (kg). ``sums`` row 0: e_s of this sample (the loop's scratch on the
+stack, so no store of it can overlap the parameters or the state; measured a few per cent faster than ``work``).
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ N, GAMMA, M_MIN, M_MAX, HEAD = range(5)
 
 @jit_inline
 def command(cp, bp, cs, work, sums, xm, ref, model, u_out, L, n):
-    """``u = (v - f(x, m_hat)) / g(x, m_hat)``, ``v = y_r^(n) + sum_i k_i e^(i)``; e_s = e^T p_n into work."""
+    """``u = (v - f(x, m_hat)) / g(x, m_hat)``, ``v = y_r^(n) + sum_i k_i e^(i)``; e_s = e^T p_n into sums."""
     for l in range(L):
         acc = ref[n * L + l]
         e_s = 0.0
@@ -37,7 +38,7 @@ def command(cp, bp, cs, work, sums, xm, ref, model, u_out, L, n):
             e_i = ref[i * L + l] - xm[i * L + l]  # e = y_r - x
             acc += cp[(HEAD + i) * L + l] * e_i
             e_s += cp[(HEAD + n + i) * L + l] * e_i
-        work[l] = e_s
+        sums[l] = e_s
         u_out[l] = (acc - model[l]) / model[L + l]
 
 
@@ -46,7 +47,7 @@ def update(cp, cs, work, sums, xm, ref, model, u, dt, L, n):
     """``m_hat' = -gamma e_s (df/dm + dg/dm u)`` with the applied u, projected onto [m_min, m_max]."""
     for l in range(L):
         regressor = model[2 * L + l] + model[3 * L + l] * u[l]  # d x^(n) / dm at m_hat
-        m = cs[l] - dt * cp[GAMMA * L + l] * work[l] * regressor
+        m = cs[l] - dt * cp[GAMMA * L + l] * sums[l] * regressor
         cs[l] = min(max(m, cp[M_MIN * L + l]), cp[M_MAX * L + l])
 
 
@@ -143,8 +144,8 @@ class PayloadEstimator(ControllerBase):
         return np.concatenate([head, error_gains(self.feedback), self.pn()])
 
     def work_size(self) -> int:
-        """Scratch rows: e_s."""
-        return 1
+        """Scratch rows in ``work``: none (e_s is in ``sums``)."""
+        return 0
 
     def init_state(self) -> np.ndarray:
         """``[m_hat(0)]``, kg."""
