@@ -1,8 +1,8 @@
 """Certainty-equivalence computed torque that estimates the payload mass online (adaptive computed torque).
 
 Parameter layout ``cp``: order, adaptation rate gamma, m_min, m_max (kg), then the error gains ``k_0 .. k_(n-1)``
-and ``p_n`` (n entries). Controller state ``cs``: the estimate m_hat (kg). ``sums`` row 0: e_s of this sample (the loop's scratch on the
-stack, so no store of it can overlap the parameters or the state; measured a few per cent faster than ``work``).
+and ``p_n`` (n entries). Controller state ``cs``: the estimate m_hat (kg). ``sums`` row 0: e_s of this sample
+(the loop's scratch on the stack, which no other array can overlap; a few per cent faster than ``work``).
 """
 
 from __future__ import annotations
