@@ -9,6 +9,8 @@ import warnings
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from payloadctl import scenarios
 from payloadctl.cli import main
@@ -16,6 +18,7 @@ from payloadctl.metrics import NAMES
 from payloadctl.montecarlo import (
     RandomSpec,
     bootstrap_median_interval,
+    bootstrap_median_intervals,
     monte_carlo,
     read_table,
     run_montecarlo,
@@ -102,6 +105,47 @@ def test_bootstrap_interval_is_deterministic_and_degenerate_for_constant_samples
     assert bootstrap_median_interval(np.full(7, 0.25)) == (0.25, 0.25)
     with pytest.raises(ValueError, match="confidence="):
         bootstrap_median_interval(x, confidence=1.0)
+
+
+def _numpy_bootstrap(x, confidence, resamples, seed):
+    """The percentile bootstrap of the median in plain numpy: the drawn values' numpy.median per resample."""
+    rng = np.random.default_rng(seed)
+    medians = np.empty(resamples)
+    block = max(1, 2_000_000 // x.size)
+    for lo in range(0, resamples, block):
+        hi = min(lo + block, resamples)
+        medians[lo:hi] = np.median(x[rng.integers(0, x.size, size=(hi - lo, x.size))], axis=1)
+    alpha = 0.5 * (1.0 - confidence)
+    return tuple(float(q) for q in np.quantile(medians, [alpha, 1.0 - alpha]))
+
+
+@given(
+    n=st.integers(2, 60),
+    ties=st.booleans(),
+    resamples=st.integers(1, 300),
+    seed=st.integers(0, 2**31),
+    confidence=st.floats(0.05, 0.99),
+)
+@settings(max_examples=60, deadline=None)
+def test_bootstrap_equals_numpy_median_of_the_drawn_values(n, ties, resamples, seed, confidence):
+    """The counting walk gives, bit for bit, numpy's median of each resample (odd and even n, ties)."""
+    rng = np.random.default_rng(seed)
+    x = rng.integers(0, 4, n).astype(float) if ties else rng.lognormal(size=n)
+    if np.all(x == x[0]):
+        x[0] += 1.0
+    expected = _numpy_bootstrap(x, confidence, resamples, seed)
+    assert bootstrap_median_interval(x, confidence, resamples, seed) == expected
+
+
+def test_bootstrap_of_many_sets_equals_one_set_at_a_time():
+    """Sets of one size share their draws; every interval is the one its set gets alone (several blocks)."""
+    rng = np.random.default_rng(3)
+    sets = [rng.normal(size=2500), rng.lognormal(size=2500), np.array([]), np.full(4, 0.5), rng.normal(size=11)]
+    together = bootstrap_median_intervals(sets, 0.9, 2000, 7)
+    alone = [bootstrap_median_interval(x, 0.9, 2000, 7) for x in sets]
+    assert together[:2] + together[3:] == alone[:2] + alone[3:]
+    assert together[1] == _numpy_bootstrap(sets[1], 0.9, 2000, 7)
+    assert all(math.isnan(v) for v in together[2]) and together[3] == (0.5, 0.5)
 
 
 @pytest.mark.parametrize("fmt", ["parquet", "csv"])

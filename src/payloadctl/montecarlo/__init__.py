@@ -16,6 +16,7 @@ from .generate import run_montecarlo as run_montecarlo
 from .generate import run_variations as run_variations
 from .generate import variations as variations
 from .summary import bootstrap_median_interval as bootstrap_median_interval
+from .summary import bootstrap_median_intervals as bootstrap_median_intervals
 from .summary import concatenate as concatenate
 from .summary import summarize as summarize
 from .table import read_table as read_table

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._jit import jit
 from ..metrics import NAMES
 from ..simulation import BatchResult, Status
 
@@ -32,25 +33,85 @@ def bootstrap_median_interval(
     (low, high) : float
         NaN, NaN for no samples; the value itself twice for one sample or identical samples.
     """
-    x = np.asarray(values, dtype=float).reshape(-1)
+    return bootstrap_median_intervals([values], confidence, resamples, seed)[0]
+
+
+def bootstrap_median_intervals(
+    samples, confidence: float = 0.95, resamples: int = 1000, seed: int = 0
+) -> list[tuple[float, float]]:
+    """:func:`bootstrap_median_interval` of each array of ``samples``, each with the same ``seed``.
+
+    Sample sets of one size share their resampling draws (the same seed draws the same indices), so a summary of
+    many metrics draws once. Each resample's median is found from the counts of the drawn indices, walking the
+    sorted samples up to the middle, the same number ``numpy.median`` gives for the drawn values.
+
+    Parameters
+    ----------
+    samples : sequence of arrays, each of shape (n_i,)
+        Finite samples (each in the units of its metric).
+    confidence, resamples, seed :
+        As :func:`bootstrap_median_interval`.
+
+    Returns
+    -------
+    list of (low, high)
+        One interval per array, in order.
+    """
+    xs = [np.asarray(v, dtype=float).reshape(-1) for v in samples]
     if not 0.0 < confidence < 1.0:
         raise ValueError(f"confidence={confidence!r} is not allowed; allowed: a number in (0, 1)")
     if int(resamples) < 1:
         raise ValueError(f"resamples={resamples!r} is not allowed; allowed: an integer >= 1")
-    if x.size == 0:
-        return float("nan"), float("nan")
-    if np.all(x == x[0]):
-        return float(x[0]), float(x[0])
-    rng = np.random.default_rng(seed)
-    medians = np.empty(int(resamples))
-    block = max(1, 2_000_000 // x.size)  # at most ~16 MB of indices at a time
-    for lo in range(0, medians.size, block):
-        hi = min(lo + block, medians.size)
-        idx = rng.integers(0, x.size, size=(hi - lo, x.size))
-        medians[lo:hi] = np.median(x[idx], axis=1)
+    out: list[tuple[float, float]] = [(float("nan"), float("nan"))] * len(xs)
+    by_size: dict[int, list[int]] = {}
+    for i, x in enumerate(xs):
+        if x.size and np.all(x == x[0]):
+            out[i] = (float(x[0]), float(x[0]))
+        elif x.size:
+            by_size.setdefault(x.size, []).append(i)
     alpha = 0.5 * (1.0 - confidence)
-    low, high = np.quantile(medians, [alpha, 1.0 - alpha])
-    return float(low), float(high)
+    for n, members in by_size.items():
+        orders = np.stack([np.argsort(xs[i], kind="stable") for i in members])
+        ordered = np.stack([xs[i][o] for i, o in zip(members, orders, strict=True)])
+        medians = np.empty((len(members), int(resamples)))
+        rng = np.random.default_rng(seed)
+        block = max(1, 2_000_000 // n)  # at most ~16 MB of indices at a time
+        for lo in range(0, int(resamples), block):
+            hi = min(lo + block, int(resamples))
+            _resample_medians(rng.integers(0, n, size=(hi - lo, n)), orders, ordered, medians, lo)
+        for i, row in zip(members, medians, strict=True):
+            low, high = np.quantile(row, [alpha, 1.0 - alpha])
+            out[i] = (float(low), float(high))
+    return out
+
+
+@jit
+def _resample_medians(idx, orders, ordered, medians, first):
+    """``medians[m, first + r]``: the median of sample set ``m`` drawn at the indices ``idx[r]``.
+
+    ``orders[m]`` sorts set ``m`` into ``ordered[m]``. With ``c_j`` how often the j-th smallest value was drawn,
+    the k-th smallest drawn value (from 0) is the first ``ordered[m, j]`` whose running count exceeds k; the
+    median is that for k = n // 2, averaged with k - 1 for even n (numpy's median of the drawn values).
+    """
+    n = idx.shape[1]
+    k = n // 2
+    counts = np.zeros(n, dtype=np.int64)
+    for r in range(idx.shape[0]):
+        counts[:] = 0
+        for j in range(n):
+            counts[idx[r, j]] += 1
+        for m in range(orders.shape[0]):
+            c = 0
+            j = 0
+            while c <= k - 1:  # the (k-1)-th smallest drawn value
+                c += counts[orders[m, j]]
+                j += 1
+            below = ordered[m, j - 1]
+            while c <= k:  # the k-th
+                c += counts[orders[m, j]]
+                j += 1
+            mid = ordered[m, j - 1]
+            medians[m, first + r] = mid if n % 2 == 1 else (below + mid) / 2.0
 
 
 def summarize(
@@ -88,14 +149,14 @@ def summarize(
     """
     ok = np.asarray(result.status) == Status.OK
     out: dict[str, float] = {}
-    for name in NAMES:
-        x = result.column(name)[ok]
-        x = x[np.isfinite(x)]
+    columns = [result.column(name)[ok] for name in NAMES]
+    columns = [x[np.isfinite(x)] for x in columns]
+    intervals = bootstrap_median_intervals(columns, confidence, resamples, seed)
+    for name, x, (lo, hi) in zip(NAMES, columns, intervals, strict=True):
         if x.size:
             med, p5, p95 = (float(q) for q in np.percentile(x, [50, 5, 95]))
         else:
             med = p5 = p95 = float("nan")
-        lo, hi = bootstrap_median_interval(x, confidence, resamples, seed)
         out.update(
             {
                 f"{name}_median": med,
