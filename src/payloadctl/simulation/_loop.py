@@ -118,11 +118,6 @@ def order_token(n: int) -> tuple:
     return (0.0,) * int(n)
 
 
-def kind_token(kind: int) -> tuple:
-    """The ``plant`` argument of :func:`run_lanes` for a plant kind: a tuple of ``kind + 1`` zeros."""
-    return (0.0,) * (int(kind) + 1)
-
-
 def lanes_token(lanes: int) -> tuple:
     """The ``lanes`` argument of :func:`run_lanes`: a tuple of ``lanes`` zeros (the count is compiled in)."""
     return (0.0,) * int(lanes)
@@ -247,14 +242,14 @@ def _integrate_lane(kind, pp, x, u, t0, t1, substeps, sch_t, sch_v, s, idx, cur,
 
 
 @_inline
-def _integrate(plant, order, lanes, pp, x, u, t0, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xs, k, ks,
+def _integrate(kind, order, lanes, pp, x, u, t0, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xs, k, ks,
                hh, xsave, split):  # fmt: skip
     """Integrate every lane from ``t0`` to ``t1`` with its input ``u[l]`` held.
 
     All lanes take the same RK4 steps, a loop over lanes; a lane with a plant switch before ``t1`` is then
     integrated again from its saved state on its own, its steps split at the switching times.
     """
-    kind, n, L = len(plant) - 1, len(order), len(lanes)
+    n, L = len(order), len(lanes)
     any_split = False
     for l in range(L):
         split[l] = _next_plant_switch(nxt, l) < t1 - tol
@@ -427,7 +422,7 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
 
     The arguments come in one tuple per concern, each packed in one place (``setup.pack_*``):
 
-    - ``plant = (kind, pp, x0, xlo, xhi, ulo, uhi)``: ``kind_token(kind)``, parameters, initial states, the
+    - ``plant = (kind, pp, x0, xlo, xhi, ulo, uhi)``: the plant kind (an integer), parameters, initial states, the
       admissible state box (S, n) and the actuator limits (S,), every one per scenario;
     - ``controller = (cp, bp, cs, work_size, model_kind, mp)``: the law's parameters, basis, states (in: initial,
       out: final), scratch rows, and its model plant's kind (-1: none) and parameters;
@@ -438,17 +433,17 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
     - ``outputs = (record, record_weights, out_x, out_yref, out_ym, out_e, out_ucmd, out_u, out_m, out_w,
       metrics, status, last)``.
 
-    ``order``, ``lanes`` and the plant kind are tuples of zeros (``order_token(n)``, ``lanes_token(L)``,
-    ``kind_token(kind)``): their lengths, the plant order, the number of lanes and the plant kind, are part of the
-    compiled type. So every loop over state components unrolls, every loop over lanes has a fixed length, and
-    the plant's branches on its kind are resolved at compile time: the RK4 step is a straight loop over lanes,
-    which LLVM vectorises. The control law is the module ``law`` this function is compiled against (see
+    ``order`` and ``lanes`` are tuples of zeros (``order_token(n)``, ``lanes_token(L)``): their lengths, the plant
+    order and the number of lanes, are part of the compiled type. So every loop over state components unrolls and
+    every loop over lanes has a fixed length: the RK4 step is a straight loop over lanes, which LLVM vectorises.
+    The plant kind is a value: one compiled loop runs every built-in plant (its branch on the kind is the same in
+    every lane; measured in BENCHMARKS.md, "Cold start", as fast as a loop compiled per kind). The control law is the module ``law`` this function is compiled against (see
     ``_kernels.kernels_for``). Row ``s`` of every per-scenario array belongs to scenario ``s``. ``cs[s]`` ends as
     the final controller state; ``metrics[s]`` receives the metrics of ``metrics.NAMES`` (NaN when the run
     diverged), ``status[s]`` why it ended and ``last[s]`` the sample where it did. Sensor noise needs one lane
     (numpy's generator is one stream, seeded at the start of each run).
     """
-    kind_t, pp, x0, xlo, xhi, ulo, uhi = plant
+    kind, pp, x0, xlo, xhi, ulo, uhi = plant
     cp, bp, cs, work_size, model_kind, mp = controller
     sch_t, sch_v, noise_std, quant, seeds = signals
     Ts, N, substeps, pf_omega, pf_a, pf_np, E_Ts, max_error, ev_end, ev_ws, end_start = grid
@@ -473,7 +468,7 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
     out_ucmd, out_u, out_m, out_w = _borrow(out_ucmd), _borrow(out_u), _borrow(out_m), _borrow(out_w)
     metrics, status, last = _borrow(metrics), _borrow(status), _borrow(last)
     outs = (out_x, out_yref, out_ym, out_e, out_ucmd, out_u, out_m, out_w)
-    n = len(order)  # compile-time constants (see order_token, lanes_token, kind_token)
+    n = len(order)  # compile-time constants (see order_token, lanes_token)
     L = len(lanes)
     Ns = cs.shape[1]
     tol = 1e-9 * Ts
@@ -618,7 +613,7 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
             # plant step it no longer stands between the input and the RK4 chain in the processor's window
             t1 = (k + 1) * Ts
             _integrate(
-                kind_t, order, lanes, ppl, x, uu, t, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xs, k1, k2,
+                kind, order, lanes, ppl, x, uu, t, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xs, k1, k2,
                 hh, xsave, split,
             )  # fmt: skip
             law.update(cpl, csl, work, sums, xm, ref, model, uu, Ts, L, n)

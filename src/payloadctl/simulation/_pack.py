@@ -10,7 +10,6 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ._loop import kind_token
 from .setup import Case
 
 
@@ -27,7 +26,7 @@ def plant_arguments(cases: Sequence[Case]) -> tuple:
     """``(kind, pp, x0, xlo, xhi, ulo, uhi)``: every array per scenario (the plant's limits are per run)."""
     c0 = cases[0]
     return (
-        kind_token(c0.pkind),
+        int(c0.pkind),
         np.stack([c.pp for c in cases]),
         np.stack([c.x0 for c in cases]),
         np.stack([c.xlo for c in cases]),
