@@ -31,6 +31,12 @@ bits (a test bounds the difference at 1e-12); a run's result does not depend on 
 """
 
 
+jit_loop_leaf = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, forceinline=True)
+"""Decorator for the loop's pieces that do not depend on the control law (the plant's RK4 integration): compiled
+on their own with the loop's options, once for every law's loop, then inlined into it by LLVM (as ``jit_leaf``).
+Measured in BENCHMARKS.md, "Cold start"."""
+
+
 def python_function(f):
     """The plain-Python function behind a kernel (the kernel itself when JIT is disabled)."""
     return getattr(f, "py_func", f)

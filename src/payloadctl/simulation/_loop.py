@@ -30,6 +30,7 @@ from .. import metrics as mt
 from .._jit import jit, python_function
 from .._jit import jit_inline as _inline
 from .._jit import jit_loop as _jit_loop
+from .._jit import jit_loop_leaf as _loop_leaf
 from ..plants import GENERIC, plant_accel, plant_fg
 from ..schedules import CHANNELS, OUTPUT_DISTURBANCE, PAYLOAD, SETPOINT, STATE_DISTURBANCE, TORQUE
 
@@ -241,7 +242,7 @@ def _integrate_lane(kind, pp, x, u, t0, t1, substeps, sch_t, sch_v, s, idx, cur,
                 break
 
 
-@_inline
+@_loop_leaf
 def _integrate(kind, order, lanes, pp, x, u, t0, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xs, k, ks,
                hh, xsave, split):  # fmt: skip
     """Integrate every lane from ``t0`` to ``t1`` with its input ``u[l]`` held.
