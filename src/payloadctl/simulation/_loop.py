@@ -10,8 +10,10 @@ with user plant functions for :class:`~payloadctl.plants.InputAffinePlant` (same
 see ``_kernels.py``.
 
 Speed: every helper on the per-sample path (plant, controller, fuzzy basis, schedule, metrics) is inlined into
-``run_lanes`` (by numba, ``inline="always"``; the fuzzy basis by LLVM, see ``_jit.jit_leaf``) and works on
-whole arrays with indices, never on array views, so the loop does no reference counting and no allocation.
+``run_lanes`` (by numba, ``inline="always"``; the fuzzy basis and the plant's integration ``_integrate``, which
+do not depend on the law and so are compiled once for every law's loop, by LLVM: ``_jit.jit_leaf``,
+``_jit.jit_loop_leaf``) and works on whole arrays with indices, never on array views, so the loop does no
+reference counting and no allocation.
 ``run_lanes`` uses numba's ``error_model="numpy"``: a division by zero gives inf/NaN (flagged as a diverged
 run) instead of raising.
 """
@@ -106,6 +108,11 @@ def _stack_intrinsic(typingctx, rows, lanes):
 @overload(_stack, jit_options={"cache": True})  # type: ignore[typeddict-unknown-key]
 def _stack_overload(rows, lanes):
     return lambda rows, lanes: _stack_intrinsic(rows, lanes)
+
+
+_int = np.int64
+"""An integer argument of a helper the loop calls without inlining (``_retire``, ``_fill_unreached``), as a plain
+int64: numba would compile one version of the helper per constant it is called with (the lane count, a status)."""
 
 
 @_inline
@@ -438,11 +445,12 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
     order and the number of lanes, are part of the compiled type. So every loop over state components unrolls and
     every loop over lanes has a fixed length: the RK4 step is a straight loop over lanes, which LLVM vectorises.
     The plant kind is a value: one compiled loop runs every built-in plant (its branch on the kind is the same in
-    every lane; measured in BENCHMARKS.md, "Cold start", as fast as a loop compiled per kind). The control law is the module ``law`` this function is compiled against (see
-    ``_kernels.kernels_for``). Row ``s`` of every per-scenario array belongs to scenario ``s``. ``cs[s]`` ends as
-    the final controller state; ``metrics[s]`` receives the metrics of ``metrics.NAMES`` (NaN when the run
-    diverged), ``status[s]`` why it ended and ``last[s]`` the sample where it did. Sensor noise needs one lane
-    (numpy's generator is one stream, seeded at the start of each run).
+    every lane; measured in BENCHMARKS.md, "Cold start", as fast as a loop compiled per kind). The control law is
+    the module ``law`` this function is compiled against (see ``_kernels.kernels_for``). Row ``s`` of every
+    per-scenario array belongs to scenario ``s``. ``cs[s]`` ends as the final controller state; ``metrics[s]``
+    receives the metrics of ``metrics.NAMES`` (NaN when the run diverged), ``status[s]`` why it ended and
+    ``last[s]`` the sample where it did. Sensor noise needs one lane (numpy's generator is one stream, seeded at
+    the start of each run).
     """
     kind, pp, x0, xlo, xhi, ulo, uhi = plant
     cp, bp, cs, work_size, model_kind, mp = controller
@@ -590,7 +598,10 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
                 # sample, the last one included
                 if live[l] and aes[l] > maxel[l]:
                     live[l] = False
-                    _retire(sid[l], l, L, ERROR_BOUND, k, csl, cs, metrics, status, last, record, record_weights, outs)
+                    _retire(
+                        sid[l], l, _int(L), _int(ERROR_BOUND), _int(k), csl, cs, metrics, status, last, record,
+                        record_weights, outs,
+                    )
             if k == N:
                 if record:
                     for l in range(L):
@@ -606,7 +617,8 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
                 if live[l] and not math.isfinite(ucmd[l]):
                     live[l] = False
                     _retire(
-                        sid[l], l, L, NONFINITE_INPUT, k, csl, cs, metrics, status, last, record, record_weights, outs
+                        sid[l], l, _int(L), _int(NONFINITE_INPUT), _int(k), csl, cs, metrics, status, last, record,
+                        record_weights, outs,
                     )
             for l in range(L):
                 uu[l] = min(max(ucmd[l], ulol[l]), uhil[l])  # the actuator limit, applied here only
@@ -643,7 +655,10 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
                         if record:
                             for i in range(n):
                                 out_x[s, k, i] = x[i * L + l]
-                        _retire(s, l, L, st, k, csl, cs, metrics, status, last, record, record_weights, outs)
+                        _retire(
+                            s, l, _int(L), _int(st), _int(k), csl, cs, metrics, status, last, record, record_weights,
+                            outs,
+                        )
                     any_live = any_live or live[l]
             if not any_live:
                 break
@@ -655,7 +670,7 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
                     cs[s, i] = csl[i * L + l]
                 status[s] = OK
                 last[s] = k
-                _fill_unreached(record, record_weights, OK, k, s, *outs)
+                _fill_unreached(record, record_weights, _int(OK), _int(k), s, *outs)
     _keep((pp_own, cp_own, bp_own, cs_own, work_own, mp_own, nxt_own, idx_own, acc_own))
     _keep((sid_own, live_own, split_own, E_own))
 
