@@ -55,8 +55,8 @@ def _single(scenario, controller, member):
 def test_lanes_give_the_metrics_states_and_ends_of_simulate(controller):
     va = scenarios.paper_va()
     members = _members()
-    # fewer than 2 LANES: the small lane count, and its last group part-filled
-    assert len(members) < 2 * batch.LANES and len(members) % batch.SMALL_LANES != 0
+    # two groups of LANES lanes on two threads, the last one part-filled
+    assert batch.LANES <= len(members) < 2 * batch.LANES and len(members) % batch.LANES != 0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         out = simulate_batch(va.plant, va.controller(controller), members, threads=2, **_common(va))
@@ -75,7 +75,7 @@ def test_lanes_give_the_metrics_states_and_ends_of_simulate(controller):
 def test_lane_results_do_not_depend_on_threads_or_on_the_lane_count(monkeypatch):
     va = scenarios.paper_va()
     members = _members(70)
-    assert len(members) >= 2 * batch.LANES and len(members) % batch.LANES != 0  # the large lane count
+    assert len(members) >= 2 * batch.LANES and len(members) % batch.LANES != 0  # three groups, the last part-filled
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         two = simulate_batch(va.plant, va.controller("afc"), members, threads=2, **_common(va))

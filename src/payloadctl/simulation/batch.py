@@ -17,10 +17,10 @@ from ._pack import controller_arguments, grid_arguments, outcome_arrays, plant_a
 from .setup import Case, PackMemo, Status, prepare, status_message
 
 LANES = 32
-"""Scenarios a thread runs side by side (SIMD across scenarios) in a large batch. A batch of fewer than
-``2 * LANES`` runs 8 (the vector width of AVX-512 in doubles), so that few lanes idle; a noisy batch runs one
-(numpy's generator is one stream)."""
-SMALL_LANES = 8
+"""Scenarios a thread runs side by side (SIMD across scenarios) in a batch of at least ``LANES`` runs. A smaller
+batch runs one lane (the single runs' kernel), and so does a noisy batch (numpy's generator is one stream). No
+batch size runs 8 lanes any more: measured (BENCHMARKS.md, "Cold start"), 8 lanes ran batches of 4 to 48 runs
+no faster than the better of 1 and 32, and they cost every law a third compiled loop."""
 
 
 @dataclass(frozen=True)
@@ -99,7 +99,7 @@ def _run_group(cases: Sequence[Case], workers: int) -> tuple[np.ndarray, np.ndar
     outputs = (False, False, d2, d1, d1, d1, d1, d1, d1, dw, metrics, status, last)
     args = (plant_arguments(cases), controller, signal_arguments(cases), grid_arguments(cases), outputs)
     K = kernels_for(c0.plant, c0.law)
-    lanes = 1 if np.any(c0.noise_std > 0.0) else (LANES if S >= 2 * LANES else min(SMALL_LANES, LANES))
+    lanes = LANES if S >= LANES and not np.any(c0.noise_std > 0.0) else 1
     order, lanes_t = order_token(n), lanes_token(lanes)
     run_ranges(K.run_lanes, (order, lanes_t), S, lanes, workers, args)
     return metrics, status, last, controller[2]

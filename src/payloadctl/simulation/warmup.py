@@ -33,11 +33,11 @@ def single(scenario, name: str) -> tuple:
 def batch(scenario, name: str, runs: int, spec=None) -> tuple:
     """A job: a Monte Carlo batch of ``runs`` variations (drawn by ``spec``) with controller ``name``.
 
-    Only the lane count a batch of ``runs`` picks matters, so at most ``2 * LANES`` short runs are made.
+    Only the lane count a batch of ``runs`` picks matters, so at most ``LANES`` short runs are made.
     """
     from .batch import LANES
 
-    return ("batch", _short(scenario), name, min(int(runs), 2 * LANES), spec)
+    return ("batch", _short(scenario), name, min(int(runs), LANES), spec)
 
 
 def _run(job) -> None:
