@@ -46,4 +46,4 @@ def test_nothing_is_started_with_one_worker_or_without_jit(monkeypatch):
     monkeypatch.setenv("PAYLOADCTL_PRECOMPILE", "1")
     monkeypatch.setattr(warmup.numba.config, "DISABLE_JIT", True)
     assert warmup.precompile(groups, workers=2) == 0
-    assert warmup.batch(vb, "smc", 10_000)[3] == 64 and warmup.single(vb, "smc")[1].duration == 2e-3
+    assert warmup.batch(vb, "smc", 10_000)[3] == 32 and warmup.single(vb, "smc")[1].duration == 2e-3
