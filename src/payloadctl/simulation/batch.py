@@ -23,6 +23,11 @@ batch size runs 8 lanes any more: measured (BENCHMARKS.md, "Cold start"), 8 lane
 no faster than the better of 1 and 32, and they cost every law a third compiled loop."""
 
 
+def lane_count(runs: int, noisy: bool) -> int:
+    """Lanes of a kernel call of ``runs`` cases: :data:`LANES` for at least that many, else one (also when noisy)."""
+    return LANES if runs >= LANES and not noisy else 1
+
+
 @dataclass(frozen=True)
 class BatchResult:
     """Per-scenario outcomes of a batch, in input order.
@@ -99,7 +104,7 @@ def _run_group(cases: Sequence[Case], workers: int) -> tuple[np.ndarray, np.ndar
     outputs = (False, False, d2, d1, d1, d1, d1, d1, d1, dw, metrics, status, last)
     args = (plant_arguments(cases), controller, signal_arguments(cases), grid_arguments(cases), outputs)
     K = kernels_for(c0.plant, c0.law)
-    lanes = LANES if S >= LANES and not np.any(c0.noise_std > 0.0) else 1
+    lanes = lane_count(S, bool(np.any(c0.noise_std > 0.0)))
     order, lanes_t = order_token(n), lanes_token(lanes)
     run_ranges(K.run_lanes, (order, lanes_t), S, lanes, workers, args)
     return metrics, status, last, controller[2]
