@@ -19,9 +19,8 @@ import sys
 import time
 from collections import defaultdict
 
-from numba.core import event
-
 from _common import cpu_model
+from numba.core import event
 
 
 class CompileTimes(event.Listener):

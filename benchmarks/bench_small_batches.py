@@ -7,7 +7,9 @@ per law (median of ``--repeats``, after three warm-up runs). Compilation is excl
 
 Usage::
 
-    python benchmarks/bench_small_batches.py [--laws smc,afc] [--sizes 4,10,20,48] [--repeats 7]
+    python benchmarks/bench_small_batches.py [--laws smc,afc] [--sizes 4,10,20,48] [--repeats 7] [--single-only]
+
+``--single-only`` times the single runs alone (it also runs on versions without ``batch.lane_count``).
 """
 
 from __future__ import annotations
@@ -38,8 +40,16 @@ def main(argv=None) -> int:
     p.add_argument("--laws", default="smc,afc")
     p.add_argument("--sizes", default="4,10,20,48")
     p.add_argument("--repeats", type=int, default=7)
+    p.add_argument("--single-only", action="store_true", help="only the single runs")
     args = p.parse_args(argv)
     print(f"CPU: {cpu_model()}; median of {args.repeats}\n")
+    if not args.single_only:
+        _small_batches(args)
+    _single_runs(args)
+    return 0
+
+
+def _small_batches(args) -> None:
     print("| law | runs | 1 lane | 8 lanes | 32 lanes |\n|---|---:|---:|---:|---:|")
     va = scenarios.paper_va()
     common = va.simulation_kwargs()
@@ -56,10 +66,13 @@ def main(argv=None) -> int:
                 for lanes in (1, 8, 32):
                     batch.lane_count = lambda runs, noisy, lanes=lanes: lanes
                     run_cases(cases[:2])  # compile or load
-                    row.append(f"{_median(lambda: run_cases(cases), args.repeats) * 1e3:.1f} ms")
+                    row.append(f"{_median(lambda cases=cases: run_cases(cases), args.repeats) * 1e3:.1f} ms")
                 print(f"| {law} | {size} | " + " | ".join(row) + " |")
     finally:
         batch.lane_count = chosen
+
+
+def _single_runs(args) -> None:
     print("\n| scenario | law | single run |\n|---|---|---:|")
     for name in ("paper_va", "paper_vb"):
         sc = getattr(scenarios, name)()
@@ -67,8 +80,8 @@ def main(argv=None) -> int:
             ctrl, kw = sc.controller(law), sc.simulation_kwargs()
             for _ in range(3):
                 simulate(sc.plant, ctrl, **kw)
-            print(f"| {name} | {law} | {_median(lambda: simulate(sc.plant, ctrl, **kw), args.repeats) * 1e3:.2f} ms |")
-    return 0
+            t = _median(lambda sc=sc, ctrl=ctrl, kw=kw: simulate(sc.plant, ctrl, **kw), args.repeats)
+            print(f"| {name} | {law} | {t * 1e3:.2f} ms |")
 
 
 if __name__ == "__main__":

@@ -601,7 +601,7 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
                     _retire(
                         sid[l], l, _int(L), _int(ERROR_BOUND), _int(k), csl, cs, metrics, status, last, record,
                         record_weights, outs,
-                    )
+                    )  # fmt: skip
             if k == N:
                 if record:
                     for l in range(L):
@@ -619,7 +619,7 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
                     _retire(
                         sid[l], l, _int(L), _int(NONFINITE_INPUT), _int(k), csl, cs, metrics, status, last, record,
                         record_weights, outs,
-                    )
+                    )  # fmt: skip
             for l in range(L):
                 uu[l] = min(max(ucmd[l], ulol[l]), uhil[l])  # the actuator limit, applied here only
             # plant over [t_k, t_k+1] first: the adaptation below does not touch the plant, and issued after the
@@ -658,7 +658,7 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
                         _retire(
                             s, l, _int(L), _int(st), _int(k), csl, cs, metrics, status, last, record, record_weights,
                             outs,
-                        )
+                        )  # fmt: skip
                     any_live = any_live or live[l]
             if not any_live:
                 break
