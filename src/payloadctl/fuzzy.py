@@ -210,13 +210,16 @@ def basis_structure(bp) -> tuple:
 def _basis_rows(bp, states, mu, out):
     """``out[j] = phi(states[j])``: ``bp`` the basis parameters, ``states`` (M, n), ``out`` (M, rules)."""
     xc = np.empty(states.shape[1])
-    phi = np.empty(out.shape[1])
+    # the argument types of the one-lane loop's call (lane and offset of mu int64, phi from row 1): numba compiles
+    # basis_raw_into and its callees once for both, not once more for constants 0
+    phi = np.empty(out.shape[1] + 1)
+    zero = np.int64(0)
     for j in range(states.shape[0]):
         for i in range(states.shape[1]):
             xc[i] = states[j, i]
-        total = basis_raw_into(bp, xc, 0, 1, mu, 0, phi, 0)
+        total = basis_raw_into(bp, xc, zero, 1, mu, zero, phi, 1)
         for r in range(out.shape[1]):
-            out[j, r] = phi[r] / total
+            out[j, r] = phi[1 + r] / total
 
 
 def basis_table(bp, states) -> np.ndarray:
