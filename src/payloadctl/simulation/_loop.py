@@ -10,8 +10,10 @@ with user plant functions for :class:`~payloadctl.plants.InputAffinePlant` (same
 see ``_kernels.py``.
 
 Speed: every helper on the per-sample path (plant, controller, fuzzy basis, schedule, metrics) is inlined into
-``run_lanes`` (by numba, ``inline="always"``; the fuzzy basis by LLVM, see ``_jit.jit_leaf``) and works on
-whole arrays with indices, never on array views, so the loop does no reference counting and no allocation.
+``run_lanes`` (by numba, ``inline="always"``; the fuzzy basis and the plant's integration ``_integrate``, which
+do not depend on the law and so are compiled once for every law's loop, by LLVM: ``_jit.jit_leaf``,
+``_jit.jit_loop_leaf``) and works on whole arrays with indices, never on array views, so the loop does no
+reference counting and no allocation.
 ``run_lanes`` uses numba's ``error_model="numpy"``: a division by zero gives inf/NaN (flagged as a diverged
 run) instead of raising.
 """
@@ -30,6 +32,7 @@ from .. import metrics as mt
 from .._jit import jit, python_function
 from .._jit import jit_inline as _inline
 from .._jit import jit_loop as _jit_loop
+from .._jit import jit_loop_leaf as _loop_leaf
 from ..plants import GENERIC, plant_accel, plant_fg
 from ..schedules import CHANNELS, OUTPUT_DISTURBANCE, PAYLOAD, SETPOINT, STATE_DISTURBANCE, TORQUE
 
@@ -107,6 +110,11 @@ def _stack_overload(rows, lanes):
     return lambda rows, lanes: _stack_intrinsic(rows, lanes)
 
 
+_int = np.int64
+"""An integer argument of a helper the loop calls without inlining (``_retire``, ``_fill_unreached``), as a plain
+int64: numba would compile one version of the helper per constant it is called with (the lane count, a status)."""
+
+
 @_inline
 def _keep(owners):
     """Use ``owners`` here, so that the arrays borrowed from them stay allocated up to this point."""
@@ -116,11 +124,6 @@ def _keep(owners):
 def order_token(n: int) -> tuple:
     """The ``order`` argument of :func:`run_lanes` for a plant of order ``n``: a tuple of ``n`` zeros."""
     return (0.0,) * int(n)
-
-
-def kind_token(kind: int) -> tuple:
-    """The ``plant`` argument of :func:`run_lanes` for a plant kind: a tuple of ``kind + 1`` zeros."""
-    return (0.0,) * (int(kind) + 1)
 
 
 def lanes_token(lanes: int) -> tuple:
@@ -246,15 +249,15 @@ def _integrate_lane(kind, pp, x, u, t0, t1, substeps, sch_t, sch_v, s, idx, cur,
                 break
 
 
-@_inline
-def _integrate(plant, order, lanes, pp, x, u, t0, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xs, k, ks,
+@_loop_leaf
+def _integrate(kind, order, lanes, pp, x, u, t0, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xs, k, ks,
                hh, xsave, split):  # fmt: skip
     """Integrate every lane from ``t0`` to ``t1`` with its input ``u[l]`` held.
 
     All lanes take the same RK4 steps, a loop over lanes; a lane with a plant switch before ``t1`` is then
     integrated again from its saved state on its own, its steps split at the switching times.
     """
-    kind, n, L = len(plant) - 1, len(order), len(lanes)
+    n, L = len(order), len(lanes)
     any_split = False
     for l in range(L):
         split[l] = _next_plant_switch(nxt, l) < t1 - tol
@@ -427,7 +430,7 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
 
     The arguments come in one tuple per concern, each packed in one place (``setup.pack_*``):
 
-    - ``plant = (kind, pp, x0, xlo, xhi, ulo, uhi)``: ``kind_token(kind)``, parameters, initial states, the
+    - ``plant = (kind, pp, x0, xlo, xhi, ulo, uhi)``: the plant kind (an integer), parameters, initial states, the
       admissible state box (S, n) and the actuator limits (S,), every one per scenario;
     - ``controller = (cp, bp, cs, work_size, model_kind, mp)``: the law's parameters, basis, states (in: initial,
       out: final), scratch rows, and its model plant's kind (-1: none) and parameters;
@@ -438,17 +441,18 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
     - ``outputs = (record, record_weights, out_x, out_yref, out_ym, out_e, out_ucmd, out_u, out_m, out_w,
       metrics, status, last)``.
 
-    ``order``, ``lanes`` and the plant kind are tuples of zeros (``order_token(n)``, ``lanes_token(L)``,
-    ``kind_token(kind)``): their lengths, the plant order, the number of lanes and the plant kind, are part of the
-    compiled type. So every loop over state components unrolls, every loop over lanes has a fixed length, and
-    the plant's branches on its kind are resolved at compile time: the RK4 step is a straight loop over lanes,
-    which LLVM vectorises. The control law is the module ``law`` this function is compiled against (see
-    ``_kernels.kernels_for``). Row ``s`` of every per-scenario array belongs to scenario ``s``. ``cs[s]`` ends as
-    the final controller state; ``metrics[s]`` receives the metrics of ``metrics.NAMES`` (NaN when the run
-    diverged), ``status[s]`` why it ended and ``last[s]`` the sample where it did. Sensor noise needs one lane
-    (numpy's generator is one stream, seeded at the start of each run).
+    ``order`` and ``lanes`` are tuples of zeros (``order_token(n)``, ``lanes_token(L)``): their lengths, the plant
+    order and the number of lanes, are part of the compiled type. So every loop over state components unrolls and
+    every loop over lanes has a fixed length: the RK4 step is a straight loop over lanes, which LLVM vectorises.
+    The plant kind is a value: one compiled loop runs every built-in plant (its branch on the kind is the same in
+    every lane; measured in BENCHMARKS.md, "Cold start", as fast as a loop compiled per kind). The control law is
+    the module ``law`` this function is compiled against (see ``_kernels.kernels_for``). Row ``s`` of every
+    per-scenario array belongs to scenario ``s``. ``cs[s]`` ends as the final controller state; ``metrics[s]``
+    receives the metrics of ``metrics.NAMES`` (NaN when the run diverged), ``status[s]`` why it ended and
+    ``last[s]`` the sample where it did. Sensor noise needs one lane (numpy's generator is one stream, seeded at
+    the start of each run).
     """
-    kind_t, pp, x0, xlo, xhi, ulo, uhi = plant
+    kind, pp, x0, xlo, xhi, ulo, uhi = plant
     cp, bp, cs, work_size, model_kind, mp = controller
     sch_t, sch_v, noise_std, quant, seeds = signals
     Ts, N, substeps, pf_omega, pf_a, pf_np, E_Ts, max_error, ev_end, ev_ws, end_start = grid
@@ -473,7 +477,7 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
     out_ucmd, out_u, out_m, out_w = _borrow(out_ucmd), _borrow(out_u), _borrow(out_m), _borrow(out_w)
     metrics, status, last = _borrow(metrics), _borrow(status), _borrow(last)
     outs = (out_x, out_yref, out_ym, out_e, out_ucmd, out_u, out_m, out_w)
-    n = len(order)  # compile-time constants (see order_token, lanes_token, kind_token)
+    n = len(order)  # compile-time constants (see order_token, lanes_token)
     L = len(lanes)
     Ns = cs.shape[1]
     tol = 1e-9 * Ts
@@ -594,7 +598,10 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
                 # sample, the last one included
                 if live[l] and aes[l] > maxel[l]:
                     live[l] = False
-                    _retire(sid[l], l, L, ERROR_BOUND, k, csl, cs, metrics, status, last, record, record_weights, outs)
+                    _retire(
+                        sid[l], l, _int(L), _int(ERROR_BOUND), _int(k), csl, cs, metrics, status, last, record,
+                        record_weights, outs,
+                    )  # fmt: skip
             if k == N:
                 if record:
                     for l in range(L):
@@ -610,15 +617,16 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
                 if live[l] and not math.isfinite(ucmd[l]):
                     live[l] = False
                     _retire(
-                        sid[l], l, L, NONFINITE_INPUT, k, csl, cs, metrics, status, last, record, record_weights, outs
-                    )
+                        sid[l], l, _int(L), _int(NONFINITE_INPUT), _int(k), csl, cs, metrics, status, last, record,
+                        record_weights, outs,
+                    )  # fmt: skip
             for l in range(L):
                 uu[l] = min(max(ucmd[l], ulol[l]), uhil[l])  # the actuator limit, applied here only
             # plant over [t_k, t_k+1] first: the adaptation below does not touch the plant, and issued after the
             # plant step it no longer stands between the input and the RK4 chain in the processor's window
             t1 = (k + 1) * Ts
             _integrate(
-                kind_t, order, lanes, ppl, x, uu, t, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xs, k1, k2,
+                kind, order, lanes, ppl, x, uu, t, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xs, k1, k2,
                 hh, xsave, split,
             )  # fmt: skip
             law.update(cpl, csl, work, sums, xm, ref, model, uu, Ts, L, n)
@@ -647,7 +655,10 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
                         if record:
                             for i in range(n):
                                 out_x[s, k, i] = x[i * L + l]
-                        _retire(s, l, L, st, k, csl, cs, metrics, status, last, record, record_weights, outs)
+                        _retire(
+                            s, l, _int(L), _int(st), _int(k), csl, cs, metrics, status, last, record, record_weights,
+                            outs,
+                        )  # fmt: skip
                     any_live = any_live or live[l]
             if not any_live:
                 break
@@ -659,7 +670,7 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
                     cs[s, i] = csl[i * L + l]
                 status[s] = OK
                 last[s] = k
-                _fill_unreached(record, record_weights, OK, k, s, *outs)
+                _fill_unreached(record, record_weights, _int(OK), _int(k), s, *outs)
     _keep((pp_own, cp_own, bp_own, cs_own, work_own, mp_own, nxt_own, idx_own, acc_own))
     _keep((sid_own, live_own, split_own, E_own))
 
