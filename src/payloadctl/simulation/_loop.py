@@ -33,7 +33,7 @@ from .._jit import jit, python_function
 from .._jit import jit_inline as _inline
 from .._jit import jit_loop as _jit_loop
 from .._jit import jit_loop_leaf as _loop_leaf
-from ..plants import GENERIC, plant_accel, plant_fg
+from ..plants import ARM, GENERIC, SERVO, plant_accel, plant_fg
 from ..schedules import CHANNELS, OUTPUT_DISTURBANCE, PAYLOAD, SETPOINT, STATE_DISTURBANCE, TORQUE
 
 # a controller's nominal model of a built-in kind always runs the built-in kernel, also in a loop rebound to a
@@ -680,21 +680,36 @@ def _model(model_kind, mpl, csl, cpl, cur, xm, model, L):
     """The law's model rows for every lane: f, g, df/dm, dg/dm of its model plant at the measured state ``xm``
     and the payload the law asks for (``law.model_payload``); df/dm, dg/dm by a forward difference, only for a law
     that reads them (``_SENSITIVITY``: its module's ``MODEL_SENSITIVITY``, bound per law by ``_kernels``; the
-    rows stay zero otherwise)."""
+    rows stay zero otherwise).
+
+    One loop over the lanes per plant kind, each with its kind a constant: LLVM then drops the other kinds'
+    arithmetic from the loop. With the kind a value inside one loop, the vectorised loop computed every kind's
+    branch in every lane (divisions included) and kept the one it needed (measured in BENCHMARKS.md)."""
+    if model_kind == GENERIC:  # the simulated user plant's own f and g
+        _model_lanes(GENERIC, mpl, csl, cpl, cur, xm, model, L)
+    elif model_kind == SERVO:
+        _model_lanes(SERVO, mpl, csl, cpl, cur, xm, model, L)
+    else:  # the arm (ARM and ARM_FULL have the same f and g)
+        _model_lanes(ARM, mpl, csl, cpl, cur, xm, model, L)
+
+
+@_inline
+def _model_lanes(kind, mpl, csl, cpl, cur, xm, model, L):
+    """:func:`_model` for a model plant of the kind ``kind`` (a constant where it is called)."""
     for l in range(L):
         m = law.model_payload(cpl, csl, cur[PAYLOAD * L + l], l, L)
-        if model_kind == GENERIC:  # the simulated user plant's own f and g
-            f, g = plant_fg(model_kind, mpl, xm, l, L, m)
+        if kind == GENERIC:
+            f, g = plant_fg(kind, mpl, xm, l, L, m)
         else:
-            f, g = _builtin_plant_fg(model_kind, mpl, xm, l, L, m)
+            f, g = _builtin_plant_fg(kind, mpl, xm, l, L, m)
         model[l] = f
         model[L + l] = g
         if _SENSITIVITY:
             dm = 1e-6 * max(m, 1e-3)  # controllers._base.model_step
-            if model_kind == GENERIC:
-                f2, g2 = plant_fg(model_kind, mpl, xm, l, L, m + dm)
+            if kind == GENERIC:
+                f2, g2 = plant_fg(kind, mpl, xm, l, L, m + dm)
             else:
-                f2, g2 = _builtin_plant_fg(model_kind, mpl, xm, l, L, m + dm)
+                f2, g2 = _builtin_plant_fg(kind, mpl, xm, l, L, m + dm)
             model[2 * L + l] = (f2 - f) / dm
             model[3 * L + l] = (g2 - g) / dm
 
@@ -712,5 +727,14 @@ def _retire(s, l, L, st, k, csl, cs, metrics, status, last, record, record_weigh
     _fill_unreached(record, record_weights, st, k, s, *outs)
 
 
-_PLANT_DEPENDENT = ("_rk4", "_rk4_step", "_integrate_lane", "_integrate", "integrate_sample", "_model", "run_lanes")
-_LAW_DEPENDENT = ("_model", "run_lanes")
+_PLANT_DEPENDENT = (
+    "_rk4",
+    "_rk4_step",
+    "_integrate_lane",
+    "_integrate",
+    "integrate_sample",
+    "_model_lanes",
+    "_model",
+    "run_lanes",
+)
+_LAW_DEPENDENT = ("_model_lanes", "_model", "run_lanes")
