@@ -147,13 +147,20 @@ def feasible(plant, payload, setpoint, duration: float) -> bool:
     """
     if not (math.isfinite(float(duration)) and float(duration) > 0.0):
         raise ValueError(f"duration={duration!r} is not allowed; allowed: a finite number > 0 (s)")
+    return _feasible(plant, _piece_holds(plant, payload, setpoint, duration))
+
+
+def _piece_holds(plant, payload, setpoint, duration: float) -> list[float]:
+    """The hold input of every constant piece of a run (see :func:`feasible`), in order."""
     pay = Schedule.coerce("payload", payload)
     ref = Schedule.coerce("setpoint", setpoint)
     params = _parameters(plant)
-    for _, m, r in _pieces(pay, ref, float(duration)):
-        if not admissible(plant, _hold(plant, params, m, r)):
-            return False
-    return True
+    return [_hold(plant, params, m, r) for _, m, r in _pieces(pay, ref, float(duration))]
+
+
+def _feasible(plant, holds: list[float]) -> bool:
+    """:func:`feasible` from the pieces' hold inputs."""
+    return all(admissible(plant, u) for u in holds)
 
 
 def largest_holdable_payload(plant, setpoint: float) -> float:
@@ -235,12 +242,13 @@ def load_ratio(plant, payload, setpoint, duration: float) -> float:
     float
         Dimensionless, >= 0.
     """
-    pay = Schedule.coerce("payload", payload)
-    ref = Schedule.coerce("setpoint", setpoint)
+    return _load_ratio(plant, _piece_holds(plant, payload, setpoint, duration))
+
+
+def _load_ratio(plant, holds: list[float]) -> float:
+    """:func:`load_ratio` from the pieces' hold inputs."""
     worst = 0.0
-    params = _parameters(plant)
-    for _, m, r in _pieces(pay, ref, float(duration)):
-        u = _hold(plant, params, m, r)
+    for u in holds:
         limit = plant.input_max if u >= 0 else plant.input_min
         if math.isnan(u) or limit == 0 or (u != 0 and math.copysign(1.0, limit) != math.copysign(1.0, u)):
             return float("inf")
@@ -265,3 +273,24 @@ def variation_load_ratio(scenario, variation: dict) -> float:
     payload = variation.get("payload", scenario.payload)
     setpoint = variation.get("setpoint", scenario.setpoint)
     return load_ratio(plant, payload, setpoint, scenario.duration)
+
+
+def variation_load_and_feasibility(scenario, variation: dict) -> tuple[float, bool]:
+    """``(variation_load_ratio, variation_feasible)`` of one variation, its pieces' hold inputs computed once.
+
+    Parameters
+    ----------
+    scenario, variation :
+        As :func:`variation_feasible`.
+
+    Returns
+    -------
+    (float, bool)
+        The load ratio (dimensionless, 1 = the feasibility limit) and the feasibility.
+    """
+    plant = variation.get("plant", scenario.plant)
+    holds = _piece_holds(
+        plant, variation.get("payload", scenario.payload), variation.get("setpoint", scenario.setpoint),
+        scenario.duration,
+    )  # fmt: skip
+    return _load_ratio(plant, holds), _feasible(plant, holds)

@@ -6,7 +6,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from .. import _validate as v
-from ..feasibility import variation_feasible, variation_load_ratio
+from ..feasibility import variation_load_and_feasibility
 from ..simulation import BatchResult
 from .generate import RandomSpec, largest_payload, run_variations, variations
 from .summary import concatenate, summarize
@@ -85,8 +85,8 @@ def monte_carlo(
         n = min(chunk, runs - start)
         var = variations(scenario, n, seed, spec, start)
         largest = [largest_payload(x, scenario) for x in var]
-        load = [variation_load_ratio(scenario, x) for x in var]
-        feasible = [variation_feasible(scenario, x) for x in var]
+        verdicts = [variation_load_and_feasibility(scenario, x) for x in var]
+        load, feasible = [r for r, _ in verdicts], [f for _, f in verdicts]
         for name in controllers:
             res = run_variations(scenario, name, var, threads)
             batches[name].append(res)

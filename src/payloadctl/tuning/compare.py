@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import _validate as v
-from ..feasibility import variation_feasible, variation_load_ratio
+from ..feasibility import variation_load_and_feasibility
 from ..montecarlo import RandomSpec, bootstrap_median_interval, largest_payload, run_variations, variations
 from ..montecarlo.table import runs_table
 from ..simulation import BatchResult
@@ -168,8 +168,7 @@ def compare(
         raise ValueError("controllers={} is not allowed; allowed: at least one law")
     spec = RandomSpec.for_scenario(scenario) if spec is None else spec
     var = variations(scenario, runs, seed, spec)
-    feas = np.array([variation_feasible(scenario, x) for x in var])
-    ratio = np.array([variation_load_ratio(scenario, x) for x in var])
+    ratio, feas = (np.array(c) for c in zip(*(variation_load_and_feasibility(scenario, x) for x in var), strict=True))
     largest = [largest_payload(x, scenario) for x in var]
     results, tables = {}, {}
     for name, controller in controllers.items():
