@@ -105,6 +105,8 @@ def test_bootstrap_interval_is_deterministic_and_degenerate_for_constant_samples
     assert bootstrap_median_interval(np.full(7, 0.25)) == (0.25, 0.25)
     with pytest.raises(ValueError, match="confidence="):
         bootstrap_median_interval(x, confidence=1.0)
+    with pytest.raises(ValueError, match="values=.*finite samples"):
+        bootstrap_median_interval([0.1, float("nan"), 0.3])
 
 
 def _numpy_bootstrap(x, confidence, resamples, seed):

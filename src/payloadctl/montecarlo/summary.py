@@ -58,6 +58,11 @@ def bootstrap_median_intervals(
         One interval per array, in order.
     """
     xs = [np.asarray(v, dtype=float).reshape(-1) for v in samples]
+    for x in xs:
+        if not np.all(np.isfinite(x)):
+            raise ValueError(
+                f"values={x[~np.isfinite(x)][:3]!r}... are not allowed; allowed: finite samples (drop NaN, inf first)"
+            )
     if not 0.0 < confidence < 1.0:
         raise ValueError(f"confidence={confidence!r} is not allowed; allowed: a number in (0, 1)")
     if int(resamples) < 1:
