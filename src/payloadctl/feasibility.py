@@ -218,10 +218,17 @@ def variation_feasible(scenario, variation: dict) -> bool:
     bool
         Whether the variation's true plant can hold every piece of its schedules.
     """
-    plant = variation.get("plant", scenario.plant)
-    payload = variation.get("payload", scenario.payload)
-    setpoint = variation.get("setpoint", scenario.setpoint)
-    return feasible(plant, payload, setpoint, scenario.duration)
+    return feasible(*_variation_run(scenario, variation))
+
+
+def _variation_run(scenario, variation: dict) -> tuple:
+    """``(plant, payload, setpoint, duration)`` of one variation: its own where it has them, else the scenario's."""
+    return (
+        variation.get("plant", scenario.plant),
+        variation.get("payload", scenario.payload),
+        variation.get("setpoint", scenario.setpoint),
+        scenario.duration,
+    )
 
 
 def load_ratio(plant, payload, setpoint, duration: float) -> float:
@@ -269,10 +276,7 @@ def variation_load_ratio(scenario, variation: dict) -> float:
     float
         Dimensionless, >= 0 (1 = the feasibility limit).
     """
-    plant = variation.get("plant", scenario.plant)
-    payload = variation.get("payload", scenario.payload)
-    setpoint = variation.get("setpoint", scenario.setpoint)
-    return load_ratio(plant, payload, setpoint, scenario.duration)
+    return load_ratio(*_variation_run(scenario, variation))
 
 
 def variation_load_and_feasibility(scenario, variation: dict) -> tuple[float, bool]:
@@ -288,9 +292,6 @@ def variation_load_and_feasibility(scenario, variation: dict) -> tuple[float, bo
     (float, bool)
         The load ratio (dimensionless, 1 = the feasibility limit) and the feasibility.
     """
-    plant = variation.get("plant", scenario.plant)
-    holds = _piece_holds(
-        plant, variation.get("payload", scenario.payload), variation.get("setpoint", scenario.setpoint),
-        scenario.duration,
-    )  # fmt: skip
-    return _load_ratio(plant, holds), _feasible(plant, holds)
+    run = _variation_run(scenario, variation)
+    holds = _piece_holds(*run)
+    return _load_ratio(run[0], holds), _feasible(run[0], holds)
