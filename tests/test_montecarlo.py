@@ -52,6 +52,17 @@ def test_variation_i_depends_only_on_the_seed_and_i(short_va):
         assert 0.8 * 568.0 <= v["plant"].spring_constant <= 1.2 * 568.0
 
 
+def test_variation_i_is_drawn_from_child_i_of_the_root_seed_sequence(short_va):
+    # the documented stream: run i of seed s is variation(SeedSequence(s).spawn(...)[i]), whatever start is
+    from payloadctl.montecarlo.generate import variation
+
+    spec = RandomSpec(parameter_spread=0.2)
+    children = np.random.SeedSequence(5).spawn(7)
+    got = variations(short_va, 3, seed=5, spec=spec, start=4)
+    for i, v in zip(range(4, 7), got, strict=True):
+        assert _same(v, variation(short_va, spec, children[i]))
+
+
 def test_unknown_perturbed_parameter_is_rejected(short_va):
     with pytest.raises(ValueError, match="perturbed_parameters contains 'torque_constant'"):
         variations(short_va, 1, 0, RandomSpec(parameter_spread=0.1, perturbed_parameters=("torque_constant",)))
@@ -218,3 +229,25 @@ def test_monte_carlo_tells_physics_from_control(short_va):
     assert s["failed"] + s["infeasible"] == s["diverged"]
     assert s["infeasible"] == np.sum(diverged & ~feasible)
     assert s["failure_rate"] + s["infeasible_rate"] == pytest.approx(s["divergence_rate"])
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    duration=st.sampled_from([0.5, 3.0, 10.0, 100.0, 700.0]),
+    gaps=st.sampled_from([(5.0, 15.0), (0.5, 1.0), (1.0, 1.0), (20.0, 30.0), (0.01, 0.02)]),
+)
+def test_switch_times_drawn_in_blocks_equal_one_draw_per_gap(seed, duration, gaps):
+    # the block draw with the stream moved back gives the same times and leaves the generator where one
+    # uniform(lo, hi) per gap would; a generator other than PCG64 draws gap by gap
+    from payloadctl.montecarlo.generate import _switch_times
+
+    lo, hi = gaps
+    for make in (np.random.default_rng, lambda s: np.random.Generator(np.random.MT19937(s))):
+        ref, fast = make(seed), make(seed)
+        times = [0.0]
+        while (t := times[-1] + ref.uniform(lo, hi)) < duration:
+            times.append(t)
+        assert _switch_times(fast, duration, lo, hi) == times
+        assert fast.uniform(0.0, 1.0, 4).tolist() == ref.uniform(0.0, 1.0, 4).tolist()
+        assert int(fast.integers(0, 2**32)) == int(ref.integers(0, 2**32))

@@ -92,12 +92,32 @@ class RandomSpec:
 
 
 def _switch_times(rng, duration: float, lo: float, hi: float) -> list[float]:
+    """``[0, t1, t2, ...]``: cumulative sums of gaps uniform in [lo, hi] (s) while below ``duration``.
+
+    The same numbers, and the same generator state after it, as one ``rng.uniform(lo, hi)`` per gap up to the
+    first sum at or past ``duration``: the gaps are drawn in blocks (one call), and the stream is moved back over
+    the gaps a block drew beyond that one (PCG64 draws one state step per double; ``advance`` is modulo 2**128).
+    A generator of another kind draws gap by gap.
+    """
     times = [0.0]
+    t = 0.0
+    if not isinstance(rng.bit_generator, np.random.PCG64):
+        while True:
+            t = t + rng.uniform(lo, hi)
+            if t >= duration:
+                return times
+            times.append(t)
+    block = min(64, math.ceil(duration / lo) + 1)  # every gap is >= lo: enough for most runs in one block
     while True:
-        t = times[-1] + rng.uniform(lo, hi)
-        if t >= duration:
-            return times
-        times.append(t)
+        gaps = rng.uniform(lo, hi, block).tolist()
+        for j, g in enumerate(gaps):
+            t = t + g
+            if t >= duration:
+                unused = block - j - 1
+                if unused:
+                    rng.bit_generator.advance(2**128 - unused)  # back over the gaps drawn beyond this one
+                return times
+            times.append(t)
 
 
 def variation(scenario, spec: RandomSpec, seed_sequence: np.random.SeedSequence) -> dict:
@@ -154,7 +174,8 @@ def variations(scenario, runs: int, seed: int, spec: RandomSpec = RandomSpec(), 
         Keyword overrides of :func:`payloadctl.simulate`, one per run (payload, setpoint, plant, seed, ...).
     """
     v.positive_int("runs", runs)
-    children = np.random.SeedSequence(seed).spawn(start + runs)[start:]
+    # child i of SeedSequence(seed).spawn(...), built directly: O(runs), not O(start + runs), per call
+    children = (np.random.SeedSequence(seed, spawn_key=(i,)) for i in range(start, start + runs))
     return [variation(scenario, spec, ss) for ss in children]
 
 
