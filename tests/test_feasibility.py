@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from payloadctl.feasibility import (
     feasible,
@@ -176,3 +178,22 @@ def test_pieces_are_the_schedules_values_on_every_constant_interval():
     starts = np.unique(np.concatenate([[0.0], pay.switch_times(8.0), ref.switch_times(8.0)]))
     expected = [(float(t), float(pay(t)), float(ref(t))) for t in starts]
     assert _pieces(pay, ref, 8.0) == expected == [(0.0, 0.5, 0.1), (2.0, 1.0, 0.2), (3.0, 1.0, 0.3), (5.0, 1.5, 0.3)]
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    pay_gaps=st.lists(st.sampled_from([0.5, 1.0, 1.5, 2.0, 3.0]), max_size=6),
+    ref_gaps=st.lists(st.sampled_from([0.5, 1.0, 2.5]), max_size=4),
+    duration=st.sampled_from([0.25, 1.0, 2.0, 3.5, 6.0, 20.0]),
+)
+def test_pieces_equal_the_union_of_switching_times_before_the_duration(pay_gaps, ref_gaps, duration):
+    # coinciding switches of both schedules, a switch exactly at the duration, and none at all are all drawn
+    from payloadctl.feasibility import _pieces
+
+    def schedule(gaps, first):
+        times = tuple(float(t) for t in np.cumsum([0.0, *gaps]))
+        return Schedule(times, tuple(first + 0.1 * j for j in range(len(times))))
+
+    pay, ref = schedule(pay_gaps, 0.5), schedule(ref_gaps, 1.0)
+    starts = np.unique(np.concatenate([[0.0], pay.switch_times(duration), ref.switch_times(duration)]))
+    assert _pieces(pay, ref, duration) == [(float(t), float(pay(t)), float(ref(t))) for t in starts]

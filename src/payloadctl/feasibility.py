@@ -16,11 +16,11 @@ the paper's constants, so the limit ``u_max = 0.20 m`` holds at most 2.17 kg; fo
 
 from __future__ import annotations
 
-import bisect
 import math
 
 import numpy as np
 
+from ._jit import jit
 from .plants import GENERIC as _GENERIC
 from .plants import plant_fg as _plant_fg
 from .schedules import Schedule
@@ -114,13 +114,22 @@ def admissible(plant, u: float) -> bool:
 
 def _pieces(payload: Schedule, setpoint: Schedule, duration: float) -> list[tuple[float, float, float]]:
     """``(start, payload, setpoint)`` of every interval of ``[0, duration)`` on which both schedules are constant."""
-    # in floats: the schedules' switching times in (0, duration), their values right-continuous (Schedule.__call__)
-    starts = sorted({0.0, *(t for s in (payload, setpoint) for t in s.times[1:] if t < duration)})
-    return [(t, _value(payload, t), _value(setpoint, t)) for t in starts]
-
-
-def _value(schedule: Schedule, t: float) -> float:
-    return float(schedule.values[max(bisect.bisect_right(schedule.times, t) - 1, 0)])
+    # one merge of the two schedules' switching times (each starts at 0, strictly increasing); values are
+    # right-continuous (Schedule.__call__): a piece starting at t takes the values that hold from t on
+    pt, pv, st, sv = payload.times, payload.values, setpoint.times, setpoint.values
+    P, R = len(pt), len(st)
+    i = j = 0
+    t = 0.0
+    out = []
+    while True:
+        while i + 1 < P and pt[i + 1] <= t:
+            i += 1
+        while j + 1 < R and st[j + 1] <= t:
+            j += 1
+        out.append((t, float(pv[i]), float(sv[j])))
+        t = min(pt[i + 1] if i + 1 < P else math.inf, st[j + 1] if j + 1 < R else math.inf)
+        if not t < duration:
+            return out
 
 
 def feasible(plant, payload, setpoint, duration: float) -> bool:
@@ -155,7 +164,25 @@ def _piece_holds(plant, payload, setpoint, duration: float) -> list[float]:
     pay = Schedule.coerce("payload", payload)
     ref = Schedule.coerce("setpoint", setpoint)
     params = _parameters(plant)
-    return [_hold(plant, params, m, r) for _, m, r in _pieces(pay, ref, float(duration))]
+    pieces = _pieces(pay, ref, float(duration))
+    if params is None:  # a user plant's own f and g, in Python
+        return [_hold(plant, params, m, r) for _, m, r in pieces]
+    masses = [m for _, m, _ in pieces]
+    _payload(min(masses))  # raises for the lightest, if any is not > 0 (a Schedule's values are finite)
+    return _holds(plant.kind, params, np.array([r for _, _, r in pieces]), np.array(masses), plant.order).tolist()
+
+
+@jit
+def _holds(kind, p, setpoints, masses, n):
+    """:func:`hold_input` of a built-in plant (parameters ``p``) at every ``(setpoints[j], masses[j])``, in one
+    compiled call: the same arithmetic as :func:`_hold`'s, which calls ``plant_fg`` once per piece."""
+    out = np.empty(setpoints.size)
+    x = np.zeros(n)
+    for j in range(setpoints.size):
+        x[0] = setpoints[j]
+        f, g = _plant_fg(kind, p, x, 0, 1, masses[j])
+        out[j] = np.nan if g == 0.0 or not math.isfinite(g) else -f / g
+    return out
 
 
 def _feasible(plant, holds: list[float]) -> bool:
