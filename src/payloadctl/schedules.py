@@ -106,10 +106,7 @@ _ZERO = Schedule((0.0,), (0.0,))
 def pack(schedules) -> tuple[np.ndarray, np.ndarray]:
     """Kernel table ``(times, values)``, shape (channels, longest), padded with +inf times."""
     L = max(len(s.times) for s in schedules)
-    times = np.full((len(schedules), L), np.inf)
-    values = np.zeros((len(schedules), L))
-    for c, s in enumerate(schedules):
-        times[c, : len(s.times)] = s.times
-        values[c, : len(s.values)] = s.values
-        values[c, len(s.values) :] = s.values[-1]
+    # one array from padded tuples of floats: the same values as row-by-row assignment, without its per-row cost
+    times = np.array([(*s.times, *(math.inf,) * (L - len(s.times))) for s in schedules], dtype=float)
+    values = np.array([(*s.values, *(s.values[-1],) * (L - len(s.values))) for s in schedules], dtype=float)
     return times, values

@@ -221,7 +221,7 @@ def prepare(
     if x0.size != n:
         raise ValueError(f"x0={x0.tolist()!r} has {x0.size} components; allowed: {n}")
     pay = _schedule("payload", payload, plant.default_payload)
-    for m in pay.values:
+    for m in {min(pay.values), max(pay.values)}:  # a schedule's values are finite: its extremes stand for all
         plant.check_payload(m)
     sp = _schedule("setpoint", setpoint, float(x0[0]))
     schedules = [
@@ -236,13 +236,16 @@ def prepare(
     sch_t, sch_v = pack(schedules)
     omega = v.nonnegative("prefilter_frequency", prefilter_frequency, "rad/s")
     pf_a, pf_np, E_Ts = _prefilter(n, omega, Ts)
-    ns = (
-        np.broadcast_to(np.asarray(noise_std, float), (n,)).copy()
-        if np.ndim(noise_std) == 0
-        else v.finite_array("noise_std", noise_std)
-    )
-    if ns.size != n or np.any(ns < 0) or not np.all(np.isfinite(ns)):
-        raise ValueError(f"noise_std={noise_std!r} is not allowed; allowed: {n} finite numbers >= 0")
+    if type(noise_std) in (float, int) and noise_std == 0:  # the common case, without numpy's checks
+        ns = np.zeros(n)
+    else:
+        ns = (
+            np.broadcast_to(np.asarray(noise_std, float), (n,)).copy()
+            if np.ndim(noise_std) == 0
+            else v.finite_array("noise_std", noise_std)
+        )
+        if ns.size != n or np.any(ns < 0) or not np.all(np.isfinite(ns)):
+            raise ValueError(f"noise_std={noise_std!r} is not allowed; allowed: {n} finite numbers >= 0")
     quant = v.nonnegative("quantization", quantization, "rad")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**32:
         raise ValueError(f"seed={seed!r} is not allowed; allowed: an integer in [0, 2**32)")
@@ -250,8 +253,9 @@ def prepare(
     if not max_err > 0:
         raise ValueError(f"max_error={max_error!r} is not allowed; allowed: a number > 0 (rad) or inf")
     # the switching times in (0, T) of every channel, sorted and unique (``Schedule.switch_times``, in floats)
-    events = np.array(sorted({t for s in schedules for t in s.times[1:] if t < T}), dtype=float)
+    events = sorted({t for s in schedules for t in s.times[1:] if t < T})
     ev_end, ev_ws = mt.windows(events, T)
+    events = np.array(events, dtype=float)
     packed = memo.controller(controller)
     init = packed["cs"]
     cs = init if controller_state is None else np.array(controller_state, dtype=float)
