@@ -8,6 +8,8 @@ import warnings
 import numba
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import payloadctl as pc
 from payloadctl import scenarios
@@ -152,3 +154,38 @@ def test_a_user_plant_as_nominal_model_of_another_plant_is_refused():
     )
     with pytest.raises(ValueError, match="nominal_plant"):
         simulate(pc.DelftArm(), smc, duration=1.0, x0=np.array([np.pi / 2, 0.0]))
+
+
+@settings(max_examples=300, deadline=None)
+@given(S=st.integers(1, 3000), lanes=st.sampled_from([1, 4, 16, 32]), workers=st.integers(2, 8))
+def test_ranges_cover_every_scenario_once_in_whole_groups_largest_first(S, lanes, workers):
+    from payloadctl.simulation.batch import _ranges
+
+    r = _ranges(S, lanes, workers)
+    assert r[0][0] == 0 and r[-1][1] == S
+    assert all(a[1] == b[0] for a, b in zip(r[:-1], r[1:], strict=True))  # contiguous, so disjoint and complete
+    assert all(lo % lanes == 0 and (hi % lanes == 0 or hi == S) and hi > lo for lo, hi in r)
+    sizes = [hi - lo for lo, hi in r]
+    assert sizes[:-1] == sorted(sizes[:-1], reverse=True)  # guided: the shares shrink
+    assert sizes[-1] <= lanes  # the last range handed out is one group
+
+
+def test_batches_pending_on_one_pool_equal_each_batch_run_alone():
+    # two laws' batches and two chunks submitted back to back on one pool, collected out of order
+    from concurrent.futures import ThreadPoolExecutor
+
+    from payloadctl.montecarlo import RandomSpec, variations
+    from payloadctl.montecarlo.generate import prepare_variations
+    from payloadctl.simulation.batch import run_cases, submit_cases
+
+    sc = dataclasses.replace(scenarios.paper_va(), duration=1.0)
+    var = variations(sc, 80, 4, RandomSpec.for_scenario(sc, 0.4))
+    parts = [(law, var[a:b]) for law in ("smc", "afc") for a, b in ((0, 45), (45, 80))]
+    alone = [run_cases(prepare_variations(sc, law, v), threads=2) for law, v in parts]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        pending = [submit_cases(prepare_variations(sc, law, v), pool, 2) for law, v in parts]
+        together = [p.result() for p in reversed(pending)][::-1]
+    for a, b in zip(alone, together, strict=True):
+        np.testing.assert_array_equal(a.metrics, b.metrics)
+        np.testing.assert_array_equal(a.status, b.status)
+        np.testing.assert_array_equal(a.final_states, b.final_states)

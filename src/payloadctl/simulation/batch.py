@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Executor, ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numba
@@ -72,7 +72,7 @@ class BatchResult:
         return self.metrics[:, NAMES.index(name)]
 
 
-def _threads(threads: int | None) -> int:
+def worker_count(threads: int | None) -> int:
     if threads is None:
         return numba.get_num_threads()
     if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
@@ -93,8 +93,9 @@ def _group_key(c: Case) -> tuple:
     )  # fmt: skip
 
 
-def _run_group(cases: Sequence[Case], workers: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """One kernel call (on ``workers`` threads) for cases that share :func:`_group_key`."""
+def _submit_group(pool: Executor, cases: Sequence[Case], workers: int) -> tuple:
+    """Submit one kernel call (on ``workers`` threads of ``pool``) for cases that share :func:`_group_key`:
+    its futures and the arrays it fills, ``(metrics, status, last, final controller states)``."""
     c0 = cases[0]
     S, n = len(cases), c0.x0.size
     controller = controller_arguments(cases)
@@ -106,26 +107,101 @@ def _run_group(cases: Sequence[Case], workers: int) -> tuple[np.ndarray, np.ndar
     K = kernels_for(c0.plant, c0.law)
     lanes = lane_count(S, bool(np.any(c0.noise_std > 0.0)))
     order, lanes_t = order_token(n), lanes_token(lanes)
-    run_ranges(K.run_lanes, (order, lanes_t), S, lanes, workers, args)
-    return metrics, status, last, controller[2]
+    futures = submit_ranges(pool, K.run_lanes, (order, lanes_t), S, lanes, workers, args)
+    return futures, (metrics, status, last, controller[2])
+
+
+def _ranges(S: int, lanes: int, workers: int) -> list[tuple[int, int]]:
+    """Disjoint ``(lo, hi)`` ranges of whole lane groups covering ``0 .. S - 1``, largest first (guided).
+
+    Each takes a share of the groups left (``1 / (2 workers)``, at least one group), so the last ranges handed out
+    are single groups: a thread that finishes early waits at most about one group for the others.
+    """
+    groups = math.ceil(S / lanes)
+    out, g = [], 0
+    while g < groups:
+        take = max(1, math.ceil((groups - g) / (2 * workers)))
+        out.append((g * lanes, min((g + take) * lanes, S)))
+        g += take
+    return out
+
+
+def _serial(workers: int, S: int, lanes: int) -> bool:
+    """Whether a kernel call runs in the calling thread: one group, one worker, or plain Python (without JIT the
+    kernel gains nothing from threads, and numpy's global noise generator is shared)."""
+    return workers == 1 or S <= lanes or bool(numba.config.DISABLE_JIT)  # type: ignore[attr-defined]
+
+
+def submit_ranges(pool: Executor, kernel, tokens: tuple, S: int, lanes: int, workers: int, args: tuple) -> list:
+    """Submit ``kernel(*tokens, lo, hi, *args)`` over the ranges of :func:`_ranges` to ``pool``; their futures.
+
+    Runs in the calling thread instead (and returns no futures) where :func:`_serial` says so.
+    """
+    if _serial(workers, S, lanes):
+        kernel(*tokens, 0, S, *args)
+        return []
+    return [pool.submit(kernel, *tokens, lo, hi, *args) for lo, hi in _ranges(S, lanes, workers)]
 
 
 def run_ranges(kernel, tokens: tuple, S: int, lanes: int, workers: int, args: tuple) -> None:
     """``kernel(*tokens, lo, hi, *args)`` over scenarios ``0 .. S - 1``, on ``workers`` threads.
 
-    The ranges are disjoint runs of whole lane groups, handed out dynamically (runs that diverge early are short);
-    the kernel releases the GIL. One call, in this thread, for a batch of one group, one worker or without JIT
-    (the kernel is then plain Python: no parallelism, and numpy's global noise generator is shared). The one
-    dispatch of the one-joint loop and the arms' loop (``payloadctl.arms.control``).
+    The ranges are disjoint runs of whole lane groups, largest first, handed out dynamically (runs that diverge
+    early are short); the kernel releases the GIL. One call, in this thread, for a batch of one group, one worker
+    or without JIT (:func:`_serial`). The one dispatch of the one-joint loop and the arms' loop
+    (``payloadctl.arms.control``).
     """
-    if workers == 1 or S <= lanes or numba.config.DISABLE_JIT:  # type: ignore[attr-defined]
+    if _serial(workers, S, lanes):
         kernel(*tokens, 0, S, *args)
         return
-    size = lanes * max(1, math.ceil(S / (8 * workers * lanes)))
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        jobs = [pool.submit(kernel, *tokens, lo, min(lo + size, S), *args) for lo in range(0, S, size)]
-        for f in jobs:
+        for f in submit_ranges(pool, kernel, tokens, S, lanes, workers, args):
             f.result()
+
+
+class PendingBatch:
+    """Cases submitted to a thread pool by :func:`submit_cases`; :meth:`result` waits for them.
+
+    Several pending batches on one pool run back to back: a thread that has finished one batch's ranges takes the
+    next batch's instead of waiting for the other threads (what a Monte Carlo's chunks and laws do).
+    """
+
+    def __init__(self, cases: Sequence[Case], groups: list, parts: list) -> None:
+        self._cases, self._groups, self._parts = cases, groups, parts
+
+    def result(self) -> BatchResult:
+        """The batch's :class:`BatchResult`, once every one of its kernel calls has ended (re-raises their errors)."""
+        cases = self._cases
+        S = len(cases)
+        width = max(c.cs.size for c in cases)
+        metrics = np.empty((S, len(NAMES)))
+        status = np.zeros(S, dtype=np.int64)
+        last = np.zeros(S, dtype=np.int64)
+        final = np.full((S, width), np.nan)
+        Ts = np.empty(S)
+        for members, (futures, (m, st, la, cs)) in zip(self._groups, self._parts, strict=True):
+            for f in futures:
+                f.result()
+            idx = np.asarray(members)
+            metrics[idx], status[idx], last[idx] = m, st, la
+            final[idx, : cs.shape[1]] = cs
+            Ts[idx] = cases[members[0]].Ts
+        diverged_at = np.where(status == Status.OK, np.nan, last * Ts)
+        return BatchResult(metrics=metrics, status=status, diverged_at=diverged_at, final_states=final)
+
+
+def submit_cases(cases: Sequence[Case], pool: Executor, workers: int) -> PendingBatch:
+    """Submit prepared cases to ``pool`` (``workers`` threads) and return at once; see :func:`run_cases`.
+
+    A group of one lane group, one worker or plain Python runs in the calling thread before this returns.
+    """
+    if len(cases) == 0:
+        raise ValueError("cases=[] is not allowed; allowed: at least one scenario")
+    groups: dict[tuple, list[int]] = {}
+    for i, c in enumerate(cases):
+        groups.setdefault(_group_key(c), []).append(i)
+    members = list(groups.values())
+    return PendingBatch(cases, members, [_submit_group(pool, [cases[i] for i in m], workers) for m in members])
 
 
 def run_cases(cases: Sequence[Case], threads: int | None = None) -> BatchResult:
@@ -152,25 +228,9 @@ def run_cases(cases: Sequence[Case], threads: int | None = None) -> BatchResult:
     """
     if len(cases) == 0:
         raise ValueError("cases=[] is not allowed; allowed: at least one scenario")
-    workers = _threads(threads)
-    groups: dict[tuple, list[int]] = {}
-    for i, c in enumerate(cases):
-        groups.setdefault(_group_key(c), []).append(i)
-    S = len(cases)
-    width = max(c.cs.size for c in cases)
-    metrics = np.empty((S, len(NAMES)))
-    status = np.zeros(S, dtype=np.int64)
-    last = np.zeros(S, dtype=np.int64)
-    final = np.full((S, width), np.nan)
-    Ts = np.empty(S)
-    for members in groups.values():
-        m, st, la, cs = _run_group([cases[i] for i in members], workers)
-        idx = np.asarray(members)
-        metrics[idx], status[idx], last[idx] = m, st, la
-        final[idx, : cs.shape[1]] = cs
-        Ts[idx] = cases[members[0]].Ts
-    diverged_at = np.where(status == Status.OK, np.nan, last * Ts)
-    return BatchResult(metrics=metrics, status=status, diverged_at=diverged_at, final_states=final)
+    workers = worker_count(threads)
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        return submit_cases(cases, pool, workers).result()
 
 
 def simulate_batch(plant, controller, variations: Sequence[dict], threads: int | None = None, **common) -> BatchResult:
@@ -194,6 +254,11 @@ def simulate_batch(plant, controller, variations: Sequence[dict], threads: int |
         Metrics, status, divergence time and final controller state of every run, in order; each equals what
         :func:`payloadctl.simulate` gives the same run (to 1e-12).
     """
+    return run_cases(prepare_batch(plant, controller, variations, **common), threads)
+
+
+def prepare_batch(plant, controller, variations: Sequence[dict], **common) -> list[Case]:
+    """The cases of :func:`simulate_batch` (same arguments), packed for :func:`run_cases` or :func:`submit_cases`."""
     cases = []
     memo = PackMemo()
     for var in variations:
@@ -202,4 +267,4 @@ def simulate_batch(plant, controller, variations: Sequence[dict], threads: int |
         p = kw.pop("plant", plant)
         c = kw.pop("controller", controller)
         cases.append(prepare(p, c, memo=memo, **kw))
-    return run_cases(cases, threads)
+    return cases
