@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 from .. import _validate as v
 from ..feasibility import variation_load_and_feasibility
 from ..simulation import BatchResult
-from .generate import RandomSpec, largest_payload, run_variations, variations
+from ..simulation.batch import submit_cases, worker_count
+from .generate import RandomSpec, largest_payload, prepare_variations, variations
 from .summary import concatenate, summarize
 from .table import concatenate_tables, runs_table
 
@@ -81,18 +83,34 @@ def monte_carlo(
     spec = RandomSpec.for_scenario(scenario) if spec is None else spec
     batches: dict[str, list[BatchResult]] = {c: [] for c in controllers}
     tables: dict[str, list[dict]] = {c: [] for c in controllers}
-    for start in range(0, runs, chunk):
-        n = min(chunk, runs - start)
-        var = variations(scenario, n, seed, spec, start)
-        largest = [largest_payload(x, scenario) for x in var]
-        verdicts = [variation_load_and_feasibility(scenario, x) for x in var]
-        load, feasible = [r for r, _ in verdicts], [f for _, f in verdicts]
+
+    def finish(chunk) -> None:
+        start, n, var, largest, load, feasible, pending = chunk
         for name in controllers:
-            res = run_variations(scenario, name, var, threads)
+            res = pending[name].result()
             batches[name].append(res)
             tables[name].append(runs_table(name, res, var, largest, start, load, feasible))
             if progress is not None:
                 progress(n)
+
+    # the chunks are pipelined on one pool: chunk i + 1 is prepared and submitted while chunk i runs, so a thread
+    # that finishes chunk i's last range takes chunk i + 1's first instead of waiting for the other threads
+    workers = worker_count(threads)
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        previous = None
+        for start in range(0, runs, chunk):
+            n = min(chunk, runs - start)
+            var = variations(scenario, n, seed, spec, start)
+            largest = [largest_payload(x, scenario) for x in var]
+            verdicts = [variation_load_and_feasibility(scenario, x) for x in var]
+            load, feasible = [r for r, _ in verdicts], [f for _, f in verdicts]
+            pending = {
+                name: submit_cases(prepare_variations(scenario, name, var), pool, workers) for name in controllers
+            }
+            if previous is not None:
+                finish(previous)
+            previous = (start, n, var, largest, load, feasible, pending)
+        finish(previous)
     return MonteCarloResult(
         batches={c: concatenate(b) for c, b in batches.items()},
         tables={c: concatenate_tables(t) for c, t in tables.items()},

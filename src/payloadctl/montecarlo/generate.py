@@ -15,7 +15,8 @@ import numpy as np
 from .. import _validate as v
 from ..plants import DCServo
 from ..schedules import Schedule
-from ..simulation import BatchResult, simulate_batch
+from ..simulation import BatchResult
+from ..simulation.batch import prepare_batch, run_cases
 
 
 @dataclass(frozen=True)
@@ -217,8 +218,13 @@ def run_variations(scenario, controller: str, runs: list[dict], threads: int | N
     BatchResult
         One row per run, in order.
     """
+    return run_cases(prepare_variations(scenario, controller, runs), threads)
+
+
+def prepare_variations(scenario, controller: str, runs: list[dict]) -> list:
+    """The packed cases of :func:`run_variations` (for ``simulation.batch.run_cases`` or ``submit_cases``)."""
     common = scenario.simulation_kwargs()
-    return simulate_batch(scenario.plant, scenario.controller(controller), runs, threads=threads, **common)
+    return prepare_batch(scenario.plant, scenario.controller(controller), runs, **common)
 
 
 def run_montecarlo(

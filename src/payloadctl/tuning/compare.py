@@ -12,15 +12,18 @@ minimises; ``ties`` lists the laws whose confidence intervals of the median over
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
 from .. import _validate as v
 from ..feasibility import variation_load_and_feasibility
-from ..montecarlo import RandomSpec, bootstrap_median_interval, largest_payload, run_variations, variations
+from ..montecarlo import RandomSpec, bootstrap_median_interval, largest_payload, variations
+from ..montecarlo.generate import prepare_variations
 from ..montecarlo.table import runs_table
 from ..simulation import BatchResult
+from ..simulation.batch import submit_cases, worker_count
 from .objective import check_objective
 
 COLUMNS = (
@@ -171,10 +174,15 @@ def compare(
     ratio, feas = (np.array(c) for c in zip(*(variation_load_and_feasibility(scenario, x) for x in var), strict=True))
     largest = [largest_payload(x, scenario) for x in var]
     results, tables = {}, {}
-    for name, controller in controllers.items():
-        scen = scenario.with_controller(name, controller)
-        results[name] = run_variations(scen, name, var, threads)
-        tables[name] = {**runs_table(name, results[name], var, largest, 0), "feasible": feas, "load_ratio": ratio}
+    workers = worker_count(threads)
+    with ThreadPoolExecutor(max_workers=workers) as pool:  # every law's batch on one pool, back to back
+        pending = {
+            name: submit_cases(prepare_variations(scenario.with_controller(name, c), name, var), pool, workers)
+            for name, c in controllers.items()
+        }
+        for name, batch in pending.items():
+            results[name] = batch.result()
+            tables[name] = {**runs_table(name, results[name], var, largest, 0), "feasible": feas, "load_ratio": ratio}
     rows = league_rows(results, feas, objective, penalty, gains)
     return League(rows=rows, tables=tables, objective=objective, runs=runs, seed=seed)
 
