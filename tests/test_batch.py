@@ -189,3 +189,40 @@ def test_batches_pending_on_one_pool_equal_each_batch_run_alone():
         np.testing.assert_array_equal(a.metrics, b.metrics)
         np.testing.assert_array_equal(a.status, b.status)
         np.testing.assert_array_equal(a.final_states, b.final_states)
+
+
+def _fields_equal(a, b) -> bool:
+    da, db = vars(a), vars(b)
+    if da.keys() != db.keys():
+        return False
+    for k in da:
+        x, y = da[k], db[k]
+        same = np.array_equal(x, y) if isinstance(x, np.ndarray) else (x == y)
+        if not same:
+            return False
+    return True
+
+
+@pytest.mark.parametrize("name", ["paper_va", "paper_vb"])
+def test_batch_cases_packed_from_a_template_equal_prepare_of_each_run(name):
+    # Monte Carlo variations (plant, payload, set-point, seed) take setup.vary's path; a variation with other keys,
+    # or a plant of another kind, is prepared in full; every case equals prepare's, field by field
+    from payloadctl.montecarlo import RandomSpec, variations
+    from payloadctl.plants import DelftArmFull
+    from payloadctl.simulation.batch import prepare_batch
+    from payloadctl.simulation.setup import prepare
+
+    sc = scenarios.paper_va() if name == "paper_va" else scenarios.paper_vb()
+    common = sc.simulation_kwargs()
+    var = variations(sc, 12, 9, RandomSpec.for_scenario(sc, 0.3))
+    var[3] = {**var[3], "noise_std": 1e-4}
+    var[5] = {k: x for k, x in var[5].items() if k != "setpoint"}  # the common set-point
+    var[6] = {"seed": 7}  # the common plant, payload and set-point
+    if name == "paper_va":
+        var[8] = {**var[8], "plant": DelftArmFull()}
+    controller = sc.controller("afc")
+    got = prepare_batch(sc.plant, controller, var, **common)
+    for v, case in zip(var, got, strict=True):
+        kw = {**common, **v}
+        expected = prepare(kw.pop("plant", sc.plant), controller, **kw)
+        assert _fields_equal(case, expected), v

@@ -14,7 +14,7 @@ from ..metrics import NAMES, Metrics
 from ._kernels import kernels_for
 from ._loop import lanes_token, order_token
 from ._pack import controller_arguments, grid_arguments, outcome_arrays, plant_arguments, signal_arguments
-from .setup import Case, PackMemo, Status, prepare, status_message
+from .setup import PER_RUN, Case, PackMemo, Status, prepare, status_message, vary
 
 LANES = 32
 """Scenarios a thread runs side by side (SIMD across scenarios) in a batch of at least ``LANES`` runs. A smaller
@@ -258,13 +258,27 @@ def simulate_batch(plant, controller, variations: Sequence[dict], threads: int |
 
 
 def prepare_batch(plant, controller, variations: Sequence[dict], **common) -> list[Case]:
-    """The cases of :func:`simulate_batch` (same arguments), packed for :func:`run_cases` or :func:`submit_cases`."""
+    """The cases of :func:`simulate_batch` (same arguments), packed for :func:`run_cases` or :func:`submit_cases`.
+
+    A variation that sets only a plant, payload, set-point and seed (``setup.PER_RUN``: a Monte Carlo's) is packed
+    from the first such run's case (``setup.vary``), which checks and packs only those four; the cases are the ones
+    :func:`~payloadctl.simulation.setup.prepare` gives (tested field by field).
+    """
     cases = []
     memo = PackMemo()
+    template = None
     for var in variations:
         kw = dict(common)
         kw.update(var)
         p = kw.pop("plant", plant)
-        c = kw.pop("controller", controller)
-        cases.append(prepare(p, c, memo=memo, **kw))
+        per_run = var.keys() <= PER_RUN
+        if per_run and template is not None:
+            case = vary(template, p, kw.get("payload"), kw.get("setpoint"), kw.get("seed", 0), memo)
+            if case is not None:
+                cases.append(case)
+                continue
+        case = prepare(p, kw.pop("controller", controller), memo=memo, **kw)
+        if per_run and template is None:
+            template = case
+        cases.append(case)
     return cases

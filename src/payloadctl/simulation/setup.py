@@ -102,6 +102,8 @@ class Case:
     ev_ws: np.ndarray
     end_start: int
     event_times: np.ndarray
+    duration: float
+    other_schedules: tuple  # output disturbance, state disturbance, torque (what ``vary`` keeps)
 
 
 def _check_nominal_model(plant, controller) -> None:
@@ -220,9 +222,7 @@ def prepare(
     x0 = np.zeros(n) if x0 is None else v.finite_array("x0", x0)
     if x0.size != n:
         raise ValueError(f"x0={x0.tolist()!r} has {x0.size} components; allowed: {n}")
-    pay = _schedule("payload", payload, plant.default_payload)
-    for m in {min(pay.values), max(pay.values)}:  # a schedule's values are finite: its extremes stand for all
-        plant.check_payload(m)
+    pay = _payload_schedule(plant, payload)
     sp = _schedule("setpoint", setpoint, float(x0[0]))
     schedules = [
         pay,
@@ -233,7 +233,6 @@ def prepare(
     ]
     if any(s.values != (0.0,) for s in schedules[4:]) and plant.kind != ARM_FULL:
         raise ValueError("torque is not allowed for this plant; allowed: a torque schedule with DelftArmFull only")
-    sch_t, sch_v = pack(schedules)
     omega = v.nonnegative("prefilter_frequency", prefilter_frequency, "rad/s")
     pf_a, pf_np, E_Ts = _prefilter(n, omega, Ts)
     if type(noise_std) in (float, int) and noise_std == 0:  # the common case, without numpy's checks
@@ -247,15 +246,12 @@ def prepare(
         if ns.size != n or np.any(ns < 0) or not np.all(np.isfinite(ns)):
             raise ValueError(f"noise_std={noise_std!r} is not allowed; allowed: {n} finite numbers >= 0")
     quant = v.nonnegative("quantization", quantization, "rad")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**32:
-        raise ValueError(f"seed={seed!r} is not allowed; allowed: an integer in [0, 2**32)")
+    _check_seed(seed)
     max_err = float(max_error)
     if not max_err > 0:
         raise ValueError(f"max_error={max_error!r} is not allowed; allowed: a number > 0 (rad) or inf")
     # the switching times in (0, T) of every channel, sorted and unique (``Schedule.switch_times``, in floats)
-    events = sorted({t for s in schedules for t in s.times[1:] if t < T})
-    ev_end, ev_ws = mt.windows(events, T)
-    events = np.array(events, dtype=float)
+    sch_t, sch_v, events, ev_end, ev_ws = _signals(schedules, T)
     packed = memo.controller(controller)
     init = packed["cs"]
     cs = init if controller_state is None else np.array(controller_state, dtype=float)
@@ -266,7 +262,58 @@ def prepare(
         sch_t=sch_t, sch_v=sch_v, Ts=Ts, N=N, substeps=substeps,
         pf_omega=omega, pf_a=pf_a, pf_np=pf_np, E_Ts=E_Ts, noise_std=ns, quant=quant, seed=int(seed),
         max_error=max_err, ev_end=ev_end, ev_ws=ev_ws, end_start=mt.end_start_index(T, Ts), event_times=events,
+        duration=T, other_schedules=tuple(schedules[2:]),
     )  # fmt: skip
+
+
+def _payload_schedule(plant, payload) -> Schedule:
+    """The payload schedule (the plant's default payload when None), checked against the plant."""
+    pay = _schedule("payload", payload, plant.default_payload)
+    for m in {min(pay.values), max(pay.values)}:  # a schedule's values are finite: its extremes stand for all
+        plant.check_payload(m)
+    return pay
+
+
+def _check_seed(seed) -> None:
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**32:
+        raise ValueError(f"seed={seed!r} is not allowed; allowed: an integer in [0, 2**32)")
+
+
+def _signals(schedules: list, T: float) -> tuple:
+    """The packed schedules, the switching times in (0, T) of every channel (sorted, unique: as
+    ``Schedule.switch_times``, in floats) and the metric windows between them."""
+    sch_t, sch_v = pack(schedules)
+    events = sorted({t for s in schedules for t in s.times[1:] if t < T})
+    ev_end, ev_ws = mt.windows(events, T)
+    return sch_t, sch_v, np.array(events, dtype=float), ev_end, ev_ws
+
+
+PER_RUN = frozenset({"plant", "payload", "setpoint", "seed"})
+"""The arguments :func:`vary` changes: a Monte Carlo variation's."""
+
+
+def vary(template: Case, plant, payload, setpoint, seed, memo: PackMemo) -> Case | None:
+    """The case :func:`prepare` gives for ``plant``, ``payload``, ``setpoint`` and ``seed`` with every other
+    argument (the controller included) the one ``template`` was prepared with; None when ``plant`` is not of the
+    template plant's kind, order and (for a user plant) functions, which :func:`prepare` must then check in full.
+    Only these four are checked and packed again: a Monte Carlo's batch path."""
+    case = template
+    if plant.kind != case.pkind or plant.order != case.x0.size or _functions(plant) != _functions(case.plant):
+        return None
+    pay = _payload_schedule(plant, payload)
+    sp = _schedule("setpoint", setpoint, float(case.x0[0]))
+    _check_seed(seed)
+    sch_t, sch_v, events, ev_end, ev_ws = _signals([pay, sp, *case.other_schedules], case.duration)
+    out = object.__new__(Case)  # the template's fields, then this run's
+    out.__dict__.update(case.__dict__)
+    out.__dict__.update(memo.plant(plant))
+    out.plant, out.sch_t, out.sch_v, out.seed = plant, sch_t, sch_v, int(seed)
+    out.event_times, out.ev_end, out.ev_ws = events, ev_end, ev_ws
+    return out
+
+
+def _functions(plant) -> tuple:
+    return getattr(plant, "f_function", None), getattr(plant, "g_function", None)
 
 
 def with_controller(case: Case, controller) -> Case:
