@@ -4,8 +4,10 @@ One batch of ``--runs`` random variations of a paper scenario (``RandomSpec.for_
 the phases ``payloadctl montecarlo`` runs, each timed on its own (wall time, median of ``--repeats``):
 
 - generation: ``variations`` (the random payload schedules, set-points and plant parameters of every run);
-- feasibility: the largest payload, load ratio and feasibility of every run (``payloadctl.feasibility``);
-- preparation: ``setup.prepare`` of every run (checks and packing into kernel arrays);
+- feasibility: the largest payload, load ratio and feasibility of every run (``payloadctl.feasibility``), as
+  ``monte_carlo`` computes them;
+- preparation: the checks and packing of every run into kernel arrays, as ``monte_carlo`` does it
+  (``prepare_variations``; ``setup.prepare`` of each run in a tree from before it);
 - kernel: ``run_cases`` (packing the lanes and the numba loop on all threads);
 - summary: the run table and ``summarize`` (bootstrap of the median);
 - writing: the run table written as Parquet (or CSV without pyarrow), atomically.
@@ -49,6 +51,22 @@ try:
     from payloadctl.simulation.setup import PackMemo
 except ImportError:  # a tree from before PackMemo, for before/after figures
     PackMemo = None
+try:
+    from payloadctl.simulation.batch import prepare_batch
+except ImportError:  # a tree from before prepare_batch
+    prepare_batch = None
+try:
+    from payloadctl.feasibility import variation_load_and_feasibility
+except ImportError:  # a tree from before it
+    variation_load_and_feasibility = None
+
+
+def _load_and_feasibility(scenario, var: list[dict]) -> tuple[list, list]:
+    """Every run's load ratio and feasibility, in one pass where the tree has it (as ``monte_carlo``)."""
+    if variation_load_and_feasibility is None:
+        return [variation_load_ratio(scenario, x) for x in var], [variation_feasible(scenario, x) for x in var]
+    pairs = [variation_load_and_feasibility(scenario, x) for x in var]
+    return [r for r, _ in pairs], [f for _, f in pairs]
 
 
 def _median_time(fn, repeats: int):
@@ -61,8 +79,11 @@ def _median_time(fn, repeats: int):
 
 
 def _prepare_all(scenario, controller, var: list[dict]) -> list:
-    """``setup.prepare`` of every variation ``var`` of ``scenario`` under ``controller``."""
+    """The cases of every variation ``var`` of ``scenario`` under ``controller``, packed as ``monte_carlo`` packs
+    them (``prepare_batch``), or by ``setup.prepare`` of each in a tree from before it."""
     common = scenario.simulation_kwargs()
+    if prepare_batch is not None:
+        return prepare_batch(scenario.plant, controller, var, **common)
     memo = {} if PackMemo is None else {"memo": PackMemo()}
     cases = []
     for x in var:
@@ -80,11 +101,7 @@ def measure(scenario, law: str, runs: int, repeats: int, seed: int = 1) -> dict:
     t = {}
     t["generation"], var = _median_time(lambda: variations(scenario, runs, seed, spec), repeats)
     t["feasibility"], (largest, load, feasible) = _median_time(
-        lambda: (
-            [largest_payload(x, scenario) for x in var],
-            [variation_load_ratio(scenario, x) for x in var],
-            [variation_feasible(scenario, x) for x in var],
-        ),
+        lambda: ([largest_payload(x, scenario) for x in var], *_load_and_feasibility(scenario, var)),
         repeats,
     )
     t["preparation"], cases = _median_time(lambda: _prepare_all(scenario, controller, var), repeats)
