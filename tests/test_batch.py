@@ -226,3 +226,20 @@ def test_batch_cases_packed_from_a_template_equal_prepare_of_each_run(name):
         kw = {**common, **v}
         expected = prepare(kw.pop("plant", sc.plant), controller, **kw)
         assert _fields_equal(case, expected), v
+
+
+def test_a_law_without_model_rows_refuses_a_controller_with_a_model_plant():
+    # USES_MODEL = False prunes the model rows from that law's loop: a controller that brings a model anyway is
+    # refused before anything runs, not silently run without it
+    from payloadctl.controllers.adaptive_fuzzy import AdaptiveFuzzy
+
+    sc = scenarios.paper_va()
+
+    class WithModel(AdaptiveFuzzy):
+        def model_plant(self):
+            return sc.plant
+
+    base = sc.controller("afc")
+    odd = WithModel(**{f.name: getattr(base, f.name) for f in dataclasses.fields(base) if f.init})
+    with pytest.raises(ValueError, match="USES_MODEL = False"):
+        simulate(sc.plant, odd, duration=0.01)

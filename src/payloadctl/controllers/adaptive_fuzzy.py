@@ -18,6 +18,7 @@ from ._base import ControllerBase
 AFC_N, AFC_GAMMA_F, AFC_GAMMA_G, AFC_LEAK, AFC_SIGN, AFC_BOUND, AFC_RULES, AFC_HEAD = range(8)
 _SUM_ROWS = 6
 SCRATCH_ROWS = (0.0,) * _SUM_ROWS
+USES_MODEL = False  # never a model plant: the loop drops its model rows (simulation/_loop.py)
 """Rows of lane values in the loop's ``sums`` scratch: even and odd chains of F, G and S (see :func:`command`)."""
 
 

@@ -21,6 +21,7 @@ from ._base import ControllerBase
 from ._law_tools import nominal_point
 
 SCRATCH_ROWS = (0.0,)
+USES_MODEL = False  # never a model plant: the loop drops its model rows (simulation/_loop.py)
 
 N, KP, KI, KD, TF, TT = range(6)
 

@@ -20,6 +20,7 @@ from ._law_tools import sat
 from .adaptive_fuzzy import AdaptiveFuzzy
 
 SCRATCH_ROWS = afc.SCRATCH_ROWS
+USES_MODEL = False  # never a model plant: the loop drops its model rows (simulation/_loop.py)
 
 
 @jit_inline

@@ -87,6 +87,17 @@ def _law_tag(law) -> str:
     return f"{name}_{digest.hexdigest()[:10]}"
 
 
+def _law_globals(law) -> dict:
+    """The loop's globals bound to one law: its module, whether it reads the model's payload sensitivities
+    (``MODEL_SENSITIVITY``, default False) and whether it can have a model plant at all (``USES_MODEL``,
+    default True; False drops the model rows from its loop when numba compiles it)."""
+    return {
+        "law": law,
+        "_SENSITIVITY": bool(getattr(law, "MODEL_SENSITIVITY", False)),
+        "_USES_MODEL": bool(getattr(law, "USES_MODEL", True)),
+    }
+
+
 def kernels_for(plant, law) -> SimpleNamespace:
     """Namespace with ``run_lanes``, ``integrate_sample`` and ``_rk4_step`` able to run ``plant`` under ``law``.
 
@@ -101,8 +112,7 @@ def kernels_for(plant, law) -> SimpleNamespace:
             names = {n: getattr(_loop, n) for n in _loop._LAW_DEPENDENT}
             # cached on disk under the tag (numba's decorator keeps ``cache`` out of ``targetoptions``, so the
             # copies must ask for it again)
-            bound = {"law": law, "_SENSITIVITY": bool(getattr(law, "MODEL_SENSITIVITY", False))}
-            loop = _rebind(names, vars(_loop), bound, {n: {"cache": True} for n in names}, tag)
+            loop = _rebind(names, vars(_loop), _law_globals(law), {n: {"cache": True} for n in names}, tag)
             _CACHE[key] = SimpleNamespace(**{**vars(_BUILTIN), **loop})
         return _CACHE[key]
     fg = (plant.f_function, plant.g_function)
@@ -113,12 +123,7 @@ def kernels_for(plant, law) -> SimpleNamespace:
         loop = _rebind(
             {n: getattr(_loop, n) for n in _loop._PLANT_DEPENDENT},
             vars(_loop),
-            {
-                "plant_fg": plant_fg,
-                "plant_accel": accel,
-                "law": law,
-                "_SENSITIVITY": bool(getattr(law, "MODEL_SENSITIVITY", False)),
-            },
+            {"plant_fg": plant_fg, "plant_accel": accel, **_law_globals(law)},
             {},
             tag,
         )

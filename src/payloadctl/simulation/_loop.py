@@ -149,6 +149,10 @@ _BLOWUP = 1e9  # a state component beyond this is treated as diverged
 _SENSITIVITY = True
 """Whether the law reads the model's df/dm, dg/dm rows (``MODEL_SENSITIVITY`` of its module, default False):
 rebound with ``law`` for each law's loop."""
+_USES_MODEL = True
+"""Whether the law can have a model plant (``USES_MODEL`` of its module, default True), rebound with ``law``: a
+constant False lets numba prune the model rows from the loop before it inlines them (measured in BENCHMARKS.md,
+"Cold start": a second or more of each such law's compilation)."""
 
 
 @_inline
@@ -610,8 +614,9 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
                             out_ucmd[s, k] = out_ucmd[s, k - 1] if k > 0 else 0.0
                             out_u[s, k] = uu[l]
                 break
-            if uses_model:
-                _model(model_kind, mpl, csl, cpl, cur, xm, model, L)
+            if _USES_MODEL:  # a constant: pruned, with what it would inline, for a law without a model plant
+                if uses_model:
+                    _model(model_kind, lanes, mpl, csl, cpl, cur, xm, model)
             law.command(cpl, bpl, csl, work, sums, xm, ref, model, ucmd, L, n)
             for l in range(L):
                 if live[l] and not math.isfinite(ucmd[l]):
@@ -675,8 +680,8 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
     _keep((sid_own, live_own, split_own, E_own))
 
 
-@_inline
-def _model(model_kind, mpl, csl, cpl, cur, xm, model, L):
+@_loop_leaf
+def _model(model_kind, lanes, mpl, csl, cpl, cur, xm, model):
     """The law's model rows for every lane: f, g, df/dm, dg/dm of its model plant at the measured state ``xm``
     and the payload the law asks for (``law.model_payload``); df/dm, dg/dm by a forward difference, only for a law
     that reads them (``_SENSITIVITY``: its module's ``MODEL_SENSITIVITY``, bound per law by ``_kernels``; the
@@ -685,6 +690,7 @@ def _model(model_kind, mpl, csl, cpl, cur, xm, model, L):
     One loop over the lanes per plant kind, each with its kind a constant: LLVM then drops the other kinds'
     arithmetic from the loop. With the kind a value inside one loop, the vectorised loop computed every kind's
     branch in every lane (divisions included) and kept the one it needed (measured in BENCHMARKS.md)."""
+    L = len(lanes)  # a compile-time constant (see lanes_token)
     if model_kind == GENERIC:  # the simulated user plant's own f and g
         _model_lanes(GENERIC, mpl, csl, cpl, cur, xm, model, L)
     elif model_kind == SERVO:

@@ -142,6 +142,22 @@ def _prefilter(n: int, omega: float, Ts: float):
     return hit
 
 
+def _controller_fields(controller) -> dict:
+    """The controller's fields of a :class:`Case`: law, parameters, basis, initial state, scratch, model plant."""
+    model = controller.model_plant()
+    law = controller.kernels
+    if model is not None and not getattr(law, "USES_MODEL", True):
+        raise ValueError(
+            f"{type(controller).__name__} has a model plant, but its law {law.__name__} declares USES_MODEL = False "
+            "(its loop has no model rows); allowed: model_plant() None for this law"
+        )
+    return dict(
+        law=law, cp=controller.parameters(), bp=controller.basis_parameters(), cs=controller.init_state(),
+        work_size=controller.work_size(), layout=controller.layout(),
+        model_kind=-1 if model is None else int(model.kind), mp=np.zeros(0) if model is None else model.parameters(),
+    )  # fmt: skip
+
+
 class PackMemo:
     """What :func:`prepare` derives from a controller or a plant object, kept for the other runs of one batch that
     share the object (the packers copy every array, so the runs may share them). Keyed by identity; each entry
@@ -155,13 +171,7 @@ class PackMemo:
         """The controller's fields of a :class:`Case` (``cs``: its initial state)."""
         hit = self._controllers.get(id(controller))
         if hit is None or hit[0] is not controller:
-            model = controller.model_plant()
-            fields = dict(
-                law=controller.kernels, cp=controller.parameters(), bp=controller.basis_parameters(),
-                cs=controller.init_state(), work_size=controller.work_size(), layout=controller.layout(),
-                model_kind=-1 if model is None else int(model.kind),
-                mp=np.zeros(0) if model is None else model.parameters(),
-            )  # fmt: skip
+            fields = _controller_fields(controller)
             hit = self._controllers[id(controller)] = (controller, fields)
         return hit[1]
 
@@ -328,9 +338,4 @@ def with_controller(case: Case, controller) -> Case:
             f"controller order {controller.order} does not match the plant order {case.x0.size}; "
             f"allowed: {case.x0.size}"
         )
-    model = controller.model_plant()
-    return dataclasses.replace(
-        case, law=controller.kernels, cp=controller.parameters(), bp=controller.basis_parameters(),
-        cs=controller.init_state(), work_size=controller.work_size(), layout=controller.layout(),
-        model_kind=-1 if model is None else int(model.kind), mp=np.zeros(0) if model is None else model.parameters(),
-    )  # fmt: skip
+    return dataclasses.replace(case, **_controller_fields(controller))
