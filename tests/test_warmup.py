@@ -1,4 +1,5 @@
-"""``simulation.warmup.precompile``: each law's loop compiled in a child process, then loaded from the cache."""
+"""``simulation.warmup.precompile``: the first law's loop compiled here, the others' in child processes, then
+loaded from the cache."""
 
 import json
 import os
@@ -18,21 +19,22 @@ groups = [[warmup.single(vb, "smc")], [warmup.batch(vb, "pid", 8)]]
 before = [warmup._cached(vb, n) for n in ("smc", "pid")]
 done = warmup.precompile(groups, workers=2)
 after = [warmup._cached(vb, n) for n in ("smc", "pid")]
-short = warmup._short(vb)
-short.simulate("smc")
-stats = kernels_for(vb.plant, vb.controller("smc").kernels).run_lanes.stats
+warmup._run(groups[1][0])
+here = kernels_for(vb.plant, vb.controller("smc").kernels).run_lanes.stats  # the first group: compiled here
+child = kernels_for(vb.plant, vb.controller("pid").kernels).run_lanes.stats  # the other: loaded from the cache
 again = warmup.precompile(groups, workers=2)
-print(json.dumps([before, done, after, stats.cache_hits and sum(stats.cache_hits.values()),
-                  sum(stats.cache_misses.values()), again]))
+print(json.dumps([before, done, after, sum(here.cache_misses.values()), sum(child.cache_hits.values()),
+                  sum(child.cache_misses.values()), again]))
 """
 
 
 def test_precompile_compiles_in_children_and_the_parent_loads_the_cache(tmp_path):
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PAYLOADCTL_PRECOMPILE": "1"}
     out = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True, text=True, check=True)
-    before, done, after, hits, misses, again = json.loads(out.stdout.strip().splitlines()[-1])
+    before, done, after, compiled_here, hits, misses, again = json.loads(out.stdout.strip().splitlines()[-1])
     assert before == [False, False] and done == 2 and after == [True, True]
-    assert hits == 1 and misses == 0  # the parent compiled nothing: it loaded the children's loop
+    assert compiled_here == 1  # the first group's loop was compiled in this process
+    assert hits == 1 and misses == 0  # the second group's loop: compiled by the child, loaded here
     assert again == 0  # a warm cache starts no process
 
 

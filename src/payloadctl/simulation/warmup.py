@@ -67,8 +67,8 @@ def _cached(scenario, name: str) -> bool:
 
 
 def precompile(groups, workers: int | None = None) -> int:
-    """Compile the loops of ``groups`` in child processes, at most ``workers`` at a time; returns how many
-    groups were compiled there.
+    """Compile the loops of ``groups`` in parallel, at most ``workers`` at a time: the first group in this
+    process, each other one in a child process; returns how many groups were compiled.
 
     Parameters
     ----------
@@ -82,7 +82,8 @@ def precompile(groups, workers: int | None = None) -> int:
     Returns
     -------
     int
-        Groups compiled in child processes (0: none needed or possible; the command compiles what it runs).
+        Groups compiled, here or in child processes (0: none needed or possible; the command compiles what it
+        runs).
     """
     if numba.config.DISABLE_JIT or os.environ.get("PAYLOADCTL_PRECOMPILE", "1") == "0":  # type: ignore[attr-defined]
         return 0
@@ -98,12 +99,27 @@ def precompile(groups, workers: int | None = None) -> int:
         return 0
     code = "from payloadctl.simulation.warmup import _worker; _worker()"
     running, done = [], 0
-    for job in jobs:
-        if len(running) == workers:
-            done += running.pop(0).wait() == 0
+
+    def start(job) -> None:
         p = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
                              stderr=subprocess.DEVNULL)  # fmt: skip
         p.stdin.write(job)  # type: ignore[union-attr]
         p.stdin.close()  # type: ignore[union-attr]
         running.append(p)
+
+    # the first group compiles in this process, on one core, while children compile the others: this process
+    # then has that group's loop in memory already, and one interpreter fewer starts
+    rest = jobs[1:]
+    while rest and len(running) < workers - 1:
+        start(rest.pop(0))
+    try:
+        for job in todo[0]:
+            _run(job)
+        done += 1
+    except Exception:  # noqa: BLE001 - the command runs the same jobs next and reports what is wrong itself
+        pass
+    for job in rest:
+        if len(running) == workers - 1:
+            done += running.pop(0).wait() == 0
+        start(job)
     return done + sum(p.wait() == 0 for p in running)
