@@ -182,6 +182,9 @@ def _advance_all(sch_t, sch_v, s, idx, cur, nxt, l, t, tol):
     return t_any
 
 
+_PLANT_CHANNELS = (PAYLOAD, STATE_DISTURBANCE, TORQUE)  # the channels that act on the plant, in this order
+
+
 @_inline
 def _next_plant_switch(nxt, l):
     """Earliest pending switch of the channels that act on the plant (payload, state disturbance, torque)."""
@@ -241,9 +244,8 @@ def _integrate_lane(kind, pp, x, u, t0, t1, substeps, sch_t, sch_v, s, idx, cur,
         t_end = t1 if j == substeps - 1 else t0 + (j + 1) * h
         while True:
             if t_sw <= t + tol:
-                _advance(sch_t, sch_v, s, idx, cur, nxt, PAYLOAD, l, t, tol)
-                _advance(sch_t, sch_v, s, idx, cur, nxt, STATE_DISTURBANCE, l, t, tol)
-                _advance(sch_t, sch_v, s, idx, cur, nxt, TORQUE, l, t, tol)
+                for c in _PLANT_CHANNELS:  # one inlined copy of _advance, not three (compile time)
+                    _advance(sch_t, sch_v, s, idx, cur, nxt, c, l, t, tol)
                 t_sw = _next_plant_switch(nxt, l)
             stop = t_sw if t_sw < t_end - tol else t_end  # a switch inside the step splits it
             hh[l] = stop - t
