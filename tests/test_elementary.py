@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from payloadctl._elementary import exp, sin
+from payloadctl._jit import python_function
 
 
 @numba.njit
@@ -43,12 +44,12 @@ def test_exp_is_within_two_ulp_and_clamped():
 @pytest.mark.parametrize("which", [0, 1])
 def test_nan_gives_nan(which):
     assert np.isnan(_table(np.array([np.nan]), which)[0])
-    f = sin.py_func if which == 0 else exp.py_func
+    f = python_function(sin) if which == 0 else python_function(exp)
     assert math.isnan(f(math.nan))
 
 
 def test_plain_python_gives_the_compiled_values_within_an_ulp():
     x = np.random.default_rng(2).uniform(-20.0, 20.0, 2_000)
-    for which, f in ((0, sin.py_func), (1, exp.py_func)):
+    for which, f in ((0, python_function(sin)), (1, python_function(exp))):
         py = np.array([f(float(v)) for v in x])
         assert _ulps(py, _table(x, which)).max() <= 1.0

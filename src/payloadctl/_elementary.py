@@ -36,13 +36,16 @@ _PIO2_1, _PIO2_2, _PIO2_2T = 1.57079632673412561417e00, 6.07710050630396597660e-
 _ROUND = 6755399441055744.0  # 1.5 * 2^52: (v + _ROUND) - _ROUND is v rounded to the nearest integer
 
 
-@jit_inline
 def sin(x):
     """sin x (x in rad), without branches; at most 1 ulp from the C library on (0, pi), 2 for ``|x| < 1e4``.
 
     Written for latency as well as for vectorisation (a single run waits for four of them per RK4 step): the
     quadrant by the rounding constant, no ``floor``; the polynomials by Estrin's scheme. About 14 ns from
     argument to result on this machine, as the C library's ``sin``.
+
+    This plain-Python body is what runs without JIT; compiled code runs :func:`_sin_code`, the same operations in
+    the same order emitted as LLVM IR at the call site (numba's own inlining of this function cost about 0.4 s of
+    compilation per call site, and the loops call it at a dozen).
     """
     k = (x * _TWO_OVER_PI + _ROUND) - _ROUND  # nearest multiple of pi/2 (NaN stays NaN)
     y = ((x - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_2T  # x - k pi/2, |y| <= pi/4
@@ -56,6 +59,52 @@ def sin(x):
     q = int(k) if abs(k) < 4e15 else 0  # quadrant (NaN and inf give a NaN y, whatever q is)
     v = c if (q & 1) else s
     return -v if (q & 2) else v
+
+
+@intrinsic
+def _sin_code(typingctx, x):
+    """:func:`sin` as LLVM IR, operation by operation (the loop's fast-math flags, if any, apply to it too)."""
+    if not isinstance(x, (types.Float, types.Integer)):
+        return None
+
+    def codegen(context, builder, signature, args):
+        d = ir.DoubleType()
+        v = context.cast(builder, args[0], signature.args[0], types.float64)
+
+        def c(value):
+            return ir.Constant(d, value)
+
+        add, sub, mul = builder.fadd, builder.fsub, builder.fmul
+        k = sub(add(mul(v, c(_TWO_OVER_PI)), c(_ROUND)), c(_ROUND))
+        y = sub(sub(sub(v, mul(k, c(_PIO2_1))), mul(k, c(_PIO2_2))), mul(k, c(_PIO2_2T)))
+        z = mul(y, y)
+        z2 = mul(z, z)
+        z4 = mul(z2, z2)
+
+        def poly(a1, a2, a3, a4, a5, a6):  # (a1 + z a2) + z2 (a3 + z a4) + z4 (a5 + z a6), left to right
+            first = add(c(a1), mul(z, c(a2)))
+            second = mul(z2, add(c(a3), mul(z, c(a4))))
+            return add(add(first, second), mul(z4, add(c(a5), mul(z, c(a6)))))
+
+        ps = poly(_S1, _S2, _S3, _S4, _S5, _S6)
+        pc = poly(_C1, _C2, _C3, _C4, _C5, _C6)
+        s = add(y, mul(mul(y, z), ps))
+        cs = sub(c(1.0), sub(mul(c(0.5), z), mul(z2, pc)))
+        fabs = builder.module.declare_intrinsic("llvm.fabs", [d])
+        i64 = ir.IntType(64)
+        small = builder.fcmp_ordered("<", builder.call(fabs, [k]), c(4e15))
+        q = builder.select(small, builder.fptosi(k, i64), ir.Constant(i64, 0))
+        odd = builder.icmp_signed("!=", builder.and_(q, ir.Constant(i64, 1)), ir.Constant(i64, 0))
+        w = builder.select(odd, cs, s)
+        neg = builder.icmp_signed("!=", builder.and_(q, ir.Constant(i64, 2)), ir.Constant(i64, 0))
+        return builder.select(neg, builder.fneg(w), w)
+
+    return types.float64(x), codegen
+
+
+@overload(sin, jit_options={"cache": True}, inline="always")  # type: ignore[typeddict-unknown-key]
+def _sin_overload(x):
+    return lambda x: _sin_code(x)
 
 
 _LN2_HI, _LN2_LO, _INV_LN2 = 6.93147180369123816490e-01, 1.90821492927058770002e-10, 1.44269504088896338700e00
