@@ -1,10 +1,10 @@
 """Compile the loops a command is about to run in parallel processes, so that a first run waits less.
 
-A cold first run compiles one loop per control law (and one specialisation per plant kind and lane count) one
-after the other, and compilation is single-threaded: on a machine with two cores the second idles.
-:func:`precompile` compiles each law's loop in its own child process, at most one per core at a time, by a short
-run of the very scenarios the command will run (two samples, the same argument types: the same specialisations),
-and numba's disk cache hands them to the command. One process per law: numba keeps one index file per compiled
+A cold first run compiles one loop per control law (and one specialisation per lane count) one after the other,
+and compilation is single-threaded: on a machine with two cores the second idles. :func:`precompile` compiles the
+first law's loop in this process and each other law's in a child process of its own, at most one per core at a
+time, by a short run of the very scenarios the command will run (two samples, the same argument types: the same
+specialisations), and numba's disk cache hands the children's to the command. One process per law: numba keeps one index file per compiled
 function, and two processes adding entries to the same index at once could lose one. A law whose loop is in the
 cache already is skipped, so a warm run starts no process.
 """
