@@ -73,6 +73,8 @@ class BatchResult:
 
 
 def worker_count(threads: int | None) -> int:
+    """Worker threads of a batch: ``threads`` (an integer >= 1, else a ValueError naming it), or numba's thread
+    count (all cores unless ``NUMBA_NUM_THREADS`` says otherwise) for None."""
     if threads is None:
         return numba.get_num_threads()
     if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
