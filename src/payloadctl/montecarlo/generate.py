@@ -108,7 +108,8 @@ def _switch_times(rng, duration: float, lo: float, hi: float) -> list[float]:
             if t >= duration:
                 return times
             times.append(t)
-    block = min(64, math.ceil(duration / lo) + 1)  # every gap is >= lo: enough for most runs in one block
+    ratio = duration / lo  # every gap is >= lo: ceil(ratio) + 1 gaps are enough (inf for a subnormal lo)
+    block = math.ceil(ratio) + 1 if ratio < 63.0 else 64
     while True:
         gaps = rng.uniform(lo, hi, block).tolist()
         for j, g in enumerate(gaps):
