@@ -4,9 +4,9 @@ A cold first run compiles one loop per control law (and one specialisation per l
 and compilation is single-threaded: on a machine with two cores the second idles. :func:`precompile` compiles the
 first law's loop in this process and each other law's in a child process of its own, at most one per core at a
 time, by a short run of the very scenarios the command will run (two samples, the same argument types: the same
-specialisations), and numba's disk cache hands the children's to the command. One process per law: numba keeps one index file per compiled
-function, and two processes adding entries to the same index at once could lose one. A law whose loop is in the
-cache already is skipped, so a warm run starts no process.
+specialisations), and numba's disk cache hands the children's to the command. One process per law: numba keeps
+one index file per compiled function, and two processes adding entries to the same index at once could lose one.
+A law whose loop is in the cache already is skipped, so a warm run starts no process.
 """
 
 from __future__ import annotations
