@@ -74,12 +74,10 @@ def _hold(plant, params, payload, setpoint) -> float:
     m = _payload(payload)
     if not math.isfinite(float(setpoint)):
         raise ValueError(f"setpoint={setpoint!r} is not allowed; allowed: a finite number (state units)")
+    if params is not None:  # a built-in plant: the compiled hold input its runs' pieces use
+        return float(_holds(plant.kind, params, np.array([float(setpoint)]), np.array([m]), plant.order)[0])
     x = _rest_state(plant, setpoint)
-    if params is None:
-        f, g = float(plant.f(x, m)), float(plant.g(x, m))
-    else:  # plant.f and plant.g, from one evaluation
-        fg = _plant_fg(plant.kind, params, x, 0, 1, m)
-        f, g = float(fg[0]), float(fg[1])
+    f, g = float(plant.f(x, m)), float(plant.g(x, m))
     if g == 0.0 or not math.isfinite(g):
         return float("nan")
     return -f / g
@@ -175,7 +173,7 @@ def _piece_holds(plant, payload, setpoint, duration: float) -> list[float]:
 @jit
 def _holds(kind, p, setpoints, masses, n):
     """:func:`hold_input` of a built-in plant (parameters ``p``) at every ``(setpoints[j], masses[j])``, in one
-    compiled call: the same arithmetic as :func:`_hold`'s, which calls ``plant_fg`` once per piece."""
+    compiled call: ``-f / g`` of ``plant_fg`` at rest, NaN where ``g`` is 0 or not finite (no authority)."""
     out = np.empty(setpoints.size)
     x = np.zeros(n)
     for j in range(setpoints.size):

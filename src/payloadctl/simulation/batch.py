@@ -153,10 +153,7 @@ def run_ranges(kernel, tokens: tuple, S: int, lanes: int, workers: int, args: tu
     or without JIT (:func:`_serial`). The one dispatch of the one-joint loop and the arms' loop
     (``payloadctl.arms.control``).
     """
-    if _serial(workers, S, lanes):
-        kernel(*tokens, 0, S, *args)
-        return
-    with ThreadPoolExecutor(max_workers=workers) as pool:
+    with ThreadPoolExecutor(max_workers=workers) as pool:  # no thread starts for a serial call
         for f in submit_ranges(pool, kernel, tokens, S, lanes, workers, args):
             f.result()
 
@@ -228,8 +225,6 @@ def run_cases(cases: Sequence[Case], threads: int | None = None) -> BatchResult:
     BatchResult
         One row per case, in order; ``final_states`` padded with NaN to the widest controller state.
     """
-    if len(cases) == 0:
-        raise ValueError("cases=[] is not allowed; allowed: at least one scenario")
     workers = worker_count(threads)
     with ThreadPoolExecutor(max_workers=workers) as pool:
         return submit_cases(cases, pool, workers).result()
