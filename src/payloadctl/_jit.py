@@ -32,9 +32,10 @@ bits (a test bounds the difference at 1e-12); a run's result does not depend on 
 
 
 jit_loop_leaf = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, forceinline=True)
-"""Decorator for the loop's pieces that do not depend on the control law (the plant's RK4 integration): compiled
-on their own with the loop's options, once for every law's loop, then inlined into it by LLVM (as ``jit_leaf``).
-Measured in BENCHMARKS.md, "Cold start"."""
+"""Decorator for the loop's pieces compiled on their own with the loop's options, then inlined into it by LLVM (as
+``jit_leaf``): those that do not depend on the control law (the plant's RK4 integration), compiled once for every
+law's loop, and a long law's ``command`` and ``update`` (the AFC's), which numba then does not type again inside
+the loop. Measured in BENCHMARKS.md, "Cold start" and "Issue 14, third session"."""
 
 
 def python_function(f):

@@ -10,7 +10,7 @@ import numpy as np
 import scipy.linalg
 
 from .. import _validate as v
-from .._jit import jit_inline, row_count
+from .._jit import jit_inline, jit_loop_leaf, row_count
 from ..fuzzy import GaussianBasis, basis_lanes, basis_structure, divisor
 from ._base import ControllerBase
 
@@ -232,7 +232,9 @@ class AdaptiveFuzzy(ControllerBase):
 
 
 # ------------------------------------------------------------------------------------------- loop kernels
-@jit_inline
+# command and update are leaves (jit_loop_leaf: the loop's options, inlined by LLVM): numba types them once, not
+# again inside every law's loop that runs them (the AFC's and the robust AFC's); same bits, as fast
+@jit_loop_leaf
 def command(cp, bp, cs, work, sums, xm, ref, model, u_out, L, n):
     """Commanded inputs ``u_out[l]`` of all ``L`` lanes from their measured states and references (eqs. 6-7).
 
@@ -303,7 +305,7 @@ def _project(w, sign, bound):
     return min(w, -bound) if sign < 0.0 else max(w, bound)
 
 
-@jit_inline
+@jit_loop_leaf
 def update(cp, cs, work, sums, xm, ref, model, u, dt, L, n):
     """Advance the controller states ``cs`` of all ``L`` lanes over one sample ``dt`` (s), applied inputs ``u``.
 
