@@ -11,31 +11,59 @@ from payloadctl.simulation import warmup
 
 CHILD = """
 import json, sys
+from numba.core import event
 from payloadctl import scenarios
-from payloadctl.simulation import warmup
+from payloadctl.simulation import _callees, warmup
 from payloadctl.simulation._kernels import kernels_for
+
+class Compiled(event.Listener):  # the kernels this process compiles, before and after its first loop job
+    def __init__(self):
+        self.phase, self.seen = "share", []
+    def on_start(self, ev):
+        self.seen.append((self.phase, ev.data["dispatcher"].py_func.__qualname__))
+    def on_end(self, ev):
+        pass
+
+listener = Compiled()
+event.register("numba:compile", listener)
+run = warmup._run
+def first_job(job):
+    listener.phase = "loop"
+    run(job)
+warmup._run = first_job
 vb = scenarios.paper_vb()
 groups = [[warmup.single(vb, "smc")], [warmup.batch(vb, "pid", 8)]]
 before = [warmup._cached(vb, n) for n in ("smc", "pid")]
 done = warmup.precompile(groups, workers=2)
+warmup._run = run
+shared = [k for k, _ in _callees.shared(2, 1)]
+names = [k.py_func.__qualname__ for k in shared]
+compiled = {n: [p for p, q in listener.seen if q == n] for n in names}
+hits = {n: sum(k.stats.cache_hits.values()) for n, k in zip(names, shared)}
 after = [warmup._cached(vb, n) for n in ("smc", "pid")]
 warmup._run(groups[1][0])
 here = kernels_for(vb.plant, vb.controller("smc").kernels).run_lanes.stats  # the first group: compiled here
 child = kernels_for(vb.plant, vb.controller("pid").kernels).run_lanes.stats  # the other: loaded from the cache
 again = warmup.precompile(groups, workers=2)
 print(json.dumps([before, done, after, sum(here.cache_misses.values()), sum(child.cache_hits.values()),
-                  sum(child.cache_misses.values()), again]))
+                  sum(child.cache_misses.values()), again, compiled, hits]))
 """
 
 
 def test_precompile_compiles_in_children_and_the_parent_loads_the_cache(tmp_path):
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PAYLOADCTL_PRECOMPILE": "1"}
     out = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True, text=True, check=True)
-    before, done, after, compiled_here, hits, misses, again = json.loads(out.stdout.strip().splitlines()[-1])
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    before, done, after, compiled_here, hits, misses, again, callees, callee_hits = result
     assert before == [False, False] and done == 2 and after == [True, True]
     assert compiled_here == 1  # the first group's loop was compiled in this process
     assert hits == 1 and misses == 0  # the second group's loop: compiled by the child, loaded here
     assert again == 0  # a warm cache starts no process
+    # every law-independent callee of the loops was compiled before them, once, by this process or by the child
+    # (then loaded from the cache here): the loop's own compilation compiled none of them again
+    for name, phases in callees.items():
+        assert phases in (["share"], []), (name, phases)
+        assert phases == ["share"] or callee_hits[name] >= 1, name
 
 
 def test_nothing_is_started_with_one_worker_or_without_jit(monkeypatch):

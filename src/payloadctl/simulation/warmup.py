@@ -7,6 +7,12 @@ time, by a short run of the very scenarios the command will run (two samples, th
 specialisations), and numba's disk cache hands the children's to the command. One process per law: numba keeps
 one index file per compiled function, and two processes adding entries to the same index at once could lose one.
 A law whose loop is in the cache already is skipped, so a warm run starts no process.
+
+Before any loop, the processes of the first round compile the kernels the loops call without inlining them
+(``_callees``): each its own law's first, then the law-independent ones (the plant's integration, the prefilter,
+the metrics), which every loop needs and which each process compiled for itself before. Those are shared out by
+claims (the first process to create a callee's folder compiles it), then each process waits for the others and
+loads theirs from the cache.
 """
 
 from __future__ import annotations
@@ -16,6 +22,7 @@ import os
 import pickle
 import subprocess
 import sys
+import tempfile
 
 import numba
 
@@ -50,8 +57,71 @@ def _run(job) -> None:
     run_montecarlo(scenario, name, runs, 0, RandomSpec.for_scenario(scenario) if spec is None else spec)
 
 
+def _lanes(job) -> int:
+    """The lane count of the loop ``job`` runs (as ``batch.lane_count`` picks it)."""
+    kind, scenario, _, runs, spec = job
+    if kind == "single":
+        return 1
+    from .batch import lane_count
+
+    noisy = any(s > 0.0 for s in scenario.noise_std) or (spec is not None and spec.noise_std > 0.0)
+    return lane_count(runs, noisy)
+
+
+def _shapes(groups) -> list[tuple[int, int]]:
+    """The ``(order, lanes)`` of every loop the groups run, in order of first use; empty when a group runs a user
+    plant (its loop's callees are copies bound to the plant's functions, compiled with the loop)."""
+    from ..plants import GENERIC
+
+    shapes: list[tuple[int, int]] = []
+    for group in groups:
+        for job in group:
+            if job[1].plant.kind == GENERIC:
+                return []
+            shape = (job[1].plant.order, _lanes(job))
+            if shape not in shapes:
+                shapes.append(shape)
+    return shapes
+
+
+def _compile_share(group, shapes, claims: str) -> None:
+    """Compile, before any loop, the callees of this process's own ``group``'s law, then each law-independent
+    callee of the loops of ``shapes`` that no other process has claimed yet (a folder per callee made in
+    ``claims``, which only one process can create): so the processes of the first round share those out by how
+    fast each gets through its own, however long the laws' own take (the AFC's fuzzy basis about 4 s, the SMC's
+    model rows under 1 s)."""
+    from . import _callees
+    from ._kernels import kernels_for
+
+    own: list[tuple] = []
+    for job in group:
+        law = job[1].controller(job[2]).kernels
+        shape = (job[1].plant.order, _lanes(job))
+        own += [c for c in _callees.law_specific(kernels_for(job[1].plant, law), law, *shape) if c not in own]
+    _callees.compile_all(own)
+    for i, callee in enumerate(c for shape in shapes for c in _callees.shared(*shape)):
+        try:
+            os.mkdir(os.path.join(claims, str(i)))
+        except FileExistsError:  # another process compiles it
+            continue
+        _callees.compile_all([callee])
+
+
 def _worker() -> None:  # pragma: no cover - runs in the child processes
-    for job in pickle.load(sys.stdin.buffer):
+    share, jobs = pickle.load(sys.stdin.buffer)
+    if share is not None:
+        # first the callees this process takes, then wait until every process of the first round has compiled
+        # its own (the parent's line, or the end of its input if it stopped): the loops below then load theirs
+        # from the cache
+        try:
+            _compile_share(jobs, *share)
+        except Exception:  # noqa: BLE001 - the loops compile what is missing themselves
+            pass
+        sys.stdout.write("ready\n")
+        sys.stdout.flush()
+        sys.stdin.buffer.readline()
+        os.dup2(os.open(os.devnull, os.O_WRONLY), 1)  # nobody reads this process's output any more
+    for job in jobs:
         _run(job)
 
 
@@ -93,25 +163,57 @@ def precompile(groups, workers: int | None = None) -> int:
         return 0
     # plain child interpreters fed a pickle on stdin: unlike multiprocessing's spawn they do not import the
     # caller's __main__ (a user's script without a main guard would run again in every worker)
-    try:
-        jobs = [pickle.dumps(list(g)) for g in todo]
-    except Exception:  # noqa: BLE001 - e.g. a user plant's functions do not pickle: compile in the command
-        return 0
-    code = "from payloadctl.simulation.warmup import _worker; _worker()"
-    running, done = [], 0
+    first = min(workers, len(todo))  # processes of the first round: this one and first - 1 children
+    with tempfile.TemporaryDirectory(prefix="payloadctl-claims-") as claims:
+        share = (_shapes(todo), claims)
+        if not share[0]:
+            share = None
+        try:
+            jobs = [(i, pickle.dumps((share if i < first else None, list(g)))) for i, g in enumerate(todo)]
+        except Exception:  # noqa: BLE001 - e.g. a user plant's functions do not pickle: compile in the command
+            return 0
+        return _compile_groups(todo, jobs, share, workers)
 
-    def start(job) -> None:
-        p = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
-                             stderr=subprocess.DEVNULL)  # fmt: skip
+
+def _compile_groups(todo, jobs, share, workers: int) -> int:
+    """:func:`precompile` once the jobs are pickled: ``share`` is ``(shapes, claims)`` or None (no callees compiled
+    ahead)."""
+    code = "from payloadctl.simulation.warmup import _worker; _worker()"
+    first = min(workers, len(todo))
+    running, waiting, done = [], [], 0
+
+    def start(i, job) -> None:
+        sync = share is not None and i < first  # a child of the first round: compiles callees, then waits
+        out = subprocess.PIPE if sync else subprocess.DEVNULL
+        p = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=out, stderr=subprocess.DEVNULL)
         p.stdin.write(job)  # type: ignore[union-attr]
-        p.stdin.close()  # type: ignore[union-attr]
+        if sync:
+            p.stdin.flush()  # type: ignore[union-attr]
+            waiting.append(p)
+        else:
+            p.stdin.close()  # type: ignore[union-attr]
         running.append(p)
 
     # the first group compiles in this process, on one core, while children compile the others: this process
-    # then has that group's loop in memory already, and one interpreter fewer starts
+    # then has that group's loop in memory already, and one interpreter fewer starts. Before any loop, the
+    # processes of the first round compile the loops' callees, shared out between them (_compile_share)
     rest = jobs[1:]
     while rest and len(running) < workers - 1:
-        start(rest.pop(0))
+        start(*rest.pop(0))
+    try:
+        if share is not None:
+            _compile_share(todo[0], *share)
+    except Exception:  # noqa: BLE001 - the loop compiles what is missing itself
+        pass
+    for p in waiting:
+        p.stdout.readline()  # type: ignore[union-attr]  # its callees are in the cache (or it has stopped)
+        p.stdout.close()  # type: ignore[union-attr]
+    for p in waiting:
+        try:
+            p.stdin.write(b"go\n")  # type: ignore[union-attr]
+            p.stdin.close()  # type: ignore[union-attr]
+        except OSError:  # it has stopped: wait() below reports it
+            pass
     try:
         for job in todo[0]:
             _run(job)
@@ -121,5 +223,5 @@ def precompile(groups, workers: int | None = None) -> int:
     for job in rest:
         if len(running) == workers - 1:
             done += running.pop(0).wait() == 0
-        start(job)
+        start(*job)
     return done + sum(p.wait() == 0 for p in running)

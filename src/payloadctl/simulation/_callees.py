@@ -1,0 +1,66 @@
+"""The kernels ``run_lanes`` calls without numba inlining them, with the argument types it calls them with.
+
+numba compiles such a callee when it types the loop, one after the other, in the process that compiles the loop.
+Known in advance, the callees can be compiled before the loop, on other cores: ``warmup.precompile`` shares them
+out between its processes, which then load each other's from numba's disk cache instead of each compiling all of
+them (``_kernels`` notes which are the same for every law). A callee missing here is still compiled by the loop
+itself, so the list decides only where the time goes, never what runs (``tests/test_warmup.py`` checks that the
+loop compiles none of them again).
+"""
+
+from __future__ import annotations
+
+from numba.core import types
+
+from .. import metrics as mt
+from . import _loop
+
+_F8, _I8, _B1 = types.float64, types.int64, types.boolean
+_A1, _A2, _A3 = (types.Array(types.float64, d, "C") for d in (1, 2, 3))
+_I1, _I2 = types.Array(types.int64, 1, "C"), types.Array(types.int64, 2, "C")
+_BOOL1 = types.Array(types.boolean, 1, "C")
+
+
+def shared(order: int, lanes: int) -> list[tuple]:
+    """``(kernel, argument types)`` of the law-independent callees of the loop for a built-in plant of order
+    ``order`` run ``lanes`` scenarios side by side, the costliest to compile first (measured with
+    ``benchmarks/bench_cold_start.py``: the plant's integration about 2.8 s, the rest under 1 s each)."""
+    n_t, l_t = types.UniTuple(_F8, order), types.UniTuple(_F8, lanes)
+    outs = types.Tuple((_A3, _A2, _A2, _A2, _A2, _A2, _A2, _A3))  # out_x, out_yref, ... out_w of run_lanes
+    return [
+        (
+            _loop._integrate,
+            (_I8, n_t, l_t, *(_A1,) * 3, _F8, _F8, _I8, _A3, _A3, _I1, _I2, _A1, _A2, _F8, *(_A1,) * 5, _BOOL1),
+        ),  # fmt: skip
+        (_loop._prefilter_split, (_A3, _F8, _A2, _A1, _A1, _A1, _A3, _A3, _I1, _I2, _A1, _A2, _F8, _F8, _F8)),
+        (_loop._retire, (*(_I8,) * 5, _A1, _A2, _A2, _I1, _I1, _B1, _B1, outs)),
+        (_loop._advance_all, (_A3, _A3, _I8, _I2, _A1, _A2, _I8, _F8, _F8)),
+        (mt.finish, (_A2, _I8, _I8, _F8, _A1)),
+        (mt.accumulator, (types.literal(lanes),)),
+    ]
+
+
+def _leaf(kernel) -> bool:
+    """Whether ``kernel`` is compiled on its own (numba does not inline it into its callers)."""
+    return hasattr(kernel, "compile") and getattr(kernel, "targetoptions", {}).get("inline") != "always"
+
+
+def law_specific(kernels, law, order: int, lanes: int) -> list[tuple]:
+    """``(kernel, argument types)`` of the callees of ``law``'s loop (``kernels``: its ``_kernels.kernels_for``
+    namespace) that belong to that law: its ``command`` and ``update`` if they are leaves (the AFC's), the model
+    rows if it can have a model plant (``USES_MODEL``)."""
+    out = []
+    lit = (types.literal(lanes), types.literal(order))
+    if _leaf(law.command):
+        out.append((law.command, (*(_A1,) * 9, *lit)))
+    if _leaf(law.update):
+        out.append((law.update, (*(_A1,) * 8, _F8, *lit)))
+    if getattr(law, "USES_MODEL", True):
+        out.append((kernels._model, (_I8, types.UniTuple(_F8, lanes), *(_A1,) * 6)))
+    return out
+
+
+def compile_all(callees) -> None:
+    """Compile every ``(kernel, argument types)`` of ``callees`` (loaded from the disk cache where it is there)."""
+    for kernel, signature in callees:
+        kernel.compile(signature)
