@@ -27,6 +27,8 @@ def shared(order: int, lanes: int) -> list[tuple]:
     ``benchmarks/bench_cold_start.py``: the plant's integration about 2.8 s, the rest under 1 s each)."""
     n_t, l_t = types.UniTuple(_F8, order), types.UniTuple(_F8, lanes)
     outs = types.Tuple((_A3, _A2, _A2, _A2, _A2, _A2, _A2, _A3))  # out_x, out_yref, ... out_w of run_lanes
+    load = (_I8, _I8, l_t, n_t, _I1, _BOOL1, *(_A2, _A1) * 4, _A1, _I8, _A2, _A1, _A2, _A1, _A1, *(_A2, _A1) * 3,
+            *(_A1,) * 8, _A2, _I2, _A1, _A3, _A3, _A1, _A2, _A1, _F8)  # fmt: skip
     return [
         (
             _loop._integrate,
@@ -35,6 +37,7 @@ def shared(order: int, lanes: int) -> list[tuple]:
         (_loop._prefilter_split, (_A3, _F8, _A2, _A1, _A1, _A1, _A3, _A3, _I1, _I2, _A1, _A2, _F8, _F8, _F8)),
         (_loop._retire, (*(_I8,) * 5, _A1, _A2, _A2, _I1, _I1, _B1, _B1, outs)),
         (_loop._advance_all, (_A3, _A3, _I8, _I2, _A1, _A2, _I8, _F8, _F8)),
+        (_loop._load_group, load),
         (mt.finish, (_A2, _I8, _I8, _F8, _A1)),
         (mt.accumulator, (types.literal(lanes),)),
     ]

@@ -430,6 +430,49 @@ def _fill_unreached(record, record_weights, st, k, s, out_x, out_yref, out_ym, o
         out[s, first_input:] = np.nan
 
 
+@_loop_leaf
+def _load_group(g0, used, lanes, order, sid, live, pp, ppl, cp, cpl, bp, bpl, cs, csl, work, work_size, mp, mpl, x0,
+                x, z, xlo, xlol, xhi, xhil, noise_std, noisel, ulo, ulol, uhi, uhil, quant, quantl, max_error, maxel,
+                acc, idx, t_any, sch_t, sch_v, cur, nxt, uu, tol):  # fmt: skip
+    """Load scenarios ``g0 .. g0 + used - 1`` into the lanes (every per-lane array of :func:`run_lanes`).
+
+    A leaf (compiled once for every law's loop, inlined by LLVM): it runs once per group of lanes, so it costs no
+    run time. The per-sample pieces of the loop stay inlined by numba: as leaves of their own (tried, the same
+    bits) the SMC batch ran about 40 % and a single SMC run about 14 % slower (BENCHMARKS.md, "Issue 14, third
+    session")."""
+    n, L = len(order), len(lanes)
+    for l in range(L):
+        # lanes past the last scenario repeat it, and are never written back
+        s = g0 + min(l, used - 1)
+        sid[l] = s
+        live[l] = l < used
+        for i in range(pp.shape[1]):
+            ppl[i * L + l] = pp[s, i]
+        for i in range(cp.shape[1]):
+            cpl[i * L + l] = cp[s, i]
+        for i in range(bp.shape[1]):
+            bpl[i * L + l] = bp[s, i]
+        for i in range(cs.shape[1]):
+            csl[i * L + l] = cs[s, i]
+        for i in range(work_size):
+            work[i * L + l] = 0.0
+        for i in range(mp.shape[1]):
+            mpl[i * L + l] = mp[s, i]
+        for i in range(n):
+            x[i * L + l] = x0[s, i]
+            z[i * L + l] = x0[s, i]  # prefilter state starts at x(0)
+            xlol[i * L + l] = xlo[s, i]
+            xhil[i * L + l] = xhi[s, i]
+            noisel[i * L + l] = noise_std[s, i]
+        ulol[l], uhil[l], quantl[l], maxel[l] = ulo[s], uhi[s], quant[s], max_error[s]
+        for i in range(acc.shape[0]):
+            acc[i, l] = 0.0
+        for c in range(idx.shape[0]):
+            idx[c, l] = 0
+        t_any[l] = _advance_all(sch_t, sch_v, s, idx, cur, nxt, l, 0.0, tol)  # earliest pending switch
+        uu[l] = 0.0
+
+
 @_jit_loop
 def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
     """Run scenarios ``lo <= s < hi``, ``len(lanes)`` at a time side by side, each ``N`` samples of ``Ts`` s.
@@ -526,36 +569,11 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
                 noisy = True
     for g0 in range(lo, hi, L):
         used = min(L, hi - g0)
-        for l in range(L):
-            # lanes past the last scenario repeat it, and are never written back
-            s = g0 + min(l, used - 1)
-            sid[l] = s
-            live[l] = l < used
-            for i in range(pp.shape[1]):
-                ppl[i * L + l] = pp[s, i]
-            for i in range(cp.shape[1]):
-                cpl[i * L + l] = cp[s, i]
-            for i in range(bp.shape[1]):
-                bpl[i * L + l] = bp[s, i]
-            for i in range(Ns):
-                csl[i * L + l] = cs[s, i]
-            for i in range(work_size):
-                work[i * L + l] = 0.0
-            for i in range(Pm):
-                mpl[i * L + l] = mp[s, i]
-            for i in range(n):
-                x[i * L + l] = x0[s, i]
-                z[i * L + l] = x0[s, i]  # prefilter state starts at x(0)
-                xlol[i * L + l] = xlo[s, i]
-                xhil[i * L + l] = xhi[s, i]
-                noisel[i * L + l] = noise_std[s, i]
-            ulol[l], uhil[l], quantl[l], maxel[l] = ulo[s], uhi[s], quant[s], max_error[s]
-            for i in range(acc.shape[0]):
-                acc[i, l] = 0.0
-            for c in range(C):
-                idx[c, l] = 0
-            t_any[l] = _advance_all(sch_t, sch_v, s, idx, cur, nxt, l, 0.0, tol)  # earliest pending switch
-            uu[l] = 0.0
+        _load_group(
+            g0, used, lanes, order, sid, live, pp, ppl, cp, cpl, bp, bpl, cs, csl, work, work_size, mp, mpl, x0, x,
+            z, xlo, xlol, xhi, xhil, noise_std, noisel, ulo, ulol, uhi, uhil, quant, quantl, max_error, maxel, acc,
+            idx, t_any, sch_t, sch_v, cur, nxt, uu, tol,
+        )  # fmt: skip
         if noisy:
             np.random.seed(seeds[g0])
         k = 0
