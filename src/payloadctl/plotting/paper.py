@@ -56,7 +56,14 @@ def _finish(fig: Figure, axes, title: str) -> Figure:
 
 
 def _panels(rows: int, height: float):
-    fig = Figure(figsize=(8.0, height), layout="constrained")
+    """A figure 8 in wide and ``height`` in high with ``rows`` panels over one time axis.
+
+    Fixed margins in inches (room for the title, the y labels and their ticks, the time axis), not matplotlib's
+    constrained layout, which measured every tick label of every panel twice per figure: the four figures of
+    ``payloadctl reproduce`` drew in 0.8 in place of 1.5 s (BENCHMARKS.md, "Issue 14, third session")."""
+    fig = Figure(figsize=(8.0, height))
+    fig.subplots_adjust(left=0.95 / 8.0, right=1.0 - 0.2 / 8.0, top=1.0 - 0.45 / height, bottom=0.5 / height,
+                        hspace=0.3 * rows / (height - 0.95))  # fmt: skip
     return fig, fig.subplots(rows, 1, sharex=True)
 
 
