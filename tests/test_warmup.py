@@ -6,6 +6,8 @@ import os
 import subprocess
 import sys
 
+import numpy as np
+
 from payloadctl import scenarios
 from payloadctl.simulation import warmup
 
@@ -34,7 +36,8 @@ warmup._run = first_job
 vb = scenarios.paper_vb()
 groups = [[warmup.single(vb, "smc")], [warmup.batch(vb, "pid", 8)]]
 before = [warmup._cached(vb, n) for n in ("smc", "pid")]
-done = warmup.precompile(groups, workers=2)
+calls = []
+done = warmup.precompile(groups, workers=2, meanwhile=lambda: calls.append(listener.phase))
 warmup._run = run
 shared = [k for k, _ in _callees.shared(2, 1)]
 names = [k.py_func.__qualname__ for k in shared]
@@ -46,7 +49,7 @@ here = kernels_for(vb.plant, vb.controller("smc").kernels).run_lanes.stats  # th
 child = kernels_for(vb.plant, vb.controller("pid").kernels).run_lanes.stats  # the other: loaded from the cache
 again = warmup.precompile(groups, workers=2)
 print(json.dumps([before, done, after, sum(here.cache_misses.values()), sum(child.cache_hits.values()),
-                  sum(child.cache_misses.values()), again, compiled, hits]))
+                  sum(child.cache_misses.values()), again, compiled, hits, calls]))
 """
 
 
@@ -54,11 +57,12 @@ def test_precompile_compiles_in_children_and_the_parent_loads_the_cache(tmp_path
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PAYLOADCTL_PRECOMPILE": "1"}
     out = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True, text=True, check=True)
     result = json.loads(out.stdout.strip().splitlines()[-1])
-    before, done, after, compiled_here, hits, misses, again, callees, callee_hits = result
+    before, done, after, compiled_here, hits, misses, again, callees, callee_hits, meanwhile = result
     assert before == [False, False] and done == 2 and after == [True, True]
     assert compiled_here == 1  # the first group's loop was compiled in this process
     assert hits == 1 and misses == 0  # the second group's loop: compiled by the child, loaded here
     assert again == 0  # a warm cache starts no process
+    assert meanwhile == ["loop"]  # called once, after this process's own group
     # every law-independent callee of the loops was compiled before them, once, by this process or by the child
     # (then loaded from the cache here): the loop's own compilation compiled none of them again
     for name, phases in callees.items():
@@ -70,10 +74,24 @@ def test_nothing_is_started_with_one_worker_or_without_jit(monkeypatch):
     monkeypatch.setenv("PAYLOADCTL_PRECOMPILE", "1")
     vb = scenarios.paper_vb()
     groups = [[warmup.single(vb, "smc")], [warmup.single(vb, "afc")]]
-    assert warmup.precompile(groups, workers=1) == 0
+    calls = []
+    assert warmup.precompile(groups, workers=1, meanwhile=lambda: calls.append(1)) == 0 and calls == []
     monkeypatch.setenv("PAYLOADCTL_PRECOMPILE", "0")
     assert warmup.precompile(groups, workers=2) == 0
     monkeypatch.setenv("PAYLOADCTL_PRECOMPILE", "1")
     monkeypatch.setattr(warmup.numba.config, "DISABLE_JIT", True)
     assert warmup.precompile(groups, workers=2) == 0
     assert warmup.batch(vb, "smc", 10_000)[3] == 32 and warmup.single(vb, "smc")[1].duration == 2e-3
+
+
+def test_the_analysis_callee_has_the_argument_types_the_analysis_passes():
+    """``_callees.analysis`` names the fuzzy basis evaluation a single AFC run's analysis compiles, with the very
+    argument types ``fuzzy.basis_table`` passes (then the cache serves it; a wrong type would compile it again)."""
+    from payloadctl.fuzzy import _basis_rows, basis_table
+    from payloadctl.simulation import _callees
+
+    afc = scenarios.paper_va().controller("afc")
+    ((kernel, signature),) = _callees.analysis(afc)
+    basis_table(afc.basis_parameters(), np.zeros((3, 2)))
+    assert kernel is _basis_rows and tuple(signature) in [tuple(s) for s in _basis_rows.signatures]
+    assert _callees.analysis(scenarios.paper_va().controller("smc")) == []

@@ -13,6 +13,10 @@ def add_parser(subparsers) -> None:
     p.set_defaults(func=run)
 
 
+def _import_plotting() -> None:
+    from ..plotting import paper  # noqa: F401
+
+
 def run(args) -> int:
     """Run both paper scenarios with both controllers, print the tables and claims, write CSVs and figures."""
     from .._io import write_text
@@ -24,7 +28,8 @@ def run(args) -> int:
 
     # a cold first run: each law's loop compiled in its own process, on both cores (a warm run starts none)
     va, vb = paper_va(), paper_vb()
-    precompile([[single(va, name), single(vb, name)] for name in ("smc", "afc")])
+    # (and, while this process waits for the child, the plotting module's imports: matplotlib takes 0.3 s)
+    precompile([[single(va, name), single(vb, name)] for name in ("smc", "afc")], meanwhile=_import_plotting)
     rep = reproduce(va, vb)
     print(rep.table1.format())
     print()

@@ -40,6 +40,7 @@ def shared(order: int, lanes: int) -> list[tuple]:
         (_loop._load_group, load),
         (mt.finish, (_A2, _I8, _I8, _F8, _A1)),
         (mt.accumulator, (types.literal(lanes),)),
+        (_loop._prefilter_transition, (_A3, _F8, _F8, _A2)),  # called by setup.prepare before every loop
     ]
 
 
@@ -61,6 +62,15 @@ def law_specific(kernels, law, order: int, lanes: int) -> list[tuple]:
     if getattr(law, "USES_MODEL", True):
         out.append((kernels._model, (_I8, types.UniTuple(_F8, lanes), *(_A1,) * 6)))
     return out
+
+
+def analysis(controller) -> list[tuple]:
+    """``(kernel, argument types)`` of what the analysis of a single run of ``controller`` compiles after it: the
+    fuzzy basis along the run (``experiments.basis_along``) for a controller with one."""
+    from ..fuzzy import GaussianBasis, _basis_rows
+
+    fuzzy = isinstance(getattr(controller, "basis", None), GaussianBasis)
+    return [(_basis_rows, (_A1, _A2, _A1, _A2))] if fuzzy else []
 
 
 def compile_all(callees) -> None:

@@ -85,7 +85,8 @@ def _shapes(groups) -> list[tuple[int, int]]:
 
 
 def _compile_share(group, shapes, claims: str) -> None:
-    """Compile, before any loop, the callees of this process's own ``group``'s law, then each law-independent
+    """Compile, before any loop, the callees of this process's own ``group``'s law (and, for a single run of a
+    fuzzy controller, the basis its analysis evaluates), then each law-independent
     callee of the loops of ``shapes`` that no other process has claimed yet (a folder per callee made in
     ``claims``, which only one process can create): so the processes of the first round share those out by how
     fast each gets through its own, however long the laws' own take (the AFC's fuzzy basis about 4 s, the SMC's
@@ -98,6 +99,8 @@ def _compile_share(group, shapes, claims: str) -> None:
         law = job[1].controller(job[2]).kernels
         shape = (job[1].plant.order, _lanes(job))
         own += [c for c in _callees.law_specific(kernels_for(job[1].plant, law), law, *shape) if c not in own]
+        if job[0] == "single":
+            own += [c for c in _callees.analysis(job[1].controller(job[2])) if c not in own]
     _callees.compile_all(own)
     for i, callee in enumerate(c for shape in shapes for c in _callees.shared(*shape)):
         try:
@@ -136,7 +139,7 @@ def _cached(scenario, name: str) -> bool:
         return False
 
 
-def precompile(groups, workers: int | None = None) -> int:
+def precompile(groups, workers: int | None = None, meanwhile=None) -> int:
     """Compile the loops of ``groups`` in parallel, at most ``workers`` at a time: the first group in this
     process, each other one in a child process; returns how many groups were compiled.
 
@@ -148,6 +151,9 @@ def precompile(groups, workers: int | None = None) -> int:
         Processes at a time (None: the number of cores). With one, without JIT (``NUMBA_DISABLE_JIT=1``) or with
         the environment variable ``PAYLOADCTL_PRECOMPILE=0`` (the test suite's setting: its workers already use
         every core), nothing is started.
+    meanwhile : callable or None
+        Called without arguments in this process once its own group is compiled, before it waits for the
+        children (a command's own imports, say, which then cost no time); not called when nothing is started.
 
     Returns
     -------
@@ -172,10 +178,10 @@ def precompile(groups, workers: int | None = None) -> int:
             jobs = [(i, pickle.dumps((share if i < first else None, list(g)))) for i, g in enumerate(todo)]
         except Exception:  # noqa: BLE001 - e.g. a user plant's functions do not pickle: compile in the command
             return 0
-        return _compile_groups(todo, jobs, share, workers)
+        return _compile_groups(todo, jobs, share, workers, meanwhile)
 
 
-def _compile_groups(todo, jobs, share, workers: int) -> int:
+def _compile_groups(todo, jobs, share, workers: int, meanwhile) -> int:
     """:func:`precompile` once the jobs are pickled: ``share`` is ``(shapes, claims)`` or None (no callees compiled
     ahead)."""
     code = "from payloadctl.simulation.warmup import _worker; _worker()"
@@ -220,6 +226,8 @@ def _compile_groups(todo, jobs, share, workers: int) -> int:
         done += 1
     except Exception:  # noqa: BLE001 - the command runs the same jobs next and reports what is wrong itself
         pass
+    if meanwhile is not None:
+        meanwhile()
     for job in rest:
         if len(running) == workers - 1:
             done += running.pop(0).wait() == 0
