@@ -116,9 +116,12 @@ def basis_raw_into(bp, x, l, L, mu, mu_off, phi, phi_off):
     normalised = bp[l] == 1.0
     n_inputs = row_count(bp[L + l])
     rules = row_count(bp[2 * L + l])
-    base = _HEADER
+    # block positions and row offsets as int64 values, never literals (a loop-carried literal start makes numba
+    # compile a callee twice): one compiled _memberships, _even_params for every call (BENCHMARKS.md, "Issue 14,
+    # third session")
+    base = np.int64(_HEADER)
     if n_inputs == 1:
-        _memberships(bp, base, x[row_count(bp[base * L + l]) * L + l], l, L, normalised, phi, phi_off)
+        _memberships(bp, base, x[row_count(bp[base * L + l]) * L + l], l, L, normalised, phi, np.int64(phi_off))
     else:
         offset = mu_off
         for _ in range(n_inputs):
@@ -128,7 +131,7 @@ def basis_raw_into(bp, x, l, L, mu, mu_off, phi, phi_off):
         for r in range(rules):  # product t-norm over the grid, first component fastest
             rem = r
             val = 1.0
-            base = _HEADER
+            base = np.int64(_HEADER)
             offset = mu_off
             for _ in range(n_inputs):
                 count = row_count(bp[(base + 1) * L + l])
@@ -150,7 +153,7 @@ def _recurrence_start(bp, xj, l, L, normalised):
     ``(mu_0, rho_0, gamma, lowest)``, ``lowest`` the smaller exponent of the first and the last membership: no
     value on the way under- or overflows when it is above -700 (the exponents are a concave function of ``i``).
     """
-    k, d_k, c0, h, a = _even_params(bp, _HEADER, xj, l, L)
+    k, d_k, c0, h, a = _even_params(bp, np.int64(_HEADER), xj, l, L)
     arg_0 = _even_arg(xj, c0, h, a, k, d_k, normalised, 0.0)
     arg_last = _even_arg(xj, c0, h, a, k, d_k, normalised, bp[(_HEADER + 1) * L + l] - 1.0)
     d_0 = xj - c0
@@ -185,7 +188,8 @@ def basis_lanes(bp, x, L, mu, mu_off, phi, phi_off, scratch):
         for l in range(L):
             if not scratch[3 * L + l] > -700.0:  # this lane's recurrence left the range of doubles (or x is NaN)
                 for r in range(rules):
-                    phi[(phi_off + r) * L + l] = even_membership(bp, _HEADER, x[comp * L + l], l, L, normalised, r)
+                    mu_r = even_membership(bp, np.int64(_HEADER), x[comp * L + l], l, L, normalised, r)
+                    phi[(phi_off + r) * L + l] = mu_r
         return
     for l in range(L):
         basis_raw_into(bp, x, l, L, mu, mu_off, phi, phi_off)
