@@ -70,8 +70,8 @@ def _rebind(functions: dict, module_globals: dict, replacements: dict, options: 
 
 def _law_tag(law) -> str:
     """A name for the law's compiled loop: its module's name and a digest of the sources it may inline (its own
-    file, the controllers package, the fuzzy basis and elementary functions). numba checks only the loop module's
-    own source for staleness, so a changed law or helper must get a fresh cache entry."""
+    file, the controllers package, the fuzzy basis, elementary functions and the loop's pieces). numba checks only
+    the loop module's own source for staleness, so a changed law or helper must get a fresh cache entry."""
     name = law.__name__.rsplit(".", 1)[-1]
     path = getattr(law, "__file__", None)
     if not path:
@@ -80,6 +80,8 @@ def _law_tag(law) -> str:
     package = Path(__file__).resolve().parents[1]
     files = [own, *sorted((package / "controllers").glob("*.py"))]
     files += [package / f for f in ("fuzzy.py", "_elementary.py", "_jit.py", "plants.py", "metrics.py", "schedules.py")]
+    # the loop's own pieces in modules of their own (``_loop`` imports them; numba checks only ``_loop.py``)
+    files += [package / "simulation" / f for f in ("_channels.py", "_lanes.py", "_outcome.py", "_prefilter.py")]
     digest = hashlib.sha1()
     for f in files:
         if f.exists():

@@ -3,11 +3,13 @@
 ``run_lanes`` is the one kernel: ``simulate`` runs it with one lane, a batch with ``lanes`` scenarios side by
 side in every thread, in lock-step (structure of arrays: every state, parameter and signal is a flat array,
 component ``i`` of lane ``l`` at ``i * L + l``). The steps that are the same for every lane (RK4 through the
-plant, the fuzzy memberships, the adaptation) are loops over lanes that LLVM vectorises; events that differ between lanes (a switch inside a sample,
-a run that ends) are handled lane by lane with the same helpers. A lane whose run has ended goes on computing
-unused values until its group of lanes ends. Functions that call the plant (``_PLANT_DEPENDENT``) are rebuilt
-with user plant functions for :class:`~payloadctl.plants.InputAffinePlant` (same code objects, other globals);
-see ``_kernels.py``.
+plant, the fuzzy memberships, the adaptation) are loops over lanes that LLVM vectorises; events that differ
+between lanes (a switch inside a sample, a run that ends) are handled lane by lane with the same helpers. A lane
+whose run has ended goes on computing unused values until its group of lanes ends. Functions that call the plant
+(``_PLANT_DEPENDENT``) are rebuilt with user plant functions for :class:`~payloadctl.plants.InputAffinePlant`
+(same code objects, other globals); see ``_kernels.py``. The loop's pieces that do not call the plant live in
+modules of their own: ``_lanes`` (the lane arrays), ``_channels`` (the schedules), ``_prefilter`` (the reference)
+and ``_outcome`` (how a run ends).
 
 Speed: every helper on the per-sample path (plant, controller, fuzzy basis, schedule, metrics) is inlined into
 ``run_lanes`` (by numba, ``inline="always"``; the fuzzy basis and the plant's integration ``_integrate``, which
@@ -24,9 +26,6 @@ import math
 
 import numba
 import numpy as np
-from numba.core import cgutils, types
-from numba.extending import intrinsic, overload
-from numba.np.arrayobj import populate_array
 
 from .. import metrics as mt
 from .._jit import jit, python_function
@@ -35,6 +34,35 @@ from .._jit import jit_loop as _jit_loop
 from .._jit import jit_loop_leaf as _loop_leaf
 from ..plants import ARM, GENERIC, SERVO, plant_accel, plant_fg
 from ..schedules import CHANNELS, OUTPUT_DISTURBANCE, PAYLOAD, SETPOINT, STATE_DISTURBANCE, TORQUE
+
+# the loop's pieces, in modules of their own; imported under their names, so that the loop (and its copies bound to
+# a user plant, which take this module's globals: _kernels._rebind) and the other kernels find them here
+from ._channels import _PLANT_CHANNELS as _PLANT_CHANNELS
+from ._channels import _advance as _advance
+from ._channels import _advance_all as _advance_all
+from ._channels import _next_plant_switch as _next_plant_switch
+from ._channels import _refresh as _refresh
+from ._channels import advance_channels as advance_channels
+from ._lanes import _borrow as _borrow
+from ._lanes import _int as _int
+from ._lanes import _keep as _keep
+from ._lanes import _load_group as _load_group
+from ._lanes import _stack as _stack
+from ._lanes import lanes_token as lanes_token
+from ._lanes import order_token as order_token
+from ._outcome import ERROR_BOUND as ERROR_BOUND
+from ._outcome import NONFINITE_INPUT as NONFINITE_INPUT
+from ._outcome import NONFINITE_STATE as NONFINITE_STATE
+from ._outcome import OK as OK
+from ._outcome import OUT_OF_BOUNDS as OUT_OF_BOUNDS
+from ._outcome import _fill_unreached as _fill_unreached
+from ._outcome import _retire as _retire
+from ._outcome import _state_status as _state_status
+from ._prefilter import _prefilter_apply as _prefilter_apply
+from ._prefilter import _prefilter_split as _prefilter_split
+from ._prefilter import _prefilter_step as _prefilter_step
+from ._prefilter import _prefilter_transition as _prefilter_transition
+from ._prefilter import _reference as _reference
 
 # a controller's nominal model of a built-in kind always runs the built-in kernel, also in a loop rebound to a
 # user plant's functions (where ``plant_fg`` is the user's); see setup._check_nominal_model
@@ -45,98 +73,6 @@ _add_error = numba.njit(nogil=True, inline="always")(python_function(mt.add_erro
 _add_input = numba.njit(nogil=True, inline="always")(python_function(mt.add_input))
 
 
-def _borrow(a):
-    """The array ``a`` without its reference count (identity in Python).
-
-    numba counts references to every array a variable holds, with an atomic operation each time an array is passed
-    to an inlined helper; on the per-sample path that costs more than the arithmetic. A borrowed array has no
-    meminfo, so those operations vanish. It is valid while ``a`` is alive: arguments are (the caller holds them),
-    arrays allocated in the kernel are kept alive to its end by :func:`_keep`.
-    """
-    return a
-
-
-@intrinsic
-def _borrow_intrinsic(typingctx, a):
-    if not isinstance(a, types.Array):
-        return None
-
-    def codegen(context, builder, signature, args):
-        src = context.make_array(a)(context, builder, value=args[0])
-        out = context.make_array(a)(context, builder)
-        out.meminfo = cgutils.get_null_value(out.meminfo.type)
-        out.parent = cgutils.get_null_value(out.parent.type)
-        for name in ("nitems", "itemsize", "data", "shape", "strides"):
-            setattr(out, name, getattr(src, name))
-        return out._getvalue()
-
-    return a(a), codegen
-
-
-@overload(_borrow, jit_options={"cache": True})  # type: ignore[typeddict-unknown-key]
-def _borrow_overload(a):
-    return lambda a: _borrow_intrinsic(a)
-
-
-def _stack(rows, lanes):
-    """A float array of ``len(rows) * len(lanes)`` entries on the stack of the compiled kernel (uninitialised).
-
-    ``rows`` and ``lanes`` are tuples (tokens), so the size is a compile-time constant. LLVM knows that such an
-    array overlaps no other, and keeps it in registers where every index is a constant (one lane): a single run's
-    RK4 step then passes no value through memory (half the time of heap scratch, measured). Plain numpy in Python.
-    """
-    return np.empty(len(rows) * len(lanes))
-
-
-@intrinsic
-def _stack_intrinsic(typingctx, rows, lanes):
-    if not (isinstance(rows, types.BaseTuple) and isinstance(lanes, types.BaseTuple)):
-        return None
-    size = len(rows) * len(lanes)
-    arrty = types.Array(types.float64, 1, "C")
-
-    def codegen(context, builder, signature, args):
-        intp = context.get_value_type(types.intp)
-        data = cgutils.alloca_once(builder, context.get_value_type(types.float64), size=max(size, 1))
-        out = context.make_array(arrty)(context, builder)
-        populate_array(out, data=data, shape=[intp(size)], strides=[intp(8)], itemsize=intp(8), meminfo=None)
-        return out._getvalue()
-
-    return arrty(rows, lanes), codegen
-
-
-@overload(_stack, jit_options={"cache": True})  # type: ignore[typeddict-unknown-key]
-def _stack_overload(rows, lanes):
-    return lambda rows, lanes: _stack_intrinsic(rows, lanes)
-
-
-_int = np.int64
-"""An integer argument of a helper the loop calls without inlining (``_retire``, ``_fill_unreached``), as a plain
-int64: numba would compile one version of the helper per constant it is called with (the lane count, a status)."""
-
-
-@_inline
-def _keep(owners):
-    """Use ``owners`` here, so that the arrays borrowed from them stay allocated up to this point."""
-    return len(owners)
-
-
-def order_token(n: int) -> tuple:
-    """The ``order`` argument of :func:`run_lanes` for a plant of order ``n``: a tuple of ``n`` zeros."""
-    return (0.0,) * int(n)
-
-
-def lanes_token(lanes: int) -> tuple:
-    """The ``lanes`` argument of :func:`run_lanes`: a tuple of ``lanes`` zeros (the count is compiled in)."""
-    return (0.0,) * int(lanes)
-
-
-OK = 0
-NONFINITE_STATE = 1
-OUT_OF_BOUNDS = 2
-ERROR_BOUND = 3
-NONFINITE_INPUT = 4
-
 # tokens of _stack: one row of lane values per schedule channel, and per row of the law's model (f, g, df/dm, dg/dm)
 _CHANNEL_ROWS = (0.0,) * len(CHANNELS)
 _MODEL_ROWS = (0.0,) * 4
@@ -145,7 +81,6 @@ law = None
 """The control law's module (``command``, ``update``, ``model_payload``, ``SCRATCH_ROWS``): ``run_lanes`` is
 compiled against each law's module in turn (``_kernels.kernels_for``), never against this placeholder."""
 
-_BLOWUP = 1e9  # a state component beyond this is treated as diverged
 _SENSITIVITY = True
 """Whether the law reads the model's df/dm, dg/dm rows (``MODEL_SENSITIVITY`` of its module, default False):
 rebound with ``law`` for each law's loop."""
@@ -153,42 +88,6 @@ _USES_MODEL = True
 """Whether the law can have a model plant (``USES_MODEL`` of its module, default True), rebound with ``law``: a
 constant False lets numba prune the model rows from the loop before it inlines them (measured in BENCHMARKS.md,
 "Issue 14, second session": the AFC's loop compiled in 7.5 in place of 12.3 s)."""
-
-
-@_inline
-def _refresh(sch_t, sch_v, s, idx, cur, nxt, c, l):
-    """Value ``cur[c * L + l]`` and next switching time ``nxt[c, l]`` (inf: none) of channel ``c`` of scenario ``s``."""
-    j = idx[c, l]
-    cur[c * idx.shape[1] + l] = sch_v[s, c, j]  # cur is flat (channel, lane)
-    nxt[c, l] = sch_t[s, c, j + 1] if j + 1 < sch_t.shape[2] else np.inf
-
-
-@_inline
-def _advance(sch_t, sch_v, s, idx, cur, nxt, c, l, t, tol):
-    """Move lane ``l``'s channel ``c`` (schedules of scenario ``s``) to the piece holding at time ``t``."""
-    L = sch_t.shape[2]
-    while idx[c, l] + 1 < L and sch_t[s, c, idx[c, l] + 1] <= t + tol:
-        idx[c, l] += 1
-    _refresh(sch_t, sch_v, s, idx, cur, nxt, c, l)
-
-
-@jit
-def _advance_all(sch_t, sch_v, s, idx, cur, nxt, l, t, tol):
-    """Move every channel of lane ``l`` to the piece holding at ``t``; returns the earliest pending switch."""
-    t_any = np.inf
-    for c in range(sch_t.shape[1]):
-        _advance(sch_t, sch_v, s, idx, cur, nxt, c, l, t, tol)
-        t_any = min(t_any, nxt[c, l])
-    return t_any
-
-
-_PLANT_CHANNELS = (PAYLOAD, STATE_DISTURBANCE, TORQUE)  # the channels that act on the plant, in this order
-
-
-@_inline
-def _next_plant_switch(nxt, l):
-    """Earliest pending switch of the channels that act on the plant (payload, state disturbance, torque)."""
-    return min(nxt[PAYLOAD, l], min(nxt[STATE_DISTURBANCE, l], nxt[TORQUE, l]))
 
 
 @_inline
@@ -305,172 +204,6 @@ def integrate_sample(kind, pp, x, u, t0, t1, substeps, sch_t, sch_v, idx, cur, n
         sch_t.reshape((1, C, sch_t.shape[1])), sch_v.reshape((1, C, sch_v.shape[1])), 0,
         idx.reshape((C, 1)), cur, nxt.reshape((C, 1)), tol, w[0], w[1], w[2], hh, 0, 1, x.shape[0],
     )  # fmt: skip
-
-
-@jit
-def advance_channels(sch_t, sch_v, idx, cur, nxt, t, tol):
-    """Move every channel of one scenario's schedules (channels, pieces) to the piece holding at ``t`` (s)."""
-    C = sch_t.shape[0]
-    ti, tv = sch_t.reshape((1, C, sch_t.shape[1])), sch_v.reshape((1, C, sch_v.shape[1]))
-    ix, nx = idx.reshape((C, 1)), nxt.reshape((C, 1))
-    for c in range(C):
-        _advance(ti, tv, 0, ix, cur, nx, c, 0, t, tol)
-
-
-@_inline
-def _prefilter_transition(pf_np, omega, tau, E):
-    """``E = exp(A tau)`` of the critically damped prefilter, exact: ``e^(-omega tau) sum_j N^j tau^j / j!``."""
-    n = E.shape[0]
-    E[:, :] = 0.0
-    c = 1.0
-    for j in range(n):
-        for a in range(n):
-            for b in range(n):
-                E[a, b] += c * pf_np[j, a, b]
-        c *= tau / (j + 1)
-    E *= math.exp(-omega * tau)
-
-
-@_inline
-def _prefilter_apply(E, z, r, zt, l, L, n):
-    """``z <- r e1 + E (z - r e1)`` in lane ``l`` of ``L`` (flat ``z``): the exact response to a set-point ``r``."""
-    for a in range(n):
-        acc = 0.0
-        for b in range(n):
-            acc += E[a, b] * (z[b * L + l] - (r if b == 0 else 0.0))
-        zt[a * L + l] = acc
-    for a in range(n):
-        z[a * L + l] = zt[a * L + l] + (r if a == 0 else 0.0)
-
-
-@_inline
-def _reference(pf_on, pf_a, z, r, ref, l, L, n):
-    """Lane ``l``'s ``(y_r, ..., y_r^(n))`` into flat ``ref`` from the prefilter state ``z`` and set-point ``r``."""
-    if not pf_on:
-        for i in range(n + 1):
-            ref[i * L + l] = 0.0
-        ref[l] = r
-        return
-    top = 0.0
-    for i in range(n):
-        ref[i * L + l] = z[i * L + l]
-        top -= pf_a[i] * (z[i * L + l] - (r if i == 0 else 0.0))
-    ref[n * L + l] = top
-
-
-@_inline
-def _prefilter_step(pf_np, pf_omega, E_Ts, E, z, zt, zsave, sch_t, sch_v, sid, idx, cur, nxt, t, t1, tol, L, n):
-    """Every lane's prefilter over ``[t, t1]``; a lane with a set-point switch inside is split at it, exactly."""
-    any_split = False
-    for l in range(L):
-        any_split = any_split or nxt[SETPOINT, l] < t1 - tol
-    if any_split:
-        for j in range(z.shape[0]):
-            zsave[j] = z[j]
-    for l in range(L):
-        _prefilter_apply(E_Ts, z, cur[SETPOINT * L + l], zt, l, L, n)
-    if not any_split:
-        return
-    _prefilter_split(pf_np, pf_omega, E, z, zt, zsave, sch_t, sch_v, sid, idx, cur, nxt, t, t1, tol)
-
-
-@jit
-def _prefilter_split(pf_np, pf_omega, E, z, zt, zsave, sch_t, sch_v, sid, idx, cur, nxt, t, t1, tol):
-    """The prefilter of the lanes with a set-point switch inside ``[t, t1]``, from their saved states, exactly."""
-    L = nxt.shape[1]
-    n = E.shape[0]
-    Ls = sch_t.shape[2]
-    for l in range(L):
-        if nxt[SETPOINT, l] < t1 - tol:
-            s = sid[l]
-            for j in range(l, z.shape[0], L):
-                z[j] = zsave[j]
-            tp = t
-            while idx[SETPOINT, l] + 1 < Ls and sch_t[s, SETPOINT, idx[SETPOINT, l] + 1] < t1 - tol:
-                t_sw = sch_t[s, SETPOINT, idx[SETPOINT, l] + 1]
-                _prefilter_transition(pf_np, pf_omega, t_sw - tp, E)
-                _prefilter_apply(E, z, sch_v[s, SETPOINT, idx[SETPOINT, l]], zt, l, L, n)
-                tp = t_sw
-                idx[SETPOINT, l] += 1
-            _refresh(sch_t, sch_v, s, idx, cur, nxt, SETPOINT, l)
-            _prefilter_transition(pf_np, pf_omega, t1 - tp, E)
-            _prefilter_apply(E, z, cur[SETPOINT * L + l], zt, l, L, n)
-
-
-@_inline
-def _state_status(x, xlo, xhi, l, L, n):
-    """OK, or why lane ``l``'s state (flat ``x``) has left the admissible set (flat bounds ``xlo``, ``xhi``).
-
-    A non-finite (or blown-up) component is reported as such whatever the other components are: it wins over a
-    component that is merely out of bounds.
-    """
-    st = OK
-    for i in range(n):
-        xi = x[i * L + l]
-        if not math.isfinite(xi) or abs(xi) > _BLOWUP:
-            st = NONFINITE_STATE
-        elif (xi <= xlo[i * L + l] or xi >= xhi[i * L + l]) and st == OK:
-            st = OUT_OF_BOUNDS
-    return st
-
-
-@jit
-def _fill_unreached(record, record_weights, st, k, s, out_x, out_yref, out_ym, out_e, out_ucmd, out_u, out_m, out_w):
-    """NaN where the run of scenario ``s``, ended at sample ``k`` with status ``st``, did not reach."""
-    if not record:
-        return
-    first_sample = k if st == NONFINITE_STATE or st == OUT_OF_BOUNDS else k + 1  # y_r, measured y, e, m, weights
-    first_input = k + 1 if st == OK else k  # commanded and applied u
-    out_x[s, k + 1 :, :] = np.nan
-    for out in (out_yref, out_ym, out_e, out_m):
-        out[s, first_sample:] = np.nan
-    if record_weights:
-        out_w[s, first_sample:, :] = np.nan
-    for out in (out_ucmd, out_u):
-        out[s, first_input:] = np.nan
-
-
-@_loop_leaf
-def _load_group(g0, used, lanes, order, sid, live, pp, ppl, cp, cpl, bp, bpl, cs, csl, work, work_size, mp, mpl, x0,
-                x, z, xlo, xlol, xhi, xhil, noise_std, noisel, ulo, ulol, uhi, uhil, quant, quantl, max_error, maxel,
-                acc, idx, t_any, sch_t, sch_v, cur, nxt, uu, tol):  # fmt: skip
-    """Load scenarios ``g0 .. g0 + used - 1`` into the lanes (every per-lane array of :func:`run_lanes`).
-
-    A leaf (compiled once for every law's loop, inlined by LLVM): it runs once per group of lanes, so it costs no
-    run time. The per-sample pieces of the loop stay inlined by numba: as leaves of their own (tried, the same
-    bits) the SMC batch ran about 40 % and a single SMC run about 14 % slower (BENCHMARKS.md, "Issue 14, third
-    session")."""
-    n, L = len(order), len(lanes)
-    for l in range(L):
-        # lanes past the last scenario repeat it, and are never written back
-        s = g0 + min(l, used - 1)
-        sid[l] = s
-        live[l] = l < used
-        for i in range(pp.shape[1]):
-            ppl[i * L + l] = pp[s, i]
-        for i in range(cp.shape[1]):
-            cpl[i * L + l] = cp[s, i]
-        for i in range(bp.shape[1]):
-            bpl[i * L + l] = bp[s, i]
-        for i in range(cs.shape[1]):
-            csl[i * L + l] = cs[s, i]
-        for i in range(work_size):
-            work[i * L + l] = 0.0
-        for i in range(mp.shape[1]):
-            mpl[i * L + l] = mp[s, i]
-        for i in range(n):
-            x[i * L + l] = x0[s, i]
-            z[i * L + l] = x0[s, i]  # prefilter state starts at x(0)
-            xlol[i * L + l] = xlo[s, i]
-            xhil[i * L + l] = xhi[s, i]
-            noisel[i * L + l] = noise_std[s, i]
-        ulol[l], uhil[l], quantl[l], maxel[l] = ulo[s], uhi[s], quant[s], max_error[s]
-        for i in range(acc.shape[0]):
-            acc[i, l] = 0.0
-        for c in range(idx.shape[0]):
-            idx[c, l] = 0
-        t_any[l] = _advance_all(sch_t, sch_v, s, idx, cur, nxt, l, 0.0, tol)  # earliest pending switch
-        uu[l] = 0.0
 
 
 @_jit_loop
@@ -738,19 +471,6 @@ def _model_lanes(kind, mpl, csl, cpl, cur, xm, model, L):
                 f2, g2 = _builtin_plant_fg(kind, mpl, xm, l, L, m + dm)
             model[2 * L + l] = (f2 - f) / dm
             model[3 * L + l] = (g2 - g) / dm
-
-
-@jit
-def _retire(s, l, L, st, k, csl, cs, metrics, status, last, record, record_weights, outs):
-    """Scenario ``s`` in lane ``l`` of ``L`` diverged at sample ``k`` with status ``st``: write its outcome (NaN
-    metrics, final controller state) and NaN where its recorded signals ``outs`` were not reached."""
-    for i in range(cs.shape[1]):
-        cs[s, i] = csl[i * L + l]
-    for i in range(metrics.shape[1]):
-        metrics[s, i] = np.nan
-    status[s] = st
-    last[s] = k
-    _fill_unreached(record, record_weights, st, k, s, *outs)
 
 
 _PLANT_DEPENDENT = (

@@ -1,0 +1,146 @@
+"""The loop's lane arrays: borrowed without reference counting, on the kernel's stack, counts fixed at compile time.
+
+Every lane array of ``_loop.run_lanes`` is flat, component ``i`` of lane ``l`` at ``i * L + l``; the tokens
+``order_token`` and ``lanes_token`` make ``n`` and ``L`` part of the compiled type. :func:`_load_group` loads the
+scenarios of one group of lanes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba.core import cgutils, types
+from numba.extending import intrinsic, overload
+from numba.np.arrayobj import populate_array
+
+from .._jit import jit_inline as _inline
+from .._jit import jit_loop_leaf as _loop_leaf
+from ._channels import _advance_all
+
+
+def _borrow(a):
+    """The array ``a`` without its reference count (identity in Python).
+
+    numba counts references to every array a variable holds, with an atomic operation each time an array is passed
+    to an inlined helper; on the per-sample path that costs more than the arithmetic. A borrowed array has no
+    meminfo, so those operations vanish. It is valid while ``a`` is alive: arguments are (the caller holds them),
+    arrays allocated in the kernel are kept alive to its end by :func:`_keep`.
+    """
+    return a
+
+
+@intrinsic
+def _borrow_intrinsic(typingctx, a):
+    if not isinstance(a, types.Array):
+        return None
+
+    def codegen(context, builder, signature, args):
+        src = context.make_array(a)(context, builder, value=args[0])
+        out = context.make_array(a)(context, builder)
+        out.meminfo = cgutils.get_null_value(out.meminfo.type)
+        out.parent = cgutils.get_null_value(out.parent.type)
+        for name in ("nitems", "itemsize", "data", "shape", "strides"):
+            setattr(out, name, getattr(src, name))
+        return out._getvalue()
+
+    return a(a), codegen
+
+
+@overload(_borrow, jit_options={"cache": True})  # type: ignore[typeddict-unknown-key]
+def _borrow_overload(a):
+    return lambda a: _borrow_intrinsic(a)
+
+
+def _stack(rows, lanes):
+    """A float array of ``len(rows) * len(lanes)`` entries on the stack of the compiled kernel (uninitialised).
+
+    ``rows`` and ``lanes`` are tuples (tokens), so the size is a compile-time constant. LLVM knows that such an
+    array overlaps no other, and keeps it in registers where every index is a constant (one lane): a single run's
+    RK4 step then passes no value through memory (half the time of heap scratch, measured). Plain numpy in Python.
+    """
+    return np.empty(len(rows) * len(lanes))
+
+
+@intrinsic
+def _stack_intrinsic(typingctx, rows, lanes):
+    if not (isinstance(rows, types.BaseTuple) and isinstance(lanes, types.BaseTuple)):
+        return None
+    size = len(rows) * len(lanes)
+    arrty = types.Array(types.float64, 1, "C")
+
+    def codegen(context, builder, signature, args):
+        intp = context.get_value_type(types.intp)
+        data = cgutils.alloca_once(builder, context.get_value_type(types.float64), size=max(size, 1))
+        out = context.make_array(arrty)(context, builder)
+        populate_array(out, data=data, shape=[intp(size)], strides=[intp(8)], itemsize=intp(8), meminfo=None)
+        return out._getvalue()
+
+    return arrty(rows, lanes), codegen
+
+
+@overload(_stack, jit_options={"cache": True})  # type: ignore[typeddict-unknown-key]
+def _stack_overload(rows, lanes):
+    return lambda rows, lanes: _stack_intrinsic(rows, lanes)
+
+
+_int = np.int64
+"""An integer argument of a helper the loop calls without inlining (``_retire``, ``_fill_unreached``), as a plain
+int64: numba would compile one version of the helper per constant it is called with (the lane count, a status)."""
+
+
+@_inline
+def _keep(owners):
+    """Use ``owners`` here, so that the arrays borrowed from them stay allocated up to this point."""
+    return len(owners)
+
+
+def order_token(n: int) -> tuple:
+    """The ``order`` argument of :func:`run_lanes` for a plant of order ``n``: a tuple of ``n`` zeros."""
+    return (0.0,) * int(n)
+
+
+def lanes_token(lanes: int) -> tuple:
+    """The ``lanes`` argument of :func:`run_lanes`: a tuple of ``lanes`` zeros (the count is compiled in)."""
+    return (0.0,) * int(lanes)
+
+
+@_loop_leaf
+def _load_group(g0, used, lanes, order, sid, live, pp, ppl, cp, cpl, bp, bpl, cs, csl, work, work_size, mp, mpl, x0,
+                x, z, xlo, xlol, xhi, xhil, noise_std, noisel, ulo, ulol, uhi, uhil, quant, quantl, max_error, maxel,
+                acc, idx, t_any, sch_t, sch_v, cur, nxt, uu, tol):  # fmt: skip
+    """Load scenarios ``g0 .. g0 + used - 1`` into the lanes (every per-lane array of :func:`run_lanes`).
+
+    A leaf (compiled once for every law's loop, inlined by LLVM): it runs once per group of lanes, so it costs no
+    run time. The per-sample pieces of the loop stay inlined by numba: as leaves of their own (tried, the same
+    bits) the SMC batch ran about 40 % and a single SMC run about 14 % slower (BENCHMARKS.md, "Issue 14, third
+    session")."""
+    n, L = len(order), len(lanes)
+    for l in range(L):
+        # lanes past the last scenario repeat it, and are never written back
+        s = g0 + min(l, used - 1)
+        sid[l] = s
+        live[l] = l < used
+        for i in range(pp.shape[1]):
+            ppl[i * L + l] = pp[s, i]
+        for i in range(cp.shape[1]):
+            cpl[i * L + l] = cp[s, i]
+        for i in range(bp.shape[1]):
+            bpl[i * L + l] = bp[s, i]
+        for i in range(cs.shape[1]):
+            csl[i * L + l] = cs[s, i]
+        for i in range(work_size):
+            work[i * L + l] = 0.0
+        for i in range(mp.shape[1]):
+            mpl[i * L + l] = mp[s, i]
+        for i in range(n):
+            x[i * L + l] = x0[s, i]
+            z[i * L + l] = x0[s, i]  # prefilter state starts at x(0)
+            xlol[i * L + l] = xlo[s, i]
+            xhil[i * L + l] = xhi[s, i]
+            noisel[i * L + l] = noise_std[s, i]
+        ulol[l], uhil[l], quantl[l], maxel[l] = ulo[s], uhi[s], quant[s], max_error[s]
+        for i in range(acc.shape[0]):
+            acc[i, l] = 0.0
+        for c in range(idx.shape[0]):
+            idx[c, l] = 0
+        t_any[l] = _advance_all(sch_t, sch_v, s, idx, cur, nxt, l, 0.0, tol)  # earliest pending switch
+        uu[l] = 0.0
