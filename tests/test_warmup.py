@@ -95,3 +95,20 @@ def test_the_analysis_callee_has_the_argument_types_the_analysis_passes():
     basis_table(afc.basis_parameters(), np.zeros((3, 2)))
     assert kernel is _basis_rows and tuple(signature) in [tuple(s) for s in _basis_rows.signatures]
     assert _callees.analysis(scenarios.paper_va().controller("smc")) == []
+
+
+def test_without_a_temporary_folder_the_loops_compile_their_own_callees(monkeypatch):
+    """No folder for the claims (a full or read-only temporary directory): no callee is shared out, nothing fails."""
+    monkeypatch.setenv("PAYLOADCTL_PRECOMPILE", "1")
+    seen = []
+    monkeypatch.setattr(warmup, "_cached", lambda scenario, name: False)
+    monkeypatch.setattr(warmup, "_compile_groups", lambda todo, jobs, share, *rest: seen.append(share) or 2)
+
+    def no_folder(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    vb = scenarios.paper_vb()
+    groups = [[warmup.single(vb, "smc")], [warmup.single(vb, "afc")]]
+    assert warmup.precompile(groups, workers=2) == 2 and seen[-1] is not None  # a folder: callees shared out
+    monkeypatch.setattr(warmup.tempfile, "TemporaryDirectory", no_folder)
+    assert warmup.precompile(groups, workers=2) == 2 and seen[-1] is None

@@ -17,6 +17,7 @@ loads theirs from the cache.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import pickle
@@ -170,22 +171,24 @@ def precompile(groups, workers: int | None = None, meanwhile=None) -> int:
     # plain child interpreters fed a pickle on stdin: unlike multiprocessing's spawn they do not import the
     # caller's __main__ (a user's script without a main guard would run again in every worker)
     first = min(workers, len(todo))  # processes of the first round: this one and first - 1 children
-    with tempfile.TemporaryDirectory(prefix="payloadctl-claims-") as claims:
-        share = (_shapes(todo), claims)
-        if not share[0]:
-            share = None
+    try:
+        claims = tempfile.TemporaryDirectory(prefix="payloadctl-claims-")
+    except OSError:  # no temporary folder: the loops compile their callees themselves
+        claims = contextlib.nullcontext(None)
+    with claims as folder:
+        shapes = _shapes(todo) if folder is not None else []
+        share = (shapes, folder) if shapes else None
         try:
             jobs = [(i, pickle.dumps((share if i < first else None, list(g)))) for i, g in enumerate(todo)]
         except Exception:  # noqa: BLE001 - e.g. a user plant's functions do not pickle: compile in the command
             return 0
-        return _compile_groups(todo, jobs, share, workers, meanwhile)
+        return _compile_groups(todo, jobs, share, workers, first, meanwhile)
 
 
-def _compile_groups(todo, jobs, share, workers: int, meanwhile) -> int:
+def _compile_groups(todo, jobs, share, workers: int, first: int, meanwhile) -> int:
     """:func:`precompile` once the jobs are pickled: ``share`` is ``(shapes, claims)`` or None (no callees compiled
-    ahead)."""
+    ahead), ``first`` the number of processes of the first round."""
     code = "from payloadctl.simulation.warmup import _worker; _worker()"
-    first = min(workers, len(todo))
     running, waiting, done = [], [], 0
 
     def start(i, job) -> None:
@@ -227,7 +230,10 @@ def _compile_groups(todo, jobs, share, workers: int, meanwhile) -> int:
     except Exception:  # noqa: BLE001 - the command runs the same jobs next and reports what is wrong itself
         pass
     if meanwhile is not None:
-        meanwhile()
+        try:
+            meanwhile()
+        except Exception:  # noqa: BLE001 - the command does the same later and reports what is wrong itself
+            pass
     for job in rest:
         if len(running) == workers - 1:
             done += running.pop(0).wait() == 0
