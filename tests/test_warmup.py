@@ -1,6 +1,7 @@
 """``simulation.warmup.precompile``: the first law's loop compiled here, the others' in child processes, then
 loaded from the cache."""
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -8,6 +9,7 @@ import sys
 
 import numpy as np
 
+import payloadctl as pc
 from payloadctl import scenarios
 from payloadctl.simulation import warmup
 
@@ -112,3 +114,28 @@ def test_without_a_temporary_folder_the_loops_compile_their_own_callees(monkeypa
     assert warmup.precompile(groups, workers=2) == 2 and seen[-1] is not None  # a folder: callees shared out
     monkeypatch.setattr(warmup.tempfile, "TemporaryDirectory", no_folder)
     assert warmup.precompile(groups, workers=2) == 2 and seen[-1] is None
+
+
+def test_one_law_alone_gets_a_helper_child_for_the_shared_callees(monkeypatch):
+    """A single group (``payloadctl simulate``): an empty group is added, a child that compiles shared callees and
+    runs no loop; it is not counted as a compiled group. A user plant (no shared callees) starts nothing."""
+    monkeypatch.setenv("PAYLOADCTL_PRECOMPILE", "1")
+    seen = []
+    monkeypatch.setattr(warmup, "_cached", lambda scenario, name: False)
+    monkeypatch.setattr(warmup, "_compile_groups", lambda todo, jobs, share, *rest: seen.append((todo, share)) or 2)
+    vb = scenarios.paper_vb()
+    assert warmup.precompile([[warmup.single(vb, "smc")]], workers=2) == 1
+    todo, share = seen[-1]
+    assert len(todo) == 2 and todo[1] == [] and share is not None
+    assert warmup.precompile([[warmup.single(vb, "smc")]], workers=1) == 0
+    user = pc.InputAffinePlant(order=2, f_function=_zero, g_function=_one)
+    job = warmup.single(dataclasses.replace(vb, plant=user), "smc")
+    assert warmup.precompile([[job]], workers=2) == 0 and len(seen) == 1
+
+
+def _zero(x, m):
+    return 0.0
+
+
+def _one(x, m):
+    return 1.0

@@ -40,6 +40,10 @@ def run(args) -> int:
             f"{', '.join(scenario.controller_names)}"
         )
     out = output_dir(args.out)
+    from ..simulation.warmup import precompile, single
+
+    # a cold cache: the loop's shared callees in a helper process while this one compiles the law's own
+    precompile([[single(scenario, args.controller)]])
     result = scenario.simulate(args.controller)
     m = result.metrics.as_dict()
     print(f"{scenario.name} / {args.controller}: {result.message}")

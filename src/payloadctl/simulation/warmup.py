@@ -12,7 +12,8 @@ Before any loop, the processes of the first round compile the kernels the loops 
 (``_callees``): each its own law's first, then the law-independent ones (the plant's integration, the prefilter,
 the metrics), which every loop needs and which each process compiled for itself before. Those are shared out by
 claims (the first process to create a callee's folder compiles it), then each process waits for the others and
-loads theirs from the cache.
+loads theirs from the cache. A command that runs one law alone (``payloadctl simulate``) gets a helper child that
+compiles the shared callees and runs no loop, while the command's process compiles its law's own.
 """
 
 from __future__ import annotations
@@ -142,7 +143,8 @@ def _cached(scenario, name: str) -> bool:
 
 def precompile(groups, workers: int | None = None, meanwhile=None) -> int:
     """Compile the loops of ``groups`` in parallel, at most ``workers`` at a time: the first group in this
-    process, each other one in a child process; returns how many groups were compiled.
+    process, each other one in a child process (a single group: a helper child for the shared callees); returns
+    how many groups were compiled.
 
     Parameters
     ----------
@@ -166,8 +168,13 @@ def precompile(groups, workers: int | None = None, meanwhile=None) -> int:
         return 0
     todo = [g for g in groups if g and not all(_cached(job[1], job[2]) for job in g)]
     workers = (os.cpu_count() or 1) if workers is None else int(workers)
-    if workers < 2 or len(todo) < 2:
+    # one law alone: a helper child, an empty group that runs no loop, compiles the shared callees while this
+    # process compiles its law's own, and then this process compiles the loop
+    helper = len(todo) == 1 and bool(_shapes(todo))
+    if workers < 2 or len(todo) < 2 and not helper:
         return 0
+    if helper:
+        todo = [*todo, []]
     # plain child interpreters fed a pickle on stdin: unlike multiprocessing's spawn they do not import the
     # caller's __main__ (a user's script without a main guard would run again in every worker)
     first = min(workers, len(todo))  # processes of the first round: this one and first - 1 children
@@ -178,11 +185,13 @@ def precompile(groups, workers: int | None = None, meanwhile=None) -> int:
     with claims as folder:
         shapes = _shapes(todo) if folder is not None else []
         share = (shapes, folder) if shapes else None
+        if helper and share is None:  # no folder for the claims: nothing to share with a helper
+            return 0
         try:
             jobs = [(i, pickle.dumps((share if i < first else None, list(g)))) for i, g in enumerate(todo)]
         except Exception:  # noqa: BLE001 - e.g. a user plant's functions do not pickle: compile in the command
             return 0
-        return _compile_groups(todo, jobs, share, workers, first, meanwhile)
+        return _compile_groups(todo, jobs, share, workers, first, meanwhile) - helper
 
 
 def _compile_groups(todo, jobs, share, workers: int, first: int, meanwhile) -> int:
