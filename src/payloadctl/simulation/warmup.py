@@ -88,21 +88,20 @@ def _shapes(groups) -> list[tuple[int, int]]:
 
 def _compile_share(group, shapes, claims: str) -> None:
     """Compile, before any loop, the callees of this process's own ``group``'s law (and, for a single run of a
-    fuzzy controller, the basis its analysis evaluates), then each law-independent
-    callee of the loops of ``shapes`` that no other process has claimed yet (a folder per callee made in
-    ``claims``, which only one process can create): so the processes of the first round share those out by how
-    fast each gets through its own, however long the laws' own take (the AFC's fuzzy basis about 4 s, the SMC's
-    model rows under 1 s)."""
+    fuzzy controller, the basis its analysis evaluates), then each law-independent callee of the loops of
+    ``shapes`` that no other process has claimed yet (a folder per callee made in ``claims``, which only one
+    process can create): so the processes of the first round share those out by how fast each gets through its
+    own, however long the laws' own take (the AFC's fuzzy basis about 4 s, the SMC's model rows under 1 s)."""
     from . import _callees
     from ._kernels import kernels_for
 
     own: list[tuple] = []
     for job in group:
-        law = job[1].controller(job[2]).kernels
-        shape = (job[1].plant.order, _lanes(job))
+        controller = job[1].controller(job[2])
+        law, shape = controller.kernels, (job[1].plant.order, _lanes(job))
         own += [c for c in _callees.law_specific(kernels_for(job[1].plant, law), law, *shape) if c not in own]
         if job[0] == "single":
-            own += [c for c in _callees.analysis(job[1].controller(job[2])) if c not in own]
+            own += [c for c in _callees.analysis(controller) if c not in own]
     _callees.compile_all(own)
     for i, callee in enumerate(c for shape in shapes for c in _callees.shared(*shape)):
         try:
