@@ -13,7 +13,12 @@ from __future__ import annotations
 from numba.core import types
 
 from .. import metrics as mt
+from ..fuzzy import GaussianBasis, _basis_rows
 from . import _loop
+from ._channels import _advance_all
+from ._lanes import _load_group
+from ._outcome import _retire
+from ._prefilter import _prefilter_split, _prefilter_transition
 
 _F8, _I8, _B1 = types.float64, types.int64, types.boolean
 _A1, _A2, _A3 = (types.Array(types.float64, d, "C") for d in (1, 2, 3))
@@ -34,13 +39,13 @@ def shared(order: int, lanes: int) -> list[tuple]:
             _loop._integrate,
             (_I8, n_t, l_t, *(_A1,) * 3, _F8, _F8, _I8, _A3, _A3, _I1, _I2, _A1, _A2, _F8, *(_A1,) * 5, _BOOL1),
         ),  # fmt: skip
-        (_loop._prefilter_split, (_A3, _F8, _A2, _A1, _A1, _A1, _A3, _A3, _I1, _I2, _A1, _A2, _F8, _F8, _F8)),
-        (_loop._retire, (*(_I8,) * 5, _A1, _A2, _A2, _I1, _I1, _B1, _B1, outs)),
-        (_loop._advance_all, (_A3, _A3, _I8, _I2, _A1, _A2, _I8, _F8, _F8)),
-        (_loop._load_group, load),
+        (_prefilter_split, (_A3, _F8, _A2, _A1, _A1, _A1, _A3, _A3, _I1, _I2, _A1, _A2, _F8, _F8, _F8)),
+        (_retire, (*(_I8,) * 5, _A1, _A2, _A2, _I1, _I1, _B1, _B1, outs)),
+        (_advance_all, (_A3, _A3, _I8, _I2, _A1, _A2, _I8, _F8, _F8)),
+        (_load_group, load),
         (mt.finish, (_A2, _I8, _I8, _F8, _A1)),
         (mt.accumulator, (types.literal(lanes),)),
-        (_loop._prefilter_transition, (_A3, _F8, _F8, _A2)),  # called by setup.prepare before every loop
+        (_prefilter_transition, (_A3, _F8, _F8, _A2)),  # called by setup.prepare before every loop
     ]
 
 
@@ -67,8 +72,6 @@ def law_specific(kernels, law, order: int, lanes: int) -> list[tuple]:
 def analysis(controller) -> list[tuple]:
     """``(kernel, argument types)`` of what the analysis of a single run of ``controller`` compiles after it: the
     fuzzy basis along the run (``experiments.basis_along``) for a controller with one."""
-    from ..fuzzy import GaussianBasis, _basis_rows
-
     fuzzy = isinstance(getattr(controller, "basis", None), GaussianBasis)
     return [(_basis_rows, (_A1, _A2, _A1, _A2))] if fuzzy else []
 

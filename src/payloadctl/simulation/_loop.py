@@ -41,7 +41,6 @@ from ._channels import _PLANT_CHANNELS as _PLANT_CHANNELS
 from ._channels import _advance as _advance
 from ._channels import _advance_all as _advance_all
 from ._channels import _next_plant_switch as _next_plant_switch
-from ._channels import _refresh as _refresh
 from ._channels import advance_channels as advance_channels
 from ._lanes import _borrow as _borrow
 from ._lanes import _int as _int
@@ -59,7 +58,6 @@ from ._outcome import _fill_unreached as _fill_unreached
 from ._outcome import _retire as _retire
 from ._outcome import _state_status as _state_status
 from ._prefilter import _prefilter_apply as _prefilter_apply
-from ._prefilter import _prefilter_split as _prefilter_split
 from ._prefilter import _prefilter_step as _prefilter_step
 from ._prefilter import _prefilter_transition as _prefilter_transition
 from ._prefilter import _reference as _reference

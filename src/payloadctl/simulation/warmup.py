@@ -169,7 +169,8 @@ def precompile(groups, workers: int | None = None, meanwhile=None) -> int:
     workers = (os.cpu_count() or 1) if workers is None else int(workers)
     # one law alone: a helper child, an empty group that runs no loop, compiles the shared callees while this
     # process compiles its law's own, and then this process compiles the loop
-    helper = len(todo) == 1 and bool(_shapes(todo))
+    shapes = _shapes(todo)
+    helper = len(todo) == 1 and bool(shapes)
     if workers < 2 or len(todo) < 2 and not helper:
         return 0
     if helper:
@@ -182,8 +183,7 @@ def precompile(groups, workers: int | None = None, meanwhile=None) -> int:
     except OSError:  # no temporary folder: the loops compile their callees themselves
         claims = contextlib.nullcontext(None)
     with claims as folder:
-        shapes = _shapes(todo) if folder is not None else []
-        share = (shapes, folder) if shapes else None
+        share = (shapes, folder) if shapes and folder is not None else None
         if helper and share is None:  # no folder for the claims: nothing to share with a helper
             return 0
         try:
