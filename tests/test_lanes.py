@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
+import os
+import subprocess
+import sys
+import textwrap
 import warnings
 
 import numpy as np
@@ -132,3 +136,35 @@ def test_single_runs_equal_lanes_for_any_basis(name):
         np.testing.assert_allclose(out.metrics[i], list(single.metrics.as_dict().values()), rtol=1e-12, atol=0)
         np.testing.assert_allclose(out.final_states[i], single.controller_state, rtol=1e-12, atol=0)
         assert not np.allclose(single.controller_state, afc.init_state())  # the weights did adapt
+
+
+def test_a_stack_array_lives_in_the_frame_of_the_kernel_that_asks_for_it():
+    """``_stack``'s memory belongs to the calling kernel, whatever LLVM inlines: compiled without optimisation
+    (NUMBA_OPT=0, where no function is inlined by LLVM), an array filled, then a call that uses the stack, then the
+    array read back. When the alloca sat in a function of its own, this read the other call's garbage."""
+    code = textwrap.dedent(
+        """
+        import numba, numpy as np
+        from payloadctl.simulation._lanes import _stack
+
+        @numba.njit
+        def other(v):
+            b = np.zeros(8)
+            for i in range(8):
+                b[i] = 7.0 * i + v
+            return b.sum()
+
+        @numba.njit
+        def kernel():
+            a = _stack((0.0, 0.0, 0.0, 0.0), (0.0,))
+            for i in range(4):
+                a[i] = i + 1.0
+            s = other(3.0)
+            return a[0], a[1], a[2], a[3], s
+
+        print(kernel())
+        """
+    )
+    env = {**os.environ, "NUMBA_OPT": "0", "NUMBA_DISABLE_JIT": "0"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "(1.0, 2.0, 3.0, 4.0, 220.0)"

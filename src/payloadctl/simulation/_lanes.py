@@ -77,7 +77,10 @@ def _stack_intrinsic(typingctx, rows, lanes):
     return arrty(rows, lanes), codegen
 
 
-@overload(_stack, jit_options={"cache": True})  # type: ignore[typeddict-unknown-key]
+# inline="always": numba copies this body into the caller, so the intrinsic's alloca is emitted in the caller's own
+# frame. Compiled as a function of its own, the array would point into that function's frame, which is gone once it
+# returns; only LLVM's inlining at the default optimisation level hid that (NUMBA_OPT=0 read garbage, tested)
+@overload(_stack, jit_options={"cache": True}, inline="always")  # type: ignore[typeddict-unknown-key]
 def _stack_overload(rows, lanes):
     return lambda rows, lanes: _stack_intrinsic(rows, lanes)
 
