@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba.core import cgutils, types
-from numba.extending import intrinsic, overload
+from numba.extending import intrinsic, lower_builtin, overload, type_callable
 from numba.np.arrayobj import populate_array
 
 from .._jit import jit_inline as _inline
@@ -45,6 +45,8 @@ def _borrow_intrinsic(typingctx, a):
     return a(a), codegen
 
 
+# an overload (a function numba compiles once per array type), not lowered at the call site as _stack is: lowered
+# there, the sliding-mode batch of 400 runs took 0.64-0.69 s in place of 0.55-0.56 s (measured, same bits)
 @overload(_borrow, jit_options={"cache": True})  # type: ignore[typeddict-unknown-key]
 def _borrow_overload(a):
     return lambda a: _borrow_intrinsic(a)
@@ -60,29 +62,28 @@ def _stack(rows, lanes):
     return np.empty(len(rows) * len(lanes))
 
 
-@intrinsic
-def _stack_intrinsic(typingctx, rows, lanes):
-    if not (isinstance(rows, types.BaseTuple) and isinstance(lanes, types.BaseTuple)):
+@type_callable(_stack)
+def _stack_type(context):
+    def typer(rows, lanes):
+        if isinstance(rows, types.BaseTuple) and isinstance(lanes, types.BaseTuple):
+            return types.Array(types.float64, 1, "C")
         return None
+
+    return typer
+
+
+@lower_builtin(_stack, types.BaseTuple, types.BaseTuple)
+def _stack_lower(context, builder, signature, args):
+    # lowered at the call site (not an overload, which numba compiles as a function of its own): the alloca is in
+    # the calling kernel's frame. In a function of its own the array would point into that function's frame, gone
+    # once it returns; LLVM's inlining at the default optimisation level hid that (NUMBA_OPT=0 read garbage, tested)
+    rows, lanes = signature.args
     size = len(rows) * len(lanes)
-    arrty = types.Array(types.float64, 1, "C")
-
-    def codegen(context, builder, signature, args):
-        intp = context.get_value_type(types.intp)
-        data = cgutils.alloca_once(builder, context.get_value_type(types.float64), size=max(size, 1))
-        out = context.make_array(arrty)(context, builder)
-        populate_array(out, data=data, shape=[intp(size)], strides=[intp(8)], itemsize=intp(8), meminfo=None)
-        return out._getvalue()
-
-    return arrty(rows, lanes), codegen
-
-
-# inline="always": numba copies this body into the caller, so the intrinsic's alloca is emitted in the caller's own
-# frame. Compiled as a function of its own, the array would point into that function's frame, which is gone once it
-# returns; only LLVM's inlining at the default optimisation level hid that (NUMBA_OPT=0 read garbage, tested)
-@overload(_stack, jit_options={"cache": True}, inline="always")  # type: ignore[typeddict-unknown-key]
-def _stack_overload(rows, lanes):
-    return lambda rows, lanes: _stack_intrinsic(rows, lanes)
+    intp = context.get_value_type(types.intp)
+    data = cgutils.alloca_once(builder, context.get_value_type(types.float64), size=max(size, 1))
+    out = context.make_array(signature.return_type)(context, builder)
+    populate_array(out, data=data, shape=[intp(size)], strides=[intp(8)], itemsize=intp(8), meminfo=None)
+    return out._getvalue()
 
 
 _int = np.int64
