@@ -32,7 +32,7 @@ def scratch_size(n):
     return n * block(n)
 
 
-@jit_inline
+@kernel
 def _first(sc, x, ddq, g, inertia, l, L, n):
     """Joint 0, lane ``l``: its link's motion, and of the link's own force only the moment about the joint (the
     rest goes to the base, not to a joint). Its parent is the base, at rest and accelerating against gravity."""
@@ -48,7 +48,7 @@ def _first(sc, x, ddq, g, inertia, l, L, n):
     sc[(N + 2) * L + l] = nz if ddq is None else Izz * qdd + nz
 
 
-@jit_inline
+@kernel
 def _outward(sc, x, ddq, frame, inertia, l, L, n, i):
     """Joint ``i > 0``, lane ``l``: its link's motion from its parent's, and the force on it (Newton-Euler)."""
     ca, sa, px, py, pz = frame

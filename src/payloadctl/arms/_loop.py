@@ -26,6 +26,7 @@ import numpy as np
 from .. import metrics as mt
 from .._jit import jit_inline
 from .._jit import jit_loop as _jit_loop
+from .._jit import jit_loop_leaf as _loop_leaf
 from ..schedules import CHANNELS, PAYLOAD, SETPOINT
 from ..simulation._loop import (
     ERROR_BOUND,
@@ -86,7 +87,11 @@ def _arm_state_status(x, xlo, xhi, a, La, J):
     return st
 
 
-@jit_inline
+# _integrate_arms, _torques and _retire_arm are loop leaves (compiled on their own, inlined by LLVM): numba then
+# types them once instead of inside every arm loop; the arm loop of a 2-joint PID compiled in 6.5 s instead of 8.2
+# s (with _first and _outward as kernels), the same bits and batch throughput (BENCHMARKS.md, "Issue 14, fourth
+# session")
+@_loop_leaf
 def _integrate_arms(params, x, tau, mvec, t, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xsave, split,
                     scratch, La, J, L):  # fmt: skip
     """Every arm-lane from ``t`` to ``t1`` with its torques held; an arm whose payload switches inside is then
@@ -127,7 +132,7 @@ def _integrate_arms(params, x, tau, mvec, t, t1, substeps, sch_t, sch_v, sid, id
                     break
 
 
-@jit_inline
+@_loop_leaf
 def _torques(structure, params, x, ucmd, mhat, tau, xg, dyn, La, J, L):
     """Joint torques (N m, before the limits) from the joint laws' outputs ``ucmd`` by the controller structure."""
     if structure == DECENTRALISED:
@@ -338,7 +343,7 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
                 last[s] = k
 
 
-@jit_inline
+@_loop_leaf
 def _retire_arm(s, a, La, J, st, k, csl, cs, metrics, task, status, last):
     """Arm scenario ``s`` in arm-lane ``a`` diverged at sample ``k`` with status ``st``: every joint's metrics
     NaN, the laws' states as they were, the status and the sample."""
