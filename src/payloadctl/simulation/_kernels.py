@@ -2,8 +2,9 @@
 
 Built-in plants dispatch on an integer kind inside cached kernels. An :class:`InputAffinePlant` brings its own
 numba functions ``f(x, m)`` and ``g(x, m)``: the loop's plant-dependent functions are recreated from their own
-code objects with ``plant_fg`` / ``plant_accel`` bound to the user's functions, then compiled (once per plant,
-not cached on disk: numba cannot cache code that closes over other functions).
+code objects with ``plant_fg`` / ``plant_accel`` bound to the user's functions, then compiled (not cached on disk:
+numba cannot cache code that closes over other functions): the plant's own integration once per plant, the loop
+once per plant and law.
 """
 
 from __future__ import annotations
@@ -120,16 +121,18 @@ def kernels_for(plant, law) -> SimpleNamespace:
     fg = (plant.f_function, plant.g_function)
     key = (fg, law)
     if key not in _CACHE:
-        plant_fg, accel = _user_plant_functions(*fg)
+        # the plant's own kernels (its RK4 and integration, no law in them) are compiled once for every law that
+        # runs the plant; only the law's loop and model rows are rebound per law
+        own = plant_kernels(plant)
         tag = f"user_plant_{len(_CACHE)}_{_law_tag(law)}"
         loop = _rebind(
-            {n: getattr(_loop, n) for n in _loop._PLANT_DEPENDENT},
+            {n: getattr(_loop, n) for n in _loop._LAW_DEPENDENT},
             vars(_loop),
-            {"plant_fg": plant_fg, "plant_accel": accel, **_law_globals(law)},
+            {"plant_fg": own.plant_fg, "plant_accel": own.plant_accel, **vars(own), **_law_globals(law)},
             {},
             tag,
         )
-        _CACHE[key] = SimpleNamespace(**loop)
+        _CACHE[key] = SimpleNamespace(**vars(own), **loop)
     return _CACHE[key]
 
 
@@ -142,9 +145,7 @@ def plant_kernels(plant) -> SimpleNamespace:
     if fg not in _PLANT_CACHE:
         plant_fg, accel = _user_plant_functions(*fg)
         names = {n: getattr(_loop, n) for n in _loop._PLANT_DEPENDENT if n not in _loop._LAW_DEPENDENT}
-        _PLANT_CACHE[fg] = SimpleNamespace(
-            **_rebind(
-                names, vars(_loop), {"plant_fg": plant_fg, "plant_accel": accel}, {}, f"user_plant_{len(_PLANT_CACHE)}"
-            )
-        )
+        tag = f"user_plant_{len(_PLANT_CACHE)}"
+        own = _rebind(names, vars(_loop), {"plant_fg": plant_fg, "plant_accel": accel}, {}, tag)
+        _PLANT_CACHE[fg] = SimpleNamespace(plant_fg=plant_fg, plant_accel=accel, **own)
     return _PLANT_CACHE[fg]
