@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
+import sys
 import warnings
+from pathlib import Path
 
-import numba
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -15,6 +16,9 @@ import payloadctl as pc
 from payloadctl import scenarios
 from payloadctl.schedules import Schedule
 from payloadctl.simulation import Status, simulate, simulate_batch
+
+sys.path.insert(0, str(Path(__file__).parent))
+from user_plants import USER_ARM, USER_ARM_GROUP  # noqa: E402
 
 DURATION = 3.0
 
@@ -80,22 +84,14 @@ def test_a_diverging_member_is_flagged_and_the_others_are_unaffected():
     np.testing.assert_array_equal(mixed.metrics[[0, 2]], alone.metrics)
 
 
+@pytest.mark.xdist_group(USER_ARM_GROUP)
 def test_user_plant_batch_matches_simulate_and_leaves_builtin_kernels_alone():
-    @numba.njit
-    def f(x, m):
-        return -2.0 * x[0] - x[1] * m
-
-    @numba.njit
-    def g(x, m):
-        return 3.0 + 0.0 * x[0]
-
-    plant = pc.InputAffinePlant(order=2, f_function=f, g_function=g)
-    smc = pc.SlidingMode(surface_slope=5.0, gain=2.0, boundary_layer=1.0, nominal_drift=0.0, nominal_gain=3.0)
-    members = [dict(payload=1.0, setpoint=0.3), dict(payload=2.0, setpoint=-0.2)]
-    kw = dict(duration=2.0, x0=np.zeros(2))
-    batch = simulate_batch(plant, smc, members, **kw)
+    smc = pc.SlidingMode()
+    members = [dict(payload=1.0, setpoint=1.3), dict(payload=2.0, setpoint=1.8)]
+    kw = dict(duration=2.0, x0=np.array([1.2, 0.0]))
+    batch = simulate_batch(USER_ARM, smc, members, **kw)
     for i, m in enumerate(members):
-        single = simulate(plant, smc, **kw, **m)
+        single = simulate(USER_ARM, smc, **kw, **m)
         np.testing.assert_allclose(batch.metrics[i], list(single.metrics.as_dict().values()), rtol=1e-12)
     # the built-in arm still runs its own plant after a user plant was compiled in this process
     va = scenarios.paper_va()
@@ -111,37 +107,22 @@ def test_bad_thread_count_is_rejected(threads):
         simulate_batch(va.plant, va.controller("smc"), [dict(seed=0)], threads=threads, **_common(va))
 
 
-def _arm_as_user_plant(arm):
-    import math
-
-    K, L, r, grav = arm.parameters()
-
-    @numba.njit
-    def f(x, m):
-        return (grav / L) * math.sin(x[0])
-
-    @numba.njit
-    def g(x, m):
-        return -(K * r / (L * L * m)) * math.sin(x[0])
-
-    lo, hi = arm.state_bounds()
-    return pc.InputAffinePlant(
-        order=2, f_function=f, g_function=g, input_min=0.02, input_max=0.2, lower=tuple(lo), upper=tuple(hi)
-    )
-
-
+@pytest.mark.xdist_group(USER_ARM_GROUP)
 def test_a_built_in_nominal_model_stays_built_in_when_the_simulated_plant_is_a_user_plant():
-    # the SMC's nominal model is the nominal arm; the simulated plant has a 20 % stiffer spring, once as the
-    # built-in plant and once written by the user: the nominal model must stay the nominal arm in both
+    # the SMC's nominal model is an arm with a 20 % softer spring; the simulated plant is the nominal arm, once as
+    # the built-in plant and once written by the user (USER_ARM): the nominal model must stay the softer arm in both
     nominal = pc.DelftArm()
-    stiff = dataclasses.replace(nominal, spring_constant=1.2 * nominal.spring_constant)
-    smc = pc.SlidingMode(surface_slope=5.0, gain=0.05, boundary_layer=0.5, nominal_plant=nominal, nominal_payload=1.0)
+    soft = dataclasses.replace(nominal, spring_constant=nominal.spring_constant / 1.2)
+    smc = pc.SlidingMode(surface_slope=5.0, gain=0.05, boundary_layer=0.5, nominal_plant=soft, nominal_payload=1.0)
     kw = dict(duration=5.0, x0=np.array([np.pi / 2, 0.0]), payload=1.5, setpoint=1.8)
-    builtin = simulate(stiff, smc, **kw)
-    user = simulate(_arm_as_user_plant(stiff), smc, **kw)
+    builtin = simulate(nominal, smc, **kw)
+    user = simulate(USER_ARM, smc, **kw)
     assert builtin.ok and user.ok
     np.testing.assert_allclose(user.x, builtin.x, rtol=0, atol=1e-12)
     np.testing.assert_allclose(user.u, builtin.u, rtol=0, atol=1e-12)
+    # and the nominal model is not the simulated plant: with the nominal arm as model the inputs differ
+    exact = simulate(nominal, dataclasses.replace(smc, nominal_plant=nominal), **kw)
+    assert np.max(np.abs(exact.u - builtin.u)) > 1e-6
 
 
 def test_a_user_plant_as_nominal_model_of_another_plant_is_refused():
@@ -149,7 +130,7 @@ def test_a_user_plant_as_nominal_model_of_another_plant_is_refused():
         surface_slope=5.0,
         gain=0.05,
         boundary_layer=0.5,
-        nominal_plant=_arm_as_user_plant(pc.DelftArm()),
+        nominal_plant=USER_ARM,
         nominal_payload=1.0,
     )
     with pytest.raises(ValueError, match="nominal_plant"):

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import warnings
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -22,23 +24,12 @@ import payloadctl as pc
 from payloadctl.schedules import Schedule
 from payloadctl.simulation import simulate, simulate_batch
 
+sys.path.insert(0, str(Path(__file__).parent))
+from user_plants import USER_ARM, USER_ARM_GROUP  # noqa: E402
+from user_plants import arm_g as _arm_g  # noqa: E402
+
 DURATION = 0.4  # s: 400 samples, long enough for saturation, errors and divergences to show
 
-
-@numba.njit
-def _arm_f(x, m):
-    return (9.81 / 0.4) * math.sin(x[0])
-
-
-@numba.njit
-def _arm_g(x, m):
-    return -(568.0 * 0.075 / (0.4 * 0.4 * m)) * math.sin(x[0])
-
-
-USER_ARM = pc.InputAffinePlant(
-    order=2, f_function=_arm_f, g_function=_arm_g, input_min=0.02, input_max=0.2, lower=(0.0, -50.0),
-    upper=(math.pi, 50.0), default_payload=0.35,
-)  # fmt: skip
 
 PLANTS = {
     "arm": pc.DelftArm(),
@@ -130,7 +121,9 @@ def _assert_batch_equals_single_runs(plant, runs):
             np.testing.assert_allclose(batch.final_states[i, : cs.size], cs, rtol=1e-12, atol=1e-12)
 
 
-@pytest.mark.parametrize("name", list(PLANTS))
+@pytest.mark.parametrize(
+    "name", [pytest.param(n, marks=pytest.mark.xdist_group(USER_ARM_GROUP)) if n == "user" else n for n in PLANTS]
+)
 def test_heterogeneous_batches_equal_single_runs(name):
     @settings(max_examples=6, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
     @given(_batches(name))
@@ -156,6 +149,7 @@ def test_the_issues_actuator_limit_example():
     assert not alone.ok  # 1.5 kg needs 0.138 m of the 0.10 m allowed
 
 
+@pytest.mark.xdist_group(USER_ARM_GROUP)
 def test_user_plants_with_other_functions_run_their_own():
     """A batch of user plants with different f, g runs each with its own functions (grouped by kernel)."""
 

@@ -1,0 +1,36 @@
+"""The user plant the tests share: the Delft arm's macro joint, eq. (2), written as an :class:`InputAffinePlant`.
+
+A user plant's loop is compiled once per plant functions and control law in a process, and never cached on disk
+(``simulation/_kernels.py``). Tests that only need *a* user plant use this one, and carry the xdist group
+``USER_ARM_GROUP`` so that they run in one worker and compile its sliding-mode loop once for all of them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+
+import payloadctl as pc
+
+USER_ARM_GROUP = "user_arm"
+"""The xdist group of the tests that run :data:`USER_ARM` (``pytest -n 2`` runs with ``--dist loadgroup``)."""
+
+
+@numba.njit
+def arm_f(x, m):
+    """f of eq. (2) with the nominal arm's parameters, rad/s^2: (g / L) sin(phi)."""
+    return (9.81 / 0.4) * math.sin(x[0])
+
+
+@numba.njit
+def arm_g(x, m):
+    """g of eq. (2) with the nominal arm's parameters, rad/s^2 per m of input: -(K r / (L^2 m)) sin(phi)."""
+    return -(568.0 * 0.075 / (0.4 * 0.4 * m)) * math.sin(x[0])
+
+
+USER_ARM = pc.InputAffinePlant(
+    order=2, f_function=arm_f, g_function=arm_g, input_min=0.02, input_max=0.2, lower=(0.0, -50.0),
+    upper=(math.pi, 50.0), default_payload=0.35,
+)  # fmt: skip
+"""The nominal :class:`~payloadctl.DelftArm` (K = 568 N/m, L = 0.4 m, r = 0.075 m, g = 9.81 m/s^2) by hand."""
