@@ -18,7 +18,7 @@ from payloadctl.schedules import Schedule
 from payloadctl.simulation import Status, simulate, simulate_batch
 
 sys.path.insert(0, str(Path(__file__).parent))
-from user_plants import USER_ARM, USER_ARM_GROUP  # noqa: E402
+from user_plants import USER_ARM  # noqa: E402
 
 DURATION = 3.0
 
@@ -84,7 +84,6 @@ def test_a_diverging_member_is_flagged_and_the_others_are_unaffected():
     np.testing.assert_array_equal(mixed.metrics[[0, 2]], alone.metrics)
 
 
-@pytest.mark.xdist_group(USER_ARM_GROUP)
 def test_user_plant_batch_matches_simulate_and_leaves_builtin_kernels_alone():
     smc = pc.SlidingMode()
     members = [dict(payload=1.0, setpoint=1.3), dict(payload=2.0, setpoint=1.8)]
@@ -107,7 +106,6 @@ def test_bad_thread_count_is_rejected(threads):
         simulate_batch(va.plant, va.controller("smc"), [dict(seed=0)], threads=threads, **_common(va))
 
 
-@pytest.mark.xdist_group(USER_ARM_GROUP)
 def test_a_built_in_nominal_model_stays_built_in_when_the_simulated_plant_is_a_user_plant():
     # the SMC's nominal model is an arm with a 20 % softer spring; the simulated plant is the nominal arm, once as
     # the built-in plant and once written by the user (USER_ARM): the nominal model must stay the softer arm in both

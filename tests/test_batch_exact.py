@@ -25,7 +25,7 @@ from payloadctl.schedules import Schedule
 from payloadctl.simulation import simulate, simulate_batch
 
 sys.path.insert(0, str(Path(__file__).parent))
-from user_plants import USER_ARM, USER_ARM_GROUP  # noqa: E402
+from user_plants import USER_ARM  # noqa: E402
 from user_plants import arm_g as _arm_g  # noqa: E402
 
 DURATION = 0.4  # s: 400 samples, long enough for saturation, errors and divergences to show
@@ -121,9 +121,7 @@ def _assert_batch_equals_single_runs(plant, runs):
             np.testing.assert_allclose(batch.final_states[i, : cs.size], cs, rtol=1e-12, atol=1e-12)
 
 
-@pytest.mark.parametrize(
-    "name", [pytest.param(n, marks=pytest.mark.xdist_group(USER_ARM_GROUP)) if n == "user" else n for n in PLANTS]
-)
+@pytest.mark.parametrize("name", list(PLANTS))
 def test_heterogeneous_batches_equal_single_runs(name):
     @settings(max_examples=6, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
     @given(_batches(name))
@@ -149,7 +147,6 @@ def test_the_issues_actuator_limit_example():
     assert not alone.ok  # 1.5 kg needs 0.138 m of the 0.10 m allowed
 
 
-@pytest.mark.xdist_group(USER_ARM_GROUP)
 def test_user_plants_with_other_functions_run_their_own():
     """A batch of user plants with different f, g runs each with its own functions (grouped by kernel)."""
 

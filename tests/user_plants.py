@@ -1,8 +1,10 @@
 """The user plant the tests share: the Delft arm's macro joint, eq. (2), written as an :class:`InputAffinePlant`.
 
 A user plant's loop is compiled once per plant functions and control law in a process, and never cached on disk
-(``simulation/_kernels.py``). Tests that only need *a* user plant use this one, and carry the xdist group
-``USER_ARM_GROUP`` so that they run in one worker and compile its sliding-mode loop once for all of them.
+(``simulation/_kernels.py``). Tests that only need *a* user plant use this one: those that run in the same
+worker then compile its sliding-mode loop once. (An xdist group that forces them into one worker was tried:
+``--dist loadgroup`` reordered the suite so that both workers compiled the same loops at the same time, 29 s of
+duplicated compilation against 5 s, and the suite was no faster.)
 """
 
 from __future__ import annotations
@@ -12,9 +14,6 @@ import math
 import numba
 
 import payloadctl as pc
-
-USER_ARM_GROUP = "user_arm"
-"""The xdist group of the tests that run :data:`USER_ARM` (``pytest -n 2`` runs with ``--dist loadgroup``)."""
 
 
 @numba.njit

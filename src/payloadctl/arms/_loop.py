@@ -28,6 +28,7 @@ from .._jit import jit_inline
 from .._jit import jit_loop as _jit_loop
 from .._jit import jit_loop_leaf as _loop_leaf
 from ..schedules import CHANNELS, PAYLOAD, SETPOINT
+from ..simulation._lanes import _int
 from ..simulation._loop import (
     ERROR_BOUND,
     NONFINITE_INPUT,
@@ -273,7 +274,10 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
                     for j in range(J):
                         if ael[j * La + a] > maxel[j * La + a] and live[a]:
                             live[a] = False
-                            _retire_arm(sida[a], a, La, J, ERROR_BOUND, k, csl, cs, metrics, task, status, last)
+                            _retire_arm(
+                                sida[a], a, _int(La), _int(J), _int(ERROR_BOUND), _int(k), csl,
+                                cs, metrics, task, status, last,
+                            )  # fmt: skip
             if k == N:
                 if record:
                     for a in range(La):
@@ -291,7 +295,10 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
                     for j in range(J):
                         if not math.isfinite(tau[j * La + a]) and live[a]:
                             live[a] = False
-                            _retire_arm(sida[a], a, La, J, NONFINITE_INPUT, k, csl, cs, metrics, task, status, last)
+                            _retire_arm(
+                                sida[a], a, _int(La), _int(J), _int(NONFINITE_INPUT), _int(k), csl,
+                                cs, metrics, task, status, last,
+                            )  # fmt: skip
             for j in range(J):
                 for a in range(La):
                     kl = j * La + a
@@ -325,7 +332,9 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
                         if record:
                             for i in range(2 * J):
                                 out_x[sida[a], k, i] = x[i * La + a]
-                        _retire_arm(sida[a], a, La, J, st, k, csl, cs, metrics, task, status, last)
+                        _retire_arm(
+                            sida[a], a, _int(La), _int(J), _int(st), _int(k), csl, cs, metrics, task, status, last
+                        )
                     any_live = any_live or live[a]
             if not any_live:
                 break
