@@ -287,7 +287,8 @@ class InputAffinePlant(_PlantBase):
 
     ``f`` and ``g`` are user functions of the state ``x`` (float array, shape (n,)) and the scheduled
     payload ``m`` (float), returning floats; they are compiled with numba (they must be numba-compilable).
-    A run with such a plant compiles its own kernel once per plant object (not cached on disk).
+    A run with such a plant compiles its integration once per pair of functions ``f``, ``g`` and its loop once per
+    pair and control law, in each process (not cached on disk).
 
     Parameters
     ----------
