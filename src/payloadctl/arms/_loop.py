@@ -181,6 +181,9 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
     record, out_x, out_ref, out_u, out_m, out_tool, metrics, task, status, last = outputs
     J, La = len(joints), len(lanes)
     L = J * La
+    # plain int64s for _retire_arm (with _int(k), _int(st) at the calls: numba types both as literal 0 on some
+    # paths): one compilation of it, not one per literal count, status or sample
+    La64, J64, st_bound, st_input = _int(La), _int(J), _int(ERROR_BOUND), _int(NONFINITE_INPUT)
     n = 2
     Ns = cs.shape[1]
     tol = 1e-9 * Ts
@@ -274,10 +277,7 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
                     for j in range(J):
                         if ael[j * La + a] > maxel[j * La + a] and live[a]:
                             live[a] = False
-                            _retire_arm(
-                                sida[a], a, _int(La), _int(J), _int(ERROR_BOUND), _int(k), csl,
-                                cs, metrics, task, status, last,
-                            )  # fmt: skip
+                            _retire_arm(sida[a], a, La64, J64, st_bound, _int(k), csl, cs, metrics, task, status, last)
             if k == N:
                 if record:
                     for a in range(La):
@@ -295,10 +295,7 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
                     for j in range(J):
                         if not math.isfinite(tau[j * La + a]) and live[a]:
                             live[a] = False
-                            _retire_arm(
-                                sida[a], a, _int(La), _int(J), _int(NONFINITE_INPUT), _int(k), csl,
-                                cs, metrics, task, status, last,
-                            )  # fmt: skip
+                            _retire_arm(sida[a], a, La64, J64, st_input, _int(k), csl, cs, metrics, task, status, last)
             for j in range(J):
                 for a in range(La):
                     kl = j * La + a
@@ -332,9 +329,7 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
                         if record:
                             for i in range(2 * J):
                                 out_x[sida[a], k, i] = x[i * La + a]
-                        _retire_arm(
-                            sida[a], a, _int(La), _int(J), _int(st), _int(k), csl, cs, metrics, task, status, last
-                        )
+                        _retire_arm(sida[a], a, La64, J64, _int(st), _int(k), csl, cs, metrics, task, status, last)
                     any_live = any_live or live[a]
             if not any_live:
                 break

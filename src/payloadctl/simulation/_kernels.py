@@ -128,7 +128,7 @@ def kernels_for(plant, law) -> SimpleNamespace:
         loop = _rebind(
             {n: getattr(_loop, n) for n in _loop._LAW_DEPENDENT},
             vars(_loop),
-            {"plant_fg": own.plant_fg, "plant_accel": own.plant_accel, **vars(own), **_law_globals(law)},
+            {**vars(own), **_law_globals(law)},  # the plant functions and its kernels, the law
             {},
             tag,
         )
