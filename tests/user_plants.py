@@ -1,10 +1,10 @@
 """The user plant the tests share: the Delft arm's macro joint, eq. (2), written as an :class:`InputAffinePlant`.
 
-A user plant's loop is compiled once per plant functions and control law in a process, and never cached on disk
-(``simulation/_kernels.py``). Tests that only need *a* user plant use this one: those that run in the same
-worker then compile its sliding-mode loop once. (An xdist group that forces them into one worker was tried:
-``--dist loadgroup`` reordered the suite so that both workers compiled the same loops at the same time, 29 s of
-duplicated compilation against 5 s, and the suite was no faster.)
+A user plant's loop is compiled once per plant functions and control law, and cached on disk under the functions'
+fingerprint (``simulation/_kernels.py``). Tests that only need *a* user plant use this one: a worker compiles its
+sliding-mode loop once, or loads it when the other worker has written it already. (An xdist group that forces
+them into one worker was tried: ``--dist loadgroup`` reordered the suite so that both workers compiled the same
+loops at the same time, 29 s of duplicated compilation against 5 s, and the suite was no faster.)
 """
 
 from __future__ import annotations

@@ -288,7 +288,10 @@ class InputAffinePlant(_PlantBase):
     ``f`` and ``g`` are user functions of the state ``x`` (float array, shape (n,)) and the scheduled
     payload ``m`` (float), returning floats; they are compiled with numba (they must be numba-compilable).
     A run with such a plant compiles its integration once per pair of functions ``f``, ``g`` and its loop once per
-    pair and control law, in each process (not cached on disk).
+    pair and control law, cached on disk under a fingerprint of the functions (their code, the globals and
+    closures they read, their callees), so another process with the same functions loads them. A plant whose
+    functions read a value the fingerprint cannot hash exactly (a list, a module of one's own, ...) is compiled in
+    each process instead.
 
     Parameters
     ----------

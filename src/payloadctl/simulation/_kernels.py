@@ -2,9 +2,11 @@
 
 Built-in plants dispatch on an integer kind inside cached kernels. An :class:`InputAffinePlant` brings its own
 numba functions ``f(x, m)`` and ``g(x, m)``: the loop's plant-dependent functions are recreated from their own
-code objects with ``plant_fg`` / ``plant_accel`` bound to the user's functions, then compiled (not cached on disk:
-numba cannot cache code that closes over other functions): the plant's own integration once per plant, the loop
-once per plant and law.
+code objects with ``plant_fg`` / ``plant_accel`` bound to the user's functions, then compiled: the plant's own
+integration once per plant, the loop once per plant and law. They are cached on disk under the plant's
+fingerprint (``_fingerprint``: the functions' code, the globals and closures they read, their callees), so
+another process with the same plant functions loads them; a plant without a fingerprint is compiled in each
+process.
 """
 
 from __future__ import annotations
@@ -19,22 +21,18 @@ import numba
 from .._jit import python_function
 from ..plants import GENERIC
 from . import _loop
+from ._fingerprint import fingerprint, fresh
 
 _BUILTIN = SimpleNamespace(
     **{name: getattr(_loop, name) for name in _loop._PLANT_DEPENDENT if name not in _loop._LAW_DEPENDENT}
 )
 _CACHE: dict = {}
 _PLANT_CACHE: dict = {}
-
-
-def _compiled(f):
-    if isinstance(f, numba.core.dispatcher.Dispatcher):
-        return f
-    return numba.njit(f)
+_PLANT_TAG: dict = {}  # user plant functions -> (tag of their compiled copies, cached on disk)
 
 
 def _user_plant_functions(f, g):
-    fj, gj = _compiled(f), _compiled(g)
+    fj, gj = fresh(f), fresh(g)  # compiled with the loop: its fingerprint holds the globals they read then
 
     def plant_fg(kind, p, x, l, lanes, m):
         xl = x[l::lanes]  # lane l's state
@@ -82,7 +80,9 @@ def _law_tag(law) -> str:
     files = [own, *sorted((package / "controllers").glob("*.py"))]
     files += [package / f for f in ("fuzzy.py", "_elementary.py", "_jit.py", "plants.py", "metrics.py", "schedules.py")]
     # the loop's own pieces in modules of their own (``_loop`` imports them; numba checks only ``_loop.py``)
-    files += [package / "simulation" / f for f in ("_channels.py", "_lanes.py", "_outcome.py", "_prefilter.py")]
+    # (and this module: a user plant's functions are wrapped here)
+    pieces = ("_channels.py", "_lanes.py", "_outcome.py", "_prefilter.py", "_kernels.py")
+    files += [package / "simulation" / f for f in pieces]
     digest = hashlib.sha1()
     for f in files:
         if f.exists():
@@ -124,16 +124,28 @@ def kernels_for(plant, law) -> SimpleNamespace:
         # the plant's own kernels (its RK4 and integration, no law in them) are compiled once for every law that
         # runs the plant; only the law's loop and model rows are rebound per law
         own = plant_kernels(plant)
-        tag = f"user_plant_{len(_CACHE)}_{_law_tag(law)}"
+        names = {n: getattr(_loop, n) for n in _loop._LAW_DEPENDENT}
+        tag, cache = _PLANT_TAG[fg]  # the plant's fingerprint when its functions were wrapped (or a unique tag)
+        options = {n: {"cache": True} for n in names} if cache else {}
         loop = _rebind(
-            {n: getattr(_loop, n) for n in _loop._LAW_DEPENDENT},
+            names,
             vars(_loop),
             {**vars(own), **_law_globals(law)},  # the plant functions and its kernels, the law
-            {},
-            tag,
+            options,
+            f"{tag}_{_law_tag(law)}",
         )
         _CACHE[key] = SimpleNamespace(**vars(own), **loop)
     return _CACHE[key]
+
+
+def _user_tag(fg) -> tuple[str, bool]:
+    """The copies' tag for a user plant's functions ``fg`` and whether they are cached on disk: under the plant's
+    fingerprint (with the package's own sources in it: the plant kernels inline the loop's pieces), or, without
+    a fingerprint, under a tag unique in this process and not cached."""
+    digest = fingerprint(*fg)
+    if digest is None:
+        return f"user_plant_{len(_PLANT_TAG)}", False
+    return f"user_plant_{digest}_{_law_tag(_loop)}", True
 
 
 def plant_kernels(plant) -> SimpleNamespace:
@@ -143,9 +155,10 @@ def plant_kernels(plant) -> SimpleNamespace:
         return _BUILTIN
     fg = (plant.f_function, plant.g_function)
     if fg not in _PLANT_CACHE:
+        _PLANT_TAG[fg] = tag, cache = _user_tag(fg)  # before the functions are compiled, so they read the same
         plant_fg, accel = _user_plant_functions(*fg)
         names = {n: getattr(_loop, n) for n in _loop._PLANT_DEPENDENT if n not in _loop._LAW_DEPENDENT}
-        tag = f"user_plant_{len(_PLANT_CACHE)}"
-        own = _rebind(names, vars(_loop), {"plant_fg": plant_fg, "plant_accel": accel}, {}, tag)
+        options = {n: {"cache": True} for n in names} if cache else {}
+        own = _rebind(names, vars(_loop), {"plant_fg": plant_fg, "plant_accel": accel}, options, tag)
         _PLANT_CACHE[fg] = SimpleNamespace(plant_fg=plant_fg, plant_accel=accel, **own)
     return _PLANT_CACHE[fg]
