@@ -104,6 +104,14 @@ def test_what_it_cannot_hash_exactly_has_no_fingerprint():
     assert fingerprint(base.f, base.g) is not None
 
 
+def test_functions_imported_from_math_and_numpy_are_hashed_by_name():
+    source = SOURCE.replace("math.sin", "sin")
+    with_math = fingerprint(_module(source, K=4.0, sin=math.sin).f, _module(SOURCE, K=4.0).g)
+    with_numpy = fingerprint(_module(source, K=4.0, sin=np.sin).f, _module(SOURCE, K=4.0).g)
+    assert with_math is not None and with_numpy is not None and with_math != with_numpy
+    assert fingerprint(_module(source, K=4.0, sin=lambda x: x).f, _module(SOURCE, K=4.0).g) is None  # not a library
+
+
 PLANT_MODULE = """
 import numba
 

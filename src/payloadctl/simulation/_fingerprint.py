@@ -5,11 +5,11 @@ contents of its closure cells, and it compiles every function it calls the same 
 of these, following the functions it calls: two plants with the same fingerprint compile to the same machine
 code, and a changed body, constant, global value or callee gives another one (so a stale loop is never loaded).
 A function that reads something the fingerprint cannot hash exactly has none, and its loop is compiled in each
-process and not cached: an object other than a number, string, tuple of those, numpy array, the modules ``math``,
-``cmath``, ``numpy`` or ``numba``, or a numba dispatcher; a plain Python function called from compiled code (its
-``@overload`` has its body elsewhere); a called dispatcher that has compiled code already (it froze its globals
-then, perhaps to other values). The plant's own two functions are compiled afresh for its loop
-(:func:`fresh`), so their globals are read when the loop is compiled.
+process and not cached: an object other than a number, string, tuple of those, numpy array, the modules
+``math``, ``cmath``, ``numpy`` or ``numba`` and their functions, or a numba dispatcher; a plain Python function
+called from compiled code (its ``@overload`` has its body elsewhere); a called dispatcher that has compiled code
+already (it froze its globals then, perhaps to other values). The plant's own two functions are compiled afresh
+for its loop (:func:`fresh`), so their globals are read when the loop is compiled.
 """
 
 from __future__ import annotations
@@ -103,5 +103,12 @@ def _value(value, h, seen) -> None:
         h.update(f"module:{value.__name__}".encode())
     elif hasattr(value, "py_func"):  # a numba dispatcher the plant calls
         _function(value, h, seen)
+    elif callable(value) and _library(value):  # ``from math import sin``: numba's own implementation of it
+        h.update(f"library:{value.__module__}.{getattr(value, '__qualname__', value.__name__)}".encode())
     else:
         raise _Unhashable(value)
+
+
+def _library(value) -> bool:
+    module = getattr(value, "__module__", None)
+    return isinstance(module, str) and module.partition(".")[0] in _LIBRARIES and hasattr(value, "__name__")
