@@ -145,7 +145,8 @@ print(x[0], sum(stats.cache_hits.values()), sum(stats.cache_misses.values()))
 def test_a_changed_global_in_the_plants_file_is_compiled_again_not_loaded(tmp_path):
     """x'' = -K x from x(0) = 1 for 1 s: cos(sqrt(K)). The second process with the same file loads the RK4 from the
     cache; after K changes in the file, the next one compiles again and gets the new K's answer."""
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    # no .pyc: a file rewritten within the same second at the same size could be imported from a stale one
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PYTHONDONTWRITEBYTECODE": "1"}
 
     def run(K):
         (tmp_path / "plantmod.py").write_text(PLANT_MODULE.format(K=K))
