@@ -56,7 +56,7 @@ def test_the_same_functions_have_one_fingerprint_and_a_global_value_changes_it()
 def test_code_constants_closures_callees_and_options_change_it():
     base = _module(SOURCE, K=4.0)
     ref = fingerprint(base.f, base.g)
-    assert fingerprint(_module(SOURCE.replace("/ m", "/ (m + 1e-300)"), K=4.0).f, base.g) != ref  # a constant
+    assert fingerprint(base.f, _module(SOURCE.replace("return 1.0", "return 2.0"), K=4.0).g) != ref  # a constant
     assert fingerprint(_module(SOURCE.replace("-K *", "K *"), K=4.0).f, base.g) != ref  # the code
 
     def closure(k):
