@@ -9,7 +9,7 @@ process and not cached: an object other than a number, string, tuple of those, n
 ``math``, ``cmath``, ``numpy`` or ``numba`` and their functions, or a numba dispatcher; a plain Python function
 called from compiled code (its ``@overload`` has its body elsewhere); a called dispatcher that has compiled code
 already (it froze its globals then, perhaps to other values). The plant's own two functions are compiled afresh
-for its loop (:func:`fresh`), so their globals are read when the loop is compiled.
+for its loop (``_kernels._fresh``), so their globals are read when the loop is compiled.
 """
 
 from __future__ import annotations
@@ -18,7 +18,6 @@ import builtins
 import hashlib
 import types
 
-import numba
 import numpy as np
 
 _SIMPLE = (bool, int, float, complex, str, bytes, type(None))
@@ -40,13 +39,6 @@ def fingerprint(*functions) -> str | None:
     except _Unhashable:
         return None
     return h.hexdigest()[:16]
-
-
-def fresh(f):
-    """A new numba dispatcher of ``f`` (a function or a dispatcher, with its options): compiled when first called,
-    from the values its globals have then, whatever an earlier compilation of ``f`` froze."""
-    options = {k: v for k, v in getattr(f, "targetoptions", {}).items() if k != "nopython"}
-    return numba.njit(**options)(getattr(f, "py_func", f))
 
 
 def _function(f, h, seen, own=False) -> None:

@@ -21,7 +21,7 @@ import numba
 from .._jit import python_function
 from ..plants import GENERIC
 from . import _loop
-from ._fingerprint import fingerprint, fresh
+from ._fingerprint import fingerprint
 
 _BUILTIN = SimpleNamespace(
     **{name: getattr(_loop, name) for name in _loop._PLANT_DEPENDENT if name not in _loop._LAW_DEPENDENT}
@@ -31,8 +31,19 @@ _PLANT_CACHE: dict = {}
 _PLANT_TAG: dict = {}  # user plant functions -> (tag of their compiled copies, cached on disk)
 
 
+def _options(kernel) -> dict:
+    """A kernel's numba options, to compile a copy of it with (none for a plain function)."""
+    return {k: v for k, v in getattr(kernel, "targetoptions", {}).items() if k != "nopython"}
+
+
+def _fresh(f):
+    """A new numba dispatcher of ``f`` (a function or a dispatcher, with its options): compiled when first called,
+    from the values its globals have then, whatever an earlier compilation of ``f`` froze."""
+    return numba.njit(**_options(f))(python_function(f))
+
+
 def _user_plant_functions(f, g):
-    fj, gj = fresh(f), fresh(g)  # compiled with the loop: its fingerprint holds the globals they read then
+    fj, gj = _fresh(f), _fresh(g)  # compiled with the loop: its fingerprint holds the globals they read then
 
     def plant_fg(kind, p, x, l, lanes, m):
         xl = x[l::lanes]  # lane l's state
@@ -60,7 +71,7 @@ def _rebind(functions: dict, module_globals: dict, replacements: dict, options: 
         py = python_function(kernel)
         fn = types.FunctionType(py.__code__, g, f"{name}__{tag}", py.__defaults__, py.__closure__)
         fn.__qualname__ = f"{py.__qualname__}__{tag}"
-        opts = {k: v for k, v in getattr(kernel, "targetoptions", {}).items() if k != "nopython"}
+        opts = _options(kernel)
         opts.update(options.get(name, {}))
         out[name] = numba.njit(**opts)(fn)
         g[name] = out[name]
@@ -139,13 +150,14 @@ def kernels_for(plant, law) -> SimpleNamespace:
 
 
 def _user_tag(fg) -> tuple[str, bool]:
-    """The copies' tag for a user plant's functions ``fg`` and whether they are cached on disk: under the plant's
-    fingerprint (with the package's own sources in it: the plant kernels inline the loop's pieces), or, without
-    a fingerprint, under a tag unique in this process and not cached."""
+    """The tag of a user plant's functions ``fg`` and whether their copies are cached on disk: the plant's
+    fingerprint, or, without one, a tag unique in this process and no cache. Each copy's name adds the digest of
+    the package sources it may inline (:func:`_law_tag`: of the law's for a loop, of ``_loop``'s for the plant's
+    own kernels)."""
     digest = fingerprint(*fg)
     if digest is None:
         return f"user_plant_{len(_PLANT_TAG)}", False
-    return f"user_plant_{digest}_{_law_tag(_loop)}", True
+    return f"user_plant_{digest}", True
 
 
 def plant_kernels(plant) -> SimpleNamespace:
@@ -159,6 +171,7 @@ def plant_kernels(plant) -> SimpleNamespace:
         plant_fg, accel = _user_plant_functions(*fg)
         names = {n: getattr(_loop, n) for n in _loop._PLANT_DEPENDENT if n not in _loop._LAW_DEPENDENT}
         options = {n: {"cache": True} for n in names} if cache else {}
-        own = _rebind(names, vars(_loop), {"plant_fg": plant_fg, "plant_accel": accel}, options, tag)
+        replacements = {"plant_fg": plant_fg, "plant_accel": accel}
+        own = _rebind(names, vars(_loop), replacements, options, f"{tag}_{_law_tag(_loop)}")
         _PLANT_CACHE[fg] = SimpleNamespace(plant_fg=plant_fg, plant_accel=accel, **own)
     return _PLANT_CACHE[fg]
