@@ -16,7 +16,7 @@ from .. import metrics as mt
 from ..fuzzy import GaussianBasis, _basis_rows
 from . import _loop
 from ._channels import _advance_all
-from ._lanes import _load_group
+from ._lanes import _load_group, _park, _unpark
 from ._outcome import _retire
 from ._prefilter import _prefilter_split, _prefilter_transition
 
@@ -32,8 +32,10 @@ def shared(order: int, lanes: int) -> list[tuple]:
     ``benchmarks/bench_cold_start.py``: the plant's integration about 2.8 s, the rest under 1 s each)."""
     n_t, l_t = types.UniTuple(_F8, order), types.UniTuple(_F8, lanes)
     outs = types.Tuple((_A3, _A2, _A2, _A2, _A2, _A2, _A2, _A3))  # out_x, out_yref, ... out_w of run_lanes
-    load = (_I8, _I8, l_t, n_t, _I1, _BOOL1, *(_A2, _A1) * 4, _A1, _I8, _A2, _A1, _A2, _A1, _A1, *(_A2, _A1) * 3,
+    load = (_I1, _I8, _I8, l_t, n_t, _I1, _BOOL1, *(_A2, _A1) * 4, _A1, _I8, _A2, _A1, _A2, _A1, _A1, *(_A2, _A1) * 3,
             *(_A1,) * 8, _A2, _I2, _A1, _A3, _A3, _A1, _A2, _A1, _F8)  # fmt: skip
+    park = (*(_I8,) * 4, _A1, _A1, _A1, _A2, _A1, _A2, _I2, _A1, _A2, _I2)
+    regroup = [(_park, park), (_unpark, park)] if lanes > 1 else []  # one lane never regroups
     return [
         (
             _loop._integrate,
@@ -46,6 +48,7 @@ def shared(order: int, lanes: int) -> list[tuple]:
         (mt.finish, (_A2, _I8, _I8, _F8, _A1)),
         (mt.accumulator, (types.literal(lanes),)),
         (_prefilter_transition, (_A3, _F8, _F8, _A2)),  # called by setup.prepare before every loop
+        *regroup,
     ]
 
 

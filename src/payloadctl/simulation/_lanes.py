@@ -2,7 +2,8 @@
 
 Every lane array of ``_loop.run_lanes`` is flat, component ``i`` of lane ``l`` at ``i * L + l``; the tokens
 ``order_token`` and ``lanes_token`` make ``n`` and ``L`` part of the compiled type. :func:`_load_group` loads the
-scenarios of one group of lanes.
+scenarios of one group of lanes; :func:`_park` and :func:`_unpark` move a run that goes on from its lane to a row
+of its own and back, so that the runs left can be regrouped into fewer lanes (see ``_loop.run_lanes``).
 """
 
 from __future__ import annotations
@@ -108,10 +109,11 @@ def lanes_token(lanes: int) -> tuple:
 
 
 @_loop_leaf
-def _load_group(g0, used, lanes, order, sid, live, pp, ppl, cp, cpl, bp, bpl, cs, csl, work, work_size, mp, mpl, x0,
-                x, z, xlo, xlol, xhi, xhil, noise_std, noisel, ulo, ulol, uhi, uhil, quant, quantl, max_error, maxel,
-                acc, idx, t_any, sch_t, sch_v, cur, nxt, uu, tol):  # fmt: skip
-    """Load scenarios ``g0 .. g0 + used - 1`` into the lanes (every per-lane array of :func:`run_lanes`).
+def _load_group(pending, g0, used, lanes, order, sid, live, pp, ppl, cp, cpl, bp, bpl, cs, csl, work, work_size, mp,
+                mpl, x0, x, z, xlo, xlol, xhi, xhil, noise_std, noisel, ulo, ulol, uhi, uhil, quant, quantl, max_error,
+                maxel, acc, idx, t_any, sch_t, sch_v, cur, nxt, uu, tol):  # fmt: skip
+    """Load scenarios ``pending[g0 .. g0 + used - 1]`` into the lanes (every per-lane array of :func:`run_lanes`),
+    each at the start of its run.
 
     A leaf (compiled once for every law's loop, inlined by LLVM): it runs once per group of lanes, so it costs no
     run time. The per-sample pieces of the loop stay inlined by numba: as leaves of their own (tried, the same
@@ -120,7 +122,7 @@ def _load_group(g0, used, lanes, order, sid, live, pp, ppl, cp, cpl, bp, bpl, cs
     n, L = len(order), len(lanes)
     for l in range(L):
         # lanes past the last scenario repeat it, and are never written back
-        s = g0 + min(l, used - 1)
+        s = pending[g0 + min(l, used - 1)]
         sid[l] = s
         live[l] = l < used
         for i in range(pp.shape[1]):
@@ -148,3 +150,65 @@ def _load_group(g0, used, lanes, order, sid, live, pp, ppl, cp, cpl, bp, bpl, cs
             idx[c, l] = 0
         t_any[l] = _advance_all(sch_t, sch_v, s, idx, cur, nxt, l, 0.0, tol)  # earliest pending switch
         uu[l] = 0.0
+
+
+REGROUPINGS = 16
+"""How often a batch's runs are regrouped: at every ``ceil(N / REGROUPINGS)`` samples, the runs that go on are
+parked, and lanes whose runs have ended (diverged) take runs parked by the other groups of the same call. A lane
+so idles for at most that many samples (one sixteenth of a run) instead of to the end of its group."""
+
+
+@_inline
+def park_width(n: int, Ns: int, accumulators: int, channels: int) -> int:
+    """The floats :func:`_park` keeps of one run: its state and prefilter state (``n`` each), controller state
+    (``Ns``), metric accumulators, schedule channels' values and next switching times (``channels`` each) and the
+    earliest pending switch. The input held is not kept: every sample sets it before reading it, and no run is
+    parked at its last sample, which reads the previous one."""
+    return 2 * n + Ns + accumulators + 2 * channels + 1
+
+
+@_loop_leaf
+def _park(r, l, L, n, x, z, csl, acc, cur, nxt, idx, t_any, parked, parked_idx):
+    """Keep what lane ``l`` of ``L`` carries from one sample to the next in row ``r`` of ``parked`` (floats, see
+    :func:`park_width`) and ``parked_idx`` (schedule positions). What the loop recomputes at every sample (the
+    measured state, the reference, the model rows, the law's scratch) is not kept."""
+    j = 0
+    for i in range(n):
+        parked[r, j] = x[i * L + l]
+        parked[r, j + 1] = z[i * L + l]
+        j += 2
+    for i in range(csl.shape[0] // L):
+        parked[r, j] = csl[i * L + l]
+        j += 1
+    for i in range(acc.shape[0]):
+        parked[r, j] = acc[i, l]
+        j += 1
+    for c in range(idx.shape[0]):
+        parked[r, j] = cur[c * L + l]
+        parked[r, j + 1] = nxt[c, l]
+        parked_idx[r, c] = idx[c, l]
+        j += 2
+    parked[r, j] = t_any[l]
+
+
+@_loop_leaf
+def _unpark(r, l, L, n, x, z, csl, acc, cur, nxt, idx, t_any, parked, parked_idx):
+    """Put the run kept in row ``r`` by :func:`_park` back into lane ``l`` of ``L`` (loaded by :func:`_load_group`
+    first, which sets what the run does not carry: parameters, limits, the law's scratch)."""
+    j = 0
+    for i in range(n):
+        x[i * L + l] = parked[r, j]
+        z[i * L + l] = parked[r, j + 1]
+        j += 2
+    for i in range(csl.shape[0] // L):
+        csl[i * L + l] = parked[r, j]
+        j += 1
+    for i in range(acc.shape[0]):
+        acc[i, l] = parked[r, j]
+        j += 1
+    for c in range(idx.shape[0]):
+        cur[c * L + l] = parked[r, j]
+        nxt[c, l] = parked[r, j + 1]
+        idx[c, l] = parked_idx[r, c]
+        j += 2
+    t_any[l] = parked[r, j]

@@ -5,9 +5,9 @@ side in every thread, in lock-step (structure of arrays: every state, parameter 
 component ``i`` of lane ``l`` at ``i * L + l``). The steps that are the same for every lane (RK4 through the
 plant, the fuzzy memberships, the adaptation) are loops over lanes that LLVM vectorises; events that differ
 between lanes (a switch inside a sample, a run that ends) are handled lane by lane with the same helpers. A lane
-whose run has ended goes on computing unused values until its group of lanes ends. Functions that call the plant
-(``_PLANT_DEPENDENT``) are rebuilt with user plant functions for :class:`~payloadctl.plants.InputAffinePlant`
-(same code objects, other globals); see ``_kernels.py``. The loop's pieces that do not call the plant live in
+whose run has ended goes on computing unused values until the next regrouping (see ``run_lanes``). Functions
+that call the plant (``_PLANT_DEPENDENT``) are rebuilt with user plant functions for
+:class:`~payloadctl.plants.InputAffinePlant` (same code objects, other globals); see ``_kernels.py``. The loop's pieces that do not call the plant live in
 modules of their own: ``_lanes`` (the lane arrays), ``_channels`` (the schedules), ``_prefilter`` (the reference)
 and ``_outcome`` (how a run ends).
 
@@ -42,13 +42,17 @@ from ._channels import _advance as _advance
 from ._channels import _advance_all as _advance_all
 from ._channels import _next_plant_switch as _next_plant_switch
 from ._channels import advance_channels as advance_channels
+from ._lanes import REGROUPINGS as REGROUPINGS
 from ._lanes import _borrow as _borrow
 from ._lanes import _int as _int
 from ._lanes import _keep as _keep
 from ._lanes import _load_group as _load_group
+from ._lanes import _park as _park
 from ._lanes import _stack as _stack
+from ._lanes import _unpark as _unpark
 from ._lanes import lanes_token as lanes_token
 from ._lanes import order_token as order_token
+from ._lanes import park_width as park_width
 from ._outcome import ERROR_BOUND as ERROR_BOUND
 from ._outcome import NONFINITE_INPUT as NONFINITE_INPUT
 from ._outcome import NONFINITE_STATE as NONFINITE_STATE
@@ -231,6 +235,11 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
     receives the metrics of ``metrics.NAMES`` (NaN when the run diverged), ``status[s]`` why it ended and
     ``last[s]`` the sample where it did. Sensor noise needs one lane (numpy's generator is one stream, seeded at
     the start of each run).
+
+    With several lanes the runs are regrouped every ``ceil(N / REGROUPINGS)`` samples: the runs that go on are
+    parked, and the next round of groups takes them in order, so that lanes whose runs have ended (diverged) are
+    filled again and a round needs fewer groups. Each run still computes exactly its own numbers (its lane and
+    its neighbours do not enter them). Returns the loop's iterations, one per group and sample.
     """
     kind, pp, x0, xlo, xhi, ulo, uhi = plant
     cp, bp, cs, work_size, model_kind, mp = controller
@@ -298,17 +307,36 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
         for i in range(n):
             if noise_std[s, i] > 0.0:
                 noisy = True
-    for g0 in range(lo, hi, L):
-        used = min(L, hi - g0)
+    # the runs still to run from sample k_begin on, in order (all of lo .. hi - 1 at first). With several lanes,
+    # every ``span`` samples the runs that go on are parked (_park) and regrouped, so a lane whose run has ended
+    # takes another run within at most ``span`` samples; one lane never regroups (a single run's loop is unchanged)
+    pending_own = np.arange(lo, hi)
+    span = N + 1 if L == 1 else max(1, -(-N // REGROUPINGS))
+    kept = 0 if L == 1 else hi - lo
+    parked_own = np.empty((kept, park_width(n, max(Ns, 1), acc_own.shape[0], C)))
+    parked_idx_own = np.empty((kept, C), dtype=np.int64)
+    pending, parked, parked_idx = _borrow(pending_own), _borrow(parked_own), _borrow(parked_idx_own)
+    # one loop over the groups of every round (the rounds are not a loop of their own: one lane then keeps the loop
+    # nest of a plain loop over groups); m_next counts the runs parked at k_stop, written over pending's front
+    m, m_next, g0, k_begin, steps = hi - lo, 0, 0, 0, 0
+    k_stop = min(N, span)
+    while g0 < m:
+        used = min(L, m - g0)
         _load_group(
-            g0, used, lanes, order, sid, live, pp, ppl, cp, cpl, bp, bpl, cs, csl, work, work_size, mp, mpl, x0, x,
-            z, xlo, xlol, xhi, xhil, noise_std, noisel, ulo, ulol, uhi, uhil, quant, quantl, max_error, maxel, acc,
-            idx, t_any, sch_t, sch_v, cur, nxt, uu, tol,
+            pending, _int(g0), used, lanes, order, sid, live, pp, ppl, cp, cpl, bp, bpl, cs, csl, work, work_size, mp,
+            mpl, x0, x, z, xlo, xlol, xhi, xhil, noise_std, noisel, ulo, ulol, uhi, uhil, quant, quantl,
+            max_error, maxel, acc, idx, t_any, sch_t, sch_v, cur, nxt, uu, tol,
         )  # fmt: skip
+        if L > 1 and k_begin > 0:  # L a compile-time constant: numba prunes this for one lane
+            for l in range(L):
+                _unpark(
+                    sid[l] - lo, l, _int(L), _int(n), x, z, csl, acc, cur, nxt, idx, t_any, parked, parked_idx
+                )  # fmt: skip
         if noisy:
-            np.random.seed(seeds[g0])
-        k = 0
+            np.random.seed(seeds[sid[0]])
+        k = k_begin
         while True:
+            steps += 1
             t = k * Ts
             for l in range(L):
                 if t_any[l] <= t + tol:  # a switch is due: advance every channel of this lane
@@ -418,6 +446,17 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
                     any_live = any_live or live[l]
             if not any_live:
                 break
+            if L > 1 and k == k_stop and k < N:  # a regrouping (pruned for one lane): the runs that go on wait
+                for l in range(L):
+                    if live[l]:
+                        live[l] = False
+                        pending[m_next] = sid[l]
+                        m_next += 1
+                        _park(
+                            sid[l] - lo, l, _int(L), _int(n), x, z, csl, acc, cur, nxt, idx, t_any, parked,
+                            parked_idx,
+                        )  # fmt: skip
+                break
         for l in range(L):
             if live[l]:  # completed
                 s = sid[l]
@@ -427,8 +466,13 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
                 status[s] = OK
                 last[s] = k
                 _fill_unreached(record, record_weights, _int(OK), _int(k), s, *outs)
+        g0 += L
+        if L > 1 and g0 >= m:  # the round's last group: the parked runs start the next round at k_stop
+            m, m_next, g0, k_begin = m_next, 0, 0, k_stop
+            k_stop = min(N, k_begin + span)
     _keep((pp_own, cp_own, bp_own, cs_own, work_own, mp_own, nxt_own, idx_own, acc_own))
-    _keep((sid_own, live_own, split_own, E_own))
+    _keep((sid_own, live_own, split_own, E_own, pending_own, parked_own, parked_idx_own))
+    return steps
 
 
 @_loop_leaf
