@@ -3,6 +3,7 @@
 import csv
 import io
 import json
+import os
 import subprocess
 import sys
 
@@ -117,3 +118,46 @@ def test_bad_input_through_the_real_entry_point():
     assert proc.returncode == 2
     assert proc.stderr.strip().count("\n") == 0 and "Traceback" not in proc.stderr
     assert "scenario='nope'" in proc.stderr
+
+
+def _entry(prelude: str, argv: list[str], **kw) -> subprocess.CompletedProcess:
+    """``entry()`` (the script's own exit) in a child interpreter, after ``prelude``, with ``argv``."""
+    code = f"import sys\n{prelude}\nsys.argv = ['payloadctl', *{argv!r}]\nfrom payloadctl.cli import entry\nentry()\n"
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, **kw)
+
+
+def test_the_quick_exit_flushes_the_output_runs_the_exit_handlers_and_keeps_the_exit_code():
+    handler = "import atexit\natexit.register(lambda: print('handler ran'))"
+    proc = _entry(handler, ["list"])
+    assert proc.returncode == 0
+    lines = proc.stdout.splitlines()
+    assert len(lines) > 10 and lines[-1] == "handler ran"  # everything the command printed, then the handler
+    bad = _entry(handler, ["simulate", "--scenario", "nope", "--controller", "smc"])
+    assert bad.returncode == 2 and "scenario='nope'" in bad.stderr and bad.stdout == "handler ran\n"
+
+
+def test_the_quick_exit_waits_for_a_thread_that_is_still_running(capsys):
+    # a thread that ends only when this test writes to the child's stdin, once it has read the command's whole
+    # output: the process must join it (a quick exit would end it before it prints its line)
+    assert main(["list"]) == 0
+    expected = capsys.readouterr().out.splitlines()
+    code = (
+        "import sys, threading\n"
+        "threading.Thread(target=lambda: print('thread read ' + sys.stdin.readline().strip())).start()\n"
+        "sys.argv = ['payloadctl', 'list']\n"
+        "from payloadctl.cli import entry\n"
+        "entry()\n"
+    )
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    with subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                          env=env) as p:  # fmt: skip
+        got = [p.stdout.readline().rstrip("\n") for _ in expected]
+        try:
+            p.stdin.write("go\n")
+            p.stdin.close()
+        except BrokenPipeError:  # the process has ended already: the assertions below say so
+            pass
+        rest = p.stdout.read()
+        returncode = p.wait()
+    assert got == expected
+    assert rest == "thread read go\n" and returncode == 0

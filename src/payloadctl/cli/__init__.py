@@ -7,9 +7,11 @@ Every command module defines ``add_parser(subparsers)``, which registers the com
 from __future__ import annotations
 
 import argparse
+import atexit
 import importlib
 import os
 import sys
+import threading
 
 COMMANDS = ("list", "simulate", "reproduce", "montecarlo", "sweep", "tune", "compare", "servo-sim", "experiment")
 
@@ -88,5 +90,26 @@ def main(argv=None) -> int:
         return 130
 
 
+def entry() -> None:
+    """The ``payloadctl`` script (and ``python -m payloadctl``): :func:`main`, then a quick exit.
+
+    Once the command has returned, its output is flushed and the exit handlers have run, the process ends with
+    :func:`os._exit` instead of tearing the interpreter down: that teardown frees what numba compiled and loaded,
+    0.5 to 0.7 s after a cold ``payloadctl reproduce`` and 0.3 to 0.45 s after a warm one (measured in
+    BENCHMARKS.md, "Issue 14, sixth session"), with nothing left to do. While a thread other than a daemon is
+    still running, the normal exit joins it instead. The exit code is :func:`main`'s.
+    """
+    code = main()
+    if any(t.is_alive() and not t.daemon for t in threading.enumerate() if t is not threading.main_thread()):
+        sys.exit(code)
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe or stream: nothing more can reach it
+            pass
+    atexit._run_exitfuncs()
+    os._exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    entry()
