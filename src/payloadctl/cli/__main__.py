@@ -1,5 +1,5 @@
-import sys
+"""``python -m payloadctl.cli``: the same as ``python -m payloadctl``."""
 
-from . import main
+from . import entry
 
-sys.exit(main())
+entry()
