@@ -1,10 +1,12 @@
 """`payloadctl montecarlo` end to end against the kernel alone, on the same runs (issue 14, point 1).
 
-The command's own cost of ``N`` runs is the difference of two invocations, ``--runs BASE + N`` and ``--runs BASE``
-(start-up, imports, loading the compiled loops and the summary of the first BASE runs cancel). Runs ``BASE ..
-BASE + N - 1`` of that seed are then prepared here and run through ``run_cases`` alone (the kernel, with its
-grouping and packing), the same way: median of the rounds, wall and CPU time (the command's CPU time from
-``getrusage`` of its child process). Rounds interleave the command and the kernel.
+The command's own cost of ``N`` runs is the difference of two invocations, ``--runs N`` and ``--runs BASE``
+(start-up, imports, loading the compiled loops and the summary cancel). The kernel's is the same difference: runs
+``0 .. N - 1`` and ``0 .. BASE - 1`` of that seed are prepared here and run through ``run_cases`` alone (the
+kernel, with its grouping and packing), one batch each. Both sides run the same runs in the same batches when ``N``
+is at most the command's ``--chunk`` (2000); a batch's kernel call regroups its runs, so a batch of other runs or
+another size would not cost the same per run. Median of the rounds, wall and CPU time (the command's CPU time
+from ``getrusage`` of its child process). Rounds interleave the command and the kernel.
 
     python benchmarks/bench_cli_montecarlo.py --laws smc,afc --runs 2000,10000 --rounds 3
 """
@@ -57,28 +59,27 @@ def main(argv=None) -> int:
     laws = [x.strip() for x in args.laws.split(",") if x.strip()]
     sizes = [int(x) for x in args.runs.split(",")]
     spec = RandomSpec.for_scenario(sc)  # the command's default distributions (parameter spread 0.2)
-    cases = {
-        (law, n): _prepare_all(sc, sc.controller(law), variations(sc, n, args.seed, spec, start=args.base))
-        for law in laws
-        for n in sizes
-    }
-    rows: dict = {key: {"cmd": [], "cmd_cpu": [], "kernel": [], "kernel_cpu": []} for key in cases}
+    cases = {(law, n): _prepare_all(sc, sc.controller(law), variations(sc, n, args.seed, spec)) for law in laws
+             for n in [args.base, *sizes]}  # fmt: skip
+    rows: dict = {(law, n): {"cmd": [], "cmd_cpu": [], "kernel": [], "kernel_cpu": []} for law in laws for n in sizes}
     with tempfile.TemporaryDirectory() as tmp:
         for law in laws:  # compile or load every loop, and warm the file cache
             command(law, args.base, args.seed, str(Path(tmp) / "warm"))
             run_cases(cases[(law, sizes[0])][:64])  # the 32-lane loop
         for _ in range(args.rounds):
-            for (law, n), batch in cases.items():
-                long_ = command(law, args.base + n, args.seed, str(Path(tmp) / "long"))
+            for law in laws:
                 short = command(law, args.base, args.seed, str(Path(tmp) / "short"))
-                wall, cpu = timed(lambda b=batch: run_cases(b), 1)
-                r = rows[(law, n)]
-                r["cmd"].append(long_[0] - short[0])
-                r["cmd_cpu"].append(long_[1] - short[1])
-                r["kernel"].append(wall)
-                r["kernel_cpu"].append(cpu)
-    print(f"CPU: {cpu_model()}; scenario {sc.name}; seed {args.seed}; runs {args.base} .. {args.base} + N - 1; "
-          f"median of {args.rounds} rounds\n")  # fmt: skip
+                k_short = timed(lambda b=cases[(law, args.base)]: run_cases(b), 1)
+                for n in sizes:
+                    long_ = command(law, n, args.seed, str(Path(tmp) / "long"))
+                    wall, cpu = timed(lambda b=cases[(law, n)]: run_cases(b), 1)
+                    r = rows[(law, n)]
+                    r["cmd"].append(long_[0] - short[0])
+                    r["cmd_cpu"].append(long_[1] - short[1])
+                    r["kernel"].append(wall - k_short[0])
+                    r["kernel_cpu"].append(cpu - k_short[1])
+    print(f"CPU: {cpu_model()}; scenario {sc.name}; seed {args.seed}; runs 0 .. N - 1 less runs 0 .. {args.base - 1};"
+          f" median of {args.rounds} rounds\n")  # fmt: skip
     print("| law | N | command (wall) | kernel alone (wall) | command / kernel | command (CPU) | kernel (CPU) | "
           "command / kernel (CPU) |")  # fmt: skip
     print("|---|---:|---:|---:|---:|---:|---:|---:|")

@@ -26,7 +26,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--parameter-spread", type=float, default=None,
                    help="+- relative plant perturbation (0.2; not for arm scenarios)")  # fmt: skip
     p.add_argument("--noise-std", type=float, default=0.0, help="sensor noise on x1, rad (0)")
-    p.add_argument("--chunk", type=int, default=500, help="runs per batch between progress updates (500)")
+    p.add_argument("--chunk", type=int, default=2000, help="runs per batch between progress updates (2000)")
     p.add_argument("--threads", type=int, default=None, help="worker threads (default: all cores)")
     p.add_argument("--out", default="results/montecarlo", help="output folder (results/montecarlo)")
     p.add_argument("--format", choices=("parquet", "csv"), default=None, help="run table format (default: parquet)")

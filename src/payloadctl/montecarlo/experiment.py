@@ -43,7 +43,7 @@ def monte_carlo(
     runs: int,
     seed: int,
     spec: RandomSpec | None = None,
-    chunk: int = 500,
+    chunk: int = 2000,
     threads: int | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> MonteCarloResult:
@@ -65,7 +65,9 @@ def monte_carlo(
     spec : RandomSpec or None
         The distributions; default :meth:`RandomSpec.for_scenario`.
     chunk : int
-        Runs per batch between progress calls.
+        Runs per batch between progress calls (default 2000). Inside a batch the lanes of runs that diverged are
+        refilled with other runs (see ``simulation.run_cases``), so a larger chunk wastes less: 2000 in place of 500
+        took ``payloadctl montecarlo`` 4 to 12 % less time (BENCHMARKS.md, "Issue 14, sixth session").
     threads : int or None
         Worker threads (default: all cores); the results do not depend on it.
     progress : callable or None

@@ -209,9 +209,10 @@ def run_cases(cases: Sequence[Case], threads: int | None = None) -> BatchResult:
     Cases are grouped by what one kernel call shares (plant kind and user functions, control law, grid, limits
     and sensor settings, array layouts); each group runs through the GIL-free kernel on ``threads`` (default:
     numba's thread count, all cores unless ``NUMBA_NUM_THREADS`` says otherwise), :data:`LANES` cases side by
-    side (vectorised across cases). Every case is independent (its noise generator is seeded at its start; a
-    noisy batch runs one case per lane group), so the results do not depend on the number of threads or on the
-    other cases, and they agree with :func:`~payloadctl.simulate` to 1e-12 (tested).
+    side (vectorised across cases); the cases of one kernel call are regrouped 16 times per run, so a lane whose
+    case has ended (diverged) takes another instead of idling. Every case is independent (its noise generator is
+    seeded at its start; a noisy batch runs one case per lane group), so the results do not depend on the number
+    of threads or on the other cases, and they agree with :func:`~payloadctl.simulate` to 1e-12 (tested).
 
     Parameters
     ----------
