@@ -94,7 +94,7 @@ def entry() -> None:
     """The ``payloadctl`` script (and ``python -m payloadctl``): :func:`main`, then a quick exit.
 
     Once the command has returned, its output is flushed and the exit handlers have run, the process ends with
-    :func:`os._exit` instead of tearing the interpreter down: that teardown frees what numba compiled and loaded,
+    ``os._exit`` instead of tearing the interpreter down: that teardown frees what numba compiled and loaded,
     0.5 to 0.7 s after a cold ``payloadctl reproduce`` and 0.3 to 0.45 s after a warm one (measured in
     BENCHMARKS.md, "Issue 14, sixth session"), with nothing left to do. While a thread other than a daemon is
     still running, the normal exit joins it instead. The exit code is :func:`main`'s.
