@@ -161,3 +161,13 @@ def test_the_quick_exit_waits_for_a_thread_that_is_still_running(capsys):
         returncode = p.wait()
     assert got == expected
     assert rest == "thread read go\n" and returncode == 0
+
+
+def test_a_profiled_command_gets_the_normal_exit_and_its_report(tmp_path):
+    report = tmp_path / "list.prof"
+    proc = subprocess.run(
+        [sys.executable, "-m", "cProfile", "-o", str(report), "-m", "payloadctl", "list"],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 0 and report.stat().st_size > 0
