@@ -182,3 +182,12 @@ _MEMBER = st.tuples(st.sampled_from(PAYLOADS), st.sampled_from(BOUNDS), st.sampl
 def test_any_mix_of_runs_gives_every_run_its_own_numbers(members):
     _, steps, lock_step = _assert_each_run_is_its_own("smc", members, LANES)
     assert steps <= lock_step
+
+
+def test_a_noisy_call_with_several_lanes_is_refused():
+    """Sensor noise draws from numpy's one generator stream: lanes side by side, or regrouped, would share it."""
+    va = scenarios.paper_va()
+    kws = [{**_run_kwargs(0.9, math.inf), "noise_std": np.array([1e-3, 0.0]), "seed": 5 + i} for i in range(2)]
+    cases = [prepare(va.plant, va.controller("smc"), **kw) for kw in kws]
+    with pytest.raises(ValueError, match="more than one lane"):
+        _kernel(cases, LANES)

@@ -7,9 +7,9 @@ plant, the fuzzy memberships, the adaptation) are loops over lanes that LLVM vec
 between lanes (a switch inside a sample, a run that ends) are handled lane by lane with the same helpers. A lane
 whose run has ended goes on computing unused values until the next regrouping (see ``run_lanes``). Functions
 that call the plant (``_PLANT_DEPENDENT``) are rebuilt with user plant functions for
-:class:`~payloadctl.plants.InputAffinePlant` (same code objects, other globals); see ``_kernels.py``. The loop's pieces that do not call the plant live in
-modules of their own: ``_lanes`` (the lane arrays), ``_channels`` (the schedules), ``_prefilter`` (the reference)
-and ``_outcome`` (how a run ends).
+:class:`~payloadctl.plants.InputAffinePlant` (same code objects, other globals); see ``_kernels.py``. The loop's
+pieces that do not call the plant live in modules of their own: ``_lanes`` (the lane arrays), ``_channels`` (the
+schedules), ``_prefilter`` (the reference) and ``_outcome`` (how a run ends).
 
 Speed: every helper on the per-sample path (plant, controller, fuzzy basis, schedule, metrics) is inlined into
 ``run_lanes`` (by numba, ``inline="always"``; the fuzzy basis and the plant's integration ``_integrate``, which
@@ -307,6 +307,8 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
         for i in range(n):
             if noise_std[s, i] > 0.0:
                 noisy = True
+    if L > 1 and noisy:  # its lanes would share one generator stream, and regrouping would reorder it
+        raise ValueError("noise_std > 0 is not allowed with more than one lane; allowed: one lane (lanes_token(1))")
     # the runs still to run from sample k_begin on, in order (all of lo .. hi - 1 at first). With several lanes,
     # every ``span`` samples the runs that go on are parked (_park) and regrouped, so a lane whose run has ended
     # takes another run within at most ``span`` samples; one lane never regroups (a single run's loop is unchanged)
