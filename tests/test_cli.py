@@ -120,10 +120,16 @@ def test_bad_input_through_the_real_entry_point():
     assert "scenario='nope'" in proc.stderr
 
 
-def _entry(prelude: str, argv: list[str], **kw) -> subprocess.CompletedProcess:
-    """``entry()`` (the script's own exit) in a child interpreter, after ``prelude``, with ``argv``."""
+def _entry_code(prelude: str, argv: list[str]) -> list[str]:
+    """The command line of a child interpreter that runs ``prelude``, then ``entry()`` (the script's own exit)
+    with ``argv``."""
     code = f"import sys\n{prelude}\nsys.argv = ['payloadctl', *{argv!r}]\nfrom payloadctl.cli import entry\nentry()\n"
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, **kw)
+    return [sys.executable, "-c", code]
+
+
+def _entry(prelude: str, argv: list[str]) -> subprocess.CompletedProcess:
+    """:func:`_entry_code` run to its end, its output captured."""
+    return subprocess.run(_entry_code(prelude, argv), capture_output=True, text=True)
 
 
 def test_the_quick_exit_flushes_the_output_runs_the_exit_handlers_and_keeps_the_exit_code():
@@ -141,15 +147,12 @@ def test_the_quick_exit_waits_for_a_thread_that_is_still_running(capsys):
     # output: the process must join it (a quick exit would end it before it prints its line)
     assert main(["list"]) == 0
     expected = capsys.readouterr().out.splitlines()
-    code = (
-        "import sys, threading\n"
-        "threading.Thread(target=lambda: print('thread read ' + sys.stdin.readline().strip())).start()\n"
-        "sys.argv = ['payloadctl', 'list']\n"
-        "from payloadctl.cli import entry\n"
-        "entry()\n"
+    thread = (
+        "import threading\n"
+        "threading.Thread(target=lambda: print('thread read ' + sys.stdin.readline().strip())).start()"
     )
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    with subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+    with subprocess.Popen(_entry_code(thread, ["list"]), stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
                           env=env) as p:  # fmt: skip
         got = [p.stdout.readline().rstrip("\n") for _ in expected]
         try:
