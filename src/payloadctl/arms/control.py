@@ -304,6 +304,12 @@ def _rows(arrays: list[np.ndarray]) -> np.ndarray:
     return np.stack([np.asarray(a, float).reshape(-1) for a in arrays])
 
 
+def lane_count(runs: int) -> int:
+    """Arms side by side in one thread for a batch of ``runs`` runs: 1 for one run, 4 below 32 runs, else 16 (three
+    counts, each a compiled loop: one run, small batches, large ones)."""
+    return 1 if runs == 1 else 4 if runs < 32 else 16
+
+
 def run_arm_batch(scenarios: Sequence[ArmScenario], *, record: bool = False, threads: int | None = None, lanes=None):
     """Run arm scenarios in one kernel.
 
@@ -377,14 +383,13 @@ def run_arm_batch(scenarios: Sequence[ArmScenario], *, record: bool = False, thr
     out_ref, out_u = np.full((*shape, n), np.nan), np.full((*shape, n), np.nan)
     out_m, out_tool = np.full(shape, np.nan), np.full(shape, np.nan)
     args = (
-        (arm.parameters(), x0, xlo, xhi, np.asarray(arm.torque_limit, float)),
+        (arm.parameters(), x0, xlo, xhi, np.array(arm.torque_limit, float)),  # writeable, as after pickling: one type
         (cp, bp, cs, work, int(s0.controller.structure), mp),
         (sch_t, sch_v),
         (Ts, N, int(s0.substeps), omega, pf_a, pf_np, E_Ts, max_error, ev_end, ev_ws, mt.end_start_index(T, Ts)),
         (bool(record), out_x, out_ref, out_u, out_m, out_tool, metrics, task, status, last),
     )
-    # three lane counts by default (each count is a compiled loop): one run, small batches, large ones
-    La = int(lanes) if lanes is not None else (1 if S == 1 else 4 if S < 32 else 16)
+    La = int(lanes) if lanes is not None else lane_count(S)
     run = _kernel(s0.controller.law)
     jt, lt = (0.0,) * n, (0.0,) * La
     workers = numba.get_num_threads() if threads is None else v.positive_int("threads", threads)

@@ -75,6 +75,18 @@ def _overrides(name: str, controller: str, assignments):
         raise UsageError(f"--set: {exc}") from None
 
 
+def _precompile(scenarios: dict, runs: int) -> None:
+    """On a cold cache, the arm loops of the controllers' ``scenarios`` (name: one ``ArmScenario`` each) for batches
+    of ``runs``, in parallel processes: one group per loop (controllers of one law class share it, so a loop is
+    never compiled by two processes at once), a helper child for the shared callees when there is one."""
+    from ..simulation.warmup import arm, precompile
+
+    groups: dict = {}
+    for name, scenario in scenarios.items():
+        groups.setdefault(scenario.controller.law, []).append(arm(scenario, name, runs))
+    precompile([group[:1] for group in groups.values()])
+
+
 def simulate(args) -> int:
     """One recorded run: metrics per joint and of the tool, printed and in JSON, and the figure."""
     from .._io import write_json
@@ -86,6 +98,7 @@ def simulate(args) -> int:
         raise UsageError(f"--controller={args.controller!r} is not allowed; allowed: one controller name")
     sc = _overrides(args.scenario, names[0], args.overrides)
     out = output_dir(args.out)
+    _precompile({names[0]: sc}, 1)
     run = simulate_arm(sc)
     res = run.result
     status = int(res.status[0])
@@ -154,6 +167,7 @@ def montecarlo(args) -> int:
     _refuse(args, parameter_spread=None, noise_std=0.0)
     names = _controllers(args.controllers)
     out = output_dir(args.out)
+    _precompile({c: random_arm_scenarios(args.scenario, c, 1, args.seed)[0] for c in names}, args.runs)
     tables, summary = {}, {}
     for c in names:
         scen = random_arm_scenarios(args.scenario, c, args.runs, args.seed)
@@ -231,6 +245,9 @@ def compare(args) -> int:
     designs, sources = _tuned(args, names)
     label = args.gains if args.gains in ("paper", "tuned") else Path(args.gains).name
     out = output_dir(args.out or f"results/compare/{args.scenario}_{label}")
+    from ..arms.scenarios import arm_scenario
+
+    _precompile({c: arm_scenario(args.scenario, c) for c in names}, args.runs)
     league = compare_arms(args.scenario, names, args.runs, args.seed, args.threads, designs, sources)
     kind = "shipped" if args.gains == "paper" else "tuned"
     title = f"{args.scenario}, {kind} gains: {args.runs} random pick-and-place cycles (seed {args.seed})"

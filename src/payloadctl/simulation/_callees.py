@@ -41,14 +41,22 @@ def shared(order: int, lanes: int) -> list[tuple]:
             _loop._integrate,
             (_I8, n_t, l_t, *(_A1,) * 3, _F8, _F8, _I8, _A3, _A3, _I1, _I2, _A1, _A2, _F8, *(_A1,) * 5, _BOOL1),
         ),  # fmt: skip
-        (_prefilter_split, (_A3, _F8, _A2, _A1, _A1, _A1, _A3, _A3, _I1, _I2, _A1, _A2, _F8, _F8, _F8)),
+        *engine_common(),
         (_retire, (*(_I8,) * 5, _A1, _A2, _A2, _I1, _I1, _B1, _B1, outs)),
-        (_advance_all, (_A3, _A3, _I8, _I2, _A1, _A2, _I8, _F8, _F8)),
         (_load_group, load),
-        (mt.finish, (_A2, _I8, _I8, _F8, _A1)),
         (mt.accumulator, (types.literal(lanes),)),
         (_prefilter_transition, (_A3, _F8, _F8, _A2)),  # called by setup.prepare before every loop
         *regroup,
+    ]
+
+
+def engine_common() -> list[tuple]:
+    """``(kernel, argument types)`` of the callees that the one-joint loop and the arms' loop both call with the
+    same types: the prefilter's split step, the schedules' advance and the metrics' end."""
+    return [
+        (_prefilter_split, (_A3, _F8, _A2, _A1, _A1, _A1, _A3, _A3, _I1, _I2, _A1, _A2, _F8, _F8, _F8)),
+        (_advance_all, (_A3, _A3, _I8, _I2, _A1, _A2, _I8, _F8, _F8)),
+        (mt.finish, (_A2, _I8, _I8, _F8, _A1)),
     ]
 
 

@@ -13,7 +13,11 @@ Before any loop, the processes of the first round compile the kernels the loops 
 the metrics), which every loop needs and which each process compiled for itself before. Those are shared out by
 claims (the first process to create a callee's folder compiles it), then each process waits for the others and
 loads theirs from the cache. A command that runs one law alone (``payloadctl simulate``) gets a helper child that
-compiles the shared callees and runs no loop, while the command's process compiles its law's own.
+compiles the shared callees and runs no loop, while the command's process compiles its law's own. Once this
+process has compiled its own group it only waits, so the remaining groups then get a child per core.
+
+An arm's loop (``arms/_loop.py``) is warmed the same way: an :func:`arm` job per loop, the arm's callees listed in
+``arms/_callees.py``.
 """
 
 from __future__ import annotations
@@ -49,10 +53,23 @@ def batch(scenario, name: str, runs: int, spec=None) -> tuple:
     return ("batch", _short(scenario), name, min(int(runs), LANES), spec)
 
 
+def arm(scenario, name: str, runs: int) -> tuple:
+    """A job: a batch of ``runs`` runs of the arm scenario ``scenario`` (an ``ArmScenario``, its controller named
+    ``name``); only the lane count such a batch picks matters (``arms.control.lane_count``): one short run."""
+    from ..arms.control import lane_count
+
+    return ("arm", _short(scenario), name, lane_count(int(runs)), None)
+
+
 def _run(job) -> None:
     kind, scenario, name, runs, spec = job
     if kind == "single":
         scenario.simulate(name)
+        return
+    if kind == "arm":  # runs: the lane count
+        from ..arms.control import run_arm_batch
+
+        run_arm_batch([scenario], lanes=runs)
         return
     from ..montecarlo import RandomSpec, run_montecarlo
 
@@ -64,26 +81,43 @@ def _lanes(job) -> int:
     kind, scenario, _, runs, spec = job
     if kind == "single":
         return 1
+    if kind == "arm":
+        return runs
     from .batch import lane_count
 
     noisy = any(s > 0.0 for s in scenario.noise_std) or (spec is not None and spec.noise_std > 0.0)
     return lane_count(runs, noisy)
 
 
-def _shapes(groups) -> list[tuple[int, int]]:
-    """The ``(order, lanes)`` of every loop the groups run, in order of first use; empty when a group runs a user
-    plant (its loop's callees are copies bound to the plant's functions, compiled with the loop)."""
+def _shapes(groups) -> list[tuple]:
+    """The ``(order, lanes)`` of every loop the groups run (``("arm", joints, lanes)`` for an arm's), in order of
+    first use; empty when a group runs a user plant (its loop's callees are copies bound to the plant's functions,
+    compiled with the loop)."""
     from ..plants import GENERIC
 
-    shapes: list[tuple[int, int]] = []
+    shapes: list[tuple] = []
     for group in groups:
         for job in group:
-            if job[1].plant.kind == GENERIC:
+            if job[0] == "arm":
+                shape: tuple = ("arm", job[1].arm.dof, _lanes(job))
+            elif job[1].plant.kind == GENERIC:
                 return []
-            shape = (job[1].plant.order, _lanes(job))
+            else:
+                shape = (job[1].plant.order, _lanes(job))
             if shape not in shapes:
                 shapes.append(shape)
     return shapes
+
+
+def _shared_callees(shape) -> list[tuple]:
+    """The law-independent callees of the loops of one shape of :func:`_shapes`."""
+    if shape[0] == "arm":
+        from ..arms import _callees as arm_callees
+
+        return arm_callees.shared(*shape[1:])
+    from . import _callees
+
+    return _callees.shared(*shape)
 
 
 def _compile_share(group, shapes, claims: str) -> None:
@@ -97,13 +131,18 @@ def _compile_share(group, shapes, claims: str) -> None:
 
     own: list[tuple] = []
     for job in group:
+        if job[0] == "arm":
+            from ..arms import _callees as arm_callees
+
+            own += [c for c in arm_callees.law_specific(job[1].controller.law) if c not in own]
+            continue
         controller = job[1].controller(job[2])
         law, shape = controller.kernels, (job[1].plant.order, _lanes(job))
         own += [c for c in _callees.law_specific(kernels_for(job[1].plant, law), law, *shape) if c not in own]
         if job[0] == "single":
             own += [c for c in _callees.analysis(controller) if c not in own]
     _callees.compile_all(own)
-    for i, callee in enumerate(c for shape in shapes for c in _callees.shared(*shape)):
+    for i, callee in enumerate(c for shape in shapes for c in _shared_callees(shape)):
         try:
             os.mkdir(os.path.join(claims, str(i)))
         except FileExistsError:  # another process compiles it
@@ -130,11 +169,16 @@ def _worker() -> None:  # pragma: no cover - runs in the child processes
 
 
 def _cached(scenario, name: str) -> bool:
-    """Whether the loop of ``name`` in ``scenario`` has a cache index on disk (numba internals; False if unknown)."""
+    """Whether the loop of ``name`` in ``scenario`` (or of an arm scenario's law) has a cache index on disk (numba
+    internals; False if unknown)."""
     try:
+        from ..arms.control import ArmScenario, _kernel
         from ._kernels import kernels_for
 
-        dispatcher = kernels_for(scenario.plant, scenario.controller(name).kernels).run_lanes
+        if isinstance(scenario, ArmScenario):
+            dispatcher = _kernel(scenario.controller.law)
+        else:
+            dispatcher = kernels_for(scenario.plant, scenario.controller(name).kernels).run_lanes
         return os.path.exists(dispatcher._cache._cache_file._index_path)
     except Exception:  # noqa: BLE001 - an internal layout numba may change: then compile in the command itself
         return False
@@ -242,8 +286,8 @@ def _compile_groups(todo, jobs, share, workers: int, first: int, meanwhile) -> i
             meanwhile()
         except Exception:  # noqa: BLE001 - the command does the same later and reports what is wrong itself
             pass
-    for job in rest:
-        if len(running) == workers - 1:
+    for job in rest:  # this process now only waits: ``workers`` children at a time
+        if len(running) == workers:
             done += running.pop(0).wait() == 0
         start(*job)
     return done + sum(p.wait() == 0 for p in running)

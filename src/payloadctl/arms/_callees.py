@@ -1,0 +1,47 @@
+"""The kernels ``run_arm_lanes`` calls without numba inlining them, with the argument types it calls them with.
+
+The arms' counterpart of ``simulation/_callees.py``: ``warmup.precompile`` compiles these before an arm's loop,
+shared out between its processes, and the loop then loads them from numba's disk cache. A callee missing here, or
+listed with other types, is still compiled by the loop itself, so the list decides only where the time goes, never
+what runs (``tests/test_warmup.py`` checks every entry against the types a run compiles).
+"""
+
+from __future__ import annotations
+
+from numba.core import types
+
+from .. import metrics as mt
+from ..simulation._callees import _A1, _A2, _A3, _BOOL1, _F8, _I1, _I2, _I8, _leaf, engine_common
+from . import _loop
+
+ORDER = 2
+"""The order of every joint law of an arm (``ArmController``): position and velocity."""
+
+
+def shared(joints: int, lanes: int) -> list[tuple]:
+    """``(kernel, argument types)`` of the law-independent callees of the loop of an arm of ``joints`` joints run
+    ``lanes`` arms side by side, the costliest to compile first (``benchmarks/bench_cold_start.py``, two-link arm:
+    the integration with the arm's dynamics about 7 s, the controller structure's inverse dynamics about 4 s)."""
+    La, J = types.literal(lanes), types.literal(joints)
+    return [
+        (
+            _loop._integrate_arms,
+            (*(_A1,) * 4, _F8, _F8, _I8, _A3, _A3, _I1, _I2, _A1, _A2, _F8, _A1, _BOOL1, _A1, La, J, _I8),
+        ),  # fmt: skip
+        (_loop._torques, (_I8, *(_A1,) * 7, La, J, _I8)),
+        (_loop._retire_arm, (*(_I8,) * 6, _A1, _A2, _A2, _A2, _I1, _I1)),
+        *engine_common(),
+        (mt.accumulator, (_I8,)),
+    ]
+
+
+def law_specific(law) -> list[tuple]:
+    """``(kernel, argument types)`` of the callees of ``law``'s arm loop that belong to that law: its ``command``
+    and ``update`` if they are leaves (the AFC's), called with the joint-lane count as an int64."""
+    out = []
+    order = types.literal(ORDER)
+    if _leaf(law.command):
+        out.append((law.command, (*(_A1,) * 9, _I8, order)))
+    if _leaf(law.update):
+        out.append((law.update, (*(_A1,) * 8, _F8, _I8, order)))
+    return out
