@@ -92,7 +92,7 @@ def _law_tag(law) -> str:
     files += [package / f for f in ("fuzzy.py", "_elementary.py", "_jit.py", "plants.py", "metrics.py", "schedules.py")]
     # the loop's own pieces in modules of their own (``_loop`` imports them; numba checks only ``_loop.py``)
     # (and this module: a user plant's functions are wrapped here)
-    pieces = ("_channels.py", "_lanes.py", "_outcome.py", "_prefilter.py", "_kernels.py")
+    pieces = ("_channels.py", "_integration.py", "_lanes.py", "_outcome.py", "_prefilter.py", "_kernels.py")
     files += [package / "simulation" / f for f in pieces]
     digest = hashlib.sha1()
     for f in files:

@@ -8,8 +8,9 @@ between lanes (a switch inside a sample, a run that ends) are handled lane by la
 whose run has ended goes on computing unused values until the next regrouping (see ``run_lanes``). Functions
 that call the plant (``_PLANT_DEPENDENT``) are rebuilt with user plant functions for
 :class:`~payloadctl.plants.InputAffinePlant` (same code objects, other globals); see ``_kernels.py``. The loop's
-pieces that do not call the plant live in modules of their own: ``_lanes`` (the lane arrays), ``_channels`` (the
-schedules), ``_prefilter`` (the reference) and ``_outcome`` (how a run ends).
+pieces live in modules of their own: ``_integration`` (the plant's RK4 over lanes, which calls the plant: its copies
+for a user plant take this module's globals), ``_lanes`` (the lane arrays), ``_channels`` (the schedules),
+``_prefilter`` (the reference) and ``_outcome`` (how a run ends).
 
 Speed: every helper on the per-sample path (plant, controller, fuzzy basis, schedule, metrics) is inlined into
 ``run_lanes`` (by numba, ``inline="always"``; the fuzzy basis and the plant's integration ``_integrate``, which
@@ -28,12 +29,14 @@ import numba
 import numpy as np
 
 from .. import metrics as mt
-from .._jit import jit, python_function
 from .._jit import jit_inline as _inline
 from .._jit import jit_loop as _jit_loop
 from .._jit import jit_loop_leaf as _loop_leaf
-from ..plants import ARM, GENERIC, SERVO, plant_accel, plant_fg
-from ..schedules import CHANNELS, OUTPUT_DISTURBANCE, PAYLOAD, SETPOINT, STATE_DISTURBANCE, TORQUE
+from .._jit import python_function
+from ..plants import ARM, GENERIC, SERVO, plant_fg
+from ..schedules import CHANNELS, OUTPUT_DISTURBANCE, PAYLOAD, SETPOINT
+from ..schedules import STATE_DISTURBANCE as STATE_DISTURBANCE  # read by _integration's copies (user plants)
+from ..schedules import TORQUE as TORQUE
 
 # the loop's pieces, in modules of their own; imported under their names, so that the loop (and its copies bound to
 # a user plant, which take this module's globals: _kernels._rebind) and the other kernels find them here
@@ -42,6 +45,11 @@ from ._channels import _advance as _advance
 from ._channels import _advance_all as _advance_all
 from ._channels import _next_plant_switch as _next_plant_switch
 from ._channels import advance_channels as advance_channels
+from ._integration import _integrate as _integrate
+from ._integration import _integrate_lane as _integrate_lane
+from ._integration import _rk4 as _rk4
+from ._integration import _rk4_step as _rk4_step
+from ._integration import integrate_sample as integrate_sample
 from ._lanes import REGROUPINGS as REGROUPINGS
 from ._lanes import _borrow as _borrow
 from ._lanes import _int as _int
@@ -90,122 +98,6 @@ _USES_MODEL = True
 """Whether the law can have a model plant (``USES_MODEL`` of its module, default True), rebound with ``law``: a
 constant False lets numba prune the model rows from the loop before it inlines them (measured in BENCHMARKS.md,
 "Issue 14, second session": the AFC's loop compiled in 7.5 in place of 12.3 s)."""
-
-
-@_inline
-def _rk4(kind, pp, x, u, cur, hh, xs, k, ks, lo, hi, L, n):
-    """One classical RK4 step of size ``hh[l]`` (s) for lanes ``lo <= l < hi`` of ``L``, in place.
-
-    ``x`` is flat (component ``i`` of lane ``l`` at ``i * L + l``: LLVM then knows that the components of a lane
-    do not overlap, and vectorises the loop over lanes); ``u`` (input) and ``hh`` have shape (L,); the payload,
-    torque and disturbance are ``cur``'s; ``xs`` and ``k`` (the stage's point and derivative) are scratch of the
-    shape of ``x``, ``ks`` accumulates k1 + 2 k2 + 2 k3 + k4. The four stages are one loop, so the plant is
-    inlined once. ``kind``, ``L`` and ``n`` are compile-time constants in the loop (see ``run_lanes``): the
-    loops over components unroll, and the loop over lanes has a straight body, which LLVM vectorises.
-    """
-    for l in range(lo, hi):
-        m, tau, d, h = cur[PAYLOAD * L + l], cur[TORQUE * L + l], cur[STATE_DISTURBANCE * L + l], hh[l]
-        for i in range(n):
-            xs[i * L + l] = x[i * L + l]
-            ks[i * L + l] = 0.0
-        for stage in range(4):
-            # the chain-of-integrators derivative (eq. 3) at the stage's point, with acceleration disturbance d
-            for i in range(n - 1):
-                k[i * L + l] = xs[(i + 1) * L + l]
-            k[(n - 1) * L + l] = plant_accel(kind, pp, xs, l, L, u[l], m, tau) + d
-            w = 2.0 if stage == 1 or stage == 2 else 1.0  # k1 + 2 k2 + 2 k3 + k4
-            c = h if stage == 2 else 0.5 * h  # the next stage's point: x + c k
-            for i in range(n):
-                ks[i * L + l] += w * k[i * L + l]
-                xs[i * L + l] = x[i * L + l] + c * k[i * L + l]
-        for i in range(n):
-            x[i * L + l] += (h / 6.0) * ks[i * L + l]
-
-
-@jit
-def _rk4_step(kind, pp, x, u, m, tau, d, h):
-    """One classical RK4 step of size ``h`` (s) of one state ``x`` (n,), in place (the loop's own step)."""
-    ws = np.empty((3, x.shape[0]))
-    cur = np.zeros(5)  # the schedule channels of schedules.py; the plant reads three
-    cur[PAYLOAD], cur[STATE_DISTURBANCE], cur[TORQUE] = m, d, tau
-    uh = np.array([u, h])
-    _rk4(kind, pp, x, uh[0:1], cur, uh[1:2], ws[0], ws[1], ws[2], 0, 1, 1, x.shape[0])
-
-
-@jit
-def _integrate_lane(kind, pp, x, u, t0, t1, substeps, sch_t, sch_v, s, idx, cur, nxt, tol, xs, k, ks, hh, l, L, n):
-    """Integrate lane ``l`` of ``L`` from ``t0`` to ``t1`` with input ``u[l]`` held, splitting steps at switching times.
-
-    The plant channels are advanced only when their next switch ``nxt`` is due (one comparison per step).
-    """
-    h = (t1 - t0) / substeps
-    t = t0
-    t_sw = _next_plant_switch(nxt, l)
-    for j in range(substeps):
-        t_end = t1 if j == substeps - 1 else t0 + (j + 1) * h
-        while True:
-            if t_sw <= t + tol:
-                for c in _PLANT_CHANNELS:  # one inlined copy of _advance, not three (compile time)
-                    _advance(sch_t, sch_v, s, idx, cur, nxt, c, l, t, tol)
-                t_sw = _next_plant_switch(nxt, l)
-            stop = t_sw if t_sw < t_end - tol else t_end  # a switch inside the step splits it
-            hh[l] = stop - t
-            _rk4(kind, pp, x, u, cur, hh, xs, k, ks, l, l + 1, L, n)
-            t = stop
-            if stop == t_end:
-                break
-
-
-@_loop_leaf
-def _integrate(kind, order, lanes, pp, x, u, t0, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xs, k, ks,
-               hh, xsave, split):  # fmt: skip
-    """Integrate every lane from ``t0`` to ``t1`` with its input ``u[l]`` held.
-
-    All lanes take the same RK4 steps, a loop over lanes; a lane with a plant switch before ``t1`` is then
-    integrated again from its saved state on its own, its steps split at the switching times.
-    """
-    n, L = len(order), len(lanes)
-    any_split = False
-    for l in range(L):
-        split[l] = _next_plant_switch(nxt, l) < t1 - tol
-        any_split = any_split or split[l]
-    if any_split:
-        for j in range(x.shape[0]):
-            xsave[j] = x[j]
-    h = (t1 - t0) / substeps
-    t = t0
-    for j in range(substeps):
-        t_end = t1 if j == substeps - 1 else t0 + (j + 1) * h
-        for l in range(L):
-            hh[l] = t_end - t
-        _rk4(kind, pp, x, u, cur, hh, xs, k, ks, 0, L, L, n)
-        t = t_end
-    if any_split:
-        for l in range(L):
-            if split[l]:
-                for j in range(l, x.shape[0], L):
-                    x[j] = xsave[j]
-                _integrate_lane(
-                    kind, pp, x, u, t0, t1, substeps, sch_t, sch_v, sid[l], idx, cur, nxt, tol, xs, k, ks, hh, l, L, n
-                )
-
-
-@jit
-def integrate_sample(kind, pp, x, u, t0, t1, substeps, sch_t, sch_v, idx, cur, nxt, tol):
-    """One scenario's plant from ``t0`` to ``t1`` (s) with ``u`` held, exactly as in the loop; in place.
-
-    ``x`` (n,), ``pp`` (parameters,), ``sch_t``/``sch_v`` (channels, pieces); ``idx``, ``cur``, ``nxt`` (channels,)
-    are the schedule position, value and next switching time, advanced in place.
-    """
-    C = sch_t.shape[0]
-    w = np.empty((3, x.shape[0]))
-    hh = np.empty(1)
-    uu = np.full(1, u)
-    _integrate_lane(
-        kind, pp, x, uu, t0, t1, substeps,
-        sch_t.reshape((1, C, sch_t.shape[1])), sch_v.reshape((1, C, sch_v.shape[1])), 0,
-        idx.reshape((C, 1)), cur, nxt.reshape((C, 1)), tol, w[0], w[1], w[2], hh, 0, 1, x.shape[0],
-    )  # fmt: skip
 
 
 @_jit_loop
