@@ -45,6 +45,7 @@ def test_a_scenario_from_a_child_process_runs_the_same_compiled_loop():
     again, _ = run_arm_batch([pickle.loads(pickle.dumps(s))], lanes=1)
     assert _signatures(loop) == before
     np.testing.assert_array_equal(first.metrics, again.metrics)
+    assert warmup._cached(s, "ct_oracle")  # its loop's cache index is found: a warm command starts no process
 
 
 def test_arm_jobs_share_out_the_arm_callees(monkeypatch):

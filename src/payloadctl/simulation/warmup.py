@@ -172,11 +172,12 @@ def _cached(scenario, name: str) -> bool:
     """Whether the loop of ``name`` in ``scenario`` (or of an arm scenario's law) has a cache index on disk (numba
     internals; False if unknown)."""
     try:
-        from ..arms.control import ArmScenario, _kernel
         from ._kernels import kernels_for
 
-        if isinstance(scenario, ArmScenario):
-            dispatcher = _kernel(scenario.controller.law)
+        # an arm scenario has imported its module; a one-joint command does not import the arms (50 ms)
+        arms = sys.modules.get("payloadctl.arms.control")
+        if arms is not None and isinstance(scenario, arms.ArmScenario):
+            dispatcher = arms._kernel(scenario.controller.law)
         else:
             dispatcher = kernels_for(scenario.plant, scenario.controller(name).kernels).run_lanes
         return os.path.exists(dispatcher._cache._cache_file._index_path)
