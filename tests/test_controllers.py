@@ -18,6 +18,21 @@ def test_lyapunov_p_for_the_papers_q():
     assert not np.allclose(lyapunov_p((20.0, 100.0), (1.0, 1.0))[:, -1], [10.0, 1.0], rtol=0.5)
 
 
+def test_importing_the_package_leaves_scipy_linalg_to_the_first_lyapunov_solve():
+    """``import payloadctl`` does not import ``scipy.linalg`` (0.25 s of every command that compiles nothing, such as
+    ``--version`` or a refused option); ``lyapunov_p`` imports it when it solves eq. (11)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, payloadctl\n"
+        "assert 'scipy.linalg' not in sys.modules\n"
+        "payloadctl.controllers.lyapunov_p((20.0, 100.0), (2000.0, 20.0))\n"
+        "assert 'scipy.linalg' in sys.modules\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
 def test_p_n_can_be_given_directly_and_poles_give_coefficients():
     assert tuple(pc.AdaptiveFuzzy(p_n=(3.0, 2.0)).pn()) == (3.0, 2.0)
     assert feedback_from_poles([-10, -10]) == pytest.approx((20.0, 100.0))

@@ -7,7 +7,6 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
-import scipy.linalg
 
 from .. import _validate as v
 from .._jit import jit_inline, jit_loop_leaf, row_count
@@ -73,6 +72,8 @@ def lyapunov_p(feedback, q) -> np.ndarray:
     Q = np.diag(np.asarray(q, float)) if np.ndim(q) == 1 else np.asarray(q, float)
     if Q.shape != A.shape:
         raise ValueError(f"lyapunov_q={q!r} is not allowed; allowed: {A.shape[0]} diagonal entries or a matrix")
+    import scipy.linalg  # here, not at the top: it takes 0.25 s to import, and a command without an AFC never needs it
+
     P = scipy.linalg.solve_continuous_lyapunov(A.T, -Q)
     return 0.5 * (P + P.T)
 
