@@ -3,7 +3,7 @@
 The arms' counterpart of ``simulation/_callees.py``: ``warmup.precompile`` compiles these before an arm's loop,
 shared out between its processes, and the loop then loads them from numba's disk cache. A callee missing here, or
 listed with other types, is still compiled by the loop itself, so the list decides only where the time goes, never
-what runs (``tests/test_warmup.py`` checks every entry against the types a run compiles).
+what runs (``tests/test_warmup_arms.py`` checks every entry against the types a run compiles).
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ ORDER = 2
 
 def shared(joints: int, lanes: int) -> list[tuple]:
     """``(kernel, argument types)`` of the law-independent callees of the loop of an arm of ``joints`` joints run
-    ``lanes`` arms side by side, the costliest to compile first (``benchmarks/bench_cold_start.py``, two-link arm:
-    the integration with the arm's dynamics about 7 s, the controller structure's inverse dynamics about 4 s)."""
+    ``lanes`` arms side by side, the costliest to compile first (two-link arm, cold, BENCHMARKS.md: the integration
+    with the arm's dynamics and the controller structure's inverse dynamics about 5 to 6 s each, the rest under 1 s)."""
     La, J = types.literal(lanes), types.literal(joints)
     return [
         (
