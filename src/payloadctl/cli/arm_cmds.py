@@ -75,16 +75,20 @@ def _overrides(name: str, controller: str, assignments):
         raise UsageError(f"--set: {exc}") from None
 
 
-def _precompile(scenarios: dict, runs: int) -> None:
-    """On a cold cache, the arm loops of the controllers' ``scenarios`` (name: one ``ArmScenario`` each) for batches
-    of ``runs``, in parallel processes: one group per loop (controllers of one law class share it, so a loop is
-    never compiled by two processes at once), a helper child for the shared callees when there is one."""
+def _precompile(case: str, names: list[str], runs: int) -> None:
+    """On a cold cache, the arm loops that batches of ``runs`` runs of the arm scenario ``case`` under the
+    controllers ``names`` need, in parallel processes: one job per loop (controllers of one law class share it, so
+    a loop is never compiled by two processes at once), a helper child for the shared callees when there is one.
+    The shipped scenario stands for every run: the runs' gains, loads and poses do not change the loop's types."""
+    from ..arms.scenarios import arm_scenario
     from ..simulation.warmup import arm, precompile
 
-    groups: dict = {}
-    for name, scenario in scenarios.items():
-        groups.setdefault(scenario.controller.law, []).append(arm(scenario, name, runs))
-    precompile([group[:1] for group in groups.values()])
+    jobs: dict = {}
+    for name in names:
+        scenario = arm_scenario(case, name)
+        if scenario.controller.law not in jobs:
+            jobs[scenario.controller.law] = [arm(scenario, name, runs)]
+    precompile(list(jobs.values()))
 
 
 def simulate(args) -> int:
@@ -98,7 +102,7 @@ def simulate(args) -> int:
         raise UsageError(f"--controller={args.controller!r} is not allowed; allowed: one controller name")
     sc = _overrides(args.scenario, names[0], args.overrides)
     out = output_dir(args.out)
-    _precompile({names[0]: sc}, 1)
+    _precompile(args.scenario, names, 1)
     run = simulate_arm(sc)
     res = run.result
     status = int(res.status[0])
@@ -167,7 +171,7 @@ def montecarlo(args) -> int:
     _refuse(args, parameter_spread=None, noise_std=0.0)
     names = _controllers(args.controllers)
     out = output_dir(args.out)
-    _precompile({c: random_arm_scenarios(args.scenario, c, 1, args.seed)[0] for c in names}, args.runs)
+    _precompile(args.scenario, names, args.runs)
     tables, summary = {}, {}
     for c in names:
         scen = random_arm_scenarios(args.scenario, c, args.runs, args.seed)
@@ -245,9 +249,7 @@ def compare(args) -> int:
     designs, sources = _tuned(args, names)
     label = args.gains if args.gains in ("paper", "tuned") else Path(args.gains).name
     out = output_dir(args.out or f"results/compare/{args.scenario}_{label}")
-    from ..arms.scenarios import arm_scenario
-
-    _precompile({c: arm_scenario(args.scenario, c) for c in names}, args.runs)
+    _precompile(args.scenario, names, args.runs)
     league = compare_arms(args.scenario, names, args.runs, args.seed, args.threads, designs, sources)
     kind = "shipped" if args.gains == "paper" else "tuned"
     title = f"{args.scenario}, {kind} gains: {args.runs} random pick-and-place cycles (seed {args.seed})"
