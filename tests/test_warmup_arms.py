@@ -22,13 +22,25 @@ def _signatures(kernel):
     return [tuple(s) for s in kernel.signatures]
 
 
+def _misses(kernel) -> int:
+    return sum(kernel.stats.cache_misses.values())
+
+
 def test_the_arm_callees_have_the_argument_types_the_loop_passes():
-    """Every entry of ``arms._callees`` is a signature a run compiles (a wrong type would compile it once more)."""
+    """Every entry of ``arms._callees`` is a signature a run compiles (a wrong type would compile it once more).
+
+    The loop may have been compiled in this process (its callees then hold the signature) or loaded from the disk
+    cache that another process filled (its callees were cached on disk with it): either way, compiling a listed
+    signature now finds it and compiles nothing."""
     for controller, lanes in (("ct_oracle", 1), ("ct_oracle", 4), ("afc", 1)):
         s = _short("two_link_payload", controller)
         run_arm_batch([s], lanes=lanes)
         listed = arm_callees.shared(s.arm.dof, lanes) + arm_callees.law_specific(s.controller.law)
         for kernel, signature in listed:
+            if tuple(signature) not in _signatures(kernel):
+                misses = _misses(kernel)
+                kernel.compile(signature)  # loaded from the cache the loop's compilation filled
+                assert _misses(kernel) == misses, (controller, lanes, kernel.py_func.__qualname__)
             assert tuple(signature) in _signatures(kernel), (controller, lanes, kernel.py_func.__qualname__)
     afc = _short("two_link_payload", "afc").controller.law
     assert [k.py_func.__name__ for k, _ in arm_callees.law_specific(afc)] == ["command", "update"]
