@@ -45,12 +45,6 @@ CHECKS = {
     "RT01": "no Returns section although it returns something",
 }
 
-# Names whose docstrings fail a check but whose modules are being edited by the lead on main
-# (simulation/, controllers/, montecarlo/, metrics.py, registry.py, scenarios.py, experiments.py): the lead
-# empties this set as those modules are finished. A name listed here that passes fails the test, so the set
-# only shrinks.
-PENDING: set[str] = set()  # every public name passes
-
 
 def _ours(obj) -> bool:
     """False for a class or function imported from another library (``Callable`` for an annotation)."""
@@ -105,21 +99,9 @@ def test_the_public_api_is_found():
 
 
 @pytest.mark.parametrize("name", sorted(CALLABLES))
-def test_public_name_has_a_docstring(name):
-    doc = inspect.getdoc(CALLABLES[name])
-    assert doc and doc.strip(), f"{name} has no docstring"
-
-
-@pytest.mark.parametrize("name", sorted(set(CALLABLES) - PENDING))
 def test_public_name_passes_numpydoc_validation(name):
+    # GL08 is the docstring's presence: a name without one fails here
     assert failures(CALLABLES[name]) == [], name
-
-
-@pytest.mark.parametrize("name", sorted(PENDING))
-def test_pending_names_still_fail(name):
-    # When a PENDING name is fixed, remove it from PENDING so that it stays fixed.
-    assert name in CALLABLES, f"{name} is no longer public: remove it from PENDING"
-    assert failures(CALLABLES[name]), f"{name} now passes: remove it from PENDING"
 
 
 def test_every_public_name_is_in_the_api_reference():

@@ -2,7 +2,9 @@
 
 Each claim test asserts what payloadctl shows today, whether the paper's claim holds or not, so that a change
 flipping it is noticed. Tolerances are explicit: relative bands of a few per cent on quantities that a sign
-error (the arm falls) or a wrong unit (cm instead of m: a factor 1e4 in the effort) would miss by far.
+error (the arm falls) or a wrong unit (cm instead of m: a factor 1e4 in the effort) would miss by far. The tables'
+numbers are pinned to their committed values (tests/data) to 1e-9, and checked against references that share no
+code with the engine in ``test_independent.py``.
 """
 
 import csv
@@ -54,21 +56,16 @@ def test_tables_pair_paper_and_payloadctl_rows(rep):
 
 
 def test_table_i_regression(rep):
-    smc, afc = rep.table1.row("smc"), rep.table1.row("afc")
+    # the numbers themselves are pinned by test_tables_are_pinned_to_their_committed_values and the SMC's |e|end is
+    # derived in test_independent.py; here what the table's columns say about each other
+    smc = rep.table1.row("smc")
     # the paper's convention: e of the measured output, which carries the +0.2 rad pulse at 53 s, so the SMC's
-    # max|e| is the pulse itself (the paper's 0.19 rad)
-    assert smc.max_abs_error == pytest.approx(0.2003, rel=RTOL)
-    assert smc.iae == pytest.approx(5.83e-3, rel=RTOL)
-    assert afc.max_abs_error == pytest.approx(0.272, rel=RTOL)
-    assert afc.iae == pytest.approx(31.3e-3, rel=RTOL)
-    # the plant's own output: the error as the undisturbed state moved
-    assert smc.max_abs_state_error == pytest.approx(0.0994, rel=RTOL)
-    assert smc.iae_state == pytest.approx(5.67e-3, rel=RTOL)
-    assert smc.steady_state_error_state == pytest.approx(5.53e-3, rel=RTOL)
-    assert afc.max_abs_state_error == pytest.approx(0.234, rel=RTOL)
-    assert afc.iae_state == pytest.approx(31.1e-3, rel=RTOL)
-    assert afc.steady_state_error_state == pytest.approx(8.50e-3, rel=RTOL)
-    assert afc.end_error == pytest.approx(0.78e-3, rel=0.2)
+    # max|e| is the pulse itself (the paper's 0.19 rad), at its first sample, off 0.2 rad by the plant's own error
+    r = rep.va_results["smc"]
+    k = int(np.argmax(np.abs(r.e)))
+    assert r.t[k] == pytest.approx(53.0) and smc.max_abs_error == abs(r.e[k])
+    assert abs(smc.max_abs_error - 0.2) <= abs(r.y_ref[k] - r.x[k, 0]) + 1e-12
+    assert smc.max_abs_state_error < 0.5 * smc.max_abs_error  # the plant itself never strays by the pulse
     # the pulse lasts 0.1 s of 100: it raises IAE by at most 0.2 * 0.1 / 100 rad
     assert 0 <= smc.iae - smc.iae_state <= 0.2 * 0.1 / 100 + 1e-12
 
@@ -78,9 +75,6 @@ def test_table_iii_regression(rep):
     # the SMC's nominal model is the exact servo: tracking to micro-radians, error at the numerical floor
     assert smc.max_abs_error < 1e-4 and smc.iae < 1e-5
     assert smc.steady_state_error < ex.ERROR_FLOOR and afc.steady_state_error < ex.ERROR_FLOOR
-    # p_n = [10, 1] as the paper states it (not recomputed from Q for the V-B feedback)
-    assert afc.max_abs_error == pytest.approx(0.0474, rel=RTOL)
-    assert afc.iae == pytest.approx(1.0e-3, rel=RTOL)
     # no noise, quantisation or output disturbance in paper_vb: both conventions agree
     assert (afc.max_abs_error, afc.iae) == (afc.max_abs_state_error, afc.iae_state)
 
@@ -89,7 +83,13 @@ def test_table_iii_regression(rep):
 def test_tables_are_pinned_to_their_committed_values(rep, name, table):
     """Every number of table1.csv and table3.csv equals its committed value (tests/data) to 1e-9 relative: the
     "Tables I and III unchanged" promise after a kernel change, checked. Regenerate the files with
-    ``payloadctl reproduce --out tests/data`` only for a change that is meant to move them."""
+    ``payloadctl reproduce --out tests/data`` only for a change that is meant to move them.
+
+    Errors at the numerical floor (Table III: the AFC's |e|ss and |e|end of 1e-15 rad, rounding noise of the rest
+    point that a re-ordered sum changes by 100 %, and the SMC's exact zeros) are held to an absolute 1e-12 rad
+    instead: three orders below :data:`payloadctl.experiments.ERROR_FLOOR`, so a value that leaves the floor
+    still fails. It widens the bound appreciably only for the SMC's max|e| and IAE of Table III (6.8e-6 and
+    1.7e-7 rad), which it holds to 1.5e-7 and 6e-6 relative; above 1e-3 rad the 1e-9 relative bound is tighter."""
     committed = list(csv.DictReader(io.StringIO((DATA / name).read_text())))
     now = list(csv.DictReader(io.StringIO(getattr(rep, table).to_csv())))
     assert [r.keys() for r in now] == [r.keys() for r in committed]
@@ -98,7 +98,7 @@ def test_tables_are_pinned_to_their_committed_values(rep, name, table):
             if key in ("controller", "source") or value == "":
                 assert got[key] == value, (name, key)
             else:
-                assert float(got[key]) == pytest.approx(float(value), rel=1e-9, abs=1e-300), (
+                assert float(got[key]) == pytest.approx(float(value), rel=1e-9, abs=1e-12), (
                     name,
                     want["controller"],
                     key,
