@@ -102,6 +102,37 @@ class ServoSim:
                 stream.close()
 
 
+class ServedEngine:
+    """A :class:`ServoEngine` served by ``serve_udp`` in a thread of this process (no loop runs against it here):
+    ``url`` and ``port`` while it runs, ``engine`` (its counters) after exit."""
+
+    def __init__(self, config) -> None:
+        self.config = config
+        self.engine = None
+
+    def __enter__(self) -> ServedEngine:
+        from payloadctl.realtime.servo_sim import ServoEngine, serve_udp
+
+        ServoEngine(self.config, 0.0).measure(1e-3)  # compile the plant kernel before serving
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.port = self.sock.getsockname()[1]
+        self.url = f"udp://127.0.0.1:{self.port}"
+        self._stop = threading.Event()
+
+        def serve() -> None:
+            self.engine = serve_udp(self.config, self.sock, stop=self._stop.is_set)
+
+        self._thread = threading.Thread(target=serve, daemon=True)
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stop.set()
+        self._thread.join(TIMEOUT)
+        self.sock.close()
+
+
 def query_state(port: int, seq: int = 1_000_000) -> dict:
     """The servo's STATE through a READ of our own (no STOP, so the servo is not disturbed)."""
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:

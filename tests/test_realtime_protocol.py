@@ -13,9 +13,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from payloadctl.plants import DCServo
+from payloadctl.realtime import describe as ds
 from payloadctl.realtime import protocol as pr
 from payloadctl.realtime.device import UdpDevice, open_device
 from payloadctl.realtime.servo_sim import ServoConfig, ServoEngine
+from payloadctl.realtime.timing import MAX_RATE
 from payloadctl.simulation.simulate import integrate_open_loop
 
 SAMPLES = {
@@ -23,6 +25,8 @@ SAMPLES = {
     pr.STOP: (),
     pr.COMMAND: (-3.25,),
     pr.STATE: (1.5, -0.25, 9.75, 123456789012, 41, pr.VELOCITY_VALID | pr.STOPPED, 40, 2, 1, 7),
+    pr.DESCRIBE: (),
+    pr.DESCRIPTION: (2, 2, 1, b"DCServo".ljust(16, b"\0"), -10.0, 10.0, 10.0, 10_000.0),
 }
 
 
@@ -43,7 +47,20 @@ def test_documented_layout_little_endian():
     assert data[8:16] == bytes([0x88, 0x77, 0x66, 0x55, 0x44, 0x33, 0x22, 0x11])
     assert data[16:24] == np.float64(2.0).astype("<f8").tobytes()
     assert int.from_bytes(data[24:28], "little") == zlib.crc32(data[:24])
-    assert pr.SIZES == {pr.READ: 20, pr.STOP: 20, pr.COMMAND: 28, pr.STATE: 76}
+    assert pr.SIZES == {pr.READ: 20, pr.STOP: 20, pr.COMMAND: 28, pr.STATE: 76, pr.DESCRIBE: 20, pr.DESCRIPTION: 76}
+    assert data[2] == pr.VERSION == 2
+
+
+def test_documented_description_layout():
+    """The offsets of the protocol docstring's DESCRIPTION table (also README.md and docs/guide/realtime.rst)."""
+    data = pr.encode(pr.DESCRIPTION, 7, 8, 0x0102, 0x0304, 0x05060708, b"DelftArm", 0.02, 0.2, 10.0, 1e4)
+    assert len(data) == 76 and data[2:4] == bytes([2, 6])
+    assert data[16:18] == bytes([2, 1]) and data[18:20] == bytes([4, 3]) and data[20:24] == bytes([8, 7, 6, 5])
+    assert data[24:40] == b"DelftArm" + bytes(8)
+    for offset, value in ((40, 0.02), (48, 0.2), (56, 10.0), (64, 1e4)):
+        assert data[offset : offset + 8] == np.float64(value).astype("<f8").tobytes()
+    assert int.from_bytes(data[72:76], "little") == zlib.crc32(data[:72])
+    assert pr.SIZES[pr.DESCRIBE] == 20 and pr.encode(pr.DESCRIBE, 1, 2)[3] == 5
 
 
 @pytest.mark.parametrize("kind", sorted(SAMPLES))
@@ -70,7 +87,8 @@ def test_wrong_crc_version_magic_and_type_are_refused():
         bad[-4:] = zlib.crc32(bad[:-4]).to_bytes(4, "little")  # a valid CRC: refused for the field itself
         return bytes(bad)
 
-    for frame, reason in ((resealed(2, 2), "version"), (resealed(0, 0x51), "magic"), (resealed(3, 9), "type")):
+    for frame, reason in ((resealed(2, 3), "version"), (resealed(2, 0), "version"), (resealed(0, 0x51), "magic"),
+                          (resealed(3, 9), "type")):  # fmt: skip
         with pytest.raises(pr.FrameError) as info:
             pr.decode(frame)
         assert info.value.reason == reason
@@ -84,7 +102,7 @@ def test_random_bytes_are_dropped_with_a_reason(data):
     except pr.FrameError as exc:
         assert exc.reason in pr.DROP_REASONS
     else:  # only a valid frame decodes, and it re-encodes to the same bytes
-        assert pr.encode(frame.kind, frame.seq, frame.time_ns, *frame.values) == data
+        assert pr.encode(frame.kind, frame.seq, frame.time_ns, *frame.values, version=frame.version) == data
 
 
 @settings(max_examples=200, deadline=None)
@@ -98,6 +116,73 @@ def test_stream_decoder_recovers_every_frame_between_garbage(pieces, chunk):
         got += decoder.feed(stream[i : i + chunk])
     assert [pr.encode(f.kind, f.seq, f.time_ns, *f.values) for f in got] == frames
     assert decoder.skipped_bytes + sum(decoder.dropped.values()) >= (1 if any(g for g, _ in pieces) else 0)
+
+
+finite_or_not = st.floats(allow_nan=True, allow_infinity=True)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.integers(0, 0xFFFF), st.integers(0, 0xFFFF), st.integers(0, 0xFFFFFFFF), st.binary(min_size=16, max_size=16),
+    st.tuples(finite_or_not, finite_or_not, finite_or_not, finite_or_not),
+)  # fmt: skip
+def test_any_description_round_trips_and_is_checked_without_raising_anything_else(kind, unit, joints, name, floats):
+    """Whatever a device puts in its DESCRIPTION (unknown codes, bytes that are not ASCII, NaN, inf, reversed
+    ranges), the frame decodes to the same values and the host's check either passes or is a one-line mismatch."""
+    data = pr.encode(pr.DESCRIPTION, 0, 1, kind, unit, joints, name, *floats)
+    frame = pr.decode(data)
+    assert pr.encode(pr.DESCRIPTION, 0, 1, *frame.values) == data
+    description = ds.DeviceDescription.from_frame(frame)
+    assert len(description.name) <= 16 and description.name.isprintable() and description.name.isascii()
+    assert pr.decode(pr.encode(pr.DESCRIPTION, 0, 1, *description.wire())).values[:3] == (kind, unit, joints)
+    try:
+        ds.check(description, DCServo(), 1000.0, "device d", "scenario s")
+    except ds.DeviceMismatch as exc:
+        assert "\n" not in str(exc) and exc.differences and str(exc).startswith("device d does not match scenario s")
+    else:  # only a description of the servo passes
+        assert (kind, unit, joints) == (2, 2, 1)
+    description.summary()  # never raises either
+
+
+@pytest.mark.parametrize("kind", [pr.DESCRIBE, pr.DESCRIPTION])
+def test_every_bit_flip_of_the_new_frames_is_refused(kind):
+    data = pr.encode(kind, 3, 4, *SAMPLES[kind])
+    for bit in range(8 * len(data)):
+        bad = bytearray(data)
+        bad[bit // 8] ^= 1 << (bit % 8)
+        with pytest.raises(pr.FrameError) as info:
+            pr.decode(bad)
+        assert info.value.reason in ("magic", "version", "type", "length", "crc")
+
+
+def test_version_1_frames_decode_but_know_no_describe():
+    state = pr.encode(pr.STATE, 5, 6, *SAMPLES[pr.STATE], version=1)
+    assert state[2] == 1 and pr.decode(state) == pr.Frame(pr.STATE, 5, 6, SAMPLES[pr.STATE], 1)
+    assert pr.StreamDecoder().feed(b"xx" + state + pr.encode(pr.DESCRIBE, 7, 8))[0].version == 1
+    for kind in (pr.DESCRIBE, pr.DESCRIPTION):
+        with pytest.raises(ValueError, match="not allowed in version 1"):
+            pr.encode(kind, 1, 2, *SAMPLES[kind], version=1)
+        bad = bytearray(pr.encode(kind, 1, 2, *SAMPLES[kind]))
+        bad[2] = 1
+        bad[-4:] = zlib.crc32(bad[:-4]).to_bytes(4, "little")
+        with pytest.raises(pr.FrameError) as info:
+            pr.decode(bad)
+        assert info.value.reason == "type"
+
+
+def test_engine_describes_its_plant_and_a_version_1_engine_does_not():
+    engine = _engine(watchdog=0.05)
+    frame = pr.decode(engine.receive(pr.encode(pr.DESCRIBE, 9, 0), 0.0))
+    assert frame.kind == pr.DESCRIPTION and frame.seq == 9 and frame.version == 2
+    assert ds.DeviceDescription.from_frame(frame) == (ds.SERVO, ds.VOLT, 1, "DCServo", -10.0, 10.0, 20.0, MAX_RATE)
+    assert engine.describes == 1 and engine.commands == engine.stops == 0 and engine.u == 0.0
+    old = _engine(protocol_version=1)
+    assert old.receive(pr.encode(pr.DESCRIBE, 9, 0), 0.0) is None and old.dropped["version"] == 1
+    assert old.receive(pr.encode(pr.READ, 9, 0), 0.0) is None and old.dropped["version"] == 2
+    answer = pr.decode(old.receive(pr.encode(pr.READ, 10, 0, version=1), 0.0))
+    assert (answer.kind, answer.seq, answer.version) == (pr.STATE, 10, 1)
+    with pytest.raises(ValueError, match="protocol_version=3"):
+        _engine(protocol_version=3)
 
 
 def test_stream_decoder_counts_a_damaged_frame_and_finds_the_next():
@@ -173,15 +258,16 @@ def test_held_plant_commits_only_at_events_and_checkpoints():
 @given(st.lists(st.binary(max_size=90), max_size=20))
 def test_engine_counts_every_bad_datagram_and_never_raises(datagrams):
     engine = _engine()
-    bad = 0
+    bad = other_version = 0
     for i, data in enumerate(datagrams):
         try:
-            pr.decode(data)
+            other_version += pr.decode(data).version != engine.version
         except pr.FrameError:
             bad += 1
         engine.receive(data, 1e-3 * i)
     assert sum(engine.dropped.values()) >= bad  # (a valid frame may still be stale or unexpected)
-    assert engine.dropped["stale"] + engine.dropped["unexpected"] == sum(engine.dropped.values()) - bad
+    valid_dropped = engine.dropped["stale"] + engine.dropped["unexpected"] + other_version
+    assert valid_dropped == sum(engine.dropped.values()) - bad
 
 
 def test_servo_config_refuses_bad_values():
@@ -212,6 +298,9 @@ def test_host_drops_malformed_stale_and_unexpected_answers():
             frame = pr.decode(data)
             if frame.kind == pr.STOP and frame.seq == 99:
                 break
+            if frame.kind == pr.DESCRIBE:  # describes itself as the servo it claims to be, then the noisy answers
+                server.sendto(pr.encode(pr.DESCRIPTION, frame.seq, 5, *SAMPLES[pr.DESCRIPTION]), addr)
+                continue
             good = pr.encode(pr.STATE, frame.seq, 5, *SAMPLES[pr.STATE])
             bad = bytearray(good)
             bad[20] ^= 1

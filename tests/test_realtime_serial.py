@@ -45,7 +45,8 @@ class Firmware:
                 reply = self.engine.handle(frame, time.monotonic_ns() * 1e-9)
                 if reply is not None:
                     self.replies += 1
-                    noise = b"\x00PC\x01\x03" + bytes(10) if self.replies % 50 == 0 else b""  # a false frame start
+                    false_start = b"\x00PC" + bytes([pr.VERSION, pr.COMMAND]) + bytes(10)  # a false frame start
+                    noise = false_start if self.replies % 50 == 0 else b""
                     os.write(self.master, noise + reply)
 
 
@@ -79,6 +80,8 @@ def test_experiment_over_a_serial_line(pty_servo):
     assert result.log.size == 1001 and result.stop_acknowledged
     assert firmware.engine.commands >= 1 and firmware.engine.u == 0.0 and firmware.engine.stops >= 2
     assert firmware.replies >= 50 and result.dropped["crc"] >= 1  # the false frame before every 50th answer
+    assert firmware.engine.describes == 1 and result.device_description["name"] == "DCServo"  # over the stream too
+    assert result.device_description["version"] == pr.VERSION and not result.device_description["assumed"]
     rep = replay(result.log, scenario, "afc", result.sample_time)
     np.testing.assert_array_equal(result.log.y[: result.log.size], rep.y)  # bitwise: see test_realtime_loop
     assert result.metrics == rep.metrics

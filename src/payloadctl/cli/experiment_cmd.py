@@ -17,13 +17,18 @@ def add_parser(subparsers) -> None:
         "experiment",
         help="run a controller in real time against a device (udp:// or serial://)",
         description="Writes <scenario>_<controller>_log.parquet (or .csv), _metrics.json, _timing.json and "
-        "_figure.png into --out. Exit code 0 when completed, 2 after an emergency stop, 130 when interrupted.",
+        "_figure.png into --out. Before the first command the device's DESCRIPTION (wire format version 2) is "
+        "checked against the scenario's plant and --rate; a mismatch is refused. Exit code 0 when completed, 2 after "
+        "an emergency stop or a refusal, 130 when interrupted.",
     )
     p.add_argument("--device", required=True, help="udp://HOST:PORT or serial:///dev/ttyX[?baud=B]")
     p.add_argument("--scenario", default="paper_vb", help="scenario name (see `payloadctl list`)")
     p.add_argument("--controller", required=True, help="controller short name: smc or afc")
     p.add_argument("--duration", type=float, default=None, help="run length, s (default: the scenario's)")
-    p.add_argument("--rate", type=float, default=1000.0, help="sample rate, Hz (default 1000)")
+    p.add_argument("--rate", type=float, default=1000.0, help="sample rate, Hz (default 1000; at most 10000)")
+    p.add_argument("--assume-device", default=None, metavar="KIND",
+                   help="for a device of wire format version 1 (no DESCRIBE): state its plant kind (delft-arm, "
+                   "delft-arm-full, dc-servo, input-affine) and run unchecked; refused without it")  # fmt: skip
     p.add_argument("--out", default="results", help="output folder")
     p.add_argument("--velocity", default="auto", help="auto, device or difference (filtered angle difference)")
     p.add_argument("--max-angle", type=float, default=math.inf, help="emergency stop when |x1| reaches this, rad")
@@ -56,14 +61,23 @@ def _progress(stream):
     return show
 
 
+def _warn(line: str) -> None:
+    print(f"payloadctl: warning: {line}", file=sys.stderr, flush=True)
+
+
 def run(args) -> int:
     """Resolve the names, run, write the files; 0 completed, 2 emergency stop, 130 interrupted."""
     from .. import registry
     from ..realtime import LoopConfig, open_device
     from ..realtime import run as run_loop
+    from ..realtime.describe import kind_code
     from ..realtime.device import DeviceError
     from ..realtime.output import write_outputs
+    from ..realtime.timing import check_rate
 
+    check_rate("--rate", args.rate)  # before any work: a rate the loop cannot keep would hang it
+    if args.assume_device is not None:
+        kind_code(args.assume_device, "--assume-device")
     scenario = registry.resolve_sets(registry.scenario(args.scenario), args.overrides)
     if args.controller not in scenario.controller_names:
         raise UsageError(
@@ -76,7 +90,7 @@ def run(args) -> int:
         priority=args.priority, cpu=args.cpu,
     )  # fmt: skip
     out = output_dir(args.out)
-    device = open_device(args.device)
+    device = open_device(args.device, assume=args.assume_device, report=_warn)
     try:
         result = run_loop(device, scenario, args.controller, config, progress=_progress(sys.stdout))
     except DeviceError as exc:

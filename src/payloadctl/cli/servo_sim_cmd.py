@@ -15,9 +15,9 @@ def add_parser(subparsers) -> None:
     p = subparsers.add_parser(
         "servo-sim",
         help="serve a simulated DC servo over UDP on 127.0.0.1",
-        description="Integrates eq. (28) in real time and answers the frames of payloadctl.realtime.protocol. "
-        "Prints 'servo-sim ready udp://HOST:PORT' when it listens, and its counters as one JSON line on exit "
-        "(SIGINT or SIGTERM).",
+        description="Integrates the scenario's plant (eq. 28 for paper_vb) in real time and answers the frames of "
+        "payloadctl.realtime.protocol, DESCRIBE with the plant's kind, input unit and limits. Prints 'servo-sim "
+        "ready udp://HOST:PORT' when it listens, and its counters as one JSON line on exit (SIGINT or SIGTERM).",
     )
     p.add_argument("--port", type=int, required=True, help="UDP port (0: any free port, printed)")
     p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
@@ -32,6 +32,8 @@ def add_parser(subparsers) -> None:
     p.add_argument("--watchdog", type=float, default=0.1, help="zero the input after this long without a command, s")
     p.add_argument("--seed", type=int, default=0, help="seed of the noise and the loss")
     p.add_argument("--priority", type=int, default=None, help="SCHED_FIFO priority 1..99 (where permitted)")
+    p.add_argument("--protocol-version", type=int, default=2, metavar="V",
+                   help="wire format version: 2 (default) or 1, a device without DESCRIBE (for testing)")  # fmt: skip
     p.set_defaults(func=run)
 
 
@@ -44,6 +46,8 @@ def run(args) -> int:
 
     if not 0 <= args.port <= 65535:
         raise UsageError(f"--port={args.port!r} is not allowed; allowed: 0..65535")
+    if args.protocol_version not in (1, 2):
+        raise UsageError(f"--protocol-version={args.protocol_version!r} is not allowed; allowed: 1 or 2")
     scenario = registry.scenario(args.scenario)
     plant = scenario.plant
     if args.payload_inertia:
@@ -61,6 +65,7 @@ def run(args) -> int:
         report_velocity=not args.no_velocity,
         watchdog=args.watchdog,
         seed=args.seed,
+        protocol_version=args.protocol_version,
     )
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:

@@ -10,7 +10,8 @@ name                                        what it is
 :class:`ServoConfig`, :class:`ServoEngine`  the simulated servo (eq. 28) behind the wire format
 :class:`SimulatedServo`                     that servo served over UDP by another process
 :func:`simulate_delayed`                    the same loop offline, with an input delay
-:mod:`~payloadctl.realtime.protocol`        the wire format (version 1)
+:mod:`~payloadctl.realtime.protocol`        the wire format (version 2)
+:mod:`~payloadctl.realtime.describe`        what a device says it is, checked against the scenario
 ==========================================  ===========================================================
 """
 

@@ -43,7 +43,7 @@ from .runlog import (
     log_metrics,
 )
 from .stepper import Reference, Stepper
-from .timing import scheduling, timing_report, wait_until
+from .timing import check_rate, scheduling, timing_report, wait_until
 
 VELOCITY_SOURCES = ("auto", "device", "difference")
 
@@ -70,7 +70,8 @@ class LoopConfig:
     Parameters
     ----------
     rate : float
-        Sample rate, Hz (Ts = 1 / rate).
+        Sample rate, Hz (Ts = 1 / rate): finite, > 0 and at most
+        :data:`~payloadctl.realtime.timing.MAX_RATE` (10 kHz, the ceiling the measured cost of a sample allows).
     duration : float or None
         Run length, s (default the scenario's).
     spin : float
@@ -108,7 +109,7 @@ class LoopConfig:
     progress_interval: float = 0.5
 
     def __post_init__(self) -> None:
-        v.positive("rate", self.rate, "Hz")
+        check_rate("rate", self.rate)
         if self.duration is not None:
             v.positive("duration", self.duration, "s")
         v.nonnegative("spin", self.spin, "s")
@@ -149,6 +150,9 @@ class RunResult:
         What :func:`~payloadctl.realtime.timing.scheduling` obtained.
     stop_acknowledged : bool
         The device answered the final STOP.
+    device_description : dict
+        What the device said it is (its DESCRIPTION, or what ``assume`` stated: then ``assumed`` is true) and the
+        wire-format ``version`` spoken.
     """
 
     log: RunLog
@@ -161,6 +165,7 @@ class RunResult:
     device_status: dict
     scheduling: dict = field(default_factory=dict)
     stop_acknowledged: bool = False
+    device_description: dict = field(default_factory=dict)
 
 
 @contextlib.contextmanager
@@ -206,7 +211,9 @@ def run(device, scenario, controller: str, config: LoopConfig | None = None, pro
     Parameters
     ----------
     device : Device
-        Not yet opened (:func:`~payloadctl.realtime.device.open_device`); opened and stopped here.
+        Not yet opened (:func:`~payloadctl.realtime.device.open_device`); opened and stopped here. Before its first
+        COMMAND its DESCRIPTION is checked against the scenario's plant and ``config.rate``
+        (:func:`~payloadctl.realtime.describe.check`).
     scenario : Scenario
         Set-point, x0, prefilter, input limits, bounds and event windows of the metrics.
     controller : str
@@ -219,7 +226,9 @@ def run(device, scenario, controller: str, config: LoopConfig | None = None, pro
     -------
     RunResult
         Emergency stops and interrupts are outcomes, not exceptions; a device that cannot be opened raises
-        :class:`~payloadctl.realtime.device.DeviceError`.
+        :class:`~payloadctl.realtime.device.DeviceError`, one that does not match the scenario (or gives no
+        description and was opened without ``assume``) a :class:`~payloadctl.realtime.describe.DeviceMismatch`
+        (a ValueError naming what differs), before any COMMAND was sent.
     """
     config = LoopConfig() if config is None else config
     law = scenario.controller(controller)
@@ -254,7 +263,8 @@ def run(device, scenario, controller: str, config: LoopConfig | None = None, pro
         t = f"at t = {k * Ts:.3f} s"
         state["message"] = f"{'emergency stop: ' if outcome.emergency else ''}{why} {t}"
 
-    with _stop_on_signals(flag), scheduling(config.priority, config.cpu) as sched, _gc_off(), device:
+    expected = device.expect(plant, config.rate, f"scenario {scenario.name!r}")
+    with _stop_on_signals(flag), scheduling(config.priority, config.cpu) as sched, _gc_off(), expected:
         first = device.last_state
         if config.velocity == "device" and not (first is not None and first.field("flags") & pr.VELOCITY_VALID):
             raise ValueError(
@@ -350,9 +360,11 @@ def run(device, scenario, controller: str, config: LoopConfig | None = None, pro
             k = k_next
         stop_ok = device.stop()
         status = _device_status(device.last_state)
+        described = {} if device.description is None else device.description._asdict()
+        described.update(assumed=device.assumed, version=device.version)
     return RunResult(
         log=log, outcome=state["outcome"], message=state["message"],
         metrics=log_metrics(log, Ts, event_times(scenario, duration)), timing=timing_report(log, Ts),
         sample_time=Ts, dropped=dict(device.dropped), device_status=status, scheduling=sched,
-        stop_acknowledged=stop_ok,
+        stop_acknowledged=stop_ok, device_description=described,
     )  # fmt: skip

@@ -18,7 +18,7 @@ from .. import metrics as mt
 from ..schedules import Schedule, pack
 from ..simulation import _loop
 from ..simulation._kernels import plant_kernels
-from .servo_sim import HeldPlant
+from .held_plant import HeldPlant
 from .stepper import Reference, Stepper
 
 

@@ -5,7 +5,8 @@ file                               content
 =================================  =======================================================================
 ``<stem>_log.parquet`` (or .csv)   one row per sample: the columns of :class:`~payloadctl.realtime.loop.RunLog`
                                    (Parquet when pyarrow is installed, else CSV with a header line)
-``<stem>_metrics.json``            outcome, message, the Table III row, all metrics, drop counters
+``<stem>_metrics.json``            outcome, message, the Table III row, all metrics, drop counters, the
+                                   device's description
 ``<stem>_timing.json``             :func:`~payloadctl.realtime.timing.timing_report` and the scheduling obtained
 =================================  =======================================================================
 """
@@ -91,6 +92,7 @@ def metrics_record(result: RunResult, scenario: str, controller: str, device: st
             "dropped_by_host": result.dropped,
             "device_status": result.device_status,
             "stop_acknowledged": result.stop_acknowledged,
+            "device_description": result.device_description,
             "initial_state": result.log.initial,
         }
     )

@@ -3,7 +3,10 @@
 :class:`ServoEngine` is the device's logic, transport-free: it integrates the plant from the time of the last
 frame to now with the input held (the loop's own ``integrate_sample``, RK4 steps of at most ``max_step`` s, so
 a 1 kHz host gets the zero-order hold of :func:`payloadctl.simulate`), answers READ and STOP with a STATE
-frame, applies COMMAND frames, and zeroes the input when no COMMAND arrived for ``watchdog`` s.
+frame and DESCRIBE with a DESCRIPTION of its plant (:func:`~payloadctl.realtime.describe.describe_plant`; it
+accepts rates from ``1 / watchdog`` to :data:`~payloadctl.realtime.timing.MAX_RATE`), applies COMMAND frames,
+and zeroes the input when no COMMAND arrived for ``watchdog`` s. With ``protocol_version=1`` it plays a
+version-1 device: it drops every version-2 frame (DESCRIBE included) and speaks version 1, for testing hosts.
 :func:`serve_udp` runs it on 127.0.0.1 (``payloadctl servo-sim``); a test or a firmware model can run the same
 engine behind a serial line.
 """
@@ -21,10 +24,10 @@ from typing import Any
 import numpy as np
 
 from .. import _validate as v
-from ..schedules import Schedule, pack
-from ..simulation import _loop
-from ..simulation._kernels import plant_kernels
 from . import protocol as pr
+from .describe import describe_plant
+from .held_plant import HeldPlant
+from .timing import MAX_RATE
 
 
 @dataclass(frozen=True)
@@ -55,6 +58,9 @@ class ServoConfig:
         Largest RK4 step, s.
     seed : int
         Seed of the noise and the loss.
+    protocol_version : int
+        Wire-format version the device speaks: 2 (:data:`~payloadctl.realtime.protocol.VERSION`, with DESCRIBE)
+        or 1 (a device of version 1, which knows no DESCRIBE).
     """
 
     plant: object
@@ -68,6 +74,7 @@ class ServoConfig:
     watchdog: float = 0.1
     max_step: float = 1e-3
     seed: int = 0
+    protocol_version: int = pr.VERSION
 
     def __post_init__(self) -> None:
         v.nonnegative("latency", self.latency, "s")
@@ -78,97 +85,13 @@ class ServoConfig:
             raise ValueError(f"encoder_counts={self.encoder_counts!r} is not allowed; allowed: an integer >= 0")
         v.positive("watchdog", self.watchdog, "s")
         v.positive("max_step", self.max_step, "s")
+        if self.protocol_version not in pr.VERSION_TYPES:
+            raise ValueError(
+                f"protocol_version={self.protocol_version!r} is not allowed; allowed: {sorted(pr.VERSION_TYPES)}"
+            )
         self.plant.check_payload(self.payload)  # type: ignore[attr-defined]
         if len(self.x0) != self.plant.order:  # type: ignore[attr-defined]
             raise ValueError(f"x0={self.x0!r} is not allowed; allowed: {self.plant.order} numbers")  # type: ignore
-
-
-class HeldPlant:
-    """The plant under a held input, integrated from its last *commit*: the device's physics, also the replay's.
-
-    The state is kept at the last commit time ``t`` (s); :meth:`state_at` integrates a copy from there, so a
-    reading does not change the partition of the integration. Commits happen only at the events that change the
-    input (:meth:`apply`, :meth:`stop`, the watchdog's expiry ``watchdog`` s after the last input) and, while the
-    input is held, every :data:`CHECKPOINT` s after the last commit: a run replayed from the same events takes
-    exactly the same RK4 steps (of at most ``max_step`` s) and gives bitwise the same states.
-
-    Parameters
-    ----------
-    plant : plant object
-    payload : float
-        kg.
-    x0 : array, shape (n,)
-        State at ``t0`` (rad, rad/s).
-    t0 : float
-        Device time, s.
-    watchdog : float
-        s (inf: none).
-    max_step : float
-        Largest RK4 step, s.
-    """
-
-    CHECKPOINT = 0.05
-    """Commit interval while the input is held, s."""
-
-    def __init__(self, plant, payload: float, x0, t0: float, watchdog: float, max_step: float) -> None:
-        self._K = plant_kernels(plant)
-        self._kind, self._pp = plant.kind, plant.parameters()
-        zero = Schedule.constant(0.0)
-        self._sch_t, self._sch_v = pack([Schedule.constant(payload), zero, zero, zero, zero])
-        C = self._sch_t.shape[0]
-        self._idx, self._cur, self._nxt = np.zeros(C, dtype=np.int64), np.empty(C), np.empty(C)
-        _loop.advance_channels(self._sch_t, self._sch_v, self._idx, self._cur, self._nxt, 0.0, 0.0)
-        self.x = np.array(x0, dtype=float)
-        self.t = float(t0)
-        self.u = 0.0
-        self.expiry = math.inf
-        self.trips = 0
-        self.watchdog, self.max_step = float(watchdog), float(max_step)
-        self._scratch = np.empty_like(self.x)
-
-    def _integrate(self, x, span: float) -> None:
-        steps = max(1, math.ceil(span / self.max_step - 1e-9))
-        self._K.integrate_sample(
-            self._kind, self._pp, x, self.u, 0.0, span, steps,
-            self._sch_t, self._sch_v, self._idx, self._cur, self._nxt, 0.0,
-        )  # fmt: skip
-
-    def _commit(self, t1: float) -> None:
-        if t1 > self.t:
-            self._integrate(self.x, t1 - self.t)
-            self.t = t1
-
-    def advance(self, now: float) -> None:
-        """Commit the checkpoints and the watchdog's expiry up to ``now`` (s)."""
-        while True:
-            checkpoint = self.t + self.CHECKPOINT
-            event = min(checkpoint, self.expiry)
-            if event > now:
-                return
-            self._commit(event)
-            if self.expiry <= checkpoint:  # the watchdog zeroes the input
-                self.u, self.expiry = 0.0, math.inf
-                self.trips += 1
-
-    def apply(self, now: float, u: float) -> None:
-        """The input ``u`` (plant units) from ``now`` (s) on; the watchdog restarts."""
-        self.advance(now)
-        self._commit(now)
-        self.u, self.expiry = float(u), now + self.watchdog
-
-    def stop(self, now: float) -> None:
-        """Zero input from ``now`` (s) on; the watchdog is off."""
-        self.advance(now)
-        self._commit(now)
-        self.u, self.expiry = 0.0, math.inf
-
-    def state_at(self, now: float) -> np.ndarray:
-        """The state at ``now`` (s, not before the last commit): a scratch array, overwritten by the next call."""
-        self.advance(now)
-        self._scratch[:] = self.x
-        if now > self.t:
-            self._integrate(self._scratch, now - self.t)
-        return self._scratch
 
 
 class ServoEngine:
@@ -191,6 +114,10 @@ class ServoEngine:
         self.commands = self.stops = self.watchdog_trips = 0
         self.dropped = pr.new_counter()
         self.injected_loss = 0
+        self.describes = 0
+        self.version = config.protocol_version
+        self.description = describe_plant(plant, (1.0 / config.watchdog, MAX_RATE))
+        """What a DESCRIBE is answered with: the plant's kind, unit and limits; rates from 1 / watchdog Hz."""
         self._last_command = now
         self._rng = np.random.default_rng(config.seed)
 
@@ -229,12 +156,18 @@ class ServoEngine:
         dropped = sum(self.dropped.values()) + self.injected_loss
         return pr.encode(
             pr.STATE, seq, round(now * 1e9), angle, velocity, self.u, round(self._last_command * 1e9), self.ack, flags,
-            self.commands, self.stops, self.watchdog_trips, dropped,
+            self.commands, self.stops, self.watchdog_trips, dropped, version=self.version,
         )  # fmt: skip
 
     def handle(self, frame: pr.Frame, now: float) -> bytes | None:
         """Act on a decoded frame at device time ``now`` (s); returns the reply or None."""
+        if frame.version != self.version:
+            self.dropped["version"] += 1  # as a device of the other version would: it cannot read the frame
+            return None
         self.advance(now)
+        if frame.kind == pr.DESCRIBE:
+            self.describes += 1
+            return pr.encode(pr.DESCRIPTION, frame.seq, round(now * 1e9), *self.description.wire())
         if frame.kind == pr.READ:
             return self.state_frame(frame.seq, now)
         if frame.kind == pr.STOP:
@@ -258,7 +191,7 @@ class ServoEngine:
             self.flags = 0
             self._last_command = now
             return None
-        self.dropped["unexpected"] += 1  # a STATE sent to the device
+        self.dropped["unexpected"] += 1  # a STATE or DESCRIPTION sent to the device
         return None
 
     def receive(self, data, now: float) -> bytes | None:
@@ -274,11 +207,14 @@ class ServoEngine:
         return self.handle(frame, now)
 
     def status(self) -> dict:
-        """Counters and the last input (V), for the exit report."""
+        """Counters, the last input (plant units) and the description, for the exit report."""
         return {
             "last_input": self.u,
             "commands": self.commands,
             "stops": self.stops,
+            "describes": self.describes,
+            "protocol_version": self.version,
+            "description": self.description.summary(),
             "watchdog_trips": self.watchdog_trips,
             "dropped": dict(self.dropped),
             "injected_loss": self.injected_loss,

@@ -8,6 +8,7 @@ Deadlines are absolute: sample ``k`` is due at ``t0 + k Ts`` on the monotonic cl
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import time
 from collections.abc import Iterator
@@ -17,6 +18,45 @@ import numpy as np
 from .runlog import MISSED, NO_REPLY, OVERRUN
 
 PERCENTILES = (50.0, 99.0, 99.9)
+
+MAX_RATE = 10_000.0
+"""The highest sample rate the loop accepts, Hz (period 100 us).
+
+From the measured cost of a sample (BENCHMARKS.md, "Real-time loop"): the host's compute alone (reference and
+law) takes up to 67.5 us at p99 (SMC, SCHED_FIFO, at 1 kHz), so above about 14.8 kHz it would not fit in a period
+even against a device that answered at once; at 10 kHz it leaves a third of the period for the READ and the
+COMMAND. (Over loopback UDP to servo-sim the read-to-write time was 142 us at the median at 5 kHz, with 12 %
+overruns: the rates that keep their deadlines are lower still, 1 kHz under SCHED_FIFO on that machine.)"""
+
+RATE_ALLOWED = (
+    f"a number in (0, {MAX_RATE:g}] Hz (the loop's ceiling: its compute alone takes up to 67.5 us a sample, p99 in "
+    "BENCHMARKS.md)"
+)
+"""What :func:`check_rate` allows, as its messages say it."""
+
+
+def check_rate(name: str, rate) -> float:
+    """``rate`` as float if the loop can keep it, else a ValueError naming ``name``, the value and the range.
+
+    Parameters
+    ----------
+    name : str
+        How the message names the parameter (``rate``, ``--rate``).
+    rate : float
+        Sample rate, Hz: finite, > 0 and at most :data:`MAX_RATE`.
+
+    Returns
+    -------
+    float
+        The rate, Hz.
+    """
+    try:
+        value = float(rate)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}={rate!r} is not a number; allowed: {RATE_ALLOWED}") from None
+    if not (math.isfinite(value) and 0.0 < value <= MAX_RATE):
+        raise ValueError(f"{name}={rate!r} is not allowed; allowed: {RATE_ALLOWED}")
+    return value
 
 
 def wait_until(deadline_ns: int, spin_ns: int) -> int:
