@@ -10,6 +10,7 @@ import json
 import math
 import re
 import signal
+import socket
 import time
 
 import numpy as np
@@ -150,7 +151,8 @@ def _finish(proc, lines):
 
 def test_killed_device_gives_an_emergency_stop_and_a_complete_log(tmp_path):
     with ServoSim() as sim:
-        proc, lines = _experiment(sim.url, tmp_path, "--device-timeout", "0.2")
+        # 2 s as in every other run here: a stall of the loaded machine does not look like a dead device
+        proc, lines = _experiment(sim.url, tmp_path, "--device-timeout", "2")
         lines.wait_for(progress_at_least(500))
         sim.kill()
     err = _finish(proc, lines)
@@ -182,18 +184,55 @@ def test_sigint_sends_zero_input_and_writes_the_log(tmp_path):
     assert len(read_log(next(tmp_path.glob("paper_vb_afc_log.*")))["t"]) == metrics["samples"] >= 500
 
 
+WATCHDOG_S = 0.1
+QUERIES = 1_000_000  # failsafe only (each query has its own socket timeout); the loops end on the device's state
+
+
+def _device_state(port: int, seq: int = 1_000_001) -> tuple[int, dict]:
+    """The device's clock (ns, the STATE's time stamp) and its STATE, through a READ of our own (no STOP)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.settimeout(5.0)
+        sock.connect(("127.0.0.1", port))
+        sock.send(pr.encode(pr.READ, seq, 0))
+        while True:
+            frame = pr.decode(sock.recv(256))
+            if frame.seq == seq:
+                return frame.time_ns, dict(zip(pr.FIELDS[pr.STATE], frame.values, strict=True))
+
+
+def _driven(state: dict) -> bool:
+    """A COMMAND was the last thing the device applied (neither its watchdog nor a STOP zeroed it since)."""
+    return state["input"] != 0.0 and not state["flags"] & (pr.WATCHDOG | pr.STOPPED)
+
+
 def test_watchdog_zeroes_the_input_when_the_controller_is_killed(tmp_path):
-    with ServoSim("--watchdog", "0.1") as sim:
-        proc, lines = _experiment(sim.url, tmp_path, "--device-timeout", "2")
+    """What must hold whatever the timing: once the killed experiment is reaped, no COMMAND reaches the device
+    again, and the device ends with input 0 and the WATCHDOG flag (zeroed by its watchdog, no COMMAND since), by a
+    trip after the last state seen driven before the kill, and no STOP but open()'s. (A stall of the loaded machine
+    before the kill may trip the watchdog too: it is not counted on, and not ruled out.)"""
+    with ServoSim("--watchdog", str(WATCHDOG_S)) as sim:
+        # a run that neither ends nor stops itself before the kill, however slow this machine is
+        proc, lines = _experiment(sim.url, tmp_path, "--duration", "600", "--device-timeout", "600")
         lines.wait_for(progress_at_least(500))
-        assert query_state(sim.port)["input"] != 0.0
+        for _ in range(QUERIES):  # until a COMMAND is the last thing the device applied: driven, not zeroed
+            before = query_state(sim.port)
+            if _driven(before) or proc.poll() is not None:
+                break
+        assert _driven(before), before
         proc.kill()
         _finish(proc, lines)
-        deadline = time.monotonic() + 60.0  # failsafe only: the loop ends when the watchdog has fired
-        state = query_state(sim.port)
-        while state["watchdog_trips"] == 0 and time.monotonic() < deadline:
-            state = query_state(sim.port)
-    assert state["watchdog_trips"] == 1 and state["input"] == 0.0 and state["flags"] & pr.WATCHDOG
+        assert proc.returncode == -signal.SIGKILL
+        reaped = query_state(sim.port)  # the experiment is gone: it sends nothing more
+        for _ in range(QUERIES):  # until the watchdog has fired, or the device's clock is 1 ms past its expiry
+            now_ns, state = _device_state(sim.port)  # (then it must have fired: the device trips before answering)
+            if state["flags"] & pr.WATCHDOG or now_ns > state["applied_ns"] + round(WATCHDOG_S * 1e9) + 10**6:
+                break
+        later = query_state(sim.port)
+    assert later["commands"] == state["commands"] == reaped["commands"] >= before["commands"]  # none after the kill
+    assert (later["input"], later["flags"], later["watchdog_trips"]) == (state["input"], state["flags"],
+                                                                        state["watchdog_trips"])  # fmt: skip
+    assert state["input"] == 0.0 and state["flags"] & pr.WATCHDOG, state  # its watchdog zeroed the input
+    assert state["watchdog_trips"] > before["watchdog_trips"]  # so it tripped after the driven state seen
     assert state["stops"] == 1  # only the STOP of open(): nobody stopped the servo but its watchdog
 
 

@@ -4,12 +4,11 @@ configuration checks as one-line errors, best.toml in the formats of --set and o
 import contextlib
 import dataclasses
 import math
-import os
+import re
 import signal
 import sqlite3
 import subprocess
 import sys
-import time
 import tomllib
 
 import numpy as np
@@ -17,6 +16,7 @@ import pytest
 
 pytest.importorskip("optuna")
 
+import payloadctl.tuning.study as tuning_study  # noqa: E402
 from payloadctl import registry  # noqa: E402
 from payloadctl.cli import main  # noqa: E402
 from payloadctl.montecarlo import run_variations  # noqa: E402
@@ -106,25 +106,70 @@ def _stored(out) -> int:
             return 0
 
 
-def test_sigkill_at_a_random_moment_then_resume_equals_the_uninterrupted_study(uninterrupted, tmp_path):
-    rng = np.random.default_rng()
-    k = int(rng.integers(1, TRIALS // 2))  # kill once the store shows k finished trials, plus a random extra
+# The child of the SIGKILL test: `payloadctl tune` whose store write and evaluation are wrapped so that, at the
+# kill point, it prints one line and blocks (reading stdin) until the test kills it. The test waits for that line
+# (a blocking read: the event), never for a time.
+_KILL_CHILD = r"""
+import sys
+
+import payloadctl.tuning.study as study
+from payloadctl.cli import main
+
+k, where, argv = int(sys.argv[1]), sys.argv[2], sys.argv[3:]
+add_finished, evaluate = study.add_finished, study.evaluate
+stored = [0]
+
+
+def block(line):
+    print(line, flush=True)
+    sys.stdin.read()  # until the test kills this process; EOF only if the test has gone
+    raise SystemExit(f"stdin closed at the kill point ({line})")
+
+
+def add_finished_then_block(store, frozen):
+    add_finished(store, frozen)  # one transaction: committed once it returns
+    stored[0] += 1
+    if where == "stored" and stored[0] == k:
+        block(f"trial {k} stored")
+
+
+def evaluate_then_block(*args, **kwargs):
+    result = evaluate(*args, **kwargs)
+    if where == "evaluating" and stored[0] == k:
+        block(f"trial {k + 1} evaluated, not stored")
+    return result
+
+
+study.add_finished, study.evaluate = add_finished_then_block, evaluate_then_block
+sys.exit(main(argv))
+"""
+_KILL_RNG = np.random.default_rng(20240611)  # seeded: the same kill points on every run (k is in the test id)
+KILLS = [(where, int(_KILL_RNG.integers(1, TRIALS // 2))) for where in ("stored", "evaluating")]
+
+
+@pytest.mark.parametrize(("where", "k"), KILLS, ids=[f"{where}-k{k}" for where, k in KILLS])
+def test_sigkill_at_a_kill_point_then_resume_equals_the_uninterrupted_study(uninterrupted, tmp_path, where, k):
+    """SIGKILL right after the k-th trial is stored, or while trial k + 1 is evaluated (computed, not stored):
+    the store holds exactly k trials, and the resumed study is the uninterrupted one."""
     out = tmp_path / "study"
-    cmd = [sys.executable, "-m", "payloadctl.cli", "tune", *ARGS, "--trials", str(TRIALS), "--out", str(out),
-           "--no-progress", "--no-figure"]  # fmt: skip
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    deadline = time.monotonic() + 300  # a guard against a hang only
-    try:
-        while _stored(out) < k and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.002)
-        time.sleep(rng.uniform(0.0, 0.05))
-        if proc.poll() is None:
-            os.kill(proc.pid, signal.SIGKILL)
-    finally:
-        _, err = proc.communicate()
-    assert proc.returncode == -signal.SIGKILL, err.decode()
+    argv = ["tune", *ARGS, "--trials", str(TRIALS), "--out", str(out), "--no-progress", "--no-figure"]
+    expected = f"trial {k} stored" if where == "stored" else f"trial {k + 1} evaluated, not stored"
+    with open(tmp_path / "stderr.txt", "w+b") as stderr:  # a file, not a pipe: the child never blocks writing it
+        proc = subprocess.Popen([sys.executable, "-c", _KILL_CHILD, str(k), where, *argv],
+                                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=stderr)  # fmt: skip
+        try:
+            line = proc.stdout.readline().decode()  # blocks until the child is at its kill point, or EOF if it died
+        finally:
+            proc.kill()  # SIGKILL, at the kill point (a child that has already ended is not signalled)
+            proc.stdin.close()
+            proc.wait()
+            proc.stdout.close()
+        stderr.seek(0)
+        err = stderr.read().decode()
+    assert line == expected + "\n", f"the child did not reach its kill point; stdout {line!r}, stderr:\n{err}"
+    assert proc.returncode == -signal.SIGKILL, err
     killed_at = _stored(out)
-    assert k <= killed_at < TRIALS
+    assert killed_at == k and k <= killed_at < TRIALS
     assert main(["tune", *ARGS, "--trials", str(TRIALS), "--out", str(out), "--resume", "--no-progress"]) == 0
     report = tune(_config(), out, resume=True)  # already complete: nothing is computed
     assert report.computed == 0
@@ -164,6 +209,67 @@ def test_changed_configuration_on_resume_is_refused(tmp_path, capsys):
     assert "scenario_digest" in err
     err = _error(capsys, ["tune", *ARGS, "--trials", "3", "--out", out])  # no --resume on an existing study
     assert "already holds a study" in err
+
+
+NOT_A_STUDY = {
+    "text": "file is not a database",
+    "truncated": "database disk image is malformed",
+    "empty": "file is empty",
+    "foreign-sqlite": "it has no Optuna tables",
+    "another-optuna-study": "it holds no study named 'payloadctl-tune'",
+}
+
+
+def _not_a_study(kind: str, tmp_path, uninterrupted) -> bytes:
+    """The bytes of a study.db that is not a study of payloadctl tune."""
+    if kind == "text":
+        return b"trials = 24\nbest = 0.0012\n"
+    if kind == "empty":
+        return b""
+    whole = tmp_path / "whole.db"
+    if kind == "truncated":  # the first half of a real study, its WAL copied in (SQLite's backup)
+        study = f"file:{uninterrupted.folder / 'study.db'}?mode=ro"
+        with (
+            contextlib.closing(sqlite3.connect(study, uri=True)) as src,
+            contextlib.closing(sqlite3.connect(whole)) as dst,
+        ):
+            src.backup(dst)
+        data = whole.read_bytes()
+        return data[: len(data) // 2]
+    if kind == "foreign-sqlite":
+        with contextlib.closing(sqlite3.connect(whole)) as con:
+            con.execute("CREATE TABLE runs (name TEXT)")
+            con.execute("INSERT INTO runs VALUES ('x')")
+            con.commit()
+    else:
+        import optuna
+
+        optuna.create_study(storage=f"sqlite:///{whole}", study_name="someone-else")
+    return whole.read_bytes()
+
+
+@pytest.mark.parametrize("kind", list(NOT_A_STUDY))
+def test_resume_of_a_study_db_that_is_not_a_study_is_one_line_and_leaves_it_unchanged(
+    uninterrupted, tmp_path, capsys, monkeypatch, kind
+):
+    """Refused before any work starts (no scenario is drawn), from the command line and from Python, with the file
+    byte for byte as it was and nothing left beside it."""
+    data = _not_a_study(kind, tmp_path, uninterrupted)
+    out = tmp_path / "s"
+    out.mkdir()
+    path = out / "study.db"
+    path.write_bytes(data)
+    monkeypatch.setattr(tuning_study, "make_problem", lambda *a, **kw: pytest.fail("work started"))
+    message = f"{path} is not a payloadctl study database ({NOT_A_STUDY[kind]}"
+    allowed = "; allowed: a study.db written by payloadctl tune, or a new --out folder"
+    err = _error(capsys, ["tune", *ARGS, "--trials", "3", "--out", str(out), "--resume", "--no-progress"])
+    assert err.startswith(f"payloadctl: error: {message}") and err.endswith(f"){allowed}\n"), err
+    assert path.read_bytes() == data
+    with pytest.raises(ValueError, match=re.escape(message)) as raised:
+        tune(_config(), out, resume=True)
+    assert str(raised.value).endswith(allowed) and f"payloadctl: error: {raised.value}\n" == err
+    assert path.read_bytes() == data
+    assert sorted(p.name for p in out.iterdir()) == [".lock", "study.db"]  # no -wal, -shm, or output
 
 
 @pytest.mark.parametrize(

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from .. import _validate as v
-from ._store import add_finished, locked, open_store
+from ._store import add_finished, check_store, locked, open_store
 from .objective import Problem, check_objective, evaluate, make_problem
 from .spaces import Range, mirror, search_space, space_dict
 
@@ -243,8 +243,9 @@ def tune(
     folder : str or Path
         Output folder: holds ``study.db`` (the store); :mod:`payloadctl.tuning.output` writes the rest.
     resume : bool
-        Continue the study stored in ``folder`` (refused if its configuration differs); without it a folder that
-        already holds a study is refused.
+        Continue the study stored in ``folder`` (refused if its configuration differs; a ``study.db`` that is not
+        a study of ``payloadctl tune``, e.g. a text file, truncated or empty, is refused before any work and left
+        unchanged); without it a folder that already holds a study is refused.
     scheduler : str, distributed.Client or None
         None: trials run here one after the other. A Dask scheduler address or client: trials run as tasks there.
     threads : int or None
@@ -265,9 +266,10 @@ def tune(
     own = base.tunable()
     paper = mirror(space, {k: own[k] for k in space})  # the sampler's parameters of the scenario's gains
     c = config
-    problem = make_problem(c.scenario, c.controller, c.runs, c.seed, c.objective, c.penalty)
     dist = distributions(space)
     with locked(folder):
+        check_store(folder, resume)  # before any work: a study.db that cannot be continued is refused, unchanged
+        problem = make_problem(c.scenario, c.controller, c.runs, c.seed, c.objective, c.penalty)
         study = open_store(config, folder, resume)
         stored = study.get_trials(deepcopy=False)
         memory = _memory_study(config, stored, paper, dist)
