@@ -30,8 +30,10 @@ PIDS = ArmController((_pid(1.0), _pid(0.15)))
 
 
 def _scenario(controller=PIDS, payload=None, duration=0.4, **kw):
+    """A short run with step set-points; the tool's error bound off (these tests check the loop's arithmetic)."""
     sp = (Schedule((0.0, 0.05), (0.0, 0.6)), Schedule((0.0, 0.1), (0.0, -0.8)))
     pay = Schedule((0.0, 0.2), (0.0, 1.5)) if payload is None else payload
+    kw.setdefault("max_tool_error", np.inf)
     return ArmScenario(arm=ARM, controller=controller, setpoints=sp, payload=pay, duration=duration, **kw)
 
 
@@ -163,7 +165,8 @@ def test_tool_error_is_the_distance_of_the_tool_points():
     assert run.result.tool_max_error[0] == pytest.approx(np.max(run.tool_error), rel=1e-12)
 
 
-@pytest.mark.parametrize("lanes", [1, 4])  # 4: a full group and a group of one lane and three repeats
+@pytest.mark.parametrize("lanes", [1, 4, 16])  # 4: a full group and a group of one lane and three repeats; 16: the
+# loop the commands run for 32 runs or more (one group, 11 lanes repeating the last scenario)
 def test_batch_lanes_equal_single_runs(lanes):
     masses = [0.0, 1.0, 3.0, 40.0, 2.0]  # 40 kg at the tool: joint 1 cannot hold it (a run that ends early)
     scen = [_scenario(payload=Schedule((0.0, 0.2), (0.0, m)), duration=0.5, max_error=0.5) for m in masses]

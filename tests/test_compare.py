@@ -49,7 +49,8 @@ def test_league_summary_against_a_hand_computed_case():
     # b: 0.3 everywhere it was feasible, nothing failed
     assert (b["median"], b["cost"], b["ci_low"], b["ci_high"]) == (0.3, 0.3, 0.3, 0.3)
     assert b["max_abs_error_p95"] == pytest.approx(3.85) and b["control_effort_median"] == 2.5
-    assert (b["failed_rate"], b["infeasible_rate"], b["completed"], b["gains"]) == (0.0, 0.0, 5, "tuned: gain=2")
+    # the infeasible share is the run's, not the law's: b completed run 4 (infeasible), and it is still infeasible
+    assert (b["failed_rate"], b["infeasible_rate"], b["completed"], b["gains"]) == (0.0, 0.2, 5, "tuned: gain=2")
     assert a["ties"] == "b" and b["ties"] == "a"  # [0.1, 0.4] contains 0.3
     text = markdown(League(rows, {}, "iae", 5, 0))
     lines = text.strip().splitlines()

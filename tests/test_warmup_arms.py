@@ -43,7 +43,9 @@ def test_the_arm_callees_have_the_argument_types_the_loop_passes():
                 assert _misses(kernel) == misses, (controller, lanes, kernel.py_func.__qualname__)
             assert tuple(signature) in _signatures(kernel), (controller, lanes, kernel.py_func.__qualname__)
     afc = _short("two_link_payload", "afc").controller.law
-    assert [k.py_func.__name__ for k, _ in arm_callees.law_specific(afc)] == ["command", "update"]
+    # the AFC's leaves as the arm loop compiles them: copies without fast-math flags (``control.joint_law``)
+    names = [k.py_func.__name__ for k, _ in arm_callees.law_specific(afc)]
+    assert [n.split("__")[0] for n in names] == ["command", "update"] and all("__arm_" in n for n in names)
     assert arm_callees.law_specific(_short("two_link_payload", "smc").controller.law) == []
 
 

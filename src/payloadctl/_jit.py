@@ -38,6 +38,21 @@ law's loop, and a long law's ``command`` and ``update`` (the AFC's), which numba
 the loop. Measured in BENCHMARKS.md, "Cold start" and "Issue 14, third session"."""
 
 
+jit_exact_loop = numba.njit(cache=True, nogil=True, error_model="numpy")
+"""Decorator for the arm loop: as :data:`jit_loop`, without fast-math flags, so that every operation is rounded as
+the source writes it (IEEE 754), whatever the CPU and however LLVM vectorises the loops over lanes.
+
+With ``fastmath={"contract"}`` LLVM may fuse ``a * b + c * d`` as ``fma(a, b, c * d)`` or as ``fma(c, d, a * b)``,
+and which one it picks depends on the code it generates for the lane count and the CPU: a 4-lane arm loop
+compiled for an AMD Zen 5 differed from the same runs in one lane in the last bit. Without contraction the scalar
+and the vector code round alike, on a CPU with FMA or without, so an arm's run is bitwise the same in any lane
+count and for any x86-64 target numba compiles for (tested under ``NUMBA_CPU_NAME=generic`` against the host).
+"""
+
+jit_exact_leaf = numba.njit(cache=True, nogil=True, error_model="numpy", forceinline=True)
+"""Decorator for the arm loop's pieces compiled on their own: :data:`jit_loop_leaf` without fast-math flags."""
+
+
 def python_function(f):
     """The plain-Python function behind a kernel (the kernel itself when JIT is disabled)."""
     return getattr(f, "py_func", f)

@@ -37,7 +37,11 @@ def shared(joints: int, lanes: int) -> list[tuple]:
 
 def law_specific(law) -> list[tuple]:
     """``(kernel, argument types)`` of the callees of ``law``'s arm loop that belong to that law: its ``command``
-    and ``update`` if they are leaves (the AFC's), called with the joint-lane count as an int64."""
+    and ``update`` if they are leaves (the AFC's), as the arm loop compiles them (``control.joint_law``), called
+    with the joint-lane count as an int64."""
+    from .control import joint_law
+
+    law = joint_law(law)
     out = []
     order = types.literal(ORDER)
     if _leaf(law.command):

@@ -11,17 +11,15 @@ at ``10 i``, ...) it needed more checks than its limit and left every long loop 
 
 from __future__ import annotations
 
-import numba
-
 from .._elementary import _C1, _C2, _C3, _C4, _C5, _C6, _PIO2_1, _PIO2_2, _PIO2_2T, _ROUND, _TWO_OVER_PI  # isort: skip
 from .._elementary import _S1, _S2, _S3, _S4, _S5, _S6  # isort: skip
-from .._jit import jit_inline
+from .._jit import jit_exact_leaf, jit_inline
 
-kernel = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, forceinline=True)
+kernel = jit_exact_leaf
 """Decorator of the arm kernels: compiled on their own and inlined by LLVM into a caller (as ``_jit.jit_leaf``),
 where the lane and joint counts are often compile-time constants; a division by zero gives inf/NaN, no
-exception check in the loops over lanes. ``fastmath={"contract"}`` only fuses ``a * b + c`` into one multiply-add
-(rounded once), as the simulation loop (``_jit.jit_loop``): nothing is reordered."""
+exception check in the loops over lanes. No fast-math flags (``_jit.jit_exact_leaf``): every product and sum is
+rounded as written, so a lane's result depends neither on how LLVM vectorises the loop nor on the CPU."""
 
 HEAD = 7
 BLOCK = 17

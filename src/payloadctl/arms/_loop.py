@@ -24,9 +24,9 @@ import math
 import numpy as np
 
 from .. import metrics as mt
+from .._jit import jit_exact_leaf as _loop_leaf
+from .._jit import jit_exact_loop as _jit_loop
 from .._jit import jit_inline
-from .._jit import jit_loop as _jit_loop
-from .._jit import jit_loop_leaf as _loop_leaf
 from ..schedules import CHANNELS, PAYLOAD, SETPOINT
 from ..simulation._lanes import _int
 from ..simulation._loop import (
@@ -166,8 +166,8 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
       states (one row per joint of each scenario, row ``s * J + j``), the structure (``DECENTRALISED`` ...) and
       the payload (S,) its model uses (kg; NaN: the true payload);
     - ``signals = (sch_t, sch_v)``: packed schedules, one row per joint;
-    - ``grid = (Ts, N, substeps, pf_omega, pf_a, pf_np, E_Ts, max_error, ev_end, ev_ws, end_start)``, the error
-      bound (rad) per joint row, the event windows per scenario;
+    - ``grid = (Ts, N, substeps, pf_omega, pf_a, pf_np, E_Ts, max_error, max_tool, ev_end, ev_ws, end_start)``,
+      the error bound (rad) per joint row, the tool's error bound (m) and the event windows per scenario;
     - ``outputs = (record, out_x, out_ref, out_u, out_m, out_tool, metrics, task, status, last)``: recorded
       trajectories (filled where reached), metrics per joint row, task-space metrics (S, 2: max and mean of the
       tool's distance to its reference point, m), status and last sample per scenario.
@@ -177,7 +177,7 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
     params, x0, xlo, xhi, tau_max = arm
     cp, bp, cs, work_size, structure, model_payload = controller
     sch_t, sch_v = signals
-    Ts, N, substeps, pf_omega, pf_a, pf_np, E_Ts, max_error, ev_end, ev_ws, end_start = grid
+    Ts, N, substeps, pf_omega, pf_a, pf_np, E_Ts, max_error, max_tool, ev_end, ev_ws, end_start = grid
     record, out_x, out_ref, out_u, out_m, out_tool, metrics, task, status, last = outputs
     J, La = len(joints), len(lanes)
     L = J * La
@@ -198,6 +198,7 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
     ael, t_any, maxel = _stack(joints, lanes), _stack(joints, lanes), _stack(joints, lanes)
     row = (0.0,)
     mvec, mhat, tool_max, tool_iae = _stack(row, lanes), _stack(row, lanes), _stack(row, lanes), _stack(row, lanes)
+    tool_now = _stack(row, lanes)
     cpl, bpl = np.empty(cp.shape[1] * L), np.empty(bp.shape[1] * L)
     csl, work = np.empty(max(Ns, 1) * L), np.empty(max(work_size, 1) * L)
     C = len(_CHANNEL_ROWS)
@@ -262,6 +263,7 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
                 p0, p1, p2 = tool_point(params, x, a, La, J)
                 r0, r1, r2 = tool_point(params, ref, a, La, J)  # ref's first J*La values are the joints' y_r
                 dist = math.sqrt((p0 - r0) ** 2 + (p1 - r1) ** 2 + (p2 - r2) ** 2)
+                tool_now[a] = dist
                 tool_max[a] = max(tool_max[a], dist)
                 tool_iae[a] += w * dist
                 if record and live[a]:
@@ -278,6 +280,9 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
                         if ael[j * La + a] > maxel[j * La + a] and live[a]:
                             live[a] = False
                             _retire_arm(sida[a], a, La64, J64, st_bound, _int(k), csl, cs, metrics, task, status, last)
+                    if tool_now[a] > max_tool[sida[a]] and live[a]:  # the tool strayed: the arm is lost
+                        live[a] = False
+                        _retire_arm(sida[a], a, La64, J64, st_bound, _int(k), csl, cs, metrics, task, status, last)
             if k == N:
                 if record:
                     for a in range(La):

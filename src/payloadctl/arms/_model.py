@@ -241,6 +241,12 @@ class SerialArm:
         """Joint viscous friction torque ``D dq``, N m, shape (n,), that opposes the motion."""
         return self.damping * _vector("dq", dq, self.dof)
 
+    @property
+    def reach(self) -> float:
+        """Largest distance of the tool from the first joint's axis, m: the lengths of the joint offsets after the
+        first and of the tool offset, added (an upper bound, reached when the links line up)."""
+        return float(np.linalg.norm(self.joint_xyz[1:], axis=1).sum() + np.linalg.norm(self.tool_offset))
+
     def link_poses(self, q) -> list[tuple[np.ndarray, np.ndarray]]:
         """Rotation (3, 3) and origin (3,) of every link frame in the base frame (m), from the URDF transforms."""
         qs = _vector("q", q, self.dof)

@@ -6,12 +6,10 @@ For the arm tests and benchmarks; the simulation engine keeps its own integrator
 
 from __future__ import annotations
 
-import numba
-
-from .._jit import jit_inline
+from .._jit import jit_exact_loop, jit_inline
 from ._kernels import arm_accel_lanes, kernel, scratch_size
 
-driver = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+driver = jit_exact_loop
 """Decorator of the entry points that fix the lane and joint counts at compile time (the kernels inline)."""
 
 

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import IntEnum
 from pathlib import Path
-from types import SimpleNamespace
+from types import ModuleType, SimpleNamespace
 
 import numba
 import numpy as np
@@ -102,6 +102,16 @@ class ArmController:
         return self.joints[0].kernels
 
 
+JOINT_ERROR_BOUND = math.pi / 2
+"""Default joint error bound of an arm run, rad: a joint a quarter turn from its reference has lost it."""
+
+TOOL_ERROR_FRACTION = 0.3
+"""Default bound on the tool's distance from its reference point, as a fraction of the arm's reach (0.21 m for the
+planar arm's 0.7 m). Chosen from the shipped laws on 100 cycles of ``two_link_payload`` (seed 2) without bounds:
+every law that tracks (PID, PD plus gravity, computed torque) stays within 0.17 m (PID 0.11 m, PD plus gravity
+0.17 m), while the cycles the SMC and the AFC lose swing the tool 0.3 to 1.0 m away."""
+
+
 @dataclass(frozen=True, eq=False)
 class ArmScenario:
     """One closed-loop run of an arm (SI units).
@@ -125,8 +135,13 @@ class ArmScenario:
     prefilter_frequency : float
         rad/s, critically damped second-order prefilter of each set-point (0: none).
     max_error : float
-        rad; a joint error beyond it ends the run as diverged (``ERROR_BOUND``).
+        rad (> 0, inf allowed); a joint error beyond it ends the run as diverged (``ERROR_BOUND``). Default
+        :data:`JOINT_ERROR_BOUND`.
     name : str
+    max_tool_error : float or None
+        m (> 0, inf allowed); a distance of the tool from its reference point beyond it ends the run as diverged
+        (``ERROR_BOUND``: the arm is lost). None: :data:`TOOL_ERROR_FRACTION` of the arm's reach
+        (:attr:`~payloadctl.arms.SerialArm.reach`).
     """
 
     arm: SerialArm
@@ -138,8 +153,9 @@ class ArmScenario:
     sample_time: float = 1e-3
     substeps: int = 1
     prefilter_frequency: float = 4.0
-    max_error: float = math.inf
+    max_error: float = JOINT_ERROR_BOUND
     name: str = "arm"
+    max_tool_error: float | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.arm, SerialArm):
@@ -174,6 +190,12 @@ class ArmScenario:
         v.nonnegative("prefilter_frequency", self.prefilter_frequency, "rad/s")
         if not float(self.max_error) > 0:
             raise ValueError(f"max_error={self.max_error!r} is not allowed; allowed: a number > 0 (rad) or inf")
+        if self.max_tool_error is None:
+            object.__setattr__(self, "max_tool_error", TOOL_ERROR_FRACTION * self.arm.reach)
+        elif not float(self.max_tool_error) > 0:
+            raise ValueError(
+                f"max_tool_error={self.max_tool_error!r} is not allowed; allowed: a number > 0 (m), inf, or None"
+            )
 
     @property
     def samples(self) -> int:
@@ -251,20 +273,39 @@ class ArmRun:
 
 
 _LOOPS: dict = {}
+_JOINT_LAWS: dict = {}
+
+
+def _tag(law) -> str:
+    """The name of ``law``'s arm loop: numba checks only the loop's own file for staleness, so it digests every file
+    whose code the loop inlines (the arm's modules and the engine's helpers in simulation/; the law's sources are in
+    the law's tag)."""
+    here = Path(__file__).resolve().parent
+    digest = hashlib.sha1()
+    for f in [*sorted(here.glob("*.py")), *sorted((here.parent / "simulation").glob("*.py"))]:
+        digest.update(f.read_bytes())
+    return f"arm_{_kernels._law_tag(law)}_{digest.hexdigest()[:8]}"
+
+
+def joint_law(law) -> ModuleType:
+    """``law``'s ``command`` and ``update`` as the arm loop calls them: compiled without fast-math flags, as the
+    loop itself (``_jit.jit_exact_loop``), so that no operation of an arm's run depends on the CPU or the lanes."""
+    if law not in _JOINT_LAWS:
+        exact = {"fastmath": False}
+        steps = {"command": law.command, "update": law.update}
+        own = _kernels._rebind(steps, vars(law), {}, {"command": exact, "update": exact}, _tag(law))
+        module = ModuleType(f"{law.__name__}__exact")  # a module: numba reads its attributes when it types the loop
+        module.SCRATCH_ROWS, module.command, module.update = law.SCRATCH_ROWS, own["command"], own["update"]
+        _JOINT_LAWS[law] = module
+    return _JOINT_LAWS[law]
 
 
 def _kernel(law):
     """``run_arm_lanes`` compiled against ``law`` (cached on disk under a digest of the sources it inlines)."""
     if law not in _LOOPS:
-        # numba checks only the loop's own file for staleness: digest every file whose code it inlines (the arm's
-        # modules and the engine's helpers in simulation/; the law's sources are in its tag)
-        here = Path(__file__).resolve().parent
-        digest = hashlib.sha1()
-        for f in [*sorted(here.glob("*.py")), *sorted((here.parent / "simulation").glob("*.py"))]:
-            digest.update(f.read_bytes())
-        tag = f"arm_{_kernels._law_tag(law)}_{digest.hexdigest()[:8]}"
         names = {"run_arm_lanes": _loop.run_arm_lanes}
-        bound = _kernels._rebind(names, vars(_loop), {"law": law}, {"run_arm_lanes": {"cache": True}}, tag)
+        options = {"run_arm_lanes": {"cache": True}}
+        bound = _kernels._rebind(names, vars(_loop), {"law": joint_law(law)}, options, _tag(law))
         _LOOPS[law] = SimpleNamespace(**bound)
     return _LOOPS[law].run_arm_lanes
 
@@ -375,6 +416,8 @@ def run_arm_batch(scenarios: Sequence[ArmScenario], *, record: bool = False, thr
     xhi = np.r_[arm.position_upper, np.full(n, np.inf)]
     mp = np.array([np.nan if s.controller.model_payload is None else s.controller.model_payload for s in scenarios])
     max_error = np.repeat([float(s.max_error) for s in scenarios], n)
+    end_start = mt.end_start_index(T, Ts)
+    max_tool = np.array([float(s.max_tool_error) for s in scenarios])  # type: ignore[arg-type]  # a float here
     metrics = np.full((S * n, len(mt.NAMES)), np.nan)
     task = np.full((S, 2), np.nan)
     status, last = np.zeros(S, np.int64), np.zeros(S, np.int64)
@@ -386,7 +429,7 @@ def run_arm_batch(scenarios: Sequence[ArmScenario], *, record: bool = False, thr
         (arm.parameters(), x0, xlo, xhi, np.array(arm.torque_limit, float)),  # writeable, as after pickling: one type
         (cp, bp, cs, work, int(s0.controller.structure), mp),
         (sch_t, sch_v),
-        (Ts, N, int(s0.substeps), omega, pf_a, pf_np, E_Ts, max_error, ev_end, ev_ws, mt.end_start_index(T, Ts)),
+        (Ts, N, int(s0.substeps), omega, pf_a, pf_np, E_Ts, max_error, max_tool, ev_end, ev_ws, end_start),
         (bool(record), out_x, out_ref, out_u, out_m, out_tool, metrics, task, status, last),
     )
     La = int(lanes) if lanes is not None else lane_count(S)

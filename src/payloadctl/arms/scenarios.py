@@ -228,17 +228,19 @@ def random_arm_scenarios(name: str, controller: str, runs: int, seed: int = 0) -
 
 
 def feasible(scenario: ArmScenario) -> bool:
-    """Whether the arm can hold the scenario's loads at rest at its set-points: ``|g_j(q, m)| <=`` the torque
-    limit of every joint, at every set-point pose with the largest load held while the arm is at it (a necessary
-    condition, static: the same for every law)."""
+    """Whether the arm can hold the scenario's loads at rest at its set-points: ``|g_j(q, m)| <=`` the torque limit
+    of every joint, at each set-point pose with the largest load held while the set-point is that pose (a necessary
+    condition, static, decided from the scenario alone: the same for every law)."""
     arm = scenario.arm
-    times = sorted({t for s in scenario.setpoints for t in s.times})
-    ok = True
-    for t in times:
+    times = sorted({t for s in scenario.setpoints for t in s.times if t < scenario.duration})
+    pay = scenario.payload
+    for t, t_next in zip(times, [*times[1:], scenario.duration], strict=True):
         q = np.array([s(t).item() for s in scenario.setpoints])
-        m = max(scenario.payload.values)
-        ok = ok and bool(np.all(np.abs(arm.bias(q, np.zeros(arm.dof), m)) <= arm.torque_limit))
-    return ok
+        # the payloads in force on [t, t_next): the one at t and every later switch before t_next
+        held = [pay(t).item()] + [m for tm, m in zip(pay.times, pay.values, strict=True) if t < tm < t_next]
+        if not np.all(np.abs(arm.bias(q, np.zeros(arm.dof), max(held))) <= arm.torque_limit):
+            return False
+    return True
 
 
 class JointSum:

@@ -184,7 +184,7 @@ def montecarlo(args) -> int:
             "iae_sum_median": float(np.median(iae[ok])) if ok.any() else float("nan"),
             "tool_mean_error_median": float(np.median(res.tool_mean_error[ok])) if ok.any() else float("nan"),
             "tool_max_error_p95": float(np.percentile(res.tool_max_error[ok], 95)) if ok.any() else float("nan"),
-            "failure_rate": float((~ok & feas).mean()), "infeasible_rate": float((~ok & ~feas).mean()),
+            "failure_rate": float((~ok & feas).mean()), "infeasible_rate": float((~feas).mean()),
         }  # fmt: skip
         s = summary[c]
         print(

@@ -27,6 +27,12 @@ class Status(IntEnum):
     NONFINITE_INPUT = _loop.NONFINITE_INPUT
 
 
+DEFAULT_MAX_ERROR = math.pi
+"""Default error bound of a one-joint run, rad: an output half a turn from its reference has lost the joint (a
+plant with state bounds is usually stopped by them first). Without it, a plant that states no bounds could spin
+away and still report a completed run."""
+
+
 def status_message(status: int, time: float, state=None, bounds=None, max_error=None) -> str:
     """Human-readable reason for a run's status."""
     s = Status(int(status))
@@ -206,7 +212,7 @@ def prepare(
     noise_std=0.0,
     quantization=0.0,
     seed=0,
-    max_error=math.inf,
+    max_error=DEFAULT_MAX_ERROR,
     controller_state=None,
     memo: PackMemo | None = None,
 ) -> Case:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass
 
@@ -12,7 +11,7 @@ from ..metrics import NAMES, Metrics
 from ._kernels import kernels_for, plant_kernels
 from ._loop import lanes_token, order_token
 from ._pack import controller_arguments, grid_arguments, outcome_arrays, plant_arguments, signal_arguments
-from .setup import Case, Status, prepare, status_message
+from .setup import DEFAULT_MAX_ERROR, Case, Status, prepare, status_message
 
 
 @dataclass(frozen=True)
@@ -173,7 +172,7 @@ def simulate(
     noise_std=0.0,
     quantization: float = 0.0,
     seed: int = 0,
-    max_error: float = math.inf,
+    max_error: float = DEFAULT_MAX_ERROR,
     controller_state=None,
     record_weights: bool = False,
 ) -> SimulationResult:
@@ -212,7 +211,8 @@ def simulate(
     seed : int
         Noise seed; the same seed gives an identical run.
     max_error : float
-        A run whose |e| exceeds this (rad) is flagged as diverged.
+        A run whose |e| exceeds this (rad; > 0, inf allowed) is flagged as diverged (``ERROR_BOUND``); default
+        :data:`~payloadctl.simulation.setup.DEFAULT_MAX_ERROR`, pi rad.
     controller_state : array or None
         Initial controller state (default ``controller.init_state()``).
     record_weights : bool

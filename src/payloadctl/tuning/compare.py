@@ -3,8 +3,9 @@
 Per law, over the ``runs`` variations of :func:`payloadctl.montecarlo.variations` (common random numbers):
 the median of the objective (IAE by default) over its completed feasible runs with a percentile-bootstrap
 confidence interval, the 95th percentile of max|e|, the median control effort and total variation of u
-(chattering), and the divergence rate split into *failed* (diverged although the true plant could hold its
-payloads) and *infeasible* (diverged on a run no admissible input could hold, see :mod:`payloadctl.feasibility`).
+(chattering), the *failed* rate (runs that diverged although the true plant could hold their payloads: the law's
+fault) and the *infeasible* rate (runs no admissible input could hold, see :mod:`payloadctl.feasibility`: physics,
+decided per run before any law runs, so the same for every law).
 Laws are ranked by ``cost = median + penalty * failed / feasible``, the cost :mod:`payloadctl.tuning.objective`
 minimises; ``ties`` lists the laws whose confidence intervals of the median overlap.
 """
@@ -90,7 +91,9 @@ def league_rows(
     Returns
     -------
     list of dict
-        Keys :data:`COLUMNS`, sorted by cost (ties broken by name); rates are fractions of all runs.
+        Keys :data:`COLUMNS`, sorted by cost (ties broken by name); rates are fractions of all runs:
+        ``failed_rate`` the feasible runs the law lost, ``infeasible_rate`` the infeasible runs (the same in every
+        row).
     """
     check_objective(objective)
     v.positive("penalty", penalty)
@@ -120,7 +123,7 @@ def league_rows(
                 "control_effort_median": _quantile(res.column("control_effort")[keep], 50),
                 "total_variation_median": _quantile(res.column("total_variation")[keep], 50),
                 "failed_rate": failed / feas.size,
-                "infeasible_rate": int((~ok & ~feas).sum()) / feas.size,
+                "infeasible_rate": int((~feas).sum()) / feas.size,
                 "completed": int(ok.sum()),
                 "feasible": n_feasible,
                 "runs": int(feas.size),

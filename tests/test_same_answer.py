@@ -1,0 +1,50 @@
+"""The same answer on every machine: an arm's batch is bitwise the same for any x86-64 target numba compiles for.
+
+The arm loop is compiled without fast-math flags (``payloadctl._jit.jit_exact_loop``), so every product and sum
+is rounded as the source writes it: a CPU with fused multiply-add and one without, scalar code and vector code of
+any width, all compute the same bits. The test runs one batch in a child process compiled for
+``NUMBA_CPU_NAME=generic`` (baseline x86-64: SSE2, no FMA, no AVX) and the same batch here, compiled for this
+machine's CPU, and compares every output bit for bit. (With ``fastmath={"contract"}`` in the arm loop, as before,
+the two differ in the last bits on any CPU with FMA.)
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+_BATCH = """
+import dataclasses, hashlib
+import numpy as np
+from payloadctl.arms.control import run_arm_batch
+from payloadctl.arms.scenarios import random_arm_scenarios
+
+def digest(law, lanes):
+    scen = [dataclasses.replace(s, duration=0.6) for s in random_arm_scenarios("two_link_payload", law, 5, seed=2)]
+    batch, rec = run_arm_batch(scen, record=True, lanes=lanes, threads=1)
+    h = hashlib.sha256()
+    for a in (batch.metrics, batch.status, batch.last, batch.tool_max_error, batch.tool_mean_error, *rec):
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()
+"""
+
+
+def _here(law: str, lanes: int) -> str:
+    namespace: dict = {}
+    exec(_BATCH, namespace)  # the same source as the child's
+    return namespace["digest"](law, lanes)
+
+
+@pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT") == "1", reason="compiles for a CPU target")
+def test_an_arm_batch_is_bitwise_the_same_compiled_for_the_generic_x86_64_cpu(tmp_path):
+    cases = [("pid", 4), ("afc", 1)]  # a law inlined by numba, and one compiled on its own (the AFC's leaves)
+    script = _BATCH + f"\nfor law, lanes in {cases!r}:\n    print(digest(law, lanes))\n"
+    env = {**os.environ, "NUMBA_CPU_NAME": "generic", "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    env.pop("NUMBA_CPU_FEATURES", None)
+    child = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, check=False)
+    assert child.returncode == 0, child.stderr
+    generic = child.stdout.split()
+    assert generic == [_here(law, lanes) for law, lanes in cases]
