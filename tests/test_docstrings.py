@@ -16,6 +16,8 @@ from pathlib import Path
 
 import pytest
 
+from payloadctl.laws import LAWS
+
 validate = pytest.importorskip("numpydoc.validate").validate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -33,6 +35,8 @@ PACKAGES = (
     "payloadctl.simulation",
     "payloadctl.sweep",
     "payloadctl.tuning",
+    "payloadctl.lawspec",  # after tuning: Range is documented as payloadctl.tuning.Range
+    "payloadctl.laws",
 )
 
 # The checks that tell a user how to call a name and what it returns. Style checks (SS05 verb form, PR09 final
@@ -104,7 +108,8 @@ def test_public_name_passes_numpydoc_validation(name):
     assert failures(CALLABLES[name]) == [], name
 
 
-def test_every_public_name_is_in_the_api_reference():
+def documented_names() -> set[str]:
+    """Every name the API reference (``docs/api/*.rst``) documents, in full (``payloadctl.controllers.PID``)."""
     text = "\n".join(p.read_text() for p in sorted((ROOT / "docs" / "api").glob("*.rst")))
     documented = set()
     module = None
@@ -116,7 +121,21 @@ def test_every_public_name_is_in_the_api_reference():
             documented.add(name if name.startswith("payloadctl.") else f"{module}.{name}")
         elif module and (m := re.match(r"   ([A-Za-z_][A-Za-z0-9_]*)$", line)):
             documented.add(f"{module}.{m.group(1)}")
+    return documented
+
+
+def test_every_public_name_is_in_the_api_reference():
+    documented = documented_names()
     missing = [
         n for n, obj in NAMES.items() if n not in documented and not isinstance(obj, types.UnionType | type(None))
     ]
     assert missing == []
+
+
+@pytest.mark.parametrize("spec", LAWS, ids=[s.name for s in LAWS])
+def test_every_law_is_in_the_api_reference(spec):
+    """Each law of the one list (``payloadctl.laws.LAWS``) has its class in the API reference."""
+    found = [n for n in documented_names() if n.rsplit(".", 1)[-1] == spec.cls.__name__]
+    assert any(
+        getattr(importlib.import_module(n.rsplit(".", 1)[0]), spec.cls.__name__, None) is spec.cls for n in found
+    )

@@ -15,10 +15,13 @@ import pytest
 
 import payloadctl as pc
 from payloadctl import registry, scenarios
+from payloadctl.experiments import PAPER_CONTROLLERS
+from payloadctl.laws import one_joint
 from payloadctl.schedules import Schedule
 from payloadctl.simulation import simulate, simulate_batch
 
-LAWS = ("pid", "ct_oracle", "ct_nominal", "st_smc", "adaptive_smc", "robust_afc", "payload_est")
+# every one-joint law of the one list but the paper's two (tested on their own in test_simulation and others)
+LAWS = tuple(s.name for s in one_joint() if s.name not in PAPER_CONTROLLERS)
 DURATION = 2.0
 
 

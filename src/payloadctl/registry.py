@@ -29,13 +29,8 @@ from collections.abc import Callable
 
 from . import scenarios as sc
 from .arms import ARM_MODELS
-from .controllers import AdaptiveFuzzy, SlidingMode, Switching
-from .controllers.adaptive_gain_smc import AdaptiveGainSMC
-from .controllers.computed_torque import ComputedTorque
-from .controllers.payload_estimation import PayloadEstimator
-from .controllers.pid import PID
-from .controllers.robust_fuzzy import RobustFuzzy
-from .controllers.super_twisting import SuperTwisting
+from .controllers import AdaptiveFuzzy, Switching
+from .laws import one_joint
 from .plants import DCServo, DelftArm, DelftArmFull, InputAffinePlant
 
 SCENARIOS: dict[str, Callable[[], sc.Scenario]] = {
@@ -57,18 +52,9 @@ PLANTS: dict[str, type] = {
 }
 """Plant name -> plant class."""
 
-CONTROLLERS: dict[str, type] = {
-    "smc": SlidingMode,
-    "afc": AdaptiveFuzzy,
-    "pid": PID,
-    "ct_oracle": ComputedTorque,  # payload_known=True
-    "ct_nominal": ComputedTorque,  # payload_known=False
-    "st_smc": SuperTwisting,
-    "adaptive_smc": AdaptiveGainSMC,
-    "robust_afc": RobustFuzzy,
-    "payload_est": PayloadEstimator,
-}
-"""Controller short name -> controller class."""
+CONTROLLERS: dict[str, type] = {spec.name: spec.cls for spec in one_joint()}
+"""Controller short name -> controller class: every law of :func:`payloadctl.laws.all_laws` with a one-joint form
+(``ct_oracle`` and ``ct_nominal`` are both ``ComputedTorque``, ``payload_known`` True and False)."""
 
 SWITCHING: dict[str, Switching] = {"sgn": Switching.SIGN, "sat": Switching.SATURATION, "tanh": Switching.TANH}
 """Switching-function name -> :class:`~payloadctl.controllers.Switching`."""

@@ -27,14 +27,9 @@ from typing import Any
 
 import numpy as np
 
-from .controllers import AdaptiveFuzzy, SlidingMode, Switching
-from .controllers.adaptive_gain_smc import AdaptiveGainSMC
-from .controllers.computed_torque import ComputedTorque
-from .controllers.payload_estimation import PayloadEstimator
-from .controllers.pid import PID
-from .controllers.robust_fuzzy import RobustFuzzy
-from .controllers.super_twisting import SuperTwisting
+from .controllers import Switching
 from .fuzzy import GaussianBasis
+from .laws import controllers_for
 from .plants import DCServo, DelftArm
 from .schedules import Schedule
 from .simulation import SimulationResult, simulate
@@ -139,72 +134,15 @@ class Scenario:
         )
 
 
-def _baselines_va() -> tuple:
-    """The baseline laws (docs/guide/laws.rst) on the arm of V-A: their class defaults, the models the arm."""
-    arm = DelftArm()
-    return (
-        ("pid", PID()),
-        ("ct_oracle", ComputedTorque.oracle(arm)),
-        ("ct_nominal", ComputedTorque.fixed_payload(arm, 1.175)),
-        ("st_smc", SuperTwisting()),
-        ("adaptive_smc", AdaptiveGainSMC()),
-        ("robust_afc", RobustFuzzy()),
-        ("payload_est", PayloadEstimator()),
-    )
-
-
-def _baselines_vb(servo: DCServo) -> tuple:
-    """The baseline laws on the servo of V-B: SMC surface 15 1/s and the servo model at 30 g, as the paper's SMC;
-    the robust AFC on the paper's V-B AFC; the payload estimate starting at 50 g."""
-    return (
-        ("pid", PID.for_plant(servo, state=(0.0, 0.0), payload=0.03)),
-        ("ct_oracle", ComputedTorque.oracle(servo)),
-        ("ct_nominal", ComputedTorque.fixed_payload(servo, 0.03)),
-        ("st_smc", SuperTwisting(surface_slope=15.0, nominal_plant=servo, nominal_payload=0.03)),
-        ("adaptive_smc", AdaptiveGainSMC(surface_slope=15.0, nominal_plant=servo, nominal_payload=0.03)),
-        (
-            "robust_afc",
-            RobustFuzzy(
-                feedback=(50.0, 15.0),
-                learning_rate_f=100.0,
-                learning_rate_g=500.0,
-                gain_sign=1,
-                gain_bound=1.0,
-                initial_g_weights=20.0,
-                robust_gain=2.0,
-                robust_boundary_layer=0.5,
-            ),
-        ),
-        (
-            "payload_est",
-            PayloadEstimator(
-                model=servo, adaptation_rate=1e-3, initial_payload=0.05, min_payload=0.005, max_payload=0.2
-            ),
-        ),
-    )
-
-
 def paper_va() -> Scenario:
-    """Section V-A: the arm with varying payload and set-points (Table I, Fig. 3)."""
+    """Section V-A: the arm with varying payload and set-points (Table I, Fig. 3); every law of
+    :func:`payloadctl.laws.all_laws` with its default for the arm."""
+    arm = DelftArm()
     return Scenario(
         name="paper_va",
         description="Delft arm, payload every 10 s, set-point every 25 s, +0.2 rad output disturbance at 53 s",
-        plant=DelftArm(),
-        controllers=(
-            (
-                "smc",
-                SlidingMode(
-                    surface_slope=10.0,
-                    gain=10.0,
-                    boundary_layer=10.0,
-                    switching=Switching.SATURATION,
-                    nominal_drift=24.52,
-                    nominal_gain=-226.59,
-                ),
-            ),
-            ("afc", AdaptiveFuzzy()),
-            *_baselines_va(),
-        ),
+        plant=arm,
+        controllers=controllers_for(arm),
         x0=(PI / 2, 0.0),
         payload=Schedule.every(10.0, [0.35, 1.6, 0.35, 0.9, 0.35, 1.2, 0.35, 0.7, 0.35, 1.8]),
         setpoint=Schedule.every(25.0, [2 * PI / 3, PI / 3, 5 * PI / 6, PI / 2]),
@@ -213,38 +151,14 @@ def paper_va() -> Scenario:
 
 
 def paper_vb() -> Scenario:
-    """Section V-B: the DC servo with its constant 30 g payload (Table III, Figs. 5-6)."""
+    """Section V-B: the DC servo with its constant 30 g payload (Table III, Figs. 5-6); every law of
+    :func:`payloadctl.laws.all_laws` with its default for the servo."""
     servo = DCServo()
     return Scenario(
         name="paper_vb",
         description="DC servo, constant 30 g payload, set-point every 20 s",
         plant=servo,
-        controllers=(
-            (
-                "smc",
-                SlidingMode(
-                    surface_slope=15.0,
-                    gain=10.0,
-                    boundary_layer=1.0,
-                    switching=Switching.SATURATION,
-                    nominal_plant=servo,
-                    nominal_payload=0.03,
-                ),
-            ),
-            (
-                "afc",
-                AdaptiveFuzzy(
-                    feedback=(50.0, 15.0),
-                    p_n=(10.0, 1.0),  # the paper's stated p_n (Section V-A; "other parameters the same")
-                    learning_rate_f=100.0,
-                    learning_rate_g=500.0,
-                    gain_sign=1,
-                    gain_bound=1.0,
-                    initial_g_weights=20.0,
-                ),
-            ),
-            *_baselines_vb(servo),
-        ),
+        controllers=controllers_for(servo),
         x0=(0.0, 0.0),
         payload=Schedule.constant(0.03),
         setpoint=Schedule.every(20.0, [PI / 2, PI / 4, 3 * PI / 4, PI / 3, 2 * PI / 3]),

@@ -17,6 +17,10 @@ few per law), which ``payloadctl tune`` searches:
   ``g`` initialised at ``1 / J_i``);
 - ``ct_oracle``, ``ct_nominal``: centralised computed torque with the true payload and with a fixed nominal one;
 - ``pd_gravity``: PD per joint plus the gravity torque of the model at the nominal payload.
+
+Each is its law's :class:`~payloadctl.lawspec.ArmUse` (``LawSpec.arm``, declared in the law's module): the joint
+laws from the inertias, torque limits and design, and the structure around them. ``pd_gravity`` is an arm
+controller only (a spec without a one-joint ``default``, of class ``PID``).
 """
 
 from __future__ import annotations
@@ -28,8 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import _validate as v
-from ..controllers import PID, AdaptiveFuzzy, ComputedTorque, SlidingMode
-from ..fuzzy import GaussianBasis
+from ..laws import arm_laws
+from ..lawspec import ArmUse
 from ..schedules import Schedule
 from . import planar_2link, puma560
 from ._model import SerialArm
@@ -94,39 +98,15 @@ def _inertias(arm: SerialArm, case: ArmCase) -> np.ndarray:
     return np.diag(arm.mass_matrix(np.array(case.home), case.nominal_payload)).copy()
 
 
-def _joint_laws(name: str, arm: SerialArm, case: ArmCase, design) -> tuple:
-    w = design.bandwidth
-    J = _inertias(arm, case)
-    if name == "pid" or name == "pd_gravity":
-        fi = design.integral_fraction if name == "pid" else 0.0
-        zeta = design.damping_ratio if name == "pd_gravity" else 1.0
-        return tuple(
-            PID(proportional_gain=3 * j * w * w, integral_gain=fi * j * w**3, derivative_gain=3 * zeta * j * w,
-                derivative_filter=0.1 / w, tracking_time=1.0 / w, initial_integral=0.0)
-            for j in J
-        )  # fmt: skip
-    if name == "smc":
-        f, phi = design.gain_fraction, design.boundary_layer
-        return tuple(
-            SlidingMode(surface_slope=w, gain=min(f * float(lim), 100.0 * f * j * w * w), boundary_layer=phi,
-                        nominal_drift=0.0, nominal_gain=1.0 / j, nominal_plant=None)
-            for j, lim in zip(J, arm.torque_limit, strict=True)
-        )  # fmt: skip
-    if name == "afc":
-        basis = GaussianBasis.evenly_spaced(-math.pi, math.pi, 13, math.pi / 6, 0, True)
-        return tuple(
-            AdaptiveFuzzy(feedback=(2 * w, w * w), lyapunov_q=(100.0, 1.0), learning_rate_f=design.learning_rate_f,
-                          learning_rate_g=design.learning_rate_g, basis=basis, gain_sign=1, gain_bound=0.2 / j,
-                          initial_f_weights=0.0, initial_g_weights=1.0 / j)
-            for j in J
-        )  # fmt: skip
-    if name in ("ct_oracle", "ct_nominal"):
-        return (ComputedTorque(feedback=(2 * design.damping_ratio * w, w * w)),) * arm.dof
+def _arm_use(name: str) -> ArmUse:
+    for spec in arm_laws():
+        if spec.name == name:
+            return spec.arm
     raise ValueError(f"controller={name!r} is not known for arms; allowed: {', '.join(ARM_CONTROLLERS)}")
 
 
-ARM_CONTROLLERS = ("pid", "smc", "afc", "ct_oracle", "ct_nominal", "pd_gravity")
-"""Controller names of the arm scenarios (see the module docstring)."""
+ARM_CONTROLLERS = tuple(spec.name for spec in arm_laws())
+"""Controller names of the arm scenarios: the laws of :func:`payloadctl.laws.all_laws` with an ``arm`` use."""
 
 
 def arm_controller(name: str, arm: SerialArm, case: ArmCase, design=None) -> ArmController:
@@ -136,13 +116,12 @@ def arm_controller(name: str, arm: SerialArm, case: ArmCase, design=None) -> Arm
         from .tuning import ArmDesign
 
         design = ArmDesign(bandwidth=case.bandwidth)
-    laws = _joint_laws(name, arm, case, design)
-    if name in ("ct_oracle", "ct_nominal"):
-        payload = None if name == "ct_oracle" else case.nominal_payload
-        return ArmController(laws, Structure.COMPUTED_TORQUE, payload)
-    if name == "pd_gravity":
-        return ArmController(laws, Structure.GRAVITY_COMPENSATION, case.nominal_payload)
-    return ArmController(laws)
+    use = _arm_use(name)
+    laws = use.joint_laws(_inertias(arm, case), arm.torque_limit, design)
+    structure = Structure[use.structure.upper()]
+    if structure is Structure.DECENTRALISED:
+        return ArmController(laws)
+    return ArmController(laws, structure, case.nominal_payload if use.nominal_model else None)
 
 
 def _case(name: str) -> ArmCase:

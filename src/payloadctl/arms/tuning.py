@@ -16,7 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import _validate as v
-from ..tuning.spaces import Range
+from ..laws import arm_laws
+from ..lawspec import Range
 from .control import run_arm_batch, with_controller
 from .scenarios import ARM_CONTROLLERS, CASES, JointSum, arm_controller, feasible, random_arm_scenarios
 
@@ -66,23 +67,8 @@ class ArmDesign:
         return {f.name: float(getattr(self, f.name)) for f in dataclasses.fields(self)}
 
 
-ARM_SPACES: dict[str, dict[str, Range]] = {
-    "pid": {"bandwidth": Range(2.0, 60.0, log=True), "integral_fraction": Range(0.01, 10.0, log=True)},
-    "smc": {
-        "bandwidth": Range(2.0, 60.0, log=True),
-        "boundary_layer": Range(0.05, 20.0, log=True),
-        "gain_fraction": Range(0.05, 1.0, log=True),
-    },
-    "afc": {
-        "bandwidth": Range(2.0, 60.0, log=True),
-        "learning_rate_f": Range(1e2, 1e7, log=True),
-        "learning_rate_g": Range(1e-4, 10.0, log=True),
-    },
-    "ct_oracle": {"bandwidth": Range(2.0, 100.0, log=True), "damping_ratio": Range(0.3, 3.0, log=True)},
-    "ct_nominal": {"bandwidth": Range(2.0, 100.0, log=True), "damping_ratio": Range(0.3, 3.0, log=True)},
-    "pd_gravity": {"bandwidth": Range(2.0, 60.0, log=True), "damping_ratio": Range(0.3, 3.0, log=True)},
-}
-"""Default search space of each arm controller (design knob -> Range)."""
+ARM_SPACES: dict[str, dict[str, Range]] = {spec.name: dict(spec.arm.space) for spec in arm_laws() if spec.arm}
+"""Default search space of each arm controller (design knob -> Range): its ``LawSpec.arm.space``."""
 
 
 @dataclass(frozen=True)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -11,6 +12,7 @@ import numpy as np
 from .. import _validate as v
 from .._jit import jit_inline, jit_loop_leaf, row_count
 from ..fuzzy import GaussianBasis, basis_lanes, basis_structure, divisor
+from ..lawspec import ArmUse, LawSpec, Range, paper_plants
 from ._base import ControllerBase
 
 # parameter layout of parameters(): a head, then lambda = [lambda_n ... lambda_1], p_n, the initial weights
@@ -347,3 +349,48 @@ def update(cp, cs, work, sums, xm, ref, model, u, dt, L, n):
 def model_payload(cp, cs, m_true, l, L):
     """The AFC evaluates no model: the true payload (unused), kg."""
     return m_true
+
+
+def _arm_joint_laws(inertias, torque_limits, design) -> tuple:
+    """The paper's law per joint: 13 memberships over the joint angle, error poles at ``-w`` (rad/s), ``g``
+    initialised at ``1 / J_i`` and bounded below by ``0.2 / J_i`` (1/(kg m^2))."""
+    w = design.bandwidth
+    basis = GaussianBasis.evenly_spaced(-math.pi, math.pi, 13, math.pi / 6, 0, True)
+    return tuple(
+        AdaptiveFuzzy(feedback=(2 * w, w * w), lyapunov_q=(100.0, 1.0), learning_rate_f=design.learning_rate_f,
+                      learning_rate_g=design.learning_rate_g, basis=basis, gain_sign=1, gain_bound=0.2 / j,
+                      initial_f_weights=0.0, initial_g_weights=1.0 / j)
+        for j in inertias
+    )  # fmt: skip
+
+
+SPEC = LawSpec(
+    name="afc",
+    cls=AdaptiveFuzzy,
+    default=paper_plants(
+        arm=lambda arm: AdaptiveFuzzy(),
+        servo=lambda servo: AdaptiveFuzzy(
+            feedback=(50.0, 15.0),
+            p_n=(10.0, 1.0),  # the paper's stated p_n (Section V-A; "other parameters the same")
+            learning_rate_f=100.0,
+            learning_rate_g=500.0,
+            gain_sign=1,
+            gain_bound=1.0,
+            initial_g_weights=20.0,
+        ),
+    ),
+    space={
+        "learning_rate_f": Range(1.0, 1e7, log=True),
+        "learning_rate_g": Range(1.0, 1e8, log=True),
+    },
+    arm=ArmUse(
+        _arm_joint_laws,
+        space={
+            "bandwidth": Range(2.0, 60.0, log=True),
+            "learning_rate_f": Range(1e2, 1e7, log=True),
+            "learning_rate_g": Range(1e-4, 10.0, log=True),
+        },
+    ),
+)
+"""The paper's adaptive fuzzy law (Section III), ``afc``: Section V-A's and V-B's parameters, the arms'
+per-joint AFC."""

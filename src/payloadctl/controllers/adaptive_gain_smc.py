@@ -18,6 +18,7 @@ import numpy as np
 
 from .. import _validate as v
 from .._jit import jit_inline
+from ..lawspec import LawSpec, Range, paper_plants
 from ._law_tools import sat, sgn
 from ._sliding_surface import SurfaceLaw, block_payload, sliding_terms
 
@@ -145,3 +146,21 @@ class AdaptiveGainSMC(SurfaceLaw):
     def init_state(self) -> np.ndarray:
         """``[K(0)]``."""
         return np.array([float(self.initial_gain)])
+
+
+SPEC = LawSpec(
+    name="adaptive_smc",
+    cls=AdaptiveGainSMC,
+    default=paper_plants(
+        arm=lambda arm: AdaptiveGainSMC(),
+        servo=lambda servo: AdaptiveGainSMC(surface_slope=15.0, nominal_plant=servo, nominal_payload=0.03),
+    ),
+    space={
+        "adaptation_rate": Range(0.1, 1e4, log=True),
+        "threshold": Range(1e-4, 1.0, log=True),
+        "boundary_layer": Range(1e-3, 10.0, log=True),
+        "surface_slope": Range(1.0, 1000.0, log=True),
+    },
+)
+"""Adaptive-gain sliding mode, ``adaptive_smc``: the class defaults on the arm, surface 15 1/s and the servo model
+at 30 g on the servo."""

@@ -15,7 +15,8 @@ import numpy as np
 
 from .. import _validate as v
 from .._jit import jit_inline
-from ..plants import DelftArm
+from ..lawspec import ArmUse, LawSpec, Range, paper_plants
+from ..plants import DCServo, DelftArm
 from ._base import ControllerBase
 from ._law_tools import check_model_plant, error_gains, hurwitz_feedback, pole_feedback, repeated_pole
 
@@ -149,3 +150,44 @@ class ComputedTorque(ControllerBase):
     def model_plant(self):
         """The plant whose f and g the loop evaluates for this law."""
         return self.model
+
+
+def _arm_joint_laws(inertias, torque_limits, design) -> tuple:
+    """The same law on every joint, ``v = y_r'' + 2 zeta w e' + w^2 e`` (w rad/s): the arm's inverse dynamics
+    around them is the structure's."""
+    return (ComputedTorque(feedback=(2 * design.damping_ratio * design.bandwidth, design.bandwidth**2)),) * len(
+        inertias
+    )
+
+
+_SPACE = {"bandwidth": Range(0.1, 1e3, log=True)}
+_ARM_SPACE = {"bandwidth": Range(2.0, 100.0, log=True), "damping_ratio": Range(0.3, 3.0, log=True)}
+
+
+def _nominal(plant) -> float:
+    """The fixed payload of ``ct_nominal``, kg: the servo's 30 g, the arm's nominal 1.175 kg."""
+    return 0.03 if isinstance(plant, DCServo) else 1.175
+
+
+ORACLE_SPEC = LawSpec(
+    name="ct_oracle",
+    cls=ComputedTorque,
+    default=paper_plants(arm=ComputedTorque.oracle, servo=ComputedTorque.oracle),
+    space=_SPACE,
+    arm=ArmUse(_arm_joint_laws, structure="computed_torque", nominal_model=False, space=_ARM_SPACE),
+)
+"""Computed torque with the true payload (``payload_known=True``), ``ct_oracle``; on the arms, the centralised
+computed torque with the true payload."""
+
+NOMINAL_SPEC = LawSpec(
+    name="ct_nominal",
+    cls=ComputedTorque,
+    default=paper_plants(
+        arm=lambda arm: ComputedTorque.fixed_payload(arm, _nominal(arm)),
+        servo=lambda servo: ComputedTorque.fixed_payload(servo, _nominal(servo)),
+    ),
+    space=_SPACE,
+    arm=ArmUse(_arm_joint_laws, structure="computed_torque", nominal_model=True, space=_ARM_SPACE),
+)
+"""Computed torque at a fixed nominal payload (``payload_known=False``), ``ct_nominal``; on the arms, the
+centralised computed torque at the case's nominal payload."""

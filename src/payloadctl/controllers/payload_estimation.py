@@ -16,6 +16,7 @@ import numpy as np
 
 from .. import _validate as v
 from .._jit import jit_inline
+from ..lawspec import LawSpec, Range, paper_plants
 from ..plants import DelftArm
 from ._base import ControllerBase
 from ._law_tools import check_model_plant, error_gains, hurwitz_feedback
@@ -154,3 +155,18 @@ class PayloadEstimator(ControllerBase):
     def model_plant(self):
         """The plant whose f, g and payload sensitivities the loop evaluates at m_hat."""
         return self.model
+
+
+SPEC = LawSpec(
+    name="payload_est",
+    cls=PayloadEstimator,
+    default=paper_plants(
+        arm=lambda arm: PayloadEstimator(),
+        servo=lambda servo: PayloadEstimator(
+            model=servo, adaptation_rate=1e-3, initial_payload=0.05, min_payload=0.005, max_payload=0.2
+        ),
+    ),
+    space={"adaptation_rate": Range(1e-6, 100.0, log=True)},
+)
+"""Payload estimation, ``payload_est``: the class defaults on the arm; on the servo its model, the estimate from
+50 g in [5, 200] g."""

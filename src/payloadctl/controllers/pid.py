@@ -17,6 +17,7 @@ import numpy as np
 
 from .. import _validate as v
 from .._jit import jit_inline
+from ..lawspec import ArmUse, LawSpec, Range, paper_plants
 from ._base import ControllerBase
 from ._law_tools import nominal_point
 
@@ -185,3 +186,51 @@ class PID(ControllerBase):
     def model_plant(self):
         """PID uses no model of the plant."""
         return None
+
+
+def _arm_pid(inertias, torque_limits, design, integral_fraction=None, damping_ratio=1.0) -> tuple:
+    """PID per joint, poles at ``-w`` (rad/s) for ``J_i ddq = tau`` (the :meth:`PID.for_plant` rule), the integral
+    gain times ``design.integral_fraction`` and the derivative gain times ``damping_ratio``."""
+    w = design.bandwidth
+    fi = design.integral_fraction if integral_fraction is None else integral_fraction
+    return tuple(
+        PID(proportional_gain=3 * j * w * w, integral_gain=fi * j * w**3, derivative_gain=3 * damping_ratio * j * w,
+            derivative_filter=0.1 / w, tracking_time=1.0 / w, initial_integral=0.0)
+        for j in inertias
+    )  # fmt: skip
+
+
+def _arm_pd(inertias, torque_limits, design) -> tuple:
+    """PD per joint (no integral), derivative gain ``3 zeta J_i w``: the joint laws of ``pd_gravity``."""
+    return _arm_pid(inertias, torque_limits, design, integral_fraction=0.0, damping_ratio=design.damping_ratio)
+
+
+SPEC = LawSpec(
+    name="pid",
+    cls=PID,
+    default=paper_plants(
+        arm=lambda arm: PID(), servo=lambda servo: PID.for_plant(servo, state=(0.0, 0.0), payload=0.03)
+    ),
+    space={
+        "proportional_gain": Range(1e-2, 1e3, log=True, signed=True),
+        "integral_gain": Range(0.1, 1e6, log=True, signed=True),
+        "derivative_gain": Range(1e-3, 100.0, log=True, signed=True),
+    },
+    arm=ArmUse(
+        _arm_pid, space={"bandwidth": Range(2.0, 60.0, log=True), "integral_fraction": Range(0.01, 10.0, log=True)}
+    ),
+)
+"""PID, ``pid``: the class defaults on the arm, ``PID.for_plant`` on the servo at 30 g, decentralised on the arms."""
+
+PD_GRAVITY = LawSpec(
+    name="pd_gravity",
+    cls=PID,
+    default=None,  # an arm structure only: PD per joint plus the arm model's gravity torque at the nominal payload
+    arm=ArmUse(
+        _arm_pd,
+        structure="gravity_compensation",
+        nominal_model=True,
+        space={"bandwidth": Range(2.0, 60.0, log=True), "damping_ratio": Range(0.3, 3.0, log=True)},
+    ),
+)
+"""PD plus gravity compensation, ``pd_gravity``: an arm controller only (no one-joint law of that name)."""

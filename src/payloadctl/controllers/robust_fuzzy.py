@@ -15,6 +15,7 @@ import numpy as np
 
 from .. import _validate as v
 from .._jit import jit_inline, row_count
+from ..lawspec import LawSpec, Range, paper_plants
 from . import adaptive_fuzzy as afc
 from ._law_tools import sat
 from .adaptive_fuzzy import AdaptiveFuzzy
@@ -110,3 +111,30 @@ class RobustFuzzy(AdaptiveFuzzy):
     def model_plant(self):
         """No model of the plant."""
         return None
+
+
+SPEC = LawSpec(
+    name="robust_afc",
+    cls=RobustFuzzy,
+    default=paper_plants(
+        arm=lambda arm: RobustFuzzy(),
+        servo=lambda servo: RobustFuzzy(
+            feedback=(50.0, 15.0),
+            learning_rate_f=100.0,
+            learning_rate_g=500.0,
+            gain_sign=1,
+            gain_bound=1.0,
+            initial_g_weights=20.0,
+            robust_gain=2.0,
+            robust_boundary_layer=0.5,
+        ),
+    ),
+    space={
+        "learning_rate_f": Range(1.0, 1e7, log=True),
+        "learning_rate_g": Range(1.0, 1e8, log=True),
+        "robust_gain": Range(1e-4, 100.0, log=True),
+        "robust_boundary_layer": Range(1e-3, 10.0, log=True),
+    },
+)
+"""The AFC with a robust term, ``robust_afc``: the class defaults on the arm, the paper's V-B AFC with
+``robust_gain = 2`` V on the servo."""

@@ -12,6 +12,7 @@ import numpy as np
 
 from .. import _validate as v
 from .._jit import jit_inline
+from ..lawspec import ArmUse, LawSpec, Range, paper_plants
 from ._sliding_surface import SurfaceLaw, block_payload, sliding_terms
 
 # switching functions psi (the values of :class:`Switching`)
@@ -265,3 +266,52 @@ def update(cp, cs, work, sums, xm, ref, model, u, dt, L, n):
 def model_payload(cp, cs, m_true, l, L):
     """Payload at which the nominal model is evaluated: ``nominal_payload``, kg."""
     return block_payload(cp, SMC_HEAD, l, L)
+
+
+def _arm_joint_laws(inertias, torque_limits, design) -> tuple:
+    """The paper's law per joint, model ``ddq = tau / J_i``: gain ``f min(tau_max, 100 J_i w^2)`` N m, a sat
+    boundary layer ``design.boundary_layer`` rad/s (``w`` = ``design.bandwidth`` rad/s, ``f`` its gain fraction)."""
+    w, f, phi = design.bandwidth, design.gain_fraction, design.boundary_layer
+    return tuple(
+        SlidingMode(surface_slope=w, gain=min(f * float(lim), 100.0 * f * j * w * w), boundary_layer=phi,
+                    nominal_drift=0.0, nominal_gain=1.0 / j, nominal_plant=None)
+        for j, lim in zip(inertias, torque_limits, strict=True)
+    )  # fmt: skip
+
+
+SPEC = LawSpec(
+    name="smc",
+    cls=SlidingMode,
+    default=paper_plants(
+        arm=lambda arm: SlidingMode(
+            surface_slope=10.0,
+            gain=10.0,
+            boundary_layer=10.0,
+            switching=Switching.SATURATION,
+            nominal_drift=24.52,
+            nominal_gain=-226.59,
+        ),
+        servo=lambda servo: SlidingMode(
+            surface_slope=15.0,
+            gain=10.0,
+            boundary_layer=1.0,
+            switching=Switching.SATURATION,
+            nominal_plant=servo,
+            nominal_payload=0.03,
+        ),
+    ),  # fmt: skip
+    space={
+        "gain": Range(1e-3, 100.0, log=True),
+        "boundary_layer": Range(1e-2, 100.0, log=True),
+        "surface_slope": Range(1.0, 1000.0, log=True),
+    },
+    arm=ArmUse(
+        _arm_joint_laws,
+        space={
+            "bandwidth": Range(2.0, 60.0, log=True),
+            "boundary_layer": Range(0.05, 20.0, log=True),
+            "gain_fraction": Range(0.05, 1.0, log=True),
+        },
+    ),
+)
+"""The paper's sliding-mode law (Section IV), ``smc``: Section V-A's and V-B's gains, the arms' per-joint SMC."""

@@ -17,6 +17,7 @@ import numpy as np
 
 from .. import _validate as v
 from .._jit import jit_inline
+from ..lawspec import LawSpec, Range, paper_plants
 from ._law_tools import sgn
 from ._sliding_surface import SurfaceLaw, block_payload, sliding_terms
 
@@ -134,3 +135,20 @@ class SuperTwisting(SurfaceLaw):
     def init_state(self) -> np.ndarray:
         """``[z(0)] = [0]``."""
         return np.zeros(1)
+
+
+SPEC = LawSpec(
+    name="st_smc",
+    cls=SuperTwisting,
+    default=paper_plants(
+        arm=lambda arm: SuperTwisting(),
+        servo=lambda servo: SuperTwisting(surface_slope=15.0, nominal_plant=servo, nominal_payload=0.03),
+    ),
+    space={
+        "k1": Range(0.1, 1e4, log=True),
+        "k2": Range(1.0, 1e6, log=True),
+        "surface_slope": Range(1.0, 1000.0, log=True),
+    },
+)
+"""Super-twisting sliding mode, ``st_smc``: the class defaults on the arm, surface 15 1/s and the servo model at
+30 g on the servo."""

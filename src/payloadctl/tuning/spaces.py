@@ -1,7 +1,8 @@
 """Search spaces of the control laws: one table, keyed by the registry's controller short name.
 
 Each entry maps a tunable field of the law's frozen dataclass to its :class:`Range` (bounds in the field's SI
-unit, linear or log scale). A new law joins tuning and comparison by adding its entry to :data:`SPACES`.
+unit, linear or log scale). Each law declares its space in its :class:`~payloadctl.lawspec.LawSpec` (``space``);
+:data:`SPACES` collects them from :func:`payloadctl.laws.all_laws`. :class:`Range` is ``payloadctl.lawspec.Range``.
 
 ============  =========================  ===========  =====  ==================================================
 law           field                      bounds       scale  unit
@@ -50,94 +51,11 @@ given, sets ``feedback``, so every point of the space is Hurwitz for every order
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
+from ..laws import all_laws
+from ..lawspec import Range
 
-
-@dataclass(frozen=True)
-class Range:
-    """Bounds of one tunable field.
-
-    Parameters
-    ----------
-    low, high : float
-        Inclusive bounds, the field's SI unit; ``low < high``, both finite, of one sign on a log scale (``low > 0``
-        or ``high < 0``).
-    log : bool
-        Sample the logarithm of the field's magnitude uniformly (for gains spanning decades).
-    signed : bool
-        The bounds are of the magnitude (``low >= 0``) and the field takes the sign of the scenario's value
-        (:func:`search_space` resolves it to an ordinary range).
-    """
-
-    low: float
-    high: float
-    log: bool = False
-    signed: bool = False
-
-    def check(self, name: str) -> None:
-        """Raise ValueError naming ``name`` for bounds that are not finite, not ordered, or of two signs on log."""
-        lo, hi = self.low, self.high
-        numbers = isinstance(lo, int | float) and isinstance(hi, int | float)
-        if not (numbers and math.isfinite(lo) and math.isfinite(hi)):
-            raise ValueError(f"space {name}=[{lo!r}, {hi!r}] is not allowed; allowed: finite bounds")
-        if not lo < hi:
-            raise ValueError(f"space {name}=[{lo!r}, {hi!r}] is not allowed; allowed: low < high")
-        if self.log and not (lo > 0 or hi < 0):
-            raise ValueError(
-                f"space {name}=[{lo!r}, {hi!r}] on a log scale is not allowed; allowed: low > 0 or high < 0"
-            )
-        if self.signed and lo < 0:
-            raise ValueError(f"space {name}=[{lo!r}, {hi!r}] is signed; allowed: bounds of the magnitude, low >= 0")
-
-    @property
-    def mirrored(self) -> bool:
-        """A log range of negative bounds: the sampler draws the magnitude (see :func:`mirror`)."""
-        return self.log and self.high < 0
-
-    def to_dict(self) -> dict:
-        return {"low": float(self.low), "high": float(self.high), "log": bool(self.log)}
-
-
-SPACES: dict[str, dict[str, Range]] = {
-    "smc": {
-        "gain": Range(1e-3, 100.0, log=True),
-        "boundary_layer": Range(1e-2, 100.0, log=True),
-        "surface_slope": Range(1.0, 1000.0, log=True),
-    },
-    "afc": {
-        "learning_rate_f": Range(1.0, 1e7, log=True),
-        "learning_rate_g": Range(1.0, 1e8, log=True),
-    },
-    "st_smc": {
-        "k1": Range(0.1, 1e4, log=True),
-        "k2": Range(1.0, 1e6, log=True),
-        "surface_slope": Range(1.0, 1000.0, log=True),
-    },
-    "adaptive_smc": {
-        "adaptation_rate": Range(0.1, 1e4, log=True),
-        "threshold": Range(1e-4, 1.0, log=True),
-        "boundary_layer": Range(1e-3, 10.0, log=True),
-        "surface_slope": Range(1.0, 1000.0, log=True),
-    },
-    "robust_afc": {
-        "learning_rate_f": Range(1.0, 1e7, log=True),
-        "learning_rate_g": Range(1.0, 1e8, log=True),
-        "robust_gain": Range(1e-4, 100.0, log=True),
-        "robust_boundary_layer": Range(1e-3, 10.0, log=True),
-    },
-    "payload_est": {
-        "adaptation_rate": Range(1e-6, 100.0, log=True),
-    },
-    "pid": {
-        "proportional_gain": Range(1e-2, 1e3, log=True, signed=True),
-        "integral_gain": Range(0.1, 1e6, log=True, signed=True),
-        "derivative_gain": Range(1e-3, 100.0, log=True, signed=True),
-    },
-    "ct_oracle": {"bandwidth": Range(0.1, 1e3, log=True)},
-    "ct_nominal": {"bandwidth": Range(0.1, 1e3, log=True)},
-}
-"""Controller short name -> {field -> Range}: the default search space of each law."""
+SPACES: dict[str, dict[str, Range]] = {spec.name: dict(spec.space) for spec in all_laws() if spec.space}
+"""Controller short name -> {field -> Range}: the default search space of each law (its ``LawSpec.space``)."""
 
 
 def parse_range(text: str) -> tuple[str, Range]:
@@ -183,7 +101,7 @@ def search_space(controller_name: str, controller, space: dict[str, Range] | Non
         if controller_name not in SPACES:
             raise ValueError(
                 f"controller={controller_name!r} has no search space; allowed: {', '.join(SPACES)} "
-                "(add its entry to payloadctl.tuning.spaces.SPACES, or give --space FIELD=LOW,HIGH)"
+                "(give its LawSpec a space, or give --space FIELD=LOW,HIGH)"
             )
         space = SPACES[controller_name]
     if not space:

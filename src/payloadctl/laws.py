@@ -1,0 +1,175 @@
+"""The one list of control laws: every table of laws in the package derives from :func:`all_laws`.
+
+:data:`LAWS` holds the package's own :class:`~payloadctl.lawspec.LawSpec` objects, each declared in its law's
+module; :func:`all_laws` adds those other distributions register under the entry-point group
+:data:`ENTRY_POINT_GROUP` (``payloadctl.laws``), each entry point naming a spec object::
+
+    [project.entry-points."payloadctl.laws"]
+    my_pd = "my_package.my_pd:SPEC"
+
+Derived from the list: ``payloadctl.registry.CONTROLLERS`` (the laws with a one-joint ``default``), the paper
+scenarios' controllers (each law's ``default`` for the scenario's plant), ``payloadctl.tuning.SPACES``,
+``payloadctl.arms.ARM_CONTROLLERS`` and ``ARM_SPACES`` (the laws with an ``arm`` use), and so the CLI's choices.
+
+A name is one law: a one-joint law and an arm controller of one name are one spec (``pid``, ``smc``, ``afc``,
+``ct_oracle`` and ``ct_nominal`` have both forms); ``pd_gravity`` is an arm controller only (its spec has no
+``default``). Two specs of one name are refused (ValueError naming both), here at import for the package's own
+and in :func:`all_laws` for an entry point's.
+"""
+
+from __future__ import annotations
+
+import functools
+from importlib import metadata
+
+from .controllers import (
+    adaptive_fuzzy,
+    adaptive_gain_smc,
+    computed_torque,
+    payload_estimation,
+    pid,
+    robust_fuzzy,
+    sliding_mode,
+    super_twisting,
+)
+from .lawspec import LawSpec
+
+LAWS: tuple[LawSpec, ...] = (
+    sliding_mode.SPEC,
+    adaptive_fuzzy.SPEC,
+    pid.SPEC,
+    computed_torque.ORACLE_SPEC,
+    computed_torque.NOMINAL_SPEC,
+    super_twisting.SPEC,
+    adaptive_gain_smc.SPEC,
+    robust_fuzzy.SPEC,
+    payload_estimation.SPEC,
+    pid.PD_GRAVITY,
+)
+"""The package's laws, in the order of every table derived from them (the paper's two first)."""
+
+ENTRY_POINT_GROUP = "payloadctl.laws"
+"""The entry-point group under which another distribution registers a law (its value ``module:SPEC``)."""
+
+
+def check_names(specs, origins=None) -> None:
+    """Refuse two laws of one name.
+
+    Parameters
+    ----------
+    specs : sequence of LawSpec
+    origins : sequence of str or None
+        Where each spec comes from, for the message (default: its module).
+
+    Raises
+    ------
+    ValueError
+        One line naming the name and both origins.
+    """
+    origins = origins or [s.cls.__module__ for s in specs]
+    seen: dict[str, str] = {}
+    for spec, origin in zip(specs, origins, strict=True):
+        if spec.name in seen:
+            raise ValueError(
+                f"law name {spec.name!r} of {origin} is already taken by {seen[spec.name]}; allowed: a name of "
+                "its own (a one-joint law and an arm controller of one name are one LawSpec)"
+            )
+        seen[spec.name] = origin
+
+
+check_names(LAWS)
+
+
+def _load(ep) -> LawSpec:
+    where = f"entry point {ep.name!r} = {ep.value!r} (group {ENTRY_POINT_GROUP!r})"
+    try:
+        spec = ep.load()
+    except Exception as exc:  # a third party's import error of any kind: one line naming the entry point
+        raise ValueError(f"{where} failed to load: {type(exc).__name__}: {exc}") from None
+    if not isinstance(spec, LawSpec):
+        raise ValueError(f"{where} is a {type(spec).__name__}; allowed: a payloadctl.lawspec.LawSpec")
+    if spec.name != ep.name:
+        raise ValueError(f"{where} declares law {spec.name!r}; allowed: the entry point's own name")
+    return spec
+
+
+@functools.cache
+def all_laws() -> tuple[LawSpec, ...]:
+    """:data:`LAWS` and the laws of the ``payloadctl.laws`` entry points (sorted by name), loaded once.
+
+    Returns
+    -------
+    tuple of LawSpec
+
+    Raises
+    ------
+    ValueError
+        One line naming an entry point that fails to import, is not a LawSpec, declares another name than its
+        own, or takes a name already taken.
+    """
+    eps = sorted(metadata.entry_points(group=ENTRY_POINT_GROUP), key=lambda ep: ep.name)
+    extra = [_load(ep) for ep in eps]
+    origins = [s.cls.__module__ for s in LAWS] + [f"entry point {ep.name!r} = {ep.value!r}" for ep in eps]
+    check_names([*LAWS, *extra], origins)
+    return (*LAWS, *extra)
+
+
+def law(name: str) -> LawSpec:
+    """The spec of law ``name``.
+
+    Parameters
+    ----------
+    name : str
+
+    Returns
+    -------
+    LawSpec
+
+    Raises
+    ------
+    ValueError
+        For an unknown name (the message lists the known ones).
+    """
+    for spec in all_laws():
+        if spec.name == name:
+            return spec
+    raise ValueError(f"law={name!r} is not known; allowed: {', '.join(s.name for s in all_laws())}")
+
+
+def one_joint() -> tuple[LawSpec, ...]:
+    """The laws with a one-joint form (a ``default``), in list order.
+
+    Returns
+    -------
+    tuple of LawSpec
+    """
+    return tuple(s for s in all_laws() if s.default is not None)
+
+
+def arm_laws() -> tuple[LawSpec, ...]:
+    """The laws that run on an arm (an ``arm`` use), in list order.
+
+    Returns
+    -------
+    tuple of LawSpec
+    """
+    return tuple(s for s in all_laws() if s.arm is not None)
+
+
+def controllers_for(plant) -> tuple:
+    """``(name, instance)`` of every one-joint law with a default for ``plant``: a scenario's controllers.
+
+    Parameters
+    ----------
+    plant : plant object
+
+    Returns
+    -------
+    tuple of (str, controller)
+    """
+    out = []
+    for spec in one_joint():
+        c = spec.instance(plant)
+        if c is not None:
+            out.append((spec.name, c))
+    return tuple(out)
