@@ -36,3 +36,42 @@ def test_a_second_process_loads_the_loop_instead_of_compiling_it():
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout.split()
     assert (int(out[0]), int(out[1])) == (1, 0)
+
+
+_TWO_LAWS = (
+    "import json, sys; import payloadctl as pc; from payloadctl import registry;"
+    "from payloadctl.simulation import _kernels; sc = registry.scenario('paper_va'); out = {'file': pc.__file__};"
+    "\nfor name in ('pid', 'st_smc'):"
+    "\n    c = sc.controller(name); pc.simulate(sc.plant, c, duration=0.01);"
+    "\n    s = _kernels.kernels_for(sc.plant, c.kernels).run_lanes.stats;"
+    "\n    out[name] = [sum(s.cache_hits.values()), sum(s.cache_misses.values())]"
+    "\nprint(json.dumps(out))"
+)
+
+
+def test_editing_one_law_leaves_the_other_laws_loops_in_the_cache(tmp_path):
+    """A copy of the package, its own numba cache: after an edit of ``pid.py`` only PID's loop is compiled again;
+    the super-twisting loop (which imports neither ``pid.py`` nor any other law's file) is loaded from the cache."""
+    import json
+    import shutil
+    from pathlib import Path
+
+    src = Path(pc.__file__).resolve().parent
+    shutil.copytree(src, tmp_path / "payloadctl", ignore=shutil.ignore_patterns("__pycache__", "*.nb[ci]"))
+    env = {**os.environ, "PYTHONPATH": str(tmp_path), "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+
+    def run() -> dict:
+        done = subprocess.run([sys.executable, "-c", _TWO_LAWS], env=env, capture_output=True, text=True, check=True)
+        return json.loads(done.stdout.splitlines()[-1])
+
+    first = run()  # a cold cache: both loops compiled (and written)
+    assert Path(first["file"]).resolve() == (tmp_path / "payloadctl" / "__init__.py").resolve()
+    assert first["pid"][1] == 1 and first["st_smc"][1] == 1
+    law = tmp_path / "payloadctl" / "controllers" / "pid.py"
+    law.write_text(law.read_text() + "\n# an edit of the PID law only\n")
+    second = run()
+    assert second["pid"] == [0, 1]  # its sources changed: a fresh tag, compiled
+    assert second["st_smc"] == [1, 0]  # loaded from the cache
+    laws = {f.name for f in (src / "controllers").glob("*.py") if not f.name.startswith("_")} - {"__init__.py"}
+    own = {f.name for f in _kernels.law_sources(src / "controllers" / "super_twisting.py")}
+    assert own & laws == {"super_twisting.py"}

@@ -11,6 +11,7 @@ process.
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import types
 from pathlib import Path
@@ -78,17 +79,69 @@ def _rebind(functions: dict, module_globals: dict, replacements: dict, options: 
     return out
 
 
+def _imported_files(path: Path, root: Path) -> list[Path]:
+    """The files of the modules that the source at ``path`` imports, anywhere in it (inside functions too):
+    relative imports resolved from its folder, absolute ones of ``payloadctl`` (``root``, the package's folder).
+    A package named by ``from .pkg import x`` counts as its ``__init__.py``; ``from . import mod`` as ``mod``."""
+    out = []
+    for node in ast.walk(ast.parse(path.read_bytes())):
+        if isinstance(node, ast.Import):
+            bases = [(root.parent, a.name.split(".")) for a in node.names if a.name.split(".")[0] == root.name]
+        elif isinstance(node, ast.ImportFrom) and node.level:
+            folder = path.parent
+            for _ in range(node.level - 1):
+                folder = folder.parent
+            parts = node.module.split(".") if node.module else []
+            bases = [(folder, parts)] if parts else [(folder, [a.name]) for a in node.names]
+            bases += [(folder, [*parts, a.name]) for a in node.names] if parts else []
+        elif isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == root.name:
+            parts = node.module.split(".")
+            bases = [(root.parent, parts), *[(root.parent, [*parts, a.name]) for a in node.names]]
+        else:
+            continue
+        for folder, parts in bases:
+            target = folder.joinpath(*parts)
+            for f in (target.with_suffix(".py"), target / "__init__.py"):
+                if f.is_file():
+                    out.append(f.resolve())
+    return out
+
+
+def law_sources(path) -> list[Path]:
+    """The source files a law module's compiled loop may inline: its own file and every module it imports, at any
+    depth, of its own distribution or of ``payloadctl`` (sorted; the other laws' files only if it imports them).
+
+    Parameters
+    ----------
+    path : str or Path
+        The law module's file.
+
+    Returns
+    -------
+    list of Path
+    """
+    root = Path(__file__).resolve().parents[1]
+    seen: set[Path] = set()
+    todo = [Path(path).resolve()]
+    while todo:
+        f = todo.pop()
+        if f not in seen:
+            seen.add(f)
+            todo += _imported_files(f, root)
+    return sorted(seen)
+
+
 def _law_tag(law) -> str:
     """A name for the law's compiled loop: its module's name and a digest of the sources it may inline (its own
-    file, the controllers package, the fuzzy basis, elementary functions and the loop's pieces). numba checks only
-    the loop module's own source for staleness, so a changed law or helper must get a fresh cache entry."""
+    file and what it imports, :func:`law_sources`; the fuzzy basis, elementary functions and the loop's pieces).
+    numba checks only the loop module's own source for staleness, so a changed law or helper must get a fresh
+    cache entry, and a change to one law leaves every other law's loop in the cache."""
     name = law.__name__.rsplit(".", 1)[-1]
     path = getattr(law, "__file__", None)
     if not path:
         return f"{name}_nosource"
-    own = Path(path)
     package = Path(__file__).resolve().parents[1]
-    files = [own, *sorted((package / "controllers").glob("*.py"))]
+    files = law_sources(path)
     files += [package / f for f in ("fuzzy.py", "_elementary.py", "_jit.py", "plants.py", "metrics.py", "schedules.py")]
     # the loop's own pieces in modules of their own (``_loop`` imports them; numba checks only ``_loop.py``)
     # (and this module: a user plant's functions are wrapped here)
