@@ -29,14 +29,18 @@ class Schedule:
 
     def __post_init__(self) -> None:
         if _plain_floats(self.times) and _plain_floats(self.values):  # the common case, checked without numpy
-            t, y = self.times, self.values
-            if len(t) == 0 or len(t) != len(y):
+            tp, yp = self.times, self.values
+            if len(tp) == 0 or len(tp) != len(yp):
                 raise ValueError(f"times={self.times!r}, values={self.values!r}: allowed: equally long, non-empty")
-            if not all(map(math.isfinite, t)) or t[0] != 0.0 or any(b <= a for a, b in zip(t[:-1], t[1:], strict=True)):
+            if (
+                not all(map(math.isfinite, tp))
+                or tp[0] != 0.0
+                or any(b <= a for a, b in zip(tp[:-1], tp[1:], strict=True))
+            ):
                 raise ValueError(
                     f"times={self.times!r} is not allowed; allowed: strictly increasing finite times starting at 0 s"
                 )
-            if not all(map(math.isfinite, y)):
+            if not all(map(math.isfinite, yp)):
                 raise ValueError(f"values={self.values!r} is not allowed; allowed: finite numbers")
             return
         t = np.atleast_1d(np.asarray(self.times, dtype=float))

@@ -42,7 +42,7 @@ def law_specific(law) -> list[tuple]:
     from .control import joint_law
 
     law = joint_law(law)
-    out = []
+    out: list[tuple] = []
     order = types.literal(ORDER)
     if _leaf(law.command):
         out.append((law.command, (*(_A1,) * 9, _I8, order)))

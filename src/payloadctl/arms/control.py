@@ -175,8 +175,8 @@ class ArmScenario:
         if min(pay.values) < 0:
             raise ValueError(f"payload={pay.values!r} is not allowed; allowed: masses >= 0 kg")
         object.__setattr__(self, "payload", pay)
-        x0 = [s.values[0] for s in sps] + [0.0] * n if self.x0 is None else self.x0
-        x0 = v.finite_array("x0", x0)
+        start = [s.values[0] for s in sps] + [0.0] * n if self.x0 is None else self.x0
+        x0 = v.finite_array("x0", start)
         if x0.size != 2 * n:
             raise ValueError(f"x0={x0.tolist()!r} has {x0.size} components; allowed: {2 * n} (q and dq)")
         object.__setattr__(self, "x0", tuple(x0.tolist()))
@@ -295,7 +295,7 @@ def joint_law(law) -> ModuleType:
         steps = {"command": law.command, "update": law.update}
         own = _kernels._rebind(steps, vars(law), {}, {"command": exact, "update": exact}, _tag(law))
         module = ModuleType(f"{law.__name__}__exact")  # a module: numba reads its attributes when it types the loop
-        module.SCRATCH_ROWS, module.command, module.update = law.SCRATCH_ROWS, own["command"], own["update"]
+        vars(module).update(SCRATCH_ROWS=law.SCRATCH_ROWS, command=own["command"], update=own["update"])
         _JOINT_LAWS[law] = module
     return _JOINT_LAWS[law]
 

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,13 +46,13 @@ class ArmCase:
     """A scenario family: the arm, the poses, timing, payload range (kg) and the controllers' design values."""
 
     name: str
-    arm_factory: object
+    arm_factory: Callable[[], SerialArm]
     home: tuple
     pick: tuple
     place: tuple
     pose_spread: float  # rad, Monte Carlo spread of the pick and place poses
     mass: float  # kg, the load of the nominal scenario
-    mass_range: tuple  # kg, Monte Carlo range
+    mass_range: tuple[float, float]  # kg, Monte Carlo range
     nominal_payload: float  # kg, the model-based laws' fixed payload
     bandwidth: float  # rad/s
     times: tuple  # s: move to pick, attach, move to place, release, return
@@ -100,7 +101,7 @@ def _inertias(arm: SerialArm, case: ArmCase) -> np.ndarray:
 
 def _arm_use(name: str) -> ArmUse:
     for spec in arm_laws():
-        if spec.name == name:
+        if spec.name == name and spec.arm is not None:  # always an arm use (arm_laws); for the type checker
             return spec.arm
     raise ValueError(f"controller={name!r} is not known for arms; allowed: {', '.join(ARM_CONTROLLERS)}")
 

@@ -49,7 +49,8 @@ def _overrides(name: str, controller: str, assignments):
     design = ArmFamily(name).controller(controller)
     knobs = [f.name for f in dataclasses.fields(design)]
     allowed = "mass=KG, duration=S, " + ", ".join(f"{controller}.{k}=VALUE" for k in knobs)
-    mass, duration, changes = None, None, {}
+    mass, duration = None, None
+    changes: dict[str, float] = {}
     for a in assignments:
         key, sep, value = (p.strip() for p in a.partition("="))
         try:
@@ -63,7 +64,7 @@ def _overrides(name: str, controller: str, assignments):
             mass = number
         elif key == "duration":
             duration = number
-        else:
+        elif knob is not None:  # always, by the check above (knob in knobs)
             changes[knob] = number
     try:
         out = arm_scenario(name, controller, mass)

@@ -10,7 +10,7 @@ law's module (``controller.kernels``), so adding a law changes no loop; see ``si
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -26,7 +26,12 @@ def model_step(payload: float) -> float:
 class ControllerBase:
     """Mixin giving every controller ``step`` over its loop kernels (``self.kernels``)."""
 
-    order: int
+    if TYPE_CHECKING:  # a dataclass field in most laws, a read-only property in others (the AFC)
+
+        @property
+        def order(self) -> int:
+            """The plant order n the law is built for."""
+            ...
 
     @property
     def kernels(self):  # pragma: no cover - every controller defines it

@@ -7,6 +7,7 @@ import numpy as np
 from .._jit import jit
 from ..metrics import NAMES
 from ..simulation import BatchResult, Status
+from ..simulation.batch import BatchLike
 
 STATISTICS = ("median", "p5", "p95", "median_ci_low", "median_ci_high")
 """Per-metric statistics in :func:`summarize`, keys ``<metric>_<statistic>``."""
@@ -120,7 +121,7 @@ def _resample_medians(idx, orders, ordered, medians, first):
 
 
 def summarize(
-    result: BatchResult, confidence: float = 0.95, resamples: int = 1000, seed: int = 0, feasible=None
+    result: BatchLike, confidence: float = 0.95, resamples: int = 1000, seed: int = 0, feasible=None
 ) -> dict[str, float]:
     """Flat summary of a Monte Carlo batch, one float per key.
 
@@ -140,7 +141,8 @@ def summarize(
     Parameters
     ----------
     result : BatchResult
-        From :func:`payloadctl.montecarlo.run_montecarlo` (or any batch).
+        From :func:`payloadctl.montecarlo.run_montecarlo` (or any batch: anything with its ``status`` and
+        ``column``).
     confidence, resamples, seed :
         Bootstrap settings, see :func:`bootstrap_median_interval`.
     feasible : array of bool, shape (runs,), or None

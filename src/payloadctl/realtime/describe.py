@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Iterable
 from typing import NamedTuple
 
 from ..plants import ARM, ARM_FULL, GENERIC, SERVO
@@ -54,7 +55,7 @@ class DeviceMismatch(ValueError):
     ``differences`` lists one phrase per item that differs (empty for a device without a description).
     """
 
-    def __init__(self, message: str, differences: tuple = ()) -> None:
+    def __init__(self, message: str, differences: Iterable[str] = ()) -> None:
         super().__init__(message)
         self.differences = tuple(differences)
 

@@ -69,7 +69,7 @@ def law_specific(kernels, law, order: int, lanes: int) -> list[tuple]:
     """``(kernel, argument types)`` of the callees of ``law``'s loop (``kernels``: its ``_kernels.kernels_for``
     namespace) that belong to that law: its ``command`` and ``update`` if they are leaves (the AFC's), the model
     rows if it can have a model plant (``USES_MODEL``)."""
-    out = []
+    out: list[tuple] = []
     lit = (types.literal(lanes), types.literal(order))
     if _leaf(law.command):
         out.append((law.command, (*(_A1,) * 9, *lit)))

@@ -173,7 +173,7 @@ def kernels_for(plant, law) -> SimpleNamespace:
     is compiled into another's loop.
     """
     if plant.kind != GENERIC:
-        key = (None, law)
+        key: tuple = (None, law)  # a built-in plant; a generic one is keyed by its functions below
         if key not in _CACHE:
             tag = _law_tag(law)
             names = {n: getattr(_loop, n) for n in _loop._LAW_DEPENDENT}

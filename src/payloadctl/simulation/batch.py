@@ -6,6 +6,7 @@ import math
 from collections.abc import Sequence
 from concurrent.futures import Executor, ThreadPoolExecutor
 from dataclasses import dataclass
+from typing import Protocol
 
 import numba
 import numpy as np
@@ -26,6 +27,30 @@ no faster than the better of 1 and 32, and they cost every law a third compiled 
 def lane_count(runs: int, noisy: bool) -> int:
     """Lanes of a kernel call of ``runs`` cases: :data:`LANES` for at least that many, else one (also when noisy)."""
     return LANES if runs >= LANES and not noisy else 1
+
+
+class BatchLike(Protocol):
+    """What a league table and a summary read of a batch: its run count, outcomes and metric columns.
+
+    :class:`BatchResult` is one; so is an arm batch seen per run with its joints summed
+    (``payloadctl.arms.scenarios.JointSum``).
+    """
+
+    def __len__(self) -> int: ...
+
+    @property
+    def ok(self) -> np.ndarray:
+        """Boolean mask of runs that did not diverge, shape (S,)."""
+        ...
+
+    @property
+    def status(self) -> np.ndarray:
+        """:class:`Status` codes (0 = OK), shape (S,)."""
+        ...
+
+    def column(self, name: str) -> np.ndarray:
+        """One metric of :data:`payloadctl.metrics.NAMES` over all runs, shape (S,)."""
+        ...
 
 
 @dataclass(frozen=True)

@@ -223,6 +223,7 @@ def precompile(groups, workers: int | None = None, meanwhile=None) -> int:
     # plain child interpreters fed a pickle on stdin: unlike multiprocessing's spawn they do not import the
     # caller's __main__ (a user's script without a main guard would run again in every worker)
     first = min(workers, len(todo))  # processes of the first round: this one and first - 1 children
+    claims: contextlib.AbstractContextManager[str | None]
     try:
         claims = tempfile.TemporaryDirectory(prefix="payloadctl-claims-")
     except OSError:  # no temporary folder: the loops compile their callees themselves

@@ -13,6 +13,7 @@ minimises; ``ties`` lists the laws whose confidence intervals of the median over
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -23,8 +24,7 @@ from ..feasibility import variation_load_and_feasibility
 from ..montecarlo import RandomSpec, bootstrap_median_interval, largest_payload, variations
 from ..montecarlo.generate import prepare_variations
 from ..montecarlo.table import runs_table
-from ..simulation import BatchResult
-from ..simulation.batch import submit_cases, worker_count
+from ..simulation.batch import BatchLike, submit_cases, worker_count
 from .objective import check_objective
 
 COLUMNS = (
@@ -62,7 +62,7 @@ def _quantile(x: np.ndarray, q: float) -> float:
 
 
 def league_rows(
-    results: dict[str, BatchResult],
+    results: Mapping[str, BatchLike],
     feasible,
     objective: str = "iae",
     penalty: float = 1.0,
@@ -76,7 +76,8 @@ def league_rows(
     Parameters
     ----------
     results : dict[str, BatchResult]
-        Law short name -> its batch, run ``i`` of every batch on the same scenario ``i``.
+        Law short name -> its batch (or anything with its ``len``, ``ok``, ``status`` and ``column``: an arm
+        batch with its joints summed), run ``i`` of every batch on the same scenario ``i``.
     feasible : array of bool, shape (runs,)
         Per run: whether its true plant can hold its payloads (:func:`payloadctl.feasibility.feasible`).
     objective : str

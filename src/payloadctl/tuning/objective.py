@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -22,6 +22,9 @@ from ..montecarlo import RandomSpec, variations
 from ..simulation import BatchResult
 from ..simulation.batch import run_cases
 from ..simulation.setup import PackMemo, prepare, with_controller
+
+if TYPE_CHECKING:  # for annotations only: the arms are imported when an arm scenario is tuned
+    from ..arms.tuning import ArmProblem
 
 
 @dataclass(frozen=True)
@@ -143,7 +146,7 @@ def controller_with(problem: Problem, params: dict):
     return dataclasses.replace(problem.scenario.controller(problem.controller), **params)
 
 
-def evaluate(problem: Problem, params: dict, threads: int | None = None) -> dict[str, float]:
+def evaluate(problem: Problem | ArmProblem, params: dict, threads: int | None = None) -> dict[str, float]:
     """Run one trial: the scenario's law with ``params`` on every run of ``problem``; its score.
 
     A parameter combination the law refuses (its constructor raises ValueError) is scored ``inf`` with
@@ -151,8 +154,8 @@ def evaluate(problem: Problem, params: dict, threads: int | None = None) -> dict
 
     Parameters
     ----------
-    problem : Problem
-        The runs and the objective (:func:`make_problem`).
+    problem : Problem or ArmProblem
+        The runs and the objective (:func:`make_problem`; an ``ArmProblem`` for an arm scenario).
     params : dict[str, float]
         Field of the law -> value (SI units of the field), set by ``dataclasses.replace``.
     threads : int or None
@@ -165,7 +168,7 @@ def evaluate(problem: Problem, params: dict, threads: int | None = None) -> dict
         ``penalty`` times the share of feasible runs that diverged), ``median``, and the counts ``feasible``,
         ``failed``, ``infeasible``, ``infeasible_diverged`` and ``invalid`` (1.0 when the law refused ``params``).
     """
-    if _is_arm(problem.scenario):
+    if not isinstance(problem, Problem):  # an arm scenario's (``make_problem``)
         from ..arms.tuning import evaluate_arm
 
         return evaluate_arm(problem, params, threads)
