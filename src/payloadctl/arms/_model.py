@@ -10,7 +10,8 @@ import numpy as np
 from .. import _validate as v
 from . import _kernels as k
 from ._pack import pack
-from ._spatial import axis_angle, rpy_matrix
+from ._spatial import axis_angle, check_inertial, rpy_matrix
+from ._urdf import urdf_fields
 
 
 def _array(name: str, value, shape: tuple[int, ...], allow_inf: bool = False) -> np.ndarray:
@@ -23,23 +24,6 @@ def _array(name: str, value, shape: tuple[int, ...], allow_inf: bool = False) ->
         raise ValueError(f"{name}{list(i)}={float(a[i])!r} is not allowed; allowed: a finite number")
     a.setflags(write=False)
     return a
-
-
-def check_inertial(where: str, mass: float, inertia) -> None:
-    """Raise ``ValueError`` naming ``where`` for a negative mass or an inertia that is not symmetric positive
-    definite (the zero matrix is allowed: a massless frame or a point mass)."""
-    if not (math.isfinite(mass) and mass >= 0.0):
-        raise ValueError(f"{where}: mass={mass!r} is not allowed; allowed: a finite number >= 0 kg")
-    i = np.asarray(inertia, dtype=float)
-    if not np.all(np.isfinite(i)) or not np.allclose(i, i.T, rtol=0.0, atol=1e-12 * max(1.0, np.abs(i).max())):
-        raise ValueError(f"{where}: inertia={i.tolist()!r} is not allowed; allowed: a finite symmetric 3x3 matrix")
-    if np.any(i != 0.0):
-        low = float(np.linalg.eigvalsh(i).min())
-        if not low > 0.0:
-            raise ValueError(
-                f"{where}: inertia={i.tolist()!r} has eigenvalue {low:.3g} kg m^2; "
-                "allowed: a positive definite matrix (or all zeros)"
-            )
 
 
 @dataclass(frozen=True, eq=False)
@@ -168,8 +152,6 @@ class SerialArm:
         tool_link : str or None
             A link rigidly fixed to the last moving link (e.g. a flange frame); None for the last moving link.
         """
-        from ._urdf import read_urdf
-
         return read_urdf(path, tool_offset=tool_offset, tool_link=tool_link)
 
     @property
@@ -280,3 +262,33 @@ def _vector(name: str, value, n: int) -> np.ndarray:
     if a.size != n or not np.all(np.isfinite(a)):
         raise ValueError(f"{name}={value!r} is not allowed; allowed: {n} finite numbers")
     return a
+
+
+def read_urdf(path, tool_offset=(0.0, 0.0, 0.0), tool_link: str | None = None, gravity=(0.0, 0.0, -9.81)):
+    """Read a :class:`SerialArm` from the URDF file ``path``.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The URDF file.
+    tool_offset : array_like, shape (3,)
+        Payload point, m, in the frame of ``tool_link``.
+    tool_link : str or None
+        A link rigidly fixed to the last moving link; None: the last moving link itself.
+    gravity : array_like, shape (3,)
+        Gravity in the base frame, m/s^2 (URDF has none).
+
+    Returns
+    -------
+    SerialArm
+        ``tool_offset`` converted to the frame of the last moving link.
+
+    Raises
+    ------
+    ValueError
+        One line naming the element (and its name): a joint type other than revolute, continuous or fixed,
+        a joint naming a missing link, a link attached by no joint, a branched chain, a negative mass, an
+        inertia that is not positive definite, a ``tool_link`` that does not exist or does not ride on the last
+        moving link.
+    """
+    return SerialArm(**urdf_fields(path, tool_offset, tool_link, gravity))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -51,3 +53,20 @@ def merge_inertial(m1, c1, i1, m2, c2, i2) -> tuple[float, np.ndarray, np.ndarra
     c = (m1 * np.asarray(c1) + m2 * np.asarray(c2)) / m if m > 0.0 else np.zeros(3)
     inertia = i1 + point_inertia(m1, np.asarray(c1) - c) + i2 + point_inertia(m2, np.asarray(c2) - c)
     return m, c, inertia
+
+
+def check_inertial(where: str, mass: float, inertia) -> None:
+    """Raise ``ValueError`` naming ``where`` for a negative mass or an inertia that is not symmetric positive
+    definite (the zero matrix is allowed: a massless frame or a point mass)."""
+    if not (math.isfinite(mass) and mass >= 0.0):
+        raise ValueError(f"{where}: mass={mass!r} is not allowed; allowed: a finite number >= 0 kg")
+    i = np.asarray(inertia, dtype=float)
+    if not np.all(np.isfinite(i)) or not np.allclose(i, i.T, rtol=0.0, atol=1e-12 * max(1.0, np.abs(i).max())):
+        raise ValueError(f"{where}: inertia={i.tolist()!r} is not allowed; allowed: a finite symmetric 3x3 matrix")
+    if np.any(i != 0.0):
+        low = float(np.linalg.eigvalsh(i).min())
+        if not low > 0.0:
+            raise ValueError(
+                f"{where}: inertia={i.tolist()!r} has eigenvalue {low:.3g} kg m^2; "
+                "allowed: a positive definite matrix (or all zeros)"
+            )

@@ -15,8 +15,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from ._model import SerialArm, check_inertial
-from ._spatial import merge_inertial, rpy_matrix
+from ._spatial import check_inertial, merge_inertial, rpy_matrix
 
 _TYPES = ("revolute", "continuous", "fixed")
 
@@ -56,33 +55,9 @@ def _inertial(name: str, link) -> tuple[float, np.ndarray, np.ndarray]:
     return mass, com, rot @ inertia @ rot.T
 
 
-def read_urdf(path, tool_offset=(0.0, 0.0, 0.0), tool_link: str | None = None, gravity=(0.0, 0.0, -9.81)):
-    """Read a :class:`SerialArm` from the URDF file ``path``.
-
-    Parameters
-    ----------
-    path : str or path-like
-        The URDF file.
-    tool_offset : array_like, shape (3,)
-        Payload point, m, in the frame of ``tool_link``.
-    tool_link : str or None
-        A link rigidly fixed to the last moving link; None: the last moving link itself.
-    gravity : array_like, shape (3,)
-        Gravity in the base frame, m/s^2 (URDF has none).
-
-    Returns
-    -------
-    SerialArm
-        ``tool_offset`` converted to the frame of the last moving link.
-
-    Raises
-    ------
-    ValueError
-        One line naming the element (and its name): a joint type other than revolute, continuous or fixed,
-        a joint naming a missing link, a link attached by no joint, a branched chain, a negative mass, an
-        inertia that is not positive definite, a ``tool_link`` that does not exist or does not ride on the last
-        moving link.
-    """
+def urdf_fields(path, tool_offset=(0.0, 0.0, 0.0), tool_link: str | None = None, gravity=(0.0, 0.0, -9.81)) -> dict:
+    """The :class:`~payloadctl.arms.SerialArm` fields of the URDF file ``path`` (``payloadctl.arms.read_urdf``
+    builds the arm from them; the arguments and the errors are its own)."""
     try:
         root = ET.parse(os.fspath(path)).getroot()
     except ET.ParseError as exc:
@@ -174,7 +149,7 @@ def read_urdf(path, tool_offset=(0.0, 0.0, 0.0), tool_link: str | None = None, g
                 f"'{moving[-1]['link']}' or a link fixed to it"
             )
     offset = t_pos + t_rot @ np.asarray(tool_offset, dtype=float).reshape(3)
-    return SerialArm(
+    return dict(
         joint_xyz=np.array([j["xyz"] for j in moving]),
         joint_rpy=np.array([_rpy(j["rpy"]) for j in moving]),
         joint_axis=np.array([j["axis"] for j in moving]),

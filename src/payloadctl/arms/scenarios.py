@@ -36,9 +36,10 @@ from .. import _validate as v
 from ..laws import arm_laws
 from ..lawspec import ArmUse
 from ..schedules import Schedule
-from . import planar_2link, puma560
 from ._model import SerialArm
 from .control import ArmBatchResult, ArmController, ArmScenario, Structure, run_arm_batch
+from .design import ArmDesign
+from .shipped import planar_2link, puma560
 
 
 @dataclass(frozen=True)
@@ -114,8 +115,6 @@ def arm_controller(name: str, arm: SerialArm, case: ArmCase, design=None) -> Arm
     """The controller ``name`` of :data:`ARM_CONTROLLERS` for ``arm``, its gains from the joint inertias of
     ``case`` and ``design`` (a :class:`~payloadctl.arms.ArmDesign`; None: the shipped one)."""
     if design is None:
-        from .tuning import ArmDesign
-
         design = ArmDesign(bandwidth=case.bandwidth)
     use = _arm_use(name)
     laws = use.joint_laws(_inertias(arm, case), arm.torque_limit, design)

@@ -19,53 +19,8 @@ from .. import _validate as v
 from ..laws import arm_laws
 from ..lawspec import Range
 from .control import run_arm_batch, with_controller
+from .design import ArmDesign
 from .scenarios import ARM_CONTROLLERS, CASES, JointSum, arm_controller, feasible, random_arm_scenarios
-
-
-@dataclass(frozen=True)
-class ArmDesign:
-    """The design knobs of an arm scenario's controller (SI units); each law reads the ones it uses.
-
-    Parameters
-    ----------
-    bandwidth : float
-        w, rad/s, > 0: the closed-loop poles of PID, PD and computed torque, the SMC's surface slope, the AFC's
-        error dynamics.
-    damping_ratio : float
-        zeta, > 0: computed torque's ``v = y_r'' + 2 zeta w e' + w^2 e``; PD plus gravity's derivative gain
-        ``3 zeta J w``.
-    integral_fraction : float
-        PID's integral gain over ``J w^3``, >= 0.
-    boundary_layer : float
-        SMC's sat boundary layer, rad/s, > 0.
-    gain_fraction : float
-        SMC's switching gain as a fraction of the joint's torque limit, in (0, 1].
-    learning_rate_f, learning_rate_g : float
-        AFC's adaptation rates, >= 0.
-    """
-
-    bandwidth: float
-    damping_ratio: float = 1.0
-    integral_fraction: float = 1.0
-    boundary_layer: float = 1.0
-    gain_fraction: float = 0.5
-    learning_rate_f: float = 1e5
-    learning_rate_g: float = 0.01
-
-    def __post_init__(self) -> None:
-        v.positive("bandwidth", self.bandwidth, "rad/s")
-        v.positive("damping_ratio", self.damping_ratio)
-        v.nonnegative("integral_fraction", self.integral_fraction)
-        v.positive("boundary_layer", self.boundary_layer, "rad/s")
-        if not 0.0 < self.gain_fraction <= 1.0:
-            raise ValueError(f"gain_fraction={self.gain_fraction!r} is not allowed; allowed: a number in (0, 1]")
-        v.nonnegative("learning_rate_f", self.learning_rate_f)
-        v.nonnegative("learning_rate_g", self.learning_rate_g)
-
-    def tunable(self) -> dict[str, float]:
-        """Knob -> value of every knob a search space may tune (all of them), as a law's ``tunable``."""
-        return {f.name: float(getattr(self, f.name)) for f in dataclasses.fields(self)}
-
 
 ARM_SPACES: dict[str, dict[str, Range]] = {spec.name: dict(spec.arm.space) for spec in arm_laws() if spec.arm}
 """Default search space of each arm controller (design knob -> Range): its ``LawSpec.arm.space``."""
@@ -102,6 +57,28 @@ class ArmFamily:
         self.controller(name)
         return dict(ARM_SPACES[name])
 
+    def tuning_problem(self, controller: str, runs: int, seed: int, objective: str, penalty: float) -> ArmProblem:
+        """The problem ``payloadctl.tuning.make_problem`` gives for this scenario: ``make_arm_problem``.
+
+        Parameters
+        ----------
+        controller : str
+            Name of :data:`~payloadctl.arms.ARM_CONTROLLERS`.
+        runs : int
+            Random cycles, >= 1.
+        seed : int
+            Seed of the draws.
+        objective : str
+            Metric summed over the joints.
+        penalty : float
+            Cost of a failed feasible cycle, metric units.
+
+        Returns
+        -------
+        ArmProblem
+        """
+        return make_arm_problem(self, controller, runs, seed, objective, penalty)
+
 
 @dataclass(frozen=True, eq=False)
 class ArmProblem:
@@ -113,6 +90,23 @@ class ArmProblem:
     feasible: tuple
     objective: str = "iae"
     penalty: float = 1.0
+
+    def evaluate(self, params: dict, threads: int | None = None) -> dict[str, float]:
+        """One trial, as ``payloadctl.tuning.evaluate`` scores it: ``evaluate_arm``.
+
+        Parameters
+        ----------
+        params : dict[str, float]
+            Design knob -> value.
+        threads : int or None
+            Worker threads.
+
+        Returns
+        -------
+        dict[str, float]
+            ``cost``, ``median``, ``feasible``, ``failed``, ``infeasible``, ``infeasible_diverged``, ``invalid``.
+        """
+        return evaluate_arm(self, params, threads)
 
 
 def make_arm_problem(family: ArmFamily, controller: str, runs: int, seed: int, objective: str, penalty: float):

@@ -234,7 +234,7 @@ def _tuned(args, names: list[str]) -> tuple[dict, dict]:
     if args.gains == "paper":
         return {}, {}
     from ..arms.tuning import ArmFamily
-    from .compare_cmd import with_tuned_gains
+    from ._league import with_tuned_gains
 
     return with_tuned_gains(args.gains, args.scenario, names, ArmFamily(args.scenario).controller)
 
@@ -243,7 +243,7 @@ def compare(args) -> int:
     """The league table of the arm controllers on the same random cycles."""
     from .._io import write_text
     from ..arms.scenarios import compare_arms
-    from .compare_cmd import league_csv
+    from ._league import league_csv
 
     _refuse(args, objective="iae", overrides=[])
     names = _controllers(args.controllers)

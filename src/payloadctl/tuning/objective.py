@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -22,9 +22,6 @@ from ..montecarlo import RandomSpec, variations
 from ..simulation import BatchResult
 from ..simulation.batch import run_cases
 from ..simulation.setup import PackMemo, prepare, with_controller
-
-if TYPE_CHECKING:  # for annotations only: the arms are imported when an arm scenario is tuned
-    from ..arms.tuning import ArmProblem
 
 
 @dataclass(frozen=True)
@@ -55,6 +52,16 @@ class Problem:
     penalty: float = 1.0
 
 
+class OwnProblem(Protocol):
+    """A problem that scores its own trials: what :func:`make_problem` gives for a scenario with a
+    ``tuning_problem(controller, runs, seed, objective, penalty)`` method (an arm scenario,
+    ``payloadctl.arms.tuning.ArmFamily``, whose problem is an ``ArmProblem``)."""
+
+    def evaluate(self, params: dict, threads: int | None = None) -> dict[str, float]:
+        """The trial's score with ``params``: the keys :func:`evaluate` returns."""
+        ...
+
+
 def check_objective(objective: str) -> str:
     """``objective`` if it is a metric name, else a one-line ValueError listing them."""
     if objective not in NAMES:
@@ -64,7 +71,7 @@ def check_objective(objective: str) -> str:
 
 def make_problem(
     scenario, controller: str, runs: int, seed: int, objective: str = "iae", penalty: float = 1.0, spec=None
-) -> Problem:
+) -> Problem | OwnProblem:
     """Draw ``runs`` variations of ``scenario`` with root ``seed`` and mark the feasible ones.
 
     Parameters
@@ -87,8 +94,9 @@ def make_problem(
 
     Returns
     -------
-    Problem
-        The variations, which of them are feasible, and how a trial is scored.
+    Problem or OwnProblem
+        The variations, which of them are feasible, and how a trial is scored; for a scenario with a
+        ``tuning_problem`` method, the problem that method gives.
 
     Raises
     ------
@@ -98,10 +106,9 @@ def make_problem(
     check_objective(objective)
     v.positive("penalty", penalty)
     v.positive_int("runs", runs)
-    if _is_arm(scenario):  # an arm scenario: its random pick-and-place cycles (``payloadctl.arms.tuning``)
-        from ..arms.tuning import make_arm_problem
-
-        return make_arm_problem(scenario, controller, runs, seed, objective, float(penalty))
+    own = getattr(scenario, "tuning_problem", None)
+    if own is not None:  # a scenario that draws its own runs (an arm's pick-and-place cycles: payloadctl.arms.tuning)
+        return own(controller, runs, seed, objective, float(penalty))
     scenario.controller(controller)
     spec = RandomSpec.for_scenario(scenario) if spec is None else spec
     var = variations(scenario, runs, seed, spec)
@@ -112,12 +119,6 @@ def make_problem(
             "holds their payloads); allowed: a payload range the plant can hold"
         )
     return Problem(scenario, controller, tuple(var), ok, objective, float(penalty))
-
-
-def _is_arm(scenario) -> bool:
-    from ..arms.tuning import ArmFamily
-
-    return isinstance(scenario, ArmFamily)
 
 
 def score(problem: Problem, result: BatchResult) -> dict[str, float]:
@@ -146,7 +147,7 @@ def controller_with(problem: Problem, params: dict):
     return dataclasses.replace(problem.scenario.controller(problem.controller), **params)
 
 
-def evaluate(problem: Problem | ArmProblem, params: dict, threads: int | None = None) -> dict[str, float]:
+def evaluate(problem: Problem | OwnProblem, params: dict, threads: int | None = None) -> dict[str, float]:
     """Run one trial: the scenario's law with ``params`` on every run of ``problem``; its score.
 
     A parameter combination the law refuses (its constructor raises ValueError) is scored ``inf`` with
@@ -154,8 +155,9 @@ def evaluate(problem: Problem | ArmProblem, params: dict, threads: int | None = 
 
     Parameters
     ----------
-    problem : Problem or ArmProblem
-        The runs and the objective (:func:`make_problem`; an ``ArmProblem`` for an arm scenario).
+    problem : Problem or OwnProblem
+        The runs and the objective (:func:`make_problem`; for a scenario that draws its own runs, the problem it
+        gives, which scores its own trials).
     params : dict[str, float]
         Field of the law -> value (SI units of the field), set by ``dataclasses.replace``.
     threads : int or None
@@ -168,10 +170,8 @@ def evaluate(problem: Problem | ArmProblem, params: dict, threads: int | None = 
         ``penalty`` times the share of feasible runs that diverged), ``median``, and the counts ``feasible``,
         ``failed``, ``infeasible``, ``infeasible_diverged`` and ``invalid`` (1.0 when the law refused ``params``).
     """
-    if not isinstance(problem, Problem):  # an arm scenario's (``make_problem``)
-        from ..arms.tuning import evaluate_arm
-
-        return evaluate_arm(problem, params, threads)
+    if not isinstance(problem, Problem):  # a scenario's own (an arm's: payloadctl.arms.tuning.ArmProblem)
+        return problem.evaluate(params, threads)
     try:
         controller = controller_with(problem, params)
     except ValueError:

@@ -24,7 +24,7 @@ import numpy as np
 
 from .. import _validate as v
 from ._store import add_finished, check_store, locked, open_store
-from .objective import Problem, check_objective, evaluate, make_problem
+from .objective import OwnProblem, Problem, check_objective, evaluate, make_problem
 from .spaces import Range, mirror, search_space, space_dict
 
 SAMPLERS = ("cmaes", "tpe")
@@ -301,7 +301,7 @@ def _best(trials) -> float:
     return float(min(costs)) if costs else math.nan
 
 
-def _run_dask(config, problem: Problem, memory, space, scheduler, threads, persist, missing: int) -> None:
+def _run_dask(config, problem: Problem | OwnProblem, memory, space, scheduler, threads, persist, missing: int) -> None:
     """Ask/tell over a Dask client: one trial per worker thread in flight until ``missing`` more are stored."""
     from distributed import Client, as_completed
 
