@@ -57,7 +57,9 @@ sphinx_gallery_conf = {
     "examples_dirs": str(ROOT / "examples"),
     "gallery_dirs": "auto_examples",
     "filename_pattern": r"/plot_",
-    "image_scrapers": ("matplotlib", "payloadctl_sphinx"),
+    # payloadctl's scraper first: it must see the block's pyplot figures while they are still open, to leave them
+    # to the matplotlib scraper (which saves and closes them)
+    "image_scrapers": ("payloadctl_sphinx", "matplotlib"),
     "download_all_examples": False,
     "remove_config_comments": True,
     "within_subsection_order": "FileNameSortKey",
@@ -78,12 +80,13 @@ html_theme_options = {
     # the gallery's printed tables are about 100 characters wide: give its pages the right-hand column too
     "secondary_sidebar_items": {
         "index": ["page-toc", "sourcelink"],
+        "quickstart": ["page-toc", "sourcelink"],
         "paper": ["page-toc", "sourcelink"],
         "guide/*": ["page-toc", "sourcelink"],
         "api/**": ["page-toc", "sourcelink"],
         "auto_examples/*": [],
     },
 }
-html_sidebars: dict[str, list[str]] = {"paper": []}  # a page with no children: no empty left column
+html_sidebars: dict[str, list[str]] = {"paper": [], "quickstart": []}  # pages with no children: no empty left column
 html_static_path = ["_static"]
 html_css_files = ["payloadctl.css"]

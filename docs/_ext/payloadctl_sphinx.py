@@ -11,21 +11,29 @@ _GRID_ROW = re.compile(r"^\s*(\+[-=+]+\+|\| .* \|)\s*$")  # a line of a grid tab
 
 
 def figure_scraper(block, block_vars, gallery_conf):
-    """Save the matplotlib Figures a gallery block created without pyplot.
+    """Save the matplotlib Figures a gallery block created without pyplot, each once.
 
     ``payloadctl.plotting`` builds ``Figure`` objects directly (no global pyplot state), which sphinx-gallery's
-    own matplotlib scraper does not see; this one finds them in the example's namespace, in order.
+    own matplotlib scraper does not see; this one finds them in the example's namespace, in order. A figure made
+    with pyplot is the matplotlib scraper's, which saves it and then closes it; a closed pyplot figure has no
+    manager either, so a test on the manager alone saved every pyplot figure a second time. This scraper
+    therefore runs before the matplotlib one (``image_scrapers`` in ``conf.py``), while the block's pyplot
+    figures are still open, and remembers each as seen without saving it; a figure pyplot has numbered
+    (``Figure.number``) is skipped too.
     """
     from matplotlib.figure import Figure
     from sphinx_gallery.scrapers import figure_rst
 
     paths = []
     for value in list(block_vars["example_globals"].values()):
-        if isinstance(value, Figure) and value.canvas.manager is None and value not in _SEEN:
-            _SEEN.add(value)
-            path = next(block_vars["image_path_iterator"])
-            value.savefig(path, dpi=90)
-            paths.append(path)
+        if not isinstance(value, Figure) or value in _SEEN:
+            continue
+        _SEEN.add(value)
+        if value.canvas.manager is not None or getattr(value, "number", None) is not None:
+            continue  # made by pyplot
+        path = next(block_vars["image_path_iterator"])
+        value.savefig(path, dpi=90)
+        paths.append(path)
     return figure_rst(paths, gallery_conf["src_dir"])
 
 

@@ -96,7 +96,7 @@ def entry() -> None:
     Once the command has returned, its output is flushed and the exit handlers have run, the process ends with
     ``os._exit`` instead of tearing the interpreter down: that teardown frees what numba compiled and loaded,
     0.5 to 0.7 s after a cold ``payloadctl reproduce`` and 0.3 to 0.45 s after a warm one (measured in
-    BENCHMARKS.md, "Issue 14, sixth session"), with nothing left to do. The normal exit is taken instead while a
+    BENCHMARKS.md, "The script's quick exit"), with nothing left to do. The normal exit is taken instead while a
     thread other than a daemon is still running (it joins the thread) and under a profiler or tracer
     (``python -m cProfile -m payloadctl ...`` writes its report after the command). The exit code is
     :func:`main`'s.

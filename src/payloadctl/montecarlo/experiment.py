@@ -67,7 +67,7 @@ def monte_carlo(
     chunk : int
         Runs per batch between progress calls (default 2000). Inside a batch the lanes of runs that diverged are
         refilled with other runs (see ``simulation.run_cases``), so a larger chunk wastes less: 2000 in place of 500
-        took ``payloadctl montecarlo`` 4 to 12 % less time (BENCHMARKS.md, "Issue 14, sixth session").
+        took ``payloadctl montecarlo`` 4 to 12 % less time (BENCHMARKS.md, "Lanes regrouped inside a kernel call").
     threads : int or None
         Worker threads (default: all cores); the results do not depend on it.
     progress : callable or None
