@@ -42,7 +42,7 @@ def test_montecarlo_and_compare_on_an_arm(tmp_path, capsys):
 @pytest.mark.parametrize(
     "argv, message",
     [
-        (["simulate", "--scenario", "two_link_payload", "--controller", "lqr"], "allowed for arm scenarios: pid"),
+        (["simulate", "--scenario", "two_link_payload", "--controller", "lqr"], "allowed for arm scenarios: smc"),
         (["simulate", "--scenario", "two_link_payload", "--controller", "smc", "--set", "gain=2"], "allowed: mass=KG"),
         (["simulate", "--scenario", "two_link_payload", "--controller", "smc", "--set", "mass=-1"], "mass=-1.0"),
         (["montecarlo", "--scenario", "two_link_payload", "--parameter-spread", "0.1"], "--parameter-spread=0.1"),

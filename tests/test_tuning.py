@@ -296,7 +296,7 @@ def test_bad_search_space_or_objective_is_a_one_line_error(capsys, tmp_path, ext
 
 
 def test_a_law_without_a_space_is_refused():
-    with pytest.raises(ValueError, match="controller='my_law' has no search space; allowed: smc, afc, st_smc"):
+    with pytest.raises(ValueError, match="controller='my_law' has no search space; allowed: smc, afc, pid"):
         search_space("my_law", _scenario().controller("smc"))
     assert search_space("smc", _scenario().controller("smc"), {"gain": Range(1.0, 20.0)}) == {"gain": Range(1.0, 20.0)}
 
