@@ -291,7 +291,7 @@ def joint_law(law) -> ModuleType:
     """``law``'s ``command`` and ``update`` as the arm loop calls them: compiled without fast-math flags, as the
     loop itself (``_jit.jit_exact_loop``), so that no operation of an arm's run depends on the CPU or the lanes."""
     if law not in _JOINT_LAWS:
-        exact = {"fastmath": False}
+        exact = {"fastmath": False, "cache": True}  # cache: not among a kernel's targetoptions, so not copied
         steps = {"command": law.command, "update": law.update}
         own = _kernels._rebind(steps, vars(law), {}, {"command": exact, "update": exact}, _tag(law))
         module = ModuleType(f"{law.__name__}__exact")  # a module: numba reads its attributes when it types the loop
