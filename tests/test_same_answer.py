@@ -2,9 +2,9 @@
 
 The arm loop is compiled without fast-math flags (``payloadctl._jit.jit_exact_loop``), so every product and sum
 is rounded as the source writes it: a CPU with fused multiply-add and one without, scalar code and vector code of
-any width, all compute the same bits. The test runs one batch in a child process compiled for
-``NUMBA_CPU_NAME=generic`` (baseline x86-64: SSE2, no FMA, no AVX) and the same batch here, compiled for this
-machine's CPU, and compares every output bit for bit. (With ``fastmath={"contract"}`` in the arm loop, as before,
+any width, all compute the same bits. The test runs one batch in two child processes, one compiled for
+``NUMBA_CPU_NAME=generic`` (baseline x86-64: SSE2, no FMA, no AVX), one for this machine's CPU, each into an
+empty cache, and compares every output bit for bit. (With ``fastmath={"contract"}`` in the arm loop, as before,
 the two differ in the last bits on any CPU with FMA.)
 """
 
@@ -32,19 +32,26 @@ def digest(law, lanes):
 """
 
 
-def _here(law: str, lanes: int) -> str:
-    namespace: dict = {}
-    exec(_BATCH, namespace)  # the same source as the child's
-    return namespace["digest"](law, lanes)
+def _child(tmp_path, name: str, cpu: str | None) -> list[str]:
+    """The digests printed by a fresh interpreter compiling for ``cpu`` (None: this machine's) into an empty cache."""
+    script = _BATCH + f"\nfor law, lanes in {CASES!r}:\n    print(digest(law, lanes))\n"
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / name)}
+    env.pop("NUMBA_CPU_FEATURES", None)
+    env.pop("NUMBA_CPU_NAME", None)
+    if cpu is not None:
+        env["NUMBA_CPU_NAME"] = cpu
+    child = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, check=False)
+    assert child.returncode == 0, child.stderr
+    return child.stdout.split()
+
+
+CASES = [("pid", 4), ("afc", 1)]  # a law inlined by numba, and one compiled on its own (the AFC's leaves)
 
 
 @pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT") == "1", reason="compiles for a CPU target")
 def test_an_arm_batch_is_bitwise_the_same_compiled_for_the_generic_x86_64_cpu(tmp_path):
-    cases = [("pid", 4), ("afc", 1)]  # a law inlined by numba, and one compiled on its own (the AFC's leaves)
-    script = _BATCH + f"\nfor law, lanes in {cases!r}:\n    print(digest(law, lanes))\n"
-    env = {**os.environ, "NUMBA_CPU_NAME": "generic", "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
-    env.pop("NUMBA_CPU_FEATURES", None)
-    child = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, check=False)
-    assert child.returncode == 0, child.stderr
-    generic = child.stdout.split()
-    assert generic == [_here(law, lanes) for law, lanes in cases]
+    """Both sides compile afresh, each into an empty cache of its own (see the guide's "What is the same on every
+    machine" for what a cache filled by other loops can change)."""
+    host = _child(tmp_path, "host", None)
+    generic = _child(tmp_path, "generic", "generic")
+    assert len(host) == len(CASES) and generic == host
