@@ -8,7 +8,7 @@ host compares it with the scenario's plant and the requested rate (:func:`check`
 item           accepted when
 =============  ===========================================================================================
 plant kind     the device's kind code is the plant's (:data:`KINDS`, the codes of :mod:`payloadctl.plants`)
-input unit     the device's unit code is the plant's (:data:`UNITS`; :func:`plant_unit`)
+input unit     the device's unit code is the plant's (:data:`UNITS`; ``plant_unit``)
 input limits   the plant's [input_min, input_max] lies within the device's, in the same unit (a scenario may
                narrow them, never widen them)
 joints         equal
@@ -18,7 +18,7 @@ sample rate    rate_min <= rate <= rate_max of the device
 Any difference is a :class:`DeviceMismatch` (a ``ValueError``) naming every item that differs, what the device
 says and what the scenario needs; the device has then received a DESCRIBE and nothing else. A device that gives
 no description (a version-1 device) is refused the same way unless the caller states what it is
-(:func:`assumed`: ``--assume-device KIND``).
+(``assumed``: ``--assume-device KIND``).
 """
 
 from __future__ import annotations
@@ -156,7 +156,7 @@ def describe_plant(plant, rate_range: tuple[float, float], name: str | None = No
     Parameters
     ----------
     plant : plant object
-        Its ``kind``, ``input_min`` and ``input_max`` (input unit, SI) and :func:`plant_unit` are sent.
+        Its ``kind``, ``input_min`` and ``input_max`` (input unit, SI) and ``plant_unit`` are sent.
     rate_range : tuple of float
         Lowest and highest sample rate the device accepts, Hz.
     name : str or None
