@@ -324,7 +324,7 @@ def test_best_toml_is_set_keys_and_a_sweep_controller_table(uninterrupted, tmp_p
 def test_trials_as_dask_tasks_then_resume(uninterrupted, tmp_path):
     distributed = pytest.importorskip("distributed")
     with (
-        distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster,
+        distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=":0") as cluster,
         distributed.Client(cluster, set_as_default=False) as client,
     ):
         report = tune(_config(trials=8), tmp_path, scheduler=client)
