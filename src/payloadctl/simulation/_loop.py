@@ -97,7 +97,7 @@ rebound with ``law`` for each law's loop."""
 _USES_MODEL = True
 """Whether the law can have a model plant (``USES_MODEL`` of its module, default True), rebound with ``law``: a
 constant False lets numba prune the model rows from the loop before it inlines them (measured in BENCHMARKS.md,
-"Issue 14, second session": the AFC's loop compiled in 7.5 in place of 12.3 s)."""
+"16 December 2026, 16:00-19:00 UTC": the AFC's loop compiled in 7.5 in place of 12.3 s)."""
 
 
 @_jit_loop
