@@ -133,8 +133,9 @@ class ServedEngine:
         self.sock.close()
 
 
-def query_state(port: int, seq: int = 1_000_000) -> dict:
-    """The servo's STATE through a READ of our own (no STOP, so the servo is not disturbed)."""
+def device_state(port: int, seq: int = 1_000_000) -> tuple[int, dict]:
+    """The servo's clock (ns, the STATE's time stamp) and its STATE, through a READ of our own (no STOP, so the
+    servo is not disturbed)."""
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
         sock.settimeout(5.0)
         sock.connect(("127.0.0.1", port))
@@ -142,7 +143,12 @@ def query_state(port: int, seq: int = 1_000_000) -> dict:
         while True:
             frame = pr.decode(sock.recv(256))
             if frame.seq == seq:
-                return dict(zip(pr.FIELDS[pr.STATE], frame.values, strict=True))
+                return frame.time_ns, dict(zip(pr.FIELDS[pr.STATE], frame.values, strict=True))
+
+
+def query_state(port: int, seq: int = 1_000_000) -> dict:
+    """The servo's STATE through a READ of our own (no STOP, so the servo is not disturbed)."""
+    return device_state(port, seq)[1]
 
 
 PROGRESS = re.compile(r"experiment: (\d+)/(\d+) samples")

@@ -10,7 +10,6 @@ import json
 import math
 import re
 import signal
-import socket
 import time
 
 import numpy as np
@@ -24,7 +23,7 @@ from payloadctl.realtime.offline import replay
 from payloadctl.realtime.output import read_log
 from payloadctl.realtime.runlog import DEVICE_WATCHDOG, MISSED, NO_REPLY, log_metrics
 from realtime_support import Lines as _Lines
-from realtime_support import ServoSim, payloadctl_process, progress_at_least, query_state
+from realtime_support import ServoSim, device_state, payloadctl_process, progress_at_least, query_state
 
 RATE = 1000.0
 N_SAMPLES = 3000
@@ -188,16 +187,9 @@ WATCHDOG_S = 0.1
 QUERIES = 1_000_000  # failsafe only (each query has its own socket timeout); the loops end on the device's state
 
 
-def _device_state(port: int, seq: int = 1_000_001) -> tuple[int, dict]:
-    """The device's clock (ns, the STATE's time stamp) and its STATE, through a READ of our own (no STOP)."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
-        sock.settimeout(5.0)
-        sock.connect(("127.0.0.1", port))
-        sock.send(pr.encode(pr.READ, seq, 0))
-        while True:
-            frame = pr.decode(sock.recv(256))
-            if frame.seq == seq:
-                return frame.time_ns, dict(zip(pr.FIELDS[pr.STATE], frame.values, strict=True))
+def _device_state(port: int) -> tuple[int, dict]:
+    """The device's clock (ns) and its STATE, through a READ of our own (no STOP)."""
+    return device_state(port, 1_000_001)
 
 
 def _driven(state: dict) -> bool:
