@@ -28,7 +28,13 @@ extensions = [
     "numpydoc",
     "sphinx_gallery.gen_gallery",
     "payloadctl_sphinx",
+    "payloadctl_cli",
 ]
+
+# -- maths: MathJax from this tree, not from a CDN (the site reads offline) ---------------------------------------------
+# docs/_static/mathjax/tex-svg-full.js is the npm package mathjax 3.2.2's single self-contained file (TeX input, SVG
+# output, no fonts to fetch); a relative mathjax_path is resolved against _static.
+mathjax_path = "mathjax/tex-svg-full.js"
 
 exclude_patterns = ["_build", "auto_examples/*.ipynb", "auto_examples/*.py", "auto_examples/*.zip"]
 templates_path = ["_templates"]
@@ -74,7 +80,7 @@ html_title = f"payloadctl {release}"
 html_theme_options = {
     "navigation_with_keys": False,
     "show_toc_level": 2,
-    "header_links_before_dropdown": 6,
+    "header_links_before_dropdown": 7,
     "footer_start": ["copyright"],
     "footer_end": ["sphinx-version"],
     # the gallery's printed tables are about 100 characters wide: give its pages the right-hand column too
@@ -82,11 +88,14 @@ html_theme_options = {
         "index": ["page-toc", "sourcelink"],
         "quickstart": ["page-toc", "sourcelink"],
         "paper": ["page-toc", "sourcelink"],
+        "explanation": ["page-toc", "sourcelink"],
+        "performance": ["page-toc", "sourcelink"],
+        "contributing": ["page-toc", "sourcelink"],
         "guide/*": ["page-toc", "sourcelink"],
         "api/**": ["page-toc", "sourcelink"],
         "auto_examples/*": [],
     },
 }
-html_sidebars: dict[str, list[str]] = {"paper": [], "quickstart": []}  # pages with no children: no empty left column
+html_sidebars: dict[str, list[str]] = {"paper": [], "quickstart": [], "performance": []}  # pages with no children: no empty left column
 html_static_path = ["_static"]
 html_css_files = ["payloadctl.css"]
