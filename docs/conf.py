@@ -27,6 +27,8 @@ extensions = [
     "sphinx.ext.mathjax",
     "numpydoc",
     "sphinx_gallery.gen_gallery",
+    "matplotlib.sphinxext.plot_directive",
+    "myst_parser",
     "payloadctl_sphinx",
     "payloadctl_cli",
 ]
@@ -36,7 +38,8 @@ extensions = [
 # output, no fonts to fetch); a relative mathjax_path is resolved against _static.
 mathjax_path = "mathjax/tex-svg-full.js"
 
-exclude_patterns = ["_build", "auto_examples/*.ipynb", "auto_examples/*.py", "auto_examples/*.zip"]
+exclude_patterns = ["_build", "_static", "auto_examples/*.ipynb", "auto_examples/*.py", "auto_examples/*.zip"]
+source_suffix = {".rst": "restructuredtext"}  # Markdown only where a page includes it (BENCHMARKS.md)
 templates_path = ["_templates"]
 
 # -- cross-references: a broken one fails the build ----------------------------------------------------------------
@@ -68,11 +71,24 @@ sphinx_gallery_conf = {
     "image_scrapers": ("payloadctl_sphinx", "matplotlib"),
     "download_all_examples": False,
     "remove_config_comments": True,
-    "within_subsection_order": "FileNameSortKey",
+    "within_subsection_order": "payloadctl_sphinx.NumberedSortKey",  # plot_10 after plot_9
     "reset_modules": ("matplotlib",),
     "abort_on_example_error": False,
     "only_warn_on_example_error": False,
+    # "Examples using X": the API pages and the guides' minigallery directives list the examples that call X
+    "doc_module": ("payloadctl",),
+    "backreferences_dir": "api/generated/backreferences",
+    "inspect_global_variables": False,
+    # two examples at a time, one per core: the build is bound by numba compiling each example's loops
+    "parallel": 2,
 }
+
+# -- figures drawn at build time (``.. plot::`` in the guides) -----------------------------------------------------------
+plot_include_source = False
+plot_html_show_source_link = False
+plot_html_show_formats = False
+plot_formats = [("png", 110)]
+plot_rcparams = {"figure.autolayout": True}
 
 # -- HTML --------------------------------------------------------------------------------------------------------------
 html_theme = "pydata_sphinx_theme"

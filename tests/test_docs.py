@@ -52,26 +52,65 @@ def _run(code: str, namespace: dict, name: str) -> str:
 
 
 # ------------------------------------------------------------------------------------------- structure
-def test_guide_toctree_is_a_glob_over_the_guide_folder():
-    index = (DOCS / "guide" / "index.rst").read_text()
-    toctree = index.split(".. toctree::", 1)[1]
-    assert ":glob:" in toctree
-    entries = [ln.strip() for ln in toctree.splitlines()[1:] if ln.strip() and not ln.strip().startswith(":")]
-    assert entries[-1] == "*"  # a page dropped into docs/guide/ appears without editing the index
-    for first in entries[:-1]:  # pages put first (the glob does not repeat them)
-        assert (DOCS / "guide" / f"{first}.rst").exists()
+def _toctree_entries(page: Path) -> list[str]:
+    """The documents the toctrees of ``page`` list, as paths relative to ``docs/`` without suffix."""
+    out = []
+    for block in page.read_text().split(".. toctree::")[1:]:
+        for line in block.splitlines()[1:]:
+            if line.strip() and not line.startswith("   "):
+                break
+            entry = line.strip()
+            if not entry or entry.startswith(":"):
+                continue
+            if entry.startswith("/"):
+                out.append(entry[1:])
+            else:
+                out.append(str((page.parent / entry).resolve().relative_to(DOCS.resolve())))
+    return out
+
+
+def _pages() -> set[str]:
+    skip = {"_build", "auto_examples", "generated", "_templates", "_static"}
+    return {
+        str(p.relative_to(DOCS).with_suffix(""))
+        for p in DOCS.rglob("*.rst")
+        if not skip & set(p.relative_to(DOCS).parts)
+    }
+
+
+def test_every_page_is_in_exactly_one_toctree():
+    sources = [DOCS / f"{p}.rst" for p in sorted(_pages())]  # written pages, not the gallery's or autosummary's
+    entries = [e for page in sources for e in _toctree_entries(page)]
+    counts = {e: entries.count(e) for e in set(entries)}
+    assert {e: n for e, n in counts.items() if n > 1} == {}
+    missing = _pages() - set(entries) - {"index", "sg_execution_times"}  # the gallery's timing page, generated
+    assert missing == set()
+    assert {e for e in entries if e != "auto_examples/index"} <= _pages()
+
+
+def test_navigation_is_captioned_by_kind():
+    index = (DOCS / "index.rst").read_text()
+    captions = re.findall(r"^   :caption: (.+)$", index, re.M)
+    assert captions == ["Tutorials", "How-to guides", "Explanation", "Reference", "Contributing"]
+    contributing = _toctree_entries(DOCS / "contributing.rst")
+    assert "guide/development" in contributing and "guide/adding_a_law" in contributing
+    assert "The module contract" in (DOCS / "guide" / "adding_a_law.rst").read_text()
+    assert "module contract" not in (DOCS / "guide" / "laws.rst").read_text()
 
 
 def test_home_page_links_every_part():
     index = (DOCS / "index.rst").read_text()
-    for part in ("guide/index", "auto_examples/index", "paper", "api/index"):
+    for part in ("guide/index", "auto_examples/index", "explanation", "api/index", "performance", "contributing"):
         assert re.search(rf"^   {re.escape(part)}$", index, re.M), part
 
 
-def test_gallery_has_the_nine_examples_with_titles():
+def test_gallery_has_the_ten_examples_with_titles():
     conf = (DOCS / "conf.py").read_text()
     pattern = re.search(r'"filename_pattern": r"([^"]+)"', conf).group(1)
-    scripts = sorted(p.name for p in (ROOT / "examples").glob("*.py") if re.search(pattern, "/" + p.name))
+    scripts = sorted(
+        (p.name for p in (ROOT / "examples").glob("*.py") if re.search(pattern, "/" + p.name)),
+        key=lambda n: int(re.match(r"plot_(\d+)_", n).group(1)),
+    )
     assert scripts == [  # numbered: the gallery shows them in this order
         "plot_1_reproduce_paper.py",
         "plot_2_single_run.py",
@@ -82,6 +121,7 @@ def test_gallery_has_the_nine_examples_with_titles():
         "plot_7_baseline_laws.py",
         "plot_8_two_link_arm.py",
         "plot_9_arm_closed_loop.py",
+        "plot_10_realtime_loop.py",
     ]
     for name in scripts:
         doc = (ROOT / "examples" / name).read_text().split('"""')[1].strip().splitlines()
@@ -200,6 +240,7 @@ def test_docs_extra_has_what_the_build_and_the_gallery_import():
     extras = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["optional-dependencies"]
     names = {re.split(r"[<>=\[]", d)[0] for d in extras["docs"]}
     assert {"sphinx", "pydata-sphinx-theme", "sphinx-gallery", "numpydoc", "control", "gymnasium"} <= names
+    assert {"myst-parser", "joblib"} <= names  # BENCHMARKS.md on the performance page; the gallery in parallel
     ci = (ROOT / ".ci" / "run").read_text()
     assert 'pip install -e ".[docs]"' in ci
     assert "sphinx-build -W --keep-going -b html docs docs/_build/html" in ci

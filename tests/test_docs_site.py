@@ -125,7 +125,7 @@ def _figures_made(script: Path) -> int:
 
 def test_every_example_makes_a_figure():
     counts = {p.stem: _figures_made(p) for p in sorted(EXAMPLES.glob("plot_*.py"))}
-    assert len(counts) == 9 and all(n >= 1 for n in counts.values()), counts
+    assert len(counts) == 10 and all(n >= 1 for n in counts.values()), counts
 
 
 @built
@@ -144,7 +144,11 @@ def test_each_built_example_page_shows_each_figure_once():
 # Dask, SQL or interactive session) is a word of the project and is allowed.
 INTERNAL = re.compile(
     r"\bissue\s+#?\d+"
+    r"|\bissue\s*#"
     r"|\bsessions?\b"
+    r"|\bother\s+developers\b"
+    r"|\btargets?\s+(?:of\s+issue|\d[\d.e+]*\b)"
+    r"|\bthe\s+brief\b"
     r"|developers['’]\s+jobs"
     r"|\b(?:shared|used)\s+(?:with|by)\s+(?:\w+\s+){0,2}developers\b"
     r"|\btarget\s+[\w.]+:\s+not\s+met\b",
@@ -178,6 +182,12 @@ def test_internal_phrases_are_recognised():
         "13.8 before the rework, same session; target 20: not met",
         "measured in this session",
         "see issue #4",
+        "Issue 1",
+        "as issue #12 asks",
+        "machine shared with other developers",
+        "18.9 wall (target 20: not met)",
+        "## Targets of issue 4",
+        "the command of the brief",
     ):
         assert internal_phrases(phrase), phrase
     for phrase in (
@@ -300,3 +310,138 @@ def test_quickstart_page_is_built_first_in_the_navigation():
     page = (HTML / "index.html").read_text()
     nav = re.findall(r'href="(quickstart|guide/index|auto_examples/index|paper|api/index)\.html"', page)
     assert nav and nav[0] == "quickstart", nav
+
+
+# ---------------------------------------------------------------------------- the command-line reference
+def _cli_reference():
+    from payloadctl.cli import build_parser
+    from payloadctl_cli import options, subcommands
+
+    parser = build_parser()
+    return [(name, [a.option_strings or [a.metavar or a.dest] for a in options(sub)]) for name, _, sub in
+            subcommands(parser)]  # fmt: skip
+
+
+def test_cli_reference_source_has_every_command_and_option():
+    pytest.importorskip("sphinx")
+    from payloadctl.cli import COMMANDS, build_parser
+    from payloadctl_cli import reference_rst
+
+    rst = "\n".join(reference_rst(build_parser()))
+    commands = _cli_reference()
+    assert [name for name, _ in commands] == list(COMMANDS)
+    for name, opts in commands:
+        section = rst.split(f".. _cli-{name}:", 1)[1].split(".. _cli-", 1)[0]
+        for strings in opts:
+            for s in strings:
+                assert re.search(rf"^\.\. option:: (?:.*, )?{re.escape(s)}\b", section, re.M), (name, s)
+    assert "payloadctl tune" in rst and "--no-progress" in rst.split(".. _cli-tune:")[1]
+
+
+@built
+def test_built_cli_reference_shows_every_command_and_option():
+    page = (HTML / "api" / "cli.html").read_text()
+    for name, opts in _cli_reference():
+        assert f'id="cli-{name}"' in page, name
+        section = page.split(f'id="cli-{name}"', 1)[1].split('id="cli-', 1)[0]
+        names = {html.unescape(n) for n in re.findall(r'<span class="sig-name descname"><span class="pre">([^<]+)</span>', section)}
+        for strings in opts:
+            for s in strings:
+                assert s in names, (name, s, sorted(names))
+
+
+# ------------------------------------------------------------------------------------- offline maths
+def test_mathjax_is_bundled_not_fetched():
+    conf = (DOCS / "conf.py").read_text()
+    path = re.search(r'^mathjax_path = "([^"]+)"', conf, re.M).group(1)
+    assert not path.startswith(("http:", "https:", "//"))
+    bundled = DOCS / "_static" / path
+    assert bundled.exists() and bundled.stat().st_size < 2_500_000
+    assert "MathJax" in bundled.read_text(errors="replace")
+    assert (bundled.parent / "LICENSE").exists()
+
+
+@built
+def test_built_pages_load_mathjax_from_the_site():
+    page = (HTML / "guide" / "laws.html").read_text()
+    scripts = re.findall(r'<script[^>]*src="([^"]*mathjax[^"]*)"', page, re.I)
+    assert scripts and all(s.endswith("_static/mathjax/tex-svg-full.js") for s in scripts), scripts
+    assert '<span class="math notranslate nohighlight">' in page or 'class="math' in page
+    for p in HTML.rglob("*.html"):
+        if "_static" not in p.parts:
+            assert not re.search(r"src=\"https?://[^\"]*mathjax", p.read_text(), re.I), p
+
+
+# ------------------------------------------------------------------------- figures, tables and folded logs
+@built
+def test_guides_show_figures_and_their_examples():
+    for page in ("laws", "arms", "tuning", "realtime"):
+        text = (HTML / "guide" / f"{page}.html").read_text()
+        assert "sphx-glr-thumbcontainer" in text, page  # a minigallery with at least one example
+    for page in ("arms", "realtime"):
+        text = (HTML / "guide" / f"{page}.html").read_text()
+        assert re.search(r"<img[^>]+src=\"[^\"]+\.png\"", text), page
+
+
+@built
+def test_api_pages_list_the_examples_that_use_them():
+    text = (HTML / "api" / "generated" / "payloadctl.simulate.html").read_text()
+    assert "Examples using" in text and "sphx-glr-thumbcontainer" in text
+
+
+@built
+def test_tuning_guide_renders_tables_and_folds_its_logs():
+    text = (HTML / "guide" / "tuning.html").read_text()
+    assert len(re.findall(r'<table class="[^"]*payloadctl-wide', text)) == 4  # gains and league, V-A and V-B
+    assert text.count("<details") == 4
+    outside = re.sub(r"<details.*?</details>", "", text, flags=re.S)
+    assert "| rank | law |" not in outside  # no pipe table left in a code block
+
+
+def test_tuning_guide_code_lines_fit_the_column():
+    text = (DOCS / "guide" / "tuning.rst").read_text()
+    text = re.sub(r"<details.*?</details>", "", text, flags=re.S)
+    long = []
+    for block in re.findall(r"^\.\. code-block:: \w+\n((?:   :.*\n)*)((?:\n|   .*\n)+)", text, re.M):
+        if "payloadctl-wrap" in block[0]:
+            continue  # a block whose long lines wrap (CSS)
+        long += [ln for ln in block[1].splitlines() if len(ln) - 3 > 100]
+    assert long == []
+
+
+def test_league_tables_are_csv_files_the_guide_reads():
+    import csv
+
+    text = (DOCS / "guide" / "tuning.rst").read_text()
+    files = re.findall(r":file: (league/\S+\.csv)", text)
+    assert len(files) == 4
+    for f in files:
+        with (DOCS / "guide" / f).open(newline="") as fh:
+            rows = list(csv.reader(fh))
+        assert len(rows) == 10 and len({len(r) for r in rows}) == 1, f  # a header and nine laws
+
+
+# ---------------------------------------------------------------------------------------- performance
+def test_benchmarks_hold_current_figures_each_with_its_command_and_machine():
+    text = (ROOT / "BENCHMARKS.md").read_text()
+    assert internal_phrases(text) == []
+    sections = re.split(r"^## ", text, flags=re.M)[1:]
+    for section in sections:
+        title = section.splitlines()[0]
+        if title == "Where the time goes":
+            continue  # an explanation; its measurements are in its subsection
+        assert "Command" in section or "`python" in section, title
+        assert re.search(r"Intel Xeon|AMD EPYC|Intel\(R\) Xeon|2-core machines", section), title
+        assert re.search(r"20\d\d", section), title  # a date
+    for cited in ("Cold start", "The script's quick exit", "Arm commands compile ahead in parallel processes",
+                  "User plants cached on disk", "The suite's scheduling", "Where the suite's time goes",
+                  "Lanes regrouped inside a kernel call", "Real-time loop", "Serial arms", "Where the time goes"):
+        assert re.search(rf"^#+ {re.escape(cited)}", text, re.M), cited  # sections the README and docs name
+
+
+@built
+def test_performance_page_is_benchmarks_md():
+    page = html.unescape(re.sub(r"<[^>]+>", " ", (HTML / "performance.html").read_text()))
+    page = re.sub(r"\s+", " ", page)
+    for figure in ("6.63 ms", "1573x", "14.82 s", "46 times faster", "196.0 s"):
+        assert figure in page, figure

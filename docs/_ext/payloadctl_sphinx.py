@@ -37,6 +37,24 @@ def figure_scraper(block, block_vars, gallery_conf):
     return figure_rst(paths, gallery_conf["src_dir"])
 
 
+class NumberedSortKey:
+    """The gallery's order: by the number in ``plot_<n>_...py`` (``plot_10`` after ``plot_9``, not after ``plot_1``).
+
+    sphinx-gallery calls it with the examples folder, then with each file name (``within_subsection_order`` in
+    ``conf.py``).
+    """
+
+    def __init__(self, src_dir: str) -> None:
+        self.src_dir = src_dir
+
+    def __call__(self, filename: str) -> tuple:
+        m = re.match(r"plot_(\d+)_", filename)
+        return (int(m.group(1)) if m else 1_000_000, filename)
+
+    def __repr__(self) -> str:
+        return f"<{self.__class__.__name__}>"
+
+
 def _get_sg_image_scraper():
     """Entry point by which sphinx-gallery loads :func:`figure_scraper` from its module name."""
     return figure_scraper

@@ -35,7 +35,7 @@ jit_loop_leaf = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath
 """Decorator for the loop's pieces compiled on their own with the loop's options, then inlined into it by LLVM (as
 ``jit_leaf``): those that do not depend on the control law (the plant's RK4 integration), compiled once for every
 law's loop, and a long law's ``command`` and ``update`` (the AFC's), which numba then does not type again inside
-the loop. Measured in BENCHMARKS.md, "Cold start" and "16 December 2026, 18:46-21:46 UTC"."""
+the loop. Measured in BENCHMARKS.md, "Cold start"."""
 
 
 jit_exact_loop = numba.njit(cache=True, nogil=True, error_model="numpy")

@@ -117,8 +117,8 @@ def basis_raw_into(bp, x, l, L, mu, mu_off, phi, phi_off):
     n_inputs = row_count(bp[L + l])
     rules = row_count(bp[2 * L + l])
     # block positions and row offsets as int64 values, never literals (a loop-carried literal start makes numba
-    # compile a callee twice): one compiled _memberships, _even_params for every call (BENCHMARKS.md, "Issue 14,
-    # third session")
+    # compile a callee twice): one compiled _memberships, _even_params for every call (the commit history gives the
+    # measurement)
     base = np.int64(_HEADER)
     if n_inputs == 1:
         _memberships(bp, base, x[row_count(bp[base * L + l]) * L + l], l, L, normalised, phi, np.int64(phi_off))

@@ -90,8 +90,8 @@ def _arm_state_status(x, xlo, xhi, a, La, J):
 
 # _integrate_arms, _torques and _retire_arm are loop leaves (compiled on their own, inlined by LLVM): numba then
 # types them once instead of inside every arm loop; the arm loop of a 2-joint PID compiled in 6.5 s instead of 8.2
-# s (with _first and _outward as kernels), the same bits and batch throughput (BENCHMARKS.md, "Issue 14, fourth
-# session")
+# s (with _first and _outward as kernels), the same bits and batch throughput (measured with
+# benchmarks/bench_cold_start.py; the commit history gives the figures)
 @_loop_leaf
 def _integrate_arms(params, x, tau, mvec, t, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xsave, split,
                     scratch, La, J, L):  # fmt: skip

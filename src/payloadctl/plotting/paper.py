@@ -60,7 +60,8 @@ def _panels(rows: int, height: float):
 
     Fixed margins in inches (room for the title, the y labels and their ticks, the time axis), not matplotlib's
     constrained layout, which measured every tick label of every panel twice per figure: the four figures of
-    ``payloadctl reproduce`` drew in 0.8 in place of 1.5 s (BENCHMARKS.md, "16 December 2026, 18:46-21:46 UTC")."""
+    ``payloadctl reproduce`` drew in 0.8 in place of 1.5 s (measured in one process, three rounds, when the margins
+    were fixed; the commit that fixed them gives the figures)."""
     fig = Figure(figsize=(8.0, height))
     fig.subplots_adjust(left=0.95 / 8.0, right=1.0 - 0.2 / 8.0, top=1.0 - 0.45 / height, bottom=0.5 / height,
                         hspace=0.3 * rows / (height - 0.95))  # fmt: skip

@@ -117,8 +117,8 @@ def _load_group(pending, g0, used, lanes, order, sid, live, pp, ppl, cp, cpl, bp
 
     A leaf (compiled once for every law's loop, inlined by LLVM): it runs once per group of lanes, so it costs no
     run time. The per-sample pieces of the loop stay inlined by numba: as leaves of their own (tried, the same
-    bits) the SMC batch ran about 40 % and a single SMC run about 14 % slower (BENCHMARKS.md, "Issue 14, third
-    session")."""
+    bits) the SMC batch ran about 40 % and a single SMC run about 14 % slower (measured in interleaved rounds; the
+    commit history gives the figures)."""
     n, L = len(order), len(lanes)
     for l in range(L):
         # lanes past the last scenario repeat it, and are never written back

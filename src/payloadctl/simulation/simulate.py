@@ -181,7 +181,10 @@ def simulate(
     Parameters
     ----------
     plant : DelftArm, DelftArmFull, DCServo or InputAffinePlant
-    controller : AdaptiveFuzzy or SlidingMode (same order as the plant)
+    controller : control law
+        A one-joint law of ``payloadctl.laws.LAWS`` (``AdaptiveFuzzy``, ``SlidingMode``, ``PID``,
+        ``ComputedTorque``, ``SuperTwisting``, ``AdaptiveGainSMC``, ``RobustFuzzy``, ``PayloadEstimator``, ...), or
+        a law registered by another distribution; of the same order as the plant.
     duration : float
         T, s; a whole number of samples.
     sample_time : float
