@@ -62,6 +62,7 @@ def _toctree_entries(page: Path) -> list[str]:
             entry = line.strip()
             if not entry or entry.startswith(":"):
                 continue
+            entry = re.sub(r"^.*<(.+)>$", r"\1", entry)  # "Title <doc>"
             if entry.startswith("/"):
                 out.append(entry[1:])
             else:
@@ -100,8 +101,10 @@ def test_navigation_is_captioned_by_kind():
 
 def test_home_page_links_every_part():
     index = (DOCS / "index.rst").read_text()
+    entries = _toctree_entries(DOCS / "index.rst")
     for part in ("guide/index", "auto_examples/index", "explanation", "api/index", "performance", "contributing"):
-        assert re.search(rf"^   {re.escape(part)}$", index, re.M), part
+        assert part in entries, part
+        assert f":doc:`{part}`" in index or f"<{part}>`" in index, part  # and its paragraph links it
 
 
 def test_gallery_has_the_ten_examples_with_titles():
