@@ -365,7 +365,7 @@ def test_mathjax_is_bundled_not_fetched():
 def test_built_pages_load_mathjax_from_the_site():
     page = (HTML / "guide" / "laws.html").read_text()
     scripts = re.findall(r'<script[^>]*src="([^"]*mathjax[^"]*)"', page, re.I)
-    assert scripts and all(s.endswith("_static/mathjax/tex-svg-full.js") for s in scripts), scripts
+    assert scripts and all(s.split("?")[0].endswith("_static/mathjax/tex-svg-full.js") for s in scripts), scripts
     assert '<span class="math notranslate nohighlight">' in page or 'class="math' in page
     for p in HTML.rglob("*.html"):
         if "_static" not in p.parts:
