@@ -79,8 +79,7 @@ sphinx_gallery_conf = {
     "doc_module": ("payloadctl",),
     "backreferences_dir": "api/generated/backreferences",
     "inspect_global_variables": False,
-    # two examples at a time, one per core: the build is bound by numba compiling each example's loops
-    "parallel": 2,
+    # one example at a time (no "parallel"): the real-time example's loop must have a core to itself
 }
 
 # -- figures drawn at build time (``.. plot::`` in the guides) -----------------------------------------------------------

@@ -245,7 +245,7 @@ def test_docs_extra_has_what_the_build_and_the_gallery_import():
     extras = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["optional-dependencies"]
     names = {re.split(r"[<>=\[]", d)[0] for d in extras["docs"]}
     assert {"sphinx", "pydata-sphinx-theme", "sphinx-gallery", "numpydoc", "control", "gymnasium"} <= names
-    assert {"myst-parser", "joblib"} <= names  # BENCHMARKS.md on the performance page; the gallery in parallel
+    assert "myst-parser" in names  # BENCHMARKS.md on the performance page
     ci = (ROOT / ".ci" / "run").read_text()
     assert 'pip install -e ".[docs]"' in ci
     assert "sphinx-build -W --keep-going -b html docs docs/_build/html" in ci

@@ -61,7 +61,7 @@ def _facts(action: argparse.Action, help_text: str) -> list[str]:
     return facts
 
 
-def _usage(parser: argparse.ArgumentParser, width: int = 96) -> list[str]:
+def _usage(parser: argparse.ArgumentParser, width: int = 84) -> list[str]:
     """The usage line, wrapped at ``width`` characters as argparse wraps it."""
     formatter = argparse.HelpFormatter(prog=parser.prog, width=width)
     formatter.add_usage(parser.usage, parser._actions, parser._mutually_exclusive_groups)  # noqa: SLF001
@@ -82,7 +82,8 @@ def options(parser: argparse.ArgumentParser) -> list[argparse.Action]:
 
 def reference_rst(parser: argparse.ArgumentParser) -> list[str]:
     """The reST of the whole reference."""
-    lines = [".. program:: payloadctl", ""]
+    lines = [".. _cli-payloadctl:", "", "payloadctl", "~~~~~~~~~~", "", "The program; its sub-commands follow.", "",
+             ".. code-block:: text", "", *("   " + ln for ln in _usage(parser)), "", ".. program:: payloadctl", ""]  # fmt: skip
     for action in options(parser):
         if isinstance(action, argparse._SubParsersAction):  # noqa: SLF001
             continue
