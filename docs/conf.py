@@ -33,7 +33,7 @@ extensions = [
     "payloadctl_cli",
 ]
 
-# -- maths: MathJax from this tree, not from a CDN (the site reads offline) ---------------------------------------------
+# -- maths: MathJax from this tree, not from a CDN (the site reads offline) --------------------------------------------
 # docs/_static/mathjax/tex-svg-full.js is the npm package mathjax 3.2.2's single self-contained file (TeX input, SVG
 # output, no fonts to fetch); a relative mathjax_path is resolved against _static.
 mathjax_path = "mathjax/tex-svg-full.js"
@@ -82,7 +82,7 @@ sphinx_gallery_conf = {
     # one example at a time (no "parallel"): the real-time example's loop must have a core to itself
 }
 
-# -- figures drawn at build time (``.. plot::`` in the guides) -----------------------------------------------------------
+# -- figures drawn at build time (``.. plot::`` in the guides) ------------------------------------------------------
 plot_include_source = False
 plot_html_show_source_link = False
 plot_html_show_formats = False
@@ -111,6 +111,10 @@ html_theme_options = {
         "auto_examples/*": [],
     },
 }
-html_sidebars: dict[str, list[str]] = {"paper": [], "quickstart": [], "performance": []}  # pages with no children: no empty left column
+html_sidebars: dict[str, list[str]] = {
+    "paper": [],
+    "quickstart": [],
+    "performance": [],
+}  # pages with no children: no empty left column
 html_static_path = ["_static"]
 html_css_files = ["payloadctl.css"]

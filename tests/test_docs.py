@@ -104,8 +104,17 @@ def test_home_page_links_every_part():
     entries = _toctree_entries(DOCS / "index.rst")
     for part in ("guide/index", "auto_examples/index", "explanation", "api/index", "performance", "contributing"):
         assert part in entries, part
-    for page in ("quickstart", "auto_examples/index", "guide/index", "guide/concepts", "guide/laws", "paper",
-                 "api/index", "performance", "contributing"):
+    for page in (
+        "quickstart",
+        "auto_examples/index",
+        "guide/index",
+        "guide/concepts",
+        "guide/laws",
+        "paper",
+        "api/index",
+        "performance",
+        "contributing",
+    ):
         assert f":doc:`{page}`" in index or f"<{page}>`" in index, page  # "Where to start" links it
 
 

@@ -314,8 +314,9 @@ def test_quickstart_page_is_built_first_in_the_navigation():
 
 # ---------------------------------------------------------------------------- the command-line reference
 def _cli_reference():
-    from payloadctl.cli import build_parser
     from payloadctl_cli import options, subcommands
+
+    from payloadctl.cli import build_parser
 
     parser = build_parser()
     return [(name, [a.option_strings or [a.metavar or a.dest] for a in options(sub)]) for name, _, sub in
@@ -324,8 +325,9 @@ def _cli_reference():
 
 def test_cli_reference_source_has_every_command_and_option():
     pytest.importorskip("sphinx")
-    from payloadctl.cli import COMMANDS, build_parser
     from payloadctl_cli import reference_rst
+
+    from payloadctl.cli import COMMANDS, build_parser
 
     rst = "\n".join(reference_rst(build_parser()))
     commands = _cli_reference()
@@ -344,7 +346,10 @@ def test_built_cli_reference_shows_every_command_and_option():
     for name, opts in _cli_reference():
         assert f'id="cli-{name}"' in page, name
         section = page.split(f'id="cli-{name}"', 1)[1].split('id="cli-', 1)[0]
-        names = {html.unescape(n) for n in re.findall(r'<span class="sig-name descname"><span class="pre">([^<]+)</span>', section)}
+        names = {
+            html.unescape(n)
+            for n in re.findall(r'<span class="sig-name descname"><span class="pre">([^<]+)</span>', section)
+        }
         for strings in opts:
             for s in strings:
                 assert s in names, (name, s, sorted(names))
@@ -433,9 +438,18 @@ def test_benchmarks_hold_current_figures_each_with_its_command_and_machine():
         assert "Command" in section or "`python" in section, title
         assert re.search(r"Intel Xeon|AMD EPYC|Intel\(R\) Xeon|2-core machines", section), title
         assert re.search(r"20\d\d", section), title  # a date
-    for cited in ("Cold start", "The script's quick exit", "Arm commands compile ahead in parallel processes",
-                  "User plants cached on disk", "The suite's scheduling", "Where the suite's time goes",
-                  "Lanes regrouped inside a kernel call", "Real-time loop", "Serial arms", "Where the time goes"):
+    for cited in (
+        "Cold start",
+        "The script's quick exit",
+        "Arm commands compile ahead in parallel processes",
+        "User plants cached on disk",
+        "The suite's scheduling",
+        "Where the suite's time goes",
+        "Lanes regrouped inside a kernel call",
+        "Real-time loop",
+        "Serial arms",
+        "Where the time goes",
+    ):
         assert re.search(rf"^#+ {re.escape(cited)}", text, re.M), cited  # sections the README and docs name
 
 

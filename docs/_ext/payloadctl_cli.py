@@ -82,8 +82,8 @@ def options(parser: argparse.ArgumentParser) -> list[argparse.Action]:
 
 def reference_rst(parser: argparse.ArgumentParser) -> list[str]:
     """The reST of the whole reference."""
-    lines = [".. _cli-payloadctl:", "", "payloadctl", "~~~~~~~~~~", "", "The program; its sub-commands follow.", "",
-             ".. code-block:: text", "", *("   " + ln for ln in _usage(parser)), "", ".. program:: payloadctl", ""]  # fmt: skip
+    lines = [".. _cli-payloadctl:", "", "payloadctl", "~~~~~~~~~~", "", "The program; its sub-commands follow.", ""]
+    lines += [".. code-block:: text", "", *("   " + ln for ln in _usage(parser)), "", ".. program:: payloadctl", ""]
     for action in options(parser):
         if isinstance(action, argparse._SubParsersAction):  # noqa: SLF001
             continue
@@ -95,7 +95,14 @@ def reference_rst(parser: argparse.ArgumentParser) -> list[str]:
             lines += [_text(one_line[0].upper() + one_line[1:]) + ".", ""]
         if sub.description:
             lines += [_text(" ".join(sub.description.split())), ""]
-        lines += [".. code-block:: text", "", *("   " + ln for ln in _usage(sub)), "", f".. program:: payloadctl {name}", ""]
+        lines += [
+            ".. code-block:: text",
+            "",
+            *("   " + ln for ln in _usage(sub)),
+            "",
+            f".. program:: payloadctl {name}",
+            "",
+        ]
         for action in options(sub):
             help_text = _help(sub, action)
             body = _text(help_text)

@@ -86,7 +86,18 @@ def keep_sentence(line: str) -> str:
 
 
 def _process_docstring(app, what, name, obj, options, lines) -> None:
+    if what in ("data", "attribute") and _type_docstring(obj, lines):
+        lines[:] = []  # a constant without a docstring of its own: not its type's ("Built-in immutable sequence")
+        return
     lines[:] = [keep_sentence(escape_bars(line)) for line in lines]
+
+
+def _type_docstring(obj, lines) -> bool:
+    """Whether ``lines`` are the docstring of ``obj``'s type (a tuple, a dict, ...) rather than of ``obj``."""
+    import inspect
+
+    doc = inspect.getdoc(type(obj)) if type(obj).__module__ == "builtins" else None
+    return bool(doc) and "\n".join(lines).strip() == doc.strip()
 
 
 def _import(name: str):

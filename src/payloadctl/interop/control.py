@@ -129,8 +129,8 @@ def controller_system(
     Parameters
     ----------
     controller : control law
-        Any of the package's laws (``AdaptiveFuzzy``, ``SlidingMode``, ``PID``, ...): any object with ``order``, ``init_state()`` and ``step(x, reference, state, *, sample_time,
-        input_limits)``.
+        Any of the package's laws (``AdaptiveFuzzy``, ``SlidingMode``, ``PID``, ...): any object with ``order``,
+        ``init_state()`` and ``step(x, reference, state, *, sample_time, input_limits)``.
     sample_time : float
         Ts, s, > 0: the system's ``dt`` and the step over which the adaptation is integrated.
     input_limits : (float, float) or None
