@@ -63,9 +63,16 @@ def _facts(action: argparse.Action, help_text: str) -> list[str]:
 
 def _usage(parser: argparse.ArgumentParser, width: int = 84) -> list[str]:
     """The usage line, wrapped at ``width`` characters as argparse wraps it."""
-    formatter = argparse.HelpFormatter(prog=parser.prog, width=width)
-    formatter.add_usage(parser.usage, parser._actions, parser._mutually_exclusive_groups)  # noqa: SLF001
-    return [ln for ln in formatter.format_help().rstrip().splitlines() if ln.strip()]
+    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction) and a.metavar is None]  # noqa: SLF001
+    for a in subs:  # "COMMAND" in place of the choices' list, which would not fit the line
+        a.metavar = "COMMAND"
+    try:
+        formatter = argparse.HelpFormatter(prog=parser.prog, width=width)
+        formatter.add_usage(parser.usage, parser._actions, parser._mutually_exclusive_groups)  # noqa: SLF001
+        return [ln for ln in formatter.format_help().rstrip().splitlines() if ln.strip()]
+    finally:
+        for a in subs:
+            a.metavar = None
 
 
 def subcommands(parser: argparse.ArgumentParser) -> list[tuple[str, str, argparse.ArgumentParser]]:
