@@ -383,7 +383,7 @@ def test_guides_show_figures_and_their_examples():
     for page in ("laws", "arms", "tuning", "realtime"):
         text = (HTML / "guide" / f"{page}.html").read_text()
         assert "sphx-glr-thumbcontainer" in text, page  # a minigallery with at least one example
-    for page in ("arms", "realtime"):
+    for page in ("arms", "realtime", "tuning"):  # the arm drawn, the loop's period histogram, the league tables
         text = (HTML / "guide" / f"{page}.html").read_text()
         assert re.search(r"<img[^>]+src=\"[^\"]+\.png\"", text), page
 
