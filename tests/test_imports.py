@@ -23,27 +23,12 @@ import pytest
 SRC = Path(__file__).resolve().parents[1] / "src"
 TOP = "payloadctl"
 
-# The engine's kernels (``simulation._loop``, ``_kernels``, ``_lanes``, ``_callees``) are compiled into the arm loop,
-# the real-time stepper and the interop adapters, and the warm-up compiles the arms' callees: these modules share
-# numba functions across packages by design. The list may only shrink: a new cross-package private import fails
-# the test below, and so does an entry that is no longer needed.
-ALLOWED_PRIVATE: set[tuple[str, str]] = {
-    ("payloadctl.arms._callees", "payloadctl.simulation._callees"),
-    ("payloadctl.arms._loop", "payloadctl.simulation._lanes"),
-    ("payloadctl.arms._loop", "payloadctl.simulation._loop"),
-    ("payloadctl.arms.control", "payloadctl.simulation._kernels"),
-    ("payloadctl.interop", "payloadctl.simulation._kernels"),
-    ("payloadctl.interop", "payloadctl.simulation._loop"),
-    ("payloadctl.interop.gym", "payloadctl.simulation._loop"),
-    ("payloadctl.realtime.held_plant", "payloadctl.simulation._kernels"),
-    ("payloadctl.realtime.held_plant", "payloadctl.simulation._loop"),
-    ("payloadctl.realtime.offline", "payloadctl.simulation._kernels"),
-    ("payloadctl.realtime.offline", "payloadctl.simulation._loop"),
-    ("payloadctl.realtime.stepper", "payloadctl.controllers._base"),
-    ("payloadctl.realtime.stepper", "payloadctl.simulation._loop"),
-    ("payloadctl.simulation.warmup", "payloadctl.arms._callees"),
-}  # fmt: skip
-"""``(importer, private module)`` pairs allowed to cross a package boundary (the ones there were; see above)."""
+# Packages share the engine through its public module ``payloadctl.simulation.engine`` and the arms' warm-up list
+# through ``payloadctl.arms.callees``: no package imports another's private modules (top-level private modules of
+# ``payloadctl`` itself, such as ``_jit`` and ``_validate``, serve every package). A new cross-package private import
+# fails the test below.
+ALLOWED_PRIVATE: set[tuple[str, str]] = set()
+"""``(importer, private module)`` pairs allowed to cross a package boundary: none."""
 
 
 def _module_names() -> dict[str, Path]:

@@ -32,9 +32,19 @@ def digest(law, lanes):
 """
 
 
-def _child(tmp_path, name: str, cpu: str | None) -> list[str]:
-    """The digests printed by a fresh interpreter compiling for ``cpu`` (None: this machine's) into an empty cache."""
-    script = _BATCH + f"\nfor law, lanes in {CASES!r}:\n    print(digest(law, lanes))\n"
+_ONE_JOINT_FIRST = """
+import payloadctl as pc
+pc.simulate(pc.DelftArm(), pc.AdaptiveFuzzy(), duration=0.05, sample_time=1e-3, x0=[1.5, 0.0], payload=1.0,
+            setpoint=1.6)
+"""
+"""A one-joint AFC run (its loop fuses multiply-adds) compiled before the arm: the fuzzy basis and the metrics
+kernels it shares with the arm loop are then compiled with contraction first, in memory and in the cache."""
+
+
+def _child(tmp_path, name: str, cpu: str | None, prelude: str = "") -> list[str]:
+    """The digests printed by a fresh interpreter compiling for ``cpu`` (None: this machine's) into an empty cache,
+    after running ``prelude``."""
+    script = _BATCH + prelude + f"\nfor law, lanes in {CASES!r}:\n    print(digest(law, lanes))\n"
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / name)}
     env.pop("NUMBA_CPU_FEATURES", None)
     env.pop("NUMBA_CPU_NAME", None)
@@ -50,8 +60,8 @@ CASES = [("pid", 4), ("afc", 1)]  # a law inlined by numba, and one compiled on 
 
 @pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT") == "1", reason="compiles for a CPU target")
 def test_an_arm_batch_is_bitwise_the_same_compiled_for_the_generic_x86_64_cpu(tmp_path):
-    """Both sides compile afresh, each into an empty cache of its own (see the guide's "What is the same on every
-    machine" for what a cache filled by other loops can change)."""
-    host = _child(tmp_path, "host", None)
+    """Both sides compile afresh, each into an empty cache of its own; the host's side compiles a one-joint AFC loop
+    first, whose shared kernels must not carry its fused multiply-adds into the arm's run."""
+    host = _child(tmp_path, "host", None, _ONE_JOINT_FIRST)
     generic = _child(tmp_path, "generic", "generic")
     assert len(host) == len(CASES) and generic == host

@@ -7,7 +7,7 @@ import pickle
 
 import numpy as np
 
-from payloadctl.arms import _callees as arm_callees
+from payloadctl.arms import callees as arm_callees
 from payloadctl.arms.control import _kernel, lane_count, run_arm_batch
 from payloadctl.arms.scenarios import arm_scenario
 from payloadctl.simulation import warmup
@@ -27,7 +27,7 @@ def _misses(kernel) -> int:
 
 
 def test_the_arm_callees_have_the_argument_types_the_loop_passes():
-    """Every entry of ``arms._callees`` is a signature a run compiles (a wrong type would compile it once more).
+    """Every entry of ``arms.callees`` is a signature a run compiles (a wrong type would compile it once more).
 
     The loop may have been compiled in this process (its callees then hold the signature) or loaded from the disk
     cache that another process filled (its callees were cached on disk with it): either way, compiling a listed

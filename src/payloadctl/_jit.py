@@ -5,13 +5,24 @@ from __future__ import annotations
 
 import numba
 
-jit = numba.njit(cache=True, nogil=True)
-"""Decorator for every kernel: numba nopython mode, cached on disk, GIL released."""
+CONTRACT = frozenset({"contract"})
+"""The fast-math flags of the one-joint loop and of every kernel compiled on its own: only fused multiply-adds.
+
+Every decorator here states its flags. numba compiles a kernel that states none with the flags of whichever kernel
+calls it first and keeps that version, in memory and in its disk cache, for every later caller with the same
+argument types; a helper shared by the one-joint loop (contracting) and the arm loop (exact) would otherwise
+depend on which of the two a process, or the cache, compiled first. The arm loop calls copies compiled without
+flags (:mod:`payloadctl._exact`)."""
+
+jit = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=set(CONTRACT))
+"""Decorator for every kernel: numba nopython mode, cached on disk, GIL released, fast-math :data:`CONTRACT`, and
+numpy's error model (a division by zero gives inf or NaN, as in the loops that call these kernels; numba would
+otherwise also take the error model of the first caller)."""
 
 jit_inline = numba.njit(cache=True, nogil=True, inline="always")
 """Decorator for the per-sample helpers (plant, controller, loop pieces): inlined into the loop by numba."""
 
-jit_leaf = numba.njit(cache=True, nogil=True, forceinline=True)
+jit_leaf = numba.njit(cache=True, nogil=True, error_model="numpy", forceinline=True, fastmath=set(CONTRACT))
 """Decorator for the fuzzy basis kernels: compiled on their own, then inlined into the loop by LLVM.
 
 ``forceinline`` marks the compiled function ``alwaysinline``, so it is still inlined (no call, constants such as
@@ -22,7 +33,7 @@ scenario-step (the same results, bitwise), and the first compilation of a loop k
 them the sliding-mode batch ran 15-25 % slower.
 """
 
-jit_loop = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+jit_loop = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=set(CONTRACT))
 """Decorator for the simulation loop: a division by zero gives inf/NaN (a flagged run), not an exception.
 
 ``fastmath={"contract"}`` only lets LLVM fuse ``a * b + c`` into one fused multiply-add (rounded once, so no
@@ -31,14 +42,14 @@ bits (a test bounds the difference at 1e-12); a run's result does not depend on 
 """
 
 
-jit_loop_leaf = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, forceinline=True)
+jit_loop_leaf = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=set(CONTRACT), forceinline=True)
 """Decorator for the loop's pieces compiled on their own with the loop's options, then inlined into it by LLVM (as
 ``jit_leaf``): those that do not depend on the control law (the plant's RK4 integration), compiled once for every
 law's loop, and a long law's ``command`` and ``update`` (the AFC's), which numba then does not type again inside
 the loop. Measured in BENCHMARKS.md, "Cold start" and "16 December 2026, 18:46-21:46 UTC"."""
 
 
-jit_exact_loop = numba.njit(cache=True, nogil=True, error_model="numpy")
+jit_exact_loop = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=False)
 """Decorator for the arm loop: as :data:`jit_loop`, without fast-math flags, so that every operation is rounded as
 the source writes it (IEEE 754), whatever the CPU and however LLVM vectorises the loops over lanes.
 
@@ -49,7 +60,7 @@ and the vector code round alike, on a CPU with FMA or without, so an arm's run i
 count and for any x86-64 target numba compiles for (tested under ``NUMBA_CPU_NAME=generic`` against the host).
 """
 
-jit_exact_leaf = numba.njit(cache=True, nogil=True, error_model="numpy", forceinline=True)
+jit_exact_leaf = numba.njit(cache=True, nogil=True, error_model="numpy", forceinline=True, fastmath=False)
 """Decorator for the arm loop's pieces compiled on their own: :data:`jit_loop_leaf` without fast-math flags."""
 
 

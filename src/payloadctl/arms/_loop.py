@@ -5,9 +5,9 @@ simulation engine, ``kl = j * La + a`` of ``L = J * La``. With that numbering th
 (``q_j`` of arm-lane ``a`` at ``j * La + a``, ``dq_j`` at ``(J + j) * La + a``, see ``_kernels.py``) *is* the
 engine's state of ``L`` second-order lanes (component ``i`` of lane ``kl`` at ``i * L + kl``), and the joint
 torques (``tau_j`` at ``j * La + a``) are the engine's inputs. So the engine's pieces run on the joint-lanes
-unchanged, from the same definitions as a one-joint run: the schedules (``_advance_all``: one row of schedules
-per joint, the set-point its own, the payload the arm's), the prefilter and reference (``_prefilter_step``,
-``_reference``), the metrics accumulators (``metrics.add_error``, ``add_input``, ``finish``: metrics per joint),
+unchanged, from the same definitions as a one-joint run: the schedules (``advance_all``: one row of schedules
+per joint, the set-point its own, the payload the arm's), the prefilter and reference (``prefilter_step``,
+``reference``), the metrics accumulators (``metrics.add_error``, ``add_input``, ``finish``: metrics per joint),
 and the control law's ``command`` and ``update`` (one law per joint, each with its own parameters and state).
 
 What is the arm's own: the plant step (``arm_rk4_lanes`` with the payload switched exactly inside a sample),
@@ -28,20 +28,20 @@ from .._jit import jit_exact_leaf as _loop_leaf
 from .._jit import jit_exact_loop as _jit_loop
 from .._jit import jit_inline
 from ..schedules import CHANNELS, PAYLOAD, SETPOINT
-from ..simulation._lanes import _int
-from ..simulation._loop import (
+from ..simulation.engine import (
     ERROR_BOUND,
     NONFINITE_INPUT,
     NONFINITE_STATE,
     OK,
     OUT_OF_BOUNDS,
-    _add_error,
-    _add_input,
-    _advance,
-    _advance_all,
-    _prefilter_step,
-    _reference,
-    _stack,
+    add_error,
+    add_input,
+    advance_all,
+    advance_channel,
+    count,
+    prefilter_step,
+    reference,
+    stack,
 )
 from ._kernels import arm_inverse_dynamics_lanes, scratch_size
 from ._lanes import BLOCK, HEAD, sincos, up
@@ -123,7 +123,7 @@ def _integrate_arms(params, x, tau, mvec, t, t1, substeps, sch_t, sch_v, sid, id
             t_end = t1 if j == substeps - 1 else t + (j + 1) * h
             while True:
                 if nxt[PAYLOAD, a] <= tt + tol:
-                    _advance(sch_t, sch_v, sid[a], idx, cur, nxt, PAYLOAD, a, tt, tol)
+                    advance_channel(sch_t, sch_v, sid[a], idx, cur, nxt, PAYLOAD, a, tt, tol)
                     mvec[a] = cur[PAYLOAD * L + a]
                 t_sw = nxt[PAYLOAD, a]
                 stop = t_sw if t_sw < t_end - tol else t_end
@@ -181,24 +181,24 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
     record, out_x, out_ref, out_u, out_m, out_tool, metrics, task, status, last = outputs
     J, La = len(joints), len(lanes)
     L = J * La
-    # plain int64s for _retire_arm (with _int(k), _int(st) at the calls: numba types both as literal 0 on some
+    # plain int64s for _retire_arm (with count(k), count(st) at the calls: numba types both as literal 0 on some
     # paths): one compilation of it, not one per literal count, status or sample
-    La64, J64, st_bound, st_input = _int(La), _int(J), _int(ERROR_BOUND), _int(NONFINITE_INPUT)
+    La64, J64, st_bound, st_input = count(La), count(J), count(ERROR_BOUND), count(NONFINITE_INPUT)
     n = 2
     Ns = cs.shape[1]
     tol = 1e-9 * Ts
     jl = joints + joints
-    x, z, zt, xm = _stack(jl, lanes), _stack(jl, lanes), _stack(jl, lanes), _stack(jl, lanes)
-    xsave, zsave, xg = _stack(jl, lanes), _stack(jl, lanes), _stack(jl, lanes)
-    ref = _stack(jl + joints, lanes)
+    x, z, zt, xm = stack(jl, lanes), stack(jl, lanes), stack(jl, lanes), stack(jl, lanes)
+    xsave, zsave, xg = stack(jl, lanes), stack(jl, lanes), stack(jl, lanes)
+    ref = stack(jl + joints, lanes)
     cur = np.empty(len(_CHANNEL_ROWS) * L)
     sums = np.empty(len(law.SCRATCH_ROWS) * L)
     model = np.zeros(4 * L)
-    ucmd, tau, uu, ulaw = _stack(joints, lanes), _stack(joints, lanes), _stack(joints, lanes), _stack(joints, lanes)
-    ael, t_any, maxel = _stack(joints, lanes), _stack(joints, lanes), _stack(joints, lanes)
+    ucmd, tau, uu, ulaw = stack(joints, lanes), stack(joints, lanes), stack(joints, lanes), stack(joints, lanes)
+    ael, t_any, maxel = stack(joints, lanes), stack(joints, lanes), stack(joints, lanes)
     row = (0.0,)
-    mvec, mhat, tool_max, tool_iae = _stack(row, lanes), _stack(row, lanes), _stack(row, lanes), _stack(row, lanes)
-    tool_now = _stack(row, lanes)
+    mvec, mhat, tool_max, tool_iae = stack(row, lanes), stack(row, lanes), stack(row, lanes), stack(row, lanes)
+    tool_now = stack(row, lanes)
     cpl, bpl = np.empty(cp.shape[1] * L), np.empty(bp.shape[1] * L)
     csl, work = np.empty(max(Ns, 1) * L), np.empty(max(work_size, 1) * L)
     C = len(_CHANNEL_ROWS)
@@ -241,23 +241,23 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
                     acc[i, kl] = 0.0
                 for c in range(C):
                     idx[c, kl] = 0
-                t_any[kl] = _advance_all(sch_t, sch_v, r, idx, cur, nxt, kl, 0.0, tol)
+                t_any[kl] = advance_all(sch_t, sch_v, r, idx, cur, nxt, kl, 0.0, tol)
                 uu[kl] = 0.0
         k = 0
         while True:
             t = k * Ts
             for kl in range(L):
                 if t_any[kl] <= t + tol:
-                    t_any[kl] = _advance_all(sch_t, sch_v, sid[kl], idx, cur, nxt, kl, t, tol)
+                    t_any[kl] = advance_all(sch_t, sch_v, sid[kl], idx, cur, nxt, kl, t, tol)
             for j in range(2 * L):
                 xm[j] = x[j]
             for kl in range(L):
                 rr = cur[SETPOINT * L + kl]
                 if not pf_on:
                     z[kl] = rr
-                _reference(pf_on, pf_a, z, rr, ref, kl, L, n)
+                reference(pf_on, pf_a, z, rr, ref, kl, L, n)
                 ael[kl] = abs(ref[kl] - xm[kl])
-                _add_error(acc, kl, k, N, Ts, ael[kl], ael[kl])
+                add_error(acc, kl, k, N, Ts, ael[kl], ael[kl])
             w = 0.5 * Ts if (k == 0 or k == N) else Ts
             for a in range(La):
                 p0, p1, p2 = tool_point(params, x, a, La, J)
@@ -279,10 +279,10 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
                     for j in range(J):
                         if ael[j * La + a] > maxel[j * La + a] and live[a]:
                             live[a] = False
-                            _retire_arm(sida[a], a, La64, J64, st_bound, _int(k), csl, cs, metrics, task, status, last)
+                            _retire_arm(sida[a], a, La64, J64, st_bound, count(k), csl, cs, metrics, task, status, last)
                     if tool_now[a] > max_tool[sida[a]] and live[a]:  # the tool strayed: the arm is lost
                         live[a] = False
-                        _retire_arm(sida[a], a, La64, J64, st_bound, _int(k), csl, cs, metrics, task, status, last)
+                        _retire_arm(sida[a], a, La64, J64, st_bound, count(k), csl, cs, metrics, task, status, last)
             if k == N:
                 if record:
                     for a in range(La):
@@ -300,7 +300,7 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
                     for j in range(J):
                         if not math.isfinite(tau[j * La + a]) and live[a]:
                             live[a] = False
-                            _retire_arm(sida[a], a, La64, J64, st_input, _int(k), csl, cs, metrics, task, status, last)
+                            _retire_arm(sida[a], a, La64, J64, st_input, count(k), csl, cs, metrics, task, status, last)
             for j in range(J):
                 for a in range(La):
                     kl = j * La + a
@@ -314,14 +314,14 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
             for j in range(J):
                 for a in range(La):
                     kl, s = j * La + a, sida[a]
-                    _add_input(acc, kl, k, t, ael[kl], ael[kl], uu[kl], Ts, ev_end[s], ev_ws[s], end_start, tol)
+                    add_input(acc, kl, k, t, ael[kl], ael[kl], uu[kl], Ts, ev_end[s], ev_ws[s], end_start, tol)
             if record:
                 for a in range(La):
                     if live[a]:
                         for j in range(J):
                             out_u[sida[a], k, j] = uu[j * La + a]
             if pf_on:
-                _prefilter_step(
+                prefilter_step(
                     pf_np, pf_omega, E_Ts, E, z, zt, zsave, sch_t, sch_v, sid, idx, cur, nxt, t, t1, tol, L, n
                 )
             k += 1
@@ -334,7 +334,7 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
                         if record:
                             for i in range(2 * J):
                                 out_x[sida[a], k, i] = x[i * La + a]
-                        _retire_arm(sida[a], a, La64, J64, _int(st), _int(k), csl, cs, metrics, task, status, last)
+                        _retire_arm(sida[a], a, La64, J64, count(st), count(k), csl, cs, metrics, task, status, last)
                     any_live = any_live or live[a]
             if not any_live:
                 break

@@ -15,17 +15,17 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import IntEnum
 from pathlib import Path
-from types import ModuleType, SimpleNamespace
+from types import ModuleType
 
 import numba
 import numpy as np
 
 from .. import _validate as v
 from .. import metrics as mt
+from .._exact import exact, exact_module
 from ..schedules import Schedule, pack
-from ..simulation import _kernels
 from ..simulation.batch import run_ranges
-from ..simulation.setup import _prefilter
+from ..simulation.engine import law_tag, prefilter_matrices_sampled
 from . import _loop
 from ._model import SerialArm
 
@@ -284,30 +284,25 @@ def _tag(law) -> str:
     digest = hashlib.sha1()
     for f in [*sorted(here.glob("*.py")), *sorted((here.parent / "simulation").glob("*.py"))]:
         digest.update(f.read_bytes())
-    return f"arm_{_kernels._law_tag(law)}_{digest.hexdigest()[:8]}"
+    return f"arm_{law_tag(law)}_{digest.hexdigest()[:8]}"
 
 
 def joint_law(law) -> ModuleType:
-    """``law``'s ``command`` and ``update`` as the arm loop calls them: compiled without fast-math flags, as the
-    loop itself (``_jit.jit_exact_loop``), so that no operation of an arm's run depends on the CPU or the lanes."""
+    """``law`` as the arm loop calls it: its ``command`` and ``update``, and every kernel they call, compiled without
+    fast-math flags, as the loop itself (``_jit.jit_exact_loop``), so that no operation of an arm's run depends on
+    the CPU, the lanes or which loop compiled a shared kernel first (``payloadctl._exact``)."""
     if law not in _JOINT_LAWS:
-        exact = {"fastmath": False, "cache": True}  # cache: not among a kernel's targetoptions, so not copied
-        steps = {"command": law.command, "update": law.update}
-        own = _kernels._rebind(steps, vars(law), {}, {"command": exact, "update": exact}, _tag(law))
-        module = ModuleType(f"{law.__name__}__exact")  # a module: numba reads its attributes when it types the loop
-        vars(module).update(SCRATCH_ROWS=law.SCRATCH_ROWS, command=own["command"], update=own["update"])
-        _JOINT_LAWS[law] = module
+        tag = _tag(law)
+        own = {name: exact(getattr(law, name), tag=tag) for name in ("command", "update")}
+        _JOINT_LAWS[law] = exact_module(law, own)  # a module: numba reads its attributes when it types the loop
     return _JOINT_LAWS[law]
 
 
 def _kernel(law):
     """``run_arm_lanes`` compiled against ``law`` (cached on disk under a digest of the sources it inlines)."""
     if law not in _LOOPS:
-        names = {"run_arm_lanes": _loop.run_arm_lanes}
-        options = {"run_arm_lanes": {"cache": True}}
-        bound = _kernels._rebind(names, vars(_loop), {"law": joint_law(law)}, options, _tag(law))
-        _LOOPS[law] = SimpleNamespace(**bound)
-    return _LOOPS[law].run_arm_lanes
+        _LOOPS[law] = exact(_loop.run_arm_lanes, {"law": joint_law(law)}, tag=_tag(law))
+    return _LOOPS[law]
 
 
 def _shared(scenarios: Sequence[ArmScenario]) -> ArmScenario:
@@ -410,7 +405,7 @@ def run_arm_batch(scenarios: Sequence[ArmScenario], *, record: bool = False, thr
         ev_end[i, : a.size], ev_ws[i, : b.size] = a, b
         ev_end[i, a.size :], ev_ws[i, b.size :] = a[-1], b[-1]
     omega = float(s0.prefilter_frequency)
-    pf_a, pf_np, E_Ts = _prefilter(2, omega, Ts)
+    pf_a, pf_np, E_Ts = prefilter_matrices_sampled(2, omega, Ts)
     x0 = np.array([s.x0 for s in scenarios], float)
     xlo = np.r_[arm.position_lower, np.full(n, -np.inf)]
     xhi = np.r_[arm.position_upper, np.full(n, np.inf)]

@@ -5,6 +5,8 @@ The paper's laws are :class:`AdaptiveFuzzy` (Section III) and :class:`SlidingMod
 :class:`AdaptiveGainSMC`, :class:`RobustFuzzy` and :class:`PayloadEstimator`.
 """
 
+from ._base import MODEL_ROWS as MODEL_ROWS
+from ._base import model_step as model_step
 from .adaptive_fuzzy import AdaptiveFuzzy as AdaptiveFuzzy
 from .adaptive_fuzzy import feedback_from_poles as feedback_from_poles
 from .adaptive_fuzzy import lyapunov_p as lyapunov_p

@@ -21,8 +21,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..schedules import Schedule, pack
-from ..simulation import _loop
-from ..simulation._kernels import plant_kernels
+from ..simulation import engine
+from ..simulation.engine import plant_kernels
 
 if TYPE_CHECKING:
     from .control import controller_system as controller_system
@@ -58,7 +58,7 @@ def _hold(plant, x, u: float, t0: float, sample_time: float, substeps: int, payl
     C = sch_t.shape[0]
     idx, cur, nxt = np.zeros(C, dtype=np.int64), np.empty(C), np.empty(C)
     tol = 1e-9 * sample_time
-    _loop.advance_channels(sch_t, sch_v, idx, cur, nxt, float(t0), tol)
+    engine.advance_channels(sch_t, sch_v, idx, cur, nxt, float(t0), tol)
     x = np.array(x, dtype=float)
     plant_kernels(plant).integrate_sample(
         plant.kind, plant.parameters(), x, float(u), float(t0), float(t0) + sample_time, int(substeps),

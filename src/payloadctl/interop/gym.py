@@ -17,7 +17,7 @@ from gymnasium import spaces
 from ..montecarlo.generate import RandomSpec, variation
 from ..scenarios import Scenario, paper_va, paper_vb
 from ..schedules import Schedule
-from ..simulation import _loop
+from ..simulation import engine
 from ..simulation.setup import prefilter_matrices
 from . import _hold
 
@@ -43,7 +43,7 @@ class _Prefilter:
     def transition(self, tau: float) -> np.ndarray:
         """``exp(A tau)`` over ``tau`` s."""
         E = np.empty((self.order, self.order))
-        _loop._prefilter_transition(self._powers, self.omega, float(tau), E)
+        engine.prefilter_transition(self._powers, self.omega, float(tau), E)
         return E
 
     def advance(self, z: np.ndarray, r: float, E: np.ndarray) -> np.ndarray:
@@ -51,14 +51,14 @@ class _Prefilter:
         if self.omega == 0.0:
             return np.r_[r, np.zeros(self.order - 1)]
         out = np.array(z, dtype=float)
-        _loop._prefilter_apply(E, out, float(r), np.empty(self.order), 0, 1, self.order)  # lane 0 of 1
+        engine.prefilter_apply(E, out, float(r), np.empty(self.order), 0, 1, self.order)  # lane 0 of 1
         return out
 
     def reference(self, z: np.ndarray, r: float) -> np.ndarray:
         """``(y_r, y_r', .., y_r^(n))`` from the state ``z`` and set-point ``r``."""
         ref = np.empty(self.order + 1)
         zc = np.array(z, dtype=float)
-        _loop._reference(self.omega > 0.0, self.a, zc, float(r), ref, 0, 1, self.order)  # lane 0 of 1
+        engine.reference(self.omega > 0.0, self.a, zc, float(r), ref, 0, 1, self.order)  # lane 0 of 1
         return ref
 
 

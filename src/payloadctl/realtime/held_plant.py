@@ -12,8 +12,8 @@ import math
 import numpy as np
 
 from ..schedules import Schedule, pack
-from ..simulation import _loop
-from ..simulation._kernels import plant_kernels
+from ..simulation import engine
+from ..simulation.engine import plant_kernels
 
 
 class HeldPlant:
@@ -50,7 +50,7 @@ class HeldPlant:
         self._sch_t, self._sch_v = pack([Schedule.constant(payload), zero, zero, zero, zero])
         C = self._sch_t.shape[0]
         self._idx, self._cur, self._nxt = np.zeros(C, dtype=np.int64), np.empty(C), np.empty(C)
-        _loop.advance_channels(self._sch_t, self._sch_v, self._idx, self._cur, self._nxt, 0.0, 0.0)
+        engine.advance_channels(self._sch_t, self._sch_v, self._idx, self._cur, self._nxt, 0.0, 0.0)
         self.x = np.array(x0, dtype=float)
         self.t = float(t0)
         self.u = 0.0

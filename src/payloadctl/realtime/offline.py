@@ -16,8 +16,8 @@ import numpy as np
 
 from .. import metrics as mt
 from ..schedules import Schedule, pack
-from ..simulation import _loop
-from ..simulation._kernels import plant_kernels
+from ..simulation import engine
+from ..simulation.engine import plant_kernels
 from .held_plant import HeldPlant
 from .stepper import Reference, Stepper
 
@@ -89,7 +89,7 @@ def simulate_delayed(scenario, controller: str, *, duration: float, delay: float
     C = sch_t.shape[0]
     idx, cur, nxt = np.zeros(C, dtype=np.int64), np.empty(C), np.empty(C)
     tol = 1e-9 * Ts
-    _loop.advance_channels(sch_t, sch_v, idx, cur, nxt, 0.0, tol)
+    engine.advance_channels(sch_t, sch_v, idx, cur, nxt, 0.0, tol)
     x = np.array(scenario.x0, dtype=float)
     xs, yr, us = np.empty((N + 1, n)), np.empty(N + 1), np.empty(N + 1)
     pp = plant.parameters()

@@ -12,10 +12,10 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import jit
-from ..controllers._base import MODEL_ROWS, model_step
+from ..controllers import MODEL_ROWS, model_step
 from ..plants import GENERIC, plant_fg
 from ..schedules import Schedule
-from ..simulation import _loop
+from ..simulation import engine
 from ..simulation.setup import prefilter_matrices
 
 
@@ -106,20 +106,20 @@ def _reference_step(pf_on, pf_a, pf_np, omega, E_Ts, E, z, zt, sp_t, sp_v, t, t1
     r = sp_v[j]
     if not pf_on:
         z[0] = r
-    _loop._reference(pf_on, pf_a, z, r, ref, 0, 1, n)
+    engine.reference(pf_on, pf_a, z, r, ref, 0, 1, n)
     if not pf_on:
         return
     if not (j + 1 < sp_t.shape[0] and sp_t[j + 1] < t1 - tol):
-        _loop._prefilter_apply(E_Ts, z, r, zt, 0, 1, n)
+        engine.prefilter_apply(E_Ts, z, r, zt, 0, 1, n)
         return
     tp = t
     while j + 1 < sp_t.shape[0] and sp_t[j + 1] < t1 - tol:  # set-point switches inside the sample, exactly
-        _loop._prefilter_transition(pf_np, omega, sp_t[j + 1] - tp, E)
-        _loop._prefilter_apply(E, z, sp_v[j], zt, 0, 1, n)
+        engine.prefilter_transition(pf_np, omega, sp_t[j + 1] - tp, E)
+        engine.prefilter_apply(E, z, sp_v[j], zt, 0, 1, n)
         tp = sp_t[j + 1]
         j += 1
-    _loop._prefilter_transition(pf_np, omega, t1 - tp, E)
-    _loop._prefilter_apply(E, z, sp_v[j], zt, 0, 1, n)
+    engine.prefilter_transition(pf_np, omega, t1 - tp, E)
+    engine.prefilter_apply(E, z, sp_v[j], zt, 0, 1, n)
 
 
 class Reference:
@@ -144,7 +144,7 @@ class Reference:
         self.order, self.omega, self.sample_time = n, float(omega), float(sample_time)
         self._a, self._powers = prefilter_matrices(n, self.omega)
         self._E_Ts, self._E = np.empty((n, n)), np.empty((n, n))
-        _loop._prefilter_transition(self._powers, self.omega, self.sample_time, self._E_Ts)
+        engine.prefilter_transition(self._powers, self.omega, self.sample_time, self._E_Ts)
         self._sp_t = np.asarray(setpoint.times, dtype=float)
         self._sp_v = np.asarray(setpoint.values, dtype=float)
         self._z = np.array(x0, dtype=float)

@@ -17,7 +17,7 @@ compiles the shared callees and runs no loop, while the command's process compil
 process has compiled its own group it only waits, so the remaining groups then get a child per core.
 
 An arm's loop (``arms/_loop.py``) is warmed the same way: an :func:`arm` job per loop, the arm's callees listed in
-``arms/_callees.py``.
+``arms/callees.py``.
 """
 
 from __future__ import annotations
@@ -112,7 +112,7 @@ def _shapes(groups) -> list[tuple]:
 def _shared_callees(shape) -> list[tuple]:
     """The law-independent callees of the loops of one shape of :func:`_shapes`."""
     if shape[0] == "arm":
-        from ..arms import _callees as arm_callees
+        from ..arms import callees as arm_callees
 
         return arm_callees.shared(*shape[1:])
     from . import _callees
@@ -132,7 +132,7 @@ def _compile_share(group, shapes, claims: str) -> None:
     own: list[tuple] = []
     for job in group:
         if job[0] == "arm":
-            from ..arms import _callees as arm_callees
+            from ..arms import callees as arm_callees
 
             own += [c for c in arm_callees.law_specific(job[1].controller.law) if c not in own]
             continue

@@ -11,7 +11,17 @@ from __future__ import annotations
 from numba.core import types
 
 from .. import metrics as mt
-from ..simulation._callees import _A1, _A2, _A3, _BOOL1, _F8, _I1, _I2, _I8, _leaf, engine_common
+from .._exact import exact
+from ..simulation.engine import ARRAY_1D as _A1
+from ..simulation.engine import ARRAY_2D as _A2
+from ..simulation.engine import ARRAY_3D as _A3
+from ..simulation.engine import BOOL_1D as _BOOL1
+from ..simulation.engine import FLOAT as _F8
+from ..simulation.engine import INT as _I8
+from ..simulation.engine import INT_1D as _I1
+from ..simulation.engine import INT_2D as _I2
+from ..simulation.engine import engine_common
+from ..simulation.engine import is_leaf as _leaf
 from . import _loop
 
 ORDER = 2
@@ -20,10 +30,11 @@ ORDER = 2
 
 def shared(joints: int, lanes: int) -> list[tuple]:
     """``(kernel, argument types)`` of the law-independent callees of the loop of an arm of ``joints`` joints run
-    ``lanes`` arms side by side, the costliest to compile first (two-link arm, cold, BENCHMARKS.md: the integration
-    with the arm's dynamics and the controller structure's inverse dynamics about 5 to 6 s each, the rest under 1 s)."""
+    ``lanes`` arms side by side, as the loop calls them (their exact copies, ``payloadctl._exact``), the costliest
+    to compile first (two-link arm, cold, BENCHMARKS.md: the integration with the arm's dynamics and the controller
+    structure's inverse dynamics about 5 to 6 s each, the rest under 1 s)."""
     La, J = types.literal(lanes), types.literal(joints)
-    return [
+    listed = [
         (
             _loop._integrate_arms,
             (*(_A1,) * 4, _F8, _F8, _I8, _A3, _A3, _I1, _I2, _A1, _A2, _F8, _A1, _BOOL1, _A1, La, J, _I8),
@@ -33,6 +44,7 @@ def shared(joints: int, lanes: int) -> list[tuple]:
         *engine_common(),
         (mt.accumulator, (_I8,)),
     ]
+    return [(exact(kernel), argtypes) for kernel, argtypes in listed]  # the copies the arm loop calls
 
 
 def law_specific(law) -> list[tuple]:
