@@ -4,6 +4,8 @@ Implements Beyhan, Lendek, Babuska, Wisse and Alci, "Adaptive Fuzzy and Sliding-
 Manipulator with Varying Payload", IEEE CDC 2011. SI units throughout (the arm's input u is in metres).
 """
 
+from .actuation import Actuator as Actuator
+from .actuation import Sensor as Sensor
 from .controllers import AdaptiveFuzzy as AdaptiveFuzzy
 from .controllers import SlidingMode as SlidingMode
 from .controllers import SlidingModeDesign as SlidingModeDesign

@@ -41,6 +41,8 @@ SCENARIOS: dict[str, Callable[[], sc.Scenario]] = {
     "paper_vb_s15": sc.paper_vb_s15,
     "paper_vb_pn_from_q": sc.paper_vb_pn_from_q,
     "paper_vb_experiment": sc.paper_vb_experiment,
+    "paper_va_actuated": sc.paper_va_actuated,
+    "paper_vb_actuated": sc.paper_vb_actuated,
 }
 """Scenario name -> factory returning a fresh :class:`~payloadctl.scenarios.Scenario`."""
 

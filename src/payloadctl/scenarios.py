@@ -14,6 +14,9 @@ factory                           what differs from its paper scenario
                                   place of the stated p_n = [10, 1]
 :func:`paper_vb_experiment`       servo with sensor noise, encoder quantisation and the payload inertia
                                   m_L L^2 that eq. (28) (and so the SMC's nominal model) leaves out
+:func:`paper_va_actuated`         the arm's macro-actuator as built: a ball-screw drive with speed,
+                                  acceleration and position-loop limits (:mod:`payloadctl.drives`)
+:func:`paper_vb_actuated`         servo with its amplifier's bandwidth and slew rate
 ================================  =====================================================================
 
 Strings become scenarios only in :mod:`payloadctl.registry`.
@@ -27,7 +30,9 @@ from typing import Any
 
 import numpy as np
 
+from .actuation import Actuator, Sensor
 from .controllers import Switching
+from .drives import ServoAmplifier, ball_screw_drive
 from .fuzzy import GaussianBasis
 from .laws import controllers_for
 from .plants import DCServo, DelftArm
@@ -70,6 +75,10 @@ class Scenario:
         Encoder resolution on x1, rad.
     seed : int
         Noise seed.
+    actuator : Actuator or None
+        The drive between the law and the plant (None: ideal, the paper's assumption).
+    sensor : Sensor or None
+        Sensor delay and filtered-difference velocity (None: the state as measured).
     """
 
     name: str
@@ -88,6 +97,8 @@ class Scenario:
     noise_std: tuple = (0.0, 0.0)
     quantization: float = 0.0
     seed: int = 0
+    actuator: Actuator | None = None
+    sensor: Sensor | None = None
 
     @property
     def controller_names(self) -> tuple[str, ...]:
@@ -125,6 +136,8 @@ class Scenario:
             noise_std=np.asarray(self.noise_std, float),
             quantization=self.quantization,
             seed=self.seed,
+            **({} if self.actuator is None else {"actuator": self.actuator}),
+            **({} if self.sensor is None else {"sensor": self.sensor}),
         )
 
     def simulate(self, controller: str, record_weights: bool = False) -> SimulationResult:
@@ -219,4 +232,29 @@ def paper_vb_experiment() -> Scenario:
         plant=DCServo(include_payload_inertia=True),
         noise_std=SENSOR_NOISE_STD,
         quantization=ENCODER_RESOLUTION,
+    )
+
+
+def paper_va_actuated() -> Scenario:
+    """Section V-A with the macro-actuator as built: the ball-screw drive of :func:`payloadctl.drives.ball_screw_drive`
+    (a 10 Hz position loop, stroke speed 0.167 m/s and acceleration 1.27 m/s^2 with the assumed defaults) between
+    every law and the spring preload u, in place of the paper's instantaneous actuator."""
+    base = paper_va()
+    return replace(
+        base,
+        name="paper_va_actuated",
+        description="paper_va with the ball-screw macro-actuator's position loop, speed and acceleration limits",
+        actuator=ball_screw_drive(base.plant),
+    )
+
+
+def paper_vb_actuated() -> Scenario:
+    """Section V-B with the servo's amplifier: :class:`payloadctl.drives.ServoAmplifier` (200 Hz, 2000 V/s with the
+    assumed defaults) between every law and the motor voltage, limited to +-10 V as in ``paper_vb``."""
+    base = paper_vb()
+    return replace(
+        base,
+        name="paper_vb_actuated",
+        description="paper_vb with the amplifier's 200 Hz bandwidth and 2000 V/s slew rate",
+        actuator=ServoAmplifier().actuator(),
     )

@@ -40,6 +40,10 @@ from ..schedules import TORQUE as TORQUE
 
 # the loop's pieces, in modules of their own; imported under their names, so that the loop (and its copies bound to
 # a user plant, which take this module's globals: _kernels._rebind) and the other kernels find them here
+from ._blocks import actuate as _actuate
+from ._blocks import any_on as _blocks_on
+from ._blocks import sense as _sense
+from ._blocks import state_rows as _block_rows
 from ._channels import _PLANT_CHANNELS as _PLANT_CHANNELS
 from ._channels import _advance as _advance
 from ._channels import _advance_all as _advance_all
@@ -110,8 +114,9 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
       admissible state box (S, n) and the actuator limits (S,), every one per scenario;
     - ``controller = (cp, bp, cs, work_size, model_kind, mp)``: the law's parameters, basis, states (in: initial,
       out: final), scratch rows, and its model plant's kind (-1: none) and parameters;
-    - ``signals = (sch_t, sch_v, noise_std, quant, seeds)``: packed schedules, sensor noise (S, n) and encoder
-      quantisation (S,) per scenario, and the noise seeds;
+    - ``signals = (sch_t, sch_v, noise_std, quant, seeds, blocks)``: packed schedules, sensor noise (S, n) and
+      encoder quantisation (S,) per scenario, the noise seeds, and the actuator and sensor blocks (S, W) of
+      ``actuation.pack_blocks``;
     - ``grid = (Ts, N, substeps, pf_omega, pf_a, pf_np, E_Ts, max_error, ev_end, ev_ws, end_start)``: sampling,
       prefilter (shared by the scenarios of one call), error bound (S,) and metric windows;
     - ``outputs = (record, record_weights, out_x, out_yref, out_ym, out_e, out_ucmd, out_u, out_m, out_w,
@@ -135,7 +140,7 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
     """
     kind, pp, x0, xlo, xhi, ulo, uhi = plant
     cp, bp, cs, work_size, model_kind, mp = controller
-    sch_t, sch_v, noise_std, quant, seeds = signals
+    sch_t, sch_v, noise_std, quant, seeds, blocks = signals
     Ts, N, substeps, pf_omega, pf_a, pf_np, E_Ts, max_error, ev_end, ev_ws, end_start = grid
     record, record_weights, out_x, out_yref, out_ym, out_e, out_ucmd, out_u, out_m, out_w, metrics, status, last = (
         outputs
@@ -153,6 +158,7 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
     )
     sch_t, sch_v, pf_a, pf_np, E_Ts = _borrow(sch_t), _borrow(sch_v), _borrow(pf_a), _borrow(pf_np), _borrow(E_Ts)
     noise_std, seeds, ev_end, ev_ws = _borrow(noise_std), _borrow(seeds), _borrow(ev_end), _borrow(ev_ws)
+    blocks = _borrow(blocks)
     ulo, uhi, quant, max_error = _borrow(ulo), _borrow(uhi), _borrow(quant), _borrow(max_error)
     out_x, out_yref, out_ym, out_e = _borrow(out_x), _borrow(out_yref), _borrow(out_ym), _borrow(out_e)
     out_ucmd, out_u, out_m, out_w = _borrow(out_ucmd), _borrow(out_u), _borrow(out_m), _borrow(out_w)
@@ -175,6 +181,7 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
     # per-lane scalars: applied and commanded input, |e| and e of the measured output, |e| of the state, step
     # size, earliest switch; per-lane settings: actuator limits, quantisation, error bound; state box, noise
     uu, ucmd, ael, el = _stack(row, lanes), _stack(row, lanes), _stack(row, lanes), _stack(row, lanes)
+    ua = _stack(row, lanes)  # the input the plant receives: uu, or the actuator's output
     aes, hh, t_any = _stack(row, lanes), _stack(row, lanes), _stack(row, lanes)
     ulol, uhil, quantl, maxel = _stack(row, lanes), _stack(row, lanes), _stack(row, lanes), _stack(row, lanes)
     xlol, xhil, noisel = _stack(order, lanes), _stack(order, lanes), _stack(order, lanes)
@@ -187,10 +194,13 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
     acc_own = mt.accumulator(L)
     sid_own, live_own, split_own = np.zeros(L, dtype=np.int64), np.zeros(L, dtype=np.bool_), np.zeros(L, dtype=np.bool_)
     E_own = np.empty((n, n))
+    blocked = _blocks_on(blocks, lo, hi)  # actuator or sensor blocks in some run of this call
+    bst_own = np.zeros(_block_rows(n) * L if blocked else 1)
     ppl, cpl, bpl = _borrow(pp_own), _borrow(cp_own), _borrow(bp_own)
     csl, work, mpl = _borrow(cs_own), _borrow(work_own), _borrow(mp_own)
     nxt, idx, acc = _borrow(nxt_own), _borrow(idx_own), _borrow(acc_own)
     sid, live, split, E = _borrow(sid_own), _borrow(live_own), _borrow(split_own), _borrow(E_own)
+    bst = _borrow(bst_own)
     for j in range(len(_MODEL_ROWS) * L):
         model[j] = 0.0  # stays zero for a law without a model
     pf_on = pf_omega > 0.0
@@ -205,7 +215,8 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
     # every ``span`` samples the runs that go on are parked (_park) and regrouped, so a lane whose run has ended
     # takes another run within at most ``span`` samples; one lane never regroups (a single run's loop is unchanged)
     pending_own = np.arange(lo, hi)
-    span = N + 1 if L == 1 else max(1, -(-N // REGROUPINGS))
+    # runs with blocks are not regrouped (their lanes' block states are not parked): span past the end
+    span = N + 1 if (L == 1 or blocked) else max(1, -(-N // REGROUPINGS))
     kept = 0 if L == 1 else hi - lo
     parked_own = np.empty((kept, park_width(n, max(Ns, 1), acc_own.shape[0], C)))
     parked_idx_own = np.empty((kept, C), dtype=np.int64)
@@ -248,6 +259,9 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
                 if q > 0.0:
                     xm[l] = q * math.floor(xm[l] / q + 0.5)
                 xm[l] += cur[OUTPUT_DISTURBANCE * L + l]
+            if blocked:  # the sensor's filtered velocity and delay (every run of a call with blocks starts at 0)
+                for l in range(L):
+                    _sense(blocks, sid[l], bst, xm, k, Ts, l, L, n)
             for l in range(L):
                 r = cur[SETPOINT * L + l]
                 if not pf_on:
@@ -285,7 +299,7 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
                         if live[l]:
                             s = sid[l]
                             out_ucmd[s, k] = out_ucmd[s, k - 1] if k > 0 else 0.0
-                            out_u[s, k] = uu[l]
+                            out_u[s, k] = ua[l]
                 break
             if _USES_MODEL:  # a constant: pruned, with what it would inline, for a law without a model plant
                 if uses_model:
@@ -300,23 +314,29 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
                     )  # fmt: skip
             for l in range(L):
                 uu[l] = min(max(ucmd[l], ulol[l]), uhil[l])  # the actuator limit, applied here only
+            if blocked:
+                for l in range(L):
+                    ua[l] = _actuate(blocks, sid[l], bst, uu[l], k, Ts, ulol[l], uhil[l], l, L)
+            else:
+                for l in range(L):
+                    ua[l] = uu[l]
             # plant over [t_k, t_k+1] first: the adaptation below does not touch the plant, and issued after the
             # plant step it no longer stands between the input and the RK4 chain in the processor's window
             t1 = (k + 1) * Ts
             _integrate(
-                kind, order, lanes, ppl, x, uu, t, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xs, k1, k2,
+                kind, order, lanes, ppl, x, ua, t, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xs, k1, k2,
                 hh, xsave, split,
             )  # fmt: skip
             law.update(cpl, csl, work, sums, xm, ref, model, uu, Ts, L, n)
             for l in range(L):
                 s = sid[l]
-                _add_input(acc, l, k, t, ael[l], aes[l], uu[l], Ts, ev_end[s], ev_ws[s], end_start, tol)
+                _add_input(acc, l, k, t, ael[l], aes[l], ua[l], Ts, ev_end[s], ev_ws[s], end_start, tol)
             if record:
                 for l in range(L):
                     if live[l]:
                         s = sid[l]
                         out_ucmd[s, k] = ucmd[l]
-                        out_u[s, k] = uu[l]
+                        out_u[s, k] = ua[l]
             # prefilter over [t_k, t_k+1]
             if pf_on:
                 _prefilter_step(
@@ -365,7 +385,7 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
             m, m_next, g0, k_begin = m_next, 0, 0, k_stop
             k_stop = min(N, k_begin + span)
     _keep((pp_own, cp_own, bp_own, cs_own, work_own, mp_own, nxt_own, idx_own, acc_own))
-    _keep((sid_own, live_own, split_own, E_own, pending_own, parked_own, parked_idx_own))
+    _keep((sid_own, live_own, split_own, E_own, pending_own, parked_own, parked_idx_own, bst_own))
     return steps
 
 

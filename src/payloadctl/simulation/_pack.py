@@ -46,7 +46,8 @@ def controller_arguments(cases: Sequence[Case]) -> tuple:
 
 
 def signal_arguments(cases: Sequence[Case]) -> tuple:
-    """``(sch_t, sch_v, noise_std, quant, seeds)``; schedules padded with their last piece; all per scenario."""
+    """``(sch_t, sch_v, noise_std, quant, seeds, blocks)``; schedules padded with their last piece; all per
+    scenario."""
     sch_t = pad([c.sch_t for c in cases], np.inf)
     sch_v = np.zeros_like(sch_t)
     for i, c in enumerate(cases):
@@ -55,7 +56,8 @@ def signal_arguments(cases: Sequence[Case]) -> tuple:
         sch_v[i, :, P:] = c.sch_v[:, -1:]
     noise = np.stack([c.noise_std for c in cases])
     quant = np.array([c.quant for c in cases])
-    return sch_t, sch_v, noise, quant, np.array([c.seed for c in cases], dtype=np.int64)
+    seeds = np.array([c.seed for c in cases], dtype=np.int64)
+    return sch_t, sch_v, noise, quant, seeds, np.stack([c.blocks for c in cases])
 
 
 def grid_arguments(cases: Sequence[Case]) -> tuple:

@@ -12,6 +12,7 @@ import numpy as np
 
 from .. import _validate as v
 from .. import metrics as mt
+from ..actuation import pack_blocks
 from ..plants import ARM_FULL, GENERIC
 from ..schedules import Schedule, pack
 from . import _loop
@@ -104,6 +105,7 @@ class Case:
     quant: float
     seed: int
     max_error: float
+    blocks: np.ndarray
     ev_end: np.ndarray
     ev_ws: np.ndarray
     end_start: int
@@ -213,6 +215,8 @@ def prepare(
     quantization=0.0,
     seed=0,
     max_error=DEFAULT_MAX_ERROR,
+    actuator=None,
+    sensor=None,
     controller_state=None,
     memo: PackMemo | None = None,
 ) -> Case:
@@ -266,6 +270,7 @@ def prepare(
     max_err = float(max_error)
     if not max_err > 0:
         raise ValueError(f"max_error={max_error!r} is not allowed; allowed: a number > 0 (rad) or inf")
+    blocks = pack_blocks(actuator, sensor, Ts, n)
     # the switching times in (0, T) of every channel, sorted and unique (``Schedule.switch_times``, in floats)
     sch_t, sch_v, events, ev_end, ev_ws = _signals(schedules, T)
     packed = memo.controller(controller)
@@ -277,7 +282,7 @@ def prepare(
         plant=plant, pkind=plant.kind, **memo.plant(plant), x0=x0.astype(float), **{**packed, "cs": cs},
         sch_t=sch_t, sch_v=sch_v, Ts=Ts, N=N, substeps=substeps,
         pf_omega=omega, pf_a=pf_a, pf_np=pf_np, E_Ts=E_Ts, noise_std=ns, quant=quant, seed=int(seed),
-        max_error=max_err, ev_end=ev_end, ev_ws=ev_ws, end_start=mt.end_start_index(T, Ts), event_times=events,
+        max_error=max_err, blocks=blocks, ev_end=ev_end, ev_ws=ev_ws, end_start=mt.end_start_index(T, Ts), event_times=events,
         duration=T, other_schedules=tuple(schedules[2:]),
     )  # fmt: skip
 

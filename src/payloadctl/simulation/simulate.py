@@ -173,6 +173,8 @@ def simulate(
     quantization: float = 0.0,
     seed: int = 0,
     max_error: float = DEFAULT_MAX_ERROR,
+    actuator=None,
+    sensor=None,
     controller_state=None,
     record_weights: bool = False,
 ) -> SimulationResult:
@@ -213,6 +215,12 @@ def simulate(
     max_error : float
         A run whose |e| exceeds this (rad; > 0, inf allowed) is flagged as diverged (``ERROR_BOUND``); default
         :data:`~payloadctl.simulation.setup.DEFAULT_MAX_ERROR`, pi rad.
+    actuator : payloadctl.Actuator or None
+        The drive between the law and the plant (rate limit, lag or position loop, delay, quantisation); None:
+        the law's saturated input reaches the plant at once. ``result.u`` is then the actuator's output and
+        ``result.u_cmd`` the law's command.
+    sensor : payloadctl.Sensor or None
+        Sensor delay and velocity by a filtered difference; None: the state as measured (noise, quantisation).
     controller_state : array or None
         Initial controller state (default ``controller.init_state()``).
     record_weights : bool
@@ -240,6 +248,8 @@ def simulate(
         quantization=quantization,
         seed=seed,
         max_error=max_error,
+        actuator=actuator,
+        sensor=sensor,
         controller_state=controller_state,
     )
     return run_case(plant, case, record_weights)

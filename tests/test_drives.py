@@ -1,0 +1,41 @@
+"""The drives as built: their limits from the catalogue quantities (by hand), and the actuated scenarios."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+import payloadctl as pc
+from payloadctl import registry
+from payloadctl.drives import BallScrewDrive, ServoAmplifier, ball_screw_drive
+
+
+def test_the_ball_screw_drive_limits_follow_from_lead_motor_and_spring():
+    a = ball_screw_drive(pc.DelftArm())
+    # by hand: 2 mm lead at 5000 rpm; spring force 568 N/m * 0.20 m = 113.6 N held through the screw at 90 %
+    assert a.speed_limit == pytest.approx(0.002 * 5000 / 60, rel=1e-15)
+    load = 113.6 * 0.002 / (2 * math.pi * 0.9)
+    assert load == pytest.approx(0.040175, abs=1e-6)
+    assert a.acceleration_limit == pytest.approx((0.1 - load) / 1.5e-5 * 0.002 / (2 * math.pi), rel=1e-12)
+    assert (round(a.speed_limit, 3), round(a.acceleration_limit, 2)) == (0.167, 1.27)
+    assert a.bandwidth == pytest.approx(2 * math.pi * 10)
+
+
+def test_a_motor_that_cannot_hold_the_spring_is_refused():
+    with pytest.raises(ValueError, match="peak_torque=0.01 N m cannot hold the spring force 113.6 N"):
+        BallScrewDrive(peak_torque=0.01).actuator(pc.DelftArm())
+    with pytest.raises(ValueError, match="efficiency=1.5"):
+        BallScrewDrive(efficiency=1.5)
+    with pytest.raises(ValueError, match="slew_rate=-1"):
+        ServoAmplifier(slew_rate=-1)
+
+
+def test_the_actuated_scenarios_differ_from_the_paper_ones_by_the_actuator_only():
+    for base, actuated in (("paper_va", "paper_va_actuated"), ("paper_vb", "paper_vb_actuated")):
+        b, a = registry.SCENARIOS[base](), registry.SCENARIOS[actuated]()
+        assert b.actuator is None and a.actuator is not None and not a.actuator.ideal
+        assert "actuator" not in b.simulation_kwargs()
+        assert a.simulation_kwargs()["actuator"] == a.actuator
+    amp = registry.SCENARIOS["paper_vb_actuated"]().actuator
+    assert amp.time_constant == pytest.approx(1 / (2 * math.pi * 200)) and amp.rate_limit == 2000.0
