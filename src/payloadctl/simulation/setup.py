@@ -282,8 +282,8 @@ def prepare(
         plant=plant, pkind=plant.kind, **memo.plant(plant), x0=x0.astype(float), **{**packed, "cs": cs},
         sch_t=sch_t, sch_v=sch_v, Ts=Ts, N=N, substeps=substeps,
         pf_omega=omega, pf_a=pf_a, pf_np=pf_np, E_Ts=E_Ts, noise_std=ns, quant=quant, seed=int(seed),
-        max_error=max_err, blocks=blocks, ev_end=ev_end, ev_ws=ev_ws, end_start=mt.end_start_index(T, Ts), event_times=events,
-        duration=T, other_schedules=tuple(schedules[2:]),
+        max_error=max_err, blocks=blocks, ev_end=ev_end, ev_ws=ev_ws, end_start=mt.end_start_index(T, Ts),
+        event_times=events, duration=T, other_schedules=tuple(schedules[2:]),
     )  # fmt: skip
 
 
