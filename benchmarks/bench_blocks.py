@@ -54,7 +54,9 @@ def main() -> None:
     for law in ("smc", "afc"):
         controller = pc.scenarios.paper_va().controller(law)
         for name, blocks in variants.items():
-            runs = [{"payload": float(m), "setpoint": float(r), **blocks} for m, r in zip(payloads, setpoints, strict=True)]
+            runs = [
+                {"payload": float(m), "setpoint": float(r), **blocks} for m, r in zip(payloads, setpoints, strict=True)
+            ]
             common = dict(duration=10.0, x0=[np.pi / 2, 0.0])
             simulate_batch(arm, controller, runs[:32], threads=1, **common)  # compiles
             times = []
