@@ -12,6 +12,7 @@ from . import _kernels as k
 from ._pack import pack
 from ._spatial import axis_angle, check_inertial, rpy_matrix
 from ._urdf import urdf_fields
+from .regressor import full_regressor, payload_regressor
 
 
 def _array(name: str, value, shape: tuple[int, ...], allow_inf: bool = False) -> np.ndarray:
@@ -218,6 +219,20 @@ class SerialArm:
         t = _vector("tau", tau, n)
         k.arm_accel_lanes(self.parameters(), self._state(q, dq), t, self._payload(payload), out, scratch, 0, 1, 1, n)
         return out
+
+    def payload_regressor(self, q, dq, ddq) -> np.ndarray:
+        """The payload regressor ``Y`` (n x 10): ``Y @ pi`` is the torque (N m) that a rigid load adds to
+        :meth:`inverse_dynamics`, ``pi`` its 10 parameters at the tool frame (origin ``tool_offset``, axes of the
+        last link): ``(m, m c (3), Ixx, Ixy, Iyy, Ixz, Iyz, Izz)`` in kg, kg m, kg m^2 (inertia about the tool
+        point), see :mod:`payloadctl.arms.regressor`. ``q``, ``dq``, ``ddq``: rad, rad/s, rad/s^2, shape (n,) or
+        (T, n) for T states (then Y has shape (T, n, 10))."""
+        return payload_regressor(self, q, dq, ddq)
+
+    def regressor(self, q, dq, ddq) -> np.ndarray:
+        """The full-arm regressor ``Y`` (n x 10 n): ``Y @ pi`` is :meth:`inverse_dynamics` without payload (N m),
+        block ``j`` of ``pi`` link ``j``'s parameters in its URDF frame (about joint ``j``'s origin, as
+        Pinocchio's ``computeJointTorqueRegressor``). Arguments as :meth:`payload_regressor`."""
+        return full_regressor(self, q, dq, ddq)
 
     def friction_torque(self, dq) -> np.ndarray:
         """Joint viscous friction torque ``D dq``, N m, shape (n,), that opposes the motion."""
