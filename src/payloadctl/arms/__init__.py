@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from ._attach import Payload as Payload
 from ._kernels import arm_accel_lanes as arm_accel_lanes
 from ._kernels import arm_bias_lanes as arm_bias_lanes
 from ._kernels import arm_inverse_dynamics_lanes as arm_inverse_dynamics_lanes

@@ -9,6 +9,7 @@ import numpy as np
 
 from .. import _validate as v
 from . import _kernels as k
+from ._attach import Payload, attach, detach
 from ._pack import pack
 from ._spatial import axis_angle, check_inertial, rpy_matrix
 from ._urdf import urdf_fields
@@ -79,6 +80,9 @@ class SerialArm:
         Names (from the URDF), for messages.
     name : str
         Name of the arm.
+    attached : tuple
+        The loads merged into links by :meth:`attach`, each ``(Payload, (mass, com, inertia) of the link
+        before)``, in their order; () for none (the default). Set by :meth:`attach` and :meth:`detach` only.
     """
 
     joint_xyz: np.ndarray
@@ -96,6 +100,7 @@ class SerialArm:
     joint_names: tuple[str, ...] = ()
     link_names: tuple[str, ...] = ()
     name: str = "arm"
+    attached: tuple = ()
 
     def __post_init__(self) -> None:
         mass = np.atleast_1d(np.array(self.link_mass, dtype=float))
@@ -139,6 +144,10 @@ class SerialArm:
                 raise ValueError(f"{where}: position limits [{lo!r}, {hi!r}] are not allowed; allowed: lower < upper")
         s(self, "gravity", _array("gravity", self.gravity, (3,)))
         s(self, "tool_offset", _array("tool_offset", self.tool_offset, (3,)))
+        s(self, "attached", tuple(self.attached))
+        for record in self.attached:
+            if not (isinstance(record, tuple) and len(record) == 2 and isinstance(record[0], Payload)):
+                raise ValueError(f"attached has {record!r}; allowed: records made by SerialArm.attach")
 
     @classmethod
     def from_urdf(cls, path, tool_offset=(0.0, 0.0, 0.0), tool_link: str | None = None) -> SerialArm:
@@ -219,6 +228,37 @@ class SerialArm:
         t = _vector("tau", tau, n)
         k.arm_accel_lanes(self.parameters(), self._state(q, dq), t, self._payload(payload), out, scratch, 0, 1, 1, n)
         return out
+
+    def attach(self, payload: Payload) -> SerialArm:
+        """This arm with a rigid load merged into one of its links; :meth:`detach` undoes it exactly.
+
+        Parameters
+        ----------
+        payload : Payload
+            Mass (kg), centre of mass (m, in the holding link's URDF frame), inertia about it (kg m^2) and the
+            link (index or name).
+
+        Returns
+        -------
+        SerialArm
+            A new arm (this one is unchanged): the link's mass, centre of mass and inertia those of the link and
+            the load as one rigid body; the link's values before are kept in :attr:`attached`.
+        """
+        return attach(self, payload)
+
+    def detach(self, name: str | None = None) -> SerialArm:
+        """This arm without the attached load ``name`` (None: the last one attached).
+
+        The links get back the values they had before the first load bit for bit, and the other loads are
+        attached again in their order: detaching every load gives arrays equal (``np.array_equal``) to the arm's
+        before any :meth:`attach`.
+
+        Raises
+        ------
+        ValueError
+            If no load of that name is attached.
+        """
+        return detach(self, name)
 
     def payload_regressor(self, q, dq, ddq) -> np.ndarray:
         """The payload regressor ``Y`` (n x 10): ``Y @ pi`` is the torque (N m) that a rigid load adds to
