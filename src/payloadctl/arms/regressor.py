@@ -22,6 +22,7 @@ import weakref
 
 import numpy as np
 
+from ._kernels import arm_inverse_dynamics_lanes, scratch_size
 from ._pack import kernel_frames
 from ._regressor import arm_payload_regressor_lanes, arm_regressor_lanes, regressor_scratch_size
 
@@ -170,3 +171,26 @@ def arm_parameters(arm) -> np.ndarray:
             for m, c, i in zip(arm.link_mass, arm.link_com, arm.link_inertia, strict=True)
         ]
     )
+
+
+def batch_inverse_dynamics(arm, q, dq, ddq, payload: float = 0.0) -> np.ndarray:
+    """:meth:`SerialArm.inverse_dynamics` (N m, no friction) at T states at once, shape (T, n).
+
+    Parameters
+    ----------
+    arm : SerialArm
+        The arm.
+    q, dq, ddq : array_like, shape (T, n)
+        Joint angles (rad), velocities (rad/s), accelerations (rad/s^2).
+    payload : float
+        Point mass at the tool, kg (>= 0).
+    """
+    if not (np.isfinite(payload) and payload >= 0.0):
+        raise ValueError(f"payload={payload!r} is not allowed; allowed: a number >= 0 kg")
+    n = arm.dof
+    x, a, count = _states(arm, q, dq, ddq)
+    out = np.empty(n * count)
+    scratch = np.empty(scratch_size(n) * count)
+    m = np.full(count, float(payload))
+    arm_inverse_dynamics_lanes(packed(arm)[0], x, a, m, out, scratch, 0, count, count, n)
+    return np.ascontiguousarray(out.reshape(n, count).T)
