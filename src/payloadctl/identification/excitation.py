@@ -10,7 +10,8 @@ over ``samples`` instants of one period, restricted to the identifiable columns 
 each column scaled to unit norm (so the number is free of the parameters' units), under inequality constraints
 at the same instants: joint positions inside the arm's limits and within ``amplitude`` of ``q0``, speeds below
 ``max_speed``, accelerations below ``max_acceleration``, and the torques of the arm carrying ``nominal`` (kg, at
-the tool) below its torque limits. The start is a random draw (``seed``) scaled into the constraints.
+the tool) below 90 % of its torque limits (between the instants a bound may be exceeded slightly: sample
+densely enough). The start is a random draw (``seed``) scaled into the constraints.
 """
 
 from __future__ import annotations
