@@ -28,6 +28,7 @@ PACKAGES = (
     "payloadctl.cli",
     "payloadctl.controllers",
     "payloadctl.feasibility",
+    "payloadctl.identification",
     "payloadctl.interop",
     "payloadctl.montecarlo",
     "payloadctl.plotting",

@@ -134,3 +134,41 @@ def test_bad_input_names_the_parameter():
         idf.online_estimate(np.ones((3, 2, 10)), np.zeros((3, 2)), [1.0, 1.0], forgetting=1.5)
     with pytest.raises(ValueError, match="noise=-0.1 is not allowed"):
         idf.simulate_log(arm, _random_trajectory(2, 0), None, noise=-0.1)
+
+
+def test_identify_command_writes_the_estimate_residuals_and_figure(tmp_path, capsys):
+    import json
+
+    from payloadctl.cli import main
+
+    out = tmp_path / "out"
+    code = main(["identify", "--scenario", "two_link_payload", "--out", str(out), "--duration", "2", "--maxiter", "2"])
+    assert code == 0
+    data = json.loads((out / "estimate.json").read_text())
+    assert data["parameters"][0] == "m" and data["truth"][0] == 2.0
+    assert set(data["estimates"]) == {"ls", "wls", "consistent"}
+    wls = data["estimates"]["wls"]
+    assert wls["identified"] == [0, 1, 3, 6] and len(wls["covariance"]) == 10
+    assert wls["mass_error_relative"] < 0.01 and wls["std"][0] > 0
+    rows = (out / "residuals.csv").read_text().splitlines()
+    assert rows[0] == "t,shoulder,elbow" and len(rows) == 2001
+    assert (out / "estimate.csv").read_text().splitlines()[1].startswith("m,2.0,")
+    assert (out / "identification.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "wls" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--scenario", "paper_vb"], "--scenario='paper_vb' is not allowed; allowed: two_link_payload, six_joint"),
+        (["--scenario", "two_link_payload", "--noise", "nan"], "--noise=nan is not allowed"),
+        (["--scenario", "two_link_payload", "--seed", "-1"], "--seed=-1 is not allowed"),
+        (["--scenario", "two_link_payload", "--duration", "0"], "--duration=0.0 is not allowed"),
+    ],
+)
+def test_identify_command_refuses_bad_input_in_one_line(tmp_path, capsys, args, message):
+    from payloadctl.cli import main
+
+    assert main(["identify", "--out", str(tmp_path), *args]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err

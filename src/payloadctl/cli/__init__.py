@@ -13,7 +13,18 @@ import os
 import sys
 import threading
 
-COMMANDS = ("list", "simulate", "reproduce", "montecarlo", "sweep", "tune", "compare", "servo-sim", "experiment")
+COMMANDS = (
+    "list",
+    "simulate",
+    "reproduce",
+    "montecarlo",
+    "sweep",
+    "tune",
+    "compare",
+    "servo-sim",
+    "experiment",
+    "identify",
+)
 
 
 class UsageError(ValueError):

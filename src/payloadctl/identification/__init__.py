@@ -5,7 +5,8 @@ estimates, and online estimation with change detection.
 - :mod:`.batch`: least squares and weighted least squares on the identifiable columns, with covariance;
 - :mod:`.consistent`: the estimate under a positive semidefinite pseudo-inertia (cvxpy, optional);
 - :mod:`.online`: recursive least squares with forgetting and a CUSUM detector of payload changes;
-- :mod:`.experiment`: simulated torque logs (exact inverse dynamics plus noise).
+- :mod:`.experiment`: simulated torque logs (exact inverse dynamics plus noise);
+- :mod:`.run`: one simulated identification end to end (:func:`identify_tool_load`).
 """
 
 from __future__ import annotations
@@ -26,3 +27,5 @@ from .experiment import simulate_log as simulate_log
 from .experiment import tool_load as tool_load
 from .online import OnlineResult as OnlineResult
 from .online import online_estimate as online_estimate
+from .run import IdentificationRun as IdentificationRun
+from .run import identify_tool_load as identify_tool_load

@@ -65,10 +65,21 @@ class PayloadEstimate:
 
 
 def identifiable(y, tol: float = 1e-8) -> tuple[int, ...]:
-    """The identifiable columns of a stacked regressor ``y`` (rows, 10), in increasing order.
+    """The identifiable columns of a stacked regressor, in increasing order.
 
     Column-pivoted QR of ``y`` with unit-norm columns (zero columns dropped first); a column is kept while
     ``|R_kk| > tol |R_00|``.
+
+    Parameters
+    ----------
+    y : array_like, shape (rows, 10)
+        The stacked regressor.
+    tol : float
+        Relative tolerance of the rank.
+
+    Returns
+    -------
+    tuple of int
     """
     from scipy.linalg import qr
 
@@ -84,7 +95,22 @@ def identifiable(y, tol: float = 1e-8) -> tuple[int, ...]:
 
 
 def payload_torque(arm, q, dq, ddq, tau) -> np.ndarray:
-    """``tau - ID(q, dq, ddq) - D dq`` (T, n), N m: the measured torque ``tau`` less the known arm's."""
+    """The load's torque: the measured torque less the known arm's, ``tau - ID(q, dq, ddq) - D dq``.
+
+    Parameters
+    ----------
+    arm : SerialArm
+        The arm without the load.
+    q, dq, ddq : array_like, shape (T, n)
+        Joint angles (rad), velocities (rad/s), accelerations (rad/s^2).
+    tau : array_like, shape (T, n)
+        Measured joint torques, N m.
+
+    Returns
+    -------
+    numpy.ndarray, shape (T, n)
+        N m.
+    """
     from ..arms.regressor import batch_inverse_dynamics
 
     q, dq, ddq, tau = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (q, dq, ddq, tau))
@@ -144,8 +170,18 @@ def least_squares(y, tau_p, columns=None) -> PayloadEstimate:
 
 
 def weighted_least_squares(y, tau_p, columns=None, sigma=None) -> PayloadEstimate:
-    """Weighted least squares: each joint's rows weighted by ``1 / sigma_j`` (arguments as
-    :func:`least_squares`; ``sigma`` (n,) in N m, default the ordinary fit's residual standard deviations).
+    """Weighted least squares: each joint's rows weighted by ``1 / sigma_j``.
+
+    Parameters
+    ----------
+    y : array_like, shape (T, n, 10)
+        Payload regressor at the samples.
+    tau_p : array_like, shape (T, n)
+        Torque of the load, N m.
+    columns : sequence of int, optional
+        Columns to estimate; default :func:`identifiable` of the stacked ``y``.
+    sigma : array_like, shape (n,), optional
+        Joint noise standard deviations, N m (> 0); default the ordinary fit's residual standard deviations.
 
     Returns
     -------

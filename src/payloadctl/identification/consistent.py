@@ -22,7 +22,18 @@ SOLVERS = ("CLARABEL", "SCS")
 
 
 def pseudo_inertia(pi) -> np.ndarray:
-    """The 4 x 4 pseudo-inertia ``J`` of the 10 parameters ``pi`` (kg m^2, kg m, kg)."""
+    """The pseudo-inertia of a body.
+
+    Parameters
+    ----------
+    pi : array_like, shape (10,)
+        The body's parameters (order of :mod:`payloadctl.arms.regressor`).
+
+    Returns
+    -------
+    numpy.ndarray, shape (4, 4)
+        ``J`` (kg m^2, kg m, kg); positive semidefinite for a physical body.
+    """
     m, hx, hy, hz, xx, xy, yy, xz, yz, zz = np.asarray(pi, dtype=float).reshape(10)
     inertia = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
     out = np.zeros((4, 4))

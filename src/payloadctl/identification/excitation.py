@@ -107,8 +107,24 @@ def _unpack(z, q0, n, harmonics, period):
 
 
 def condition_number(arm, trajectory: FourierTrajectory, times, columns=None) -> float:
-    """Condition number of the payload regressor stacked at ``times`` (s), ``columns`` only (default all), each
-    column scaled to unit norm; inf for a rank-deficient one."""
+    """Condition number of the payload regressor stacked along a trajectory, each column scaled to unit norm.
+
+    Parameters
+    ----------
+    arm : SerialArm
+        The arm.
+    trajectory : FourierTrajectory
+        The motion.
+    times : array_like, shape (T,)
+        Instants, s.
+    columns : sequence of int, optional
+        Columns of the regressor to keep (default all 10).
+
+    Returns
+    -------
+    float
+        The ratio of the largest to the smallest singular value; inf for a rank-deficient matrix.
+    """
     y = arm.payload_regressor(*trajectory.evaluate(times)).reshape(-1, 10)
     y = y[:, list(columns)] if columns is not None else y
     norms = np.linalg.norm(y, axis=0)

@@ -18,8 +18,19 @@ from ..arms.regressor import batch_inverse_dynamics, inertial_parameters
 
 @dataclass(frozen=True, eq=False)
 class TorqueLog:
-    """Samples of a run: times ``t`` (T,) s, ``q``, ``dq``, ``ddq`` (T, n) rad, rad/s, rad/s^2, torques ``tau``
-    (T, n) N m, and the noise standard deviation ``sigma`` (n,) N m that was added."""
+    """Samples of a run.
+
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (T,)
+        Times, s.
+    q, dq, ddq : numpy.ndarray, shape (T, n)
+        Joint angles (rad), velocities (rad/s), accelerations (rad/s^2).
+    tau : numpy.ndarray, shape (T, n)
+        Measured joint torques, N m.
+    sigma : numpy.ndarray, shape (n,)
+        Standard deviation of the noise that was added to each joint's torque, N m.
+    """
 
     t: np.ndarray
     q: np.ndarray
@@ -30,8 +41,27 @@ class TorqueLog:
 
 
 def tool_load(arm, mass: float, com=(0.0, 0.0, 0.0), inertia=None, name: str = "load"):
-    """A :class:`~payloadctl.arms.Payload` held by the last link with its centre of mass at ``com`` (m) from the
-    tool point (last link's axes), and its 10 parameters at the tool frame (the payload regressor's ``pi``)."""
+    """A load held by the last link, and its parameters at the tool frame.
+
+    Parameters
+    ----------
+    arm : SerialArm
+        The arm.
+    mass : float
+        kg (> 0).
+    com : array_like, shape (3,)
+        Centre of mass from the tool point, m (the last link's axes).
+    inertia : array_like, shape (3, 3), optional
+        Inertia about the centre of mass, kg m^2 (default a point mass).
+    name : str
+        Name of the :class:`~payloadctl.arms.Payload`.
+
+    Returns
+    -------
+    tuple of (Payload, numpy.ndarray)
+        The :class:`~payloadctl.arms.Payload` for :meth:`~payloadctl.arms.SerialArm.attach` and its 10
+        parameters ``pi`` (the payload regressor's, shape (10,)).
+    """
     from ..arms import Payload
 
     c = np.asarray(com, dtype=float).reshape(3)
