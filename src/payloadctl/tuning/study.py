@@ -23,6 +23,8 @@ from typing import Any
 import numpy as np
 
 from .. import _validate as v
+from . import _asktell as asktell
+from ._asktell import ORDERED, replayable
 from ._store import add_finished, check_store, locked, open_store
 from .objective import OwnProblem, Problem, check_objective, evaluate, make_problem
 from .spaces import Range, mirror, search_space, space_dict
@@ -155,6 +157,9 @@ class TuneReport:
         :func:`~payloadctl.tuning.objective.score` of both on ``runs`` fresh scenarios (seed ``seed + 1``).
     computed : int
         Trials computed by this call (the rest were already stored).
+    batch : int
+        Trials asked before the first of them was told (1: sequential; a distributed study's batch, see
+        :func:`batch_size`): with the seed it determines the study.
     """
 
     config: TuneConfig
@@ -166,15 +171,18 @@ class TuneReport:
     heldout_best: dict
     heldout_paper: dict
     computed: int
+    batch: int = 1
 
 
-def _ask(memory, config: TuneConfig, dist: dict):
+def _ask(memory, config: TuneConfig, dist: dict, ordered: bool = False):
     """Ask the in-memory study for its next trial with a sampler seeded from ``(seed, trial number)``."""
     memory.sampler = make_sampler(config.sampler, trial_seed(config.seed, len(memory.get_trials(deepcopy=False))))
     finished = sum(t.state.is_finished() for t in memory.get_trials(deepcopy=False))
     trial = memory.ask(dist)
     trial.set_user_attr("ask", trial.number)
     trial.set_user_attr("history", finished)  # trials the sampler had seen: the trial number when sequential
+    if ordered:
+        trial.set_user_attr(ORDERED, True)  # asked in a batch, told in trial order (payloadctl.tuning._asktell)
     return trial
 
 
@@ -195,36 +203,32 @@ def _stored_result(frozen) -> dict:
     return {**score, "cost": frozen.value if frozen.value is not None else math.inf}
 
 
-def _memory_study(config: TuneConfig, stored: list, paper: dict, dist: dict):
-    """The sampler's in-memory study holding the stored trials.
+def _memory_study(config: TuneConfig, stored: list, paper: dict) -> tuple[Any, list]:
+    """The sampler's in-memory study, and the stored trials it is to replay.
 
-    A study run here (each trial asked after the previous one was told) is *replayed*: each stored trial is asked
-    again with its seed and told its stored score, so the sampler's state is the one it had; the parameters asked
-    must be the stored ones. A study run on Dask (trials asked while others ran) gets its trials as history
-    instead, and its sampler starts afresh from them.
+    A study whose trials were told in trial order (run here, each trial asked after the previous one was told, or
+    in ordered batches on Dask: :mod:`payloadctl.tuning._asktell`) is *replayed*: each stored trial is asked again
+    with its seed and told its stored score in the recorded pattern, so the sampler's state is the one it had; the
+    parameters asked must be the stored ones. A study whose trials were told as they came (an older distributed
+    study) gets its trials as history instead, and its sampler starts afresh from them.
     """
     import optuna
 
     memory = optuna.create_study(direction="minimize", sampler=make_sampler(config.sampler, config.seed))
-    sequential = list(range(len(stored)))
-    if [t.user_attrs.get("ask") for t in stored] != sequential or [
-        t.user_attrs.get("history") for t in stored
-    ] != sequential:
+    if stored and not replayable(stored):
         memory.add_trials(stored)
         if not any(t.user_attrs.get("paper") for t in stored):
             memory.enqueue_trial(paper, user_attrs={"paper": True})
-        return memory
+        return memory, []
     # the paper's gains are the first trial: the study can only improve on them
     memory.enqueue_trial(paper, user_attrs={"paper": True})
-    for frozen in stored:
-        trial = _ask(memory, config, dist)
-        if trial.params != frozen.params:
-            raise ValueError(
-                f"stored trial {frozen.number} cannot be replayed (its gains differ from the sampler's: another "
-                "Optuna version?); allowed: resume with the Optuna that started the study, or another --out"
-            )
-        _tell(memory, trial, _stored_result(frozen))
-    return memory
+    return memory, list(stored)
+
+
+def batch_size(config: TuneConfig, space: dict, slots: int) -> int:
+    """Trials a distributed study asks before telling the first: CMA-ES's generation (``4 + floor(3 ln n)`` for n
+    fields, its default population), else the cluster's worker threads ``slots`` (TPE)."""
+    return 4 + int(3 * math.log(len(space))) if config.sampler == "cmaes" else max(1, slots)
 
 
 def tune(
@@ -272,7 +276,7 @@ def tune(
         problem = make_problem(c.scenario, c.controller, c.runs, c.seed, c.objective, c.penalty)
         study = open_store(config, folder, resume)
         stored = study.get_trials(deepcopy=False)
-        memory = _memory_study(config, stored, paper, dist)
+        memory, replay = _memory_study(config, stored, paper)
         done0 = len(stored)
         count, best = [done0], [_best(stored)]
         if progress is not None:
@@ -286,14 +290,18 @@ def tune(
             if progress is not None:
                 progress(count[0], best[0])
 
+        def tell(trial, result):
+            return _tell(memory, trial, result)
+
         if scheduler is None:
-            while count[0] < config.trials:
-                trial = _ask(memory, config, dist)
-                persist(_tell(memory, trial, evaluate(problem, mirror(space, trial.params), threads)))
+            asktell.run(memory, replay, config.trials, 1, lambda: _ask(memory, config, dist), tell,
+                        lambda trial: evaluate(problem, mirror(space, trial.params), threads), persist,
+                        _stored_result)  # fmt: skip
+            batch = 1
         else:
-            _run_dask(config, problem, memory, space, scheduler, threads, persist, config.trials - count[0])
+            batch = _run_dask(config, problem, memory, replay, space, scheduler, threads, tell, persist)
         trials = study.get_trials(deepcopy=False)
-    return _report(config, folder, trials, space, done0, threads)
+    return _report(config, folder, trials, space, done0, threads, batch)
 
 
 def _best(trials) -> float:
@@ -301,40 +309,36 @@ def _best(trials) -> float:
     return float(min(costs)) if costs else math.nan
 
 
-def _run_dask(config, problem: Problem | OwnProblem, memory, space, scheduler, threads, persist, missing: int) -> None:
-    """Ask/tell over a Dask client: one trial per worker thread in flight until ``missing`` more are stored."""
-    from distributed import Client, as_completed
+def _run_dask(config, problem: Problem | OwnProblem, memory, replay, space, scheduler, threads, tell, persist) -> int:
+    """Ask/tell over a Dask client in ordered batches (:mod:`payloadctl.tuning._asktell`); the batch size.
+
+    A batch is :func:`batch_size` trials, submitted together as tasks and told in trial order as the tasks
+    finish: the study is the same for every run with the same seed and batch size, however the tasks were
+    scheduled.
+    """
+    from distributed import Client
 
     dist = distributions(space)
-    if missing <= 0:
-        return
     own = not isinstance(scheduler, Client)
     client = Client(scheduler, set_as_default=False) if own else scheduler
     try:
-        slots = max(1, sum(client.nthreads().values()))
+        batch = batch_size(config, space, sum(client.nthreads().values()))
         [shared] = client.scatter([problem], broadcast=True)
-        pending: dict = {}
 
-        def submit():
-            trial = _ask(memory, config, dist)
-            future = client.submit(evaluate, shared, mirror(space, trial.params), threads or 1, pure=False)
-            pending[future] = trial
-            return future
+        def submit(trial):
+            return client.submit(evaluate, shared, mirror(space, trial.params), threads or 1, pure=False)
 
-        queue = as_completed([submit() for _ in range(min(slots, missing))], loop=client.loop)
-        stored = 0
-        for future in queue:
-            trial = pending.pop(future)
-            persist(_tell(memory, trial, future.result()))
-            stored += 1
-            if stored + len(pending) < missing:
-                queue.add(submit())
+        asktell.run(memory, replay, config.trials, batch, lambda: _ask(memory, config, dist, ordered=batch > 1),
+                    tell, submit, persist, _stored_result)  # fmt: skip
     finally:
         if own:
             client.close()
+    return batch
 
 
-def _report(config: TuneConfig, folder: Path, trials: list, space: dict, done0: int, threads) -> TuneReport:
+def _report(
+    config: TuneConfig, folder: Path, trials: list, space: dict, done0: int, threads, batch: int = 1
+) -> TuneReport:
     done = [t for t in trials if t.value is not None]
     if not done:
         raise ValueError("every trial was refused by the controller; allowed: a search space of valid gains")
@@ -354,4 +358,5 @@ def _report(config: TuneConfig, folder: Path, trials: list, space: dict, done0: 
         heldout_best=evaluate(heldout, best_params, threads),
         heldout_paper=evaluate(heldout, mirror(space, first.params), threads),
         computed=len(trials) - done0,
+        batch=batch,
     )
