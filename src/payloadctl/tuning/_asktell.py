@@ -31,6 +31,13 @@ def batch_end(number: int, batch: int) -> int:
     return 1 if number == 0 else 1 + ((number - 1) // batch + 1) * batch
 
 
+def asked(memory) -> int:
+    """Trials asked so far in the in-memory study (an enqueued trial waiting to be asked is not one)."""
+    import optuna
+
+    return sum(t.state != optuna.trial.TrialState.WAITING for t in memory.get_trials(deepcopy=False))
+
+
 def replayable(stored: Sequence) -> bool:
     """Whether the stored trials were told in trial order (sequentially, or in ordered batches).
 
@@ -126,7 +133,7 @@ def run(
         ``result_of(frozen)``: the result of a stored trial, as ``submit`` would give it.
     """
     pending = replay(stored, ask, tell, result_of) if stored else Pending()
-    number = len(memory.get_trials(deepcopy=False))
+    number = asked(memory)
     while number < total:
         while number - len(pending) < history(number, batch):
             pending.tell_first(tell, persist)

@@ -94,14 +94,19 @@ def _not_a_study(path: Path) -> str | None:
     return None
 
 
-def open_store(config, folder: Path, resume: bool):
-    """The stored study (created when new), after :func:`check_store` and the fingerprint check."""
+def open_store(config, folder: Path, resume: bool, directions: tuple = ("minimize",)):
+    """The stored study (created when new), after :func:`check_store` and the fingerprint check.
+
+    ``directions`` has one entry per objective (a multi-objective study: :mod:`payloadctl.tuning.pareto`).
+    """
     import optuna
 
     path = folder / STORE
     check_store(folder, resume)
     storage = _storage(path)
-    study = optuna.create_study(storage=storage, study_name=STUDY_NAME, direction="minimize", load_if_exists=True)
+    study = optuna.create_study(
+        storage=storage, study_name=STUDY_NAME, directions=list(directions), load_if_exists=True
+    )
     stored = study.user_attrs.get("config")
     mine = config.fingerprint_data()
     if stored is None:
@@ -141,14 +146,16 @@ def _storage(path: Path):
 
 
 def add_finished(study, frozen) -> None:
-    """Store a finished trial of the in-memory study: gains, cost, score; never the sampler's internals."""
+    """Store a finished trial of the in-memory study: gains, cost (or costs), score and constraint values; never
+    the sampler's internals."""
     import optuna
 
     template = optuna.trial.create_trial(
         state=frozen.state,
-        value=frozen.value,
+        values=frozen.values,
         params=frozen.params,
         distributions=frozen.distributions,
         user_attrs=frozen.user_attrs,
+        system_attrs={k: x for k, x in frozen.system_attrs.items() if k.startswith("constraints")},
     )
     study.add_trial(template)  # one transaction: stored whole or not at all
