@@ -27,6 +27,10 @@ def add_parser(subparsers) -> None:
     p.add_argument("--runs", type=int, default=1000, help="random scenarios, the same for every law (1000)")
     p.add_argument("--seed", type=int, default=2, help="root seed (2: unseen by tune's default seeds 0 and 1)")
     p.add_argument("--objective", default="iae", help="metric of the median, its CI and the cost (iae)")
+    p.add_argument("--budget", action="append", default=[], metavar="METRIC=X",
+                   help="rank each law at its best Pareto point with METRIC <= X (repeatable)")  # fmt: skip
+    p.add_argument("--fronts", default=None, metavar="DIR",
+                   help="with --budget: folder of tune --objectives outputs (results/tune)")  # fmt: skip
     p.add_argument("--penalty", type=float, default=1.0, help="cost of an all-failed batch, metric units (1.0)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="scenario override as in `payloadctl simulate --set` (repeatable)")  # fmt: skip
@@ -81,29 +85,56 @@ def run(args) -> int:
     from . import arm_cmds
 
     if arm_cmds.is_arm(args.scenario):
+        if args.budget:
+            raise UsageError(f"--budget is not allowed for the arm scenario {args.scenario!r}; allowed: none")
         _check(args)
         return arm_cmds.compare(args)
     scenario = registry.resolve_sets(registry.scenario(args.scenario), args.overrides)
     _check(args)
     check_objective(args.objective)
-    names = _names(args.controllers, scenario)
-    controllers, sources = resolve(args, scenario, names)
-    label = args.gains if args.gains in ("paper", "tuned") else Path(args.gains).name
+    budget = None
+    if args.budget:
+        from . import _pareto
+
+        budgets = _pareto.budgets_from(args.budget)
+        if args.controllers.strip() != "all":
+            _names(args.controllers, scenario)
+        controllers, sources, fronts, picked = _pareto.budget_controllers(args, scenario, budgets)
+        names = list(controllers)
+        budget = (budgets, fronts, picked)
+        label = "budget_" + "_".join(f"{m}{x:g}" for m, x in budgets.items())
+    else:
+        if args.fronts is not None:
+            raise UsageError(f"--fronts={args.fronts!r} without --budget is not allowed; allowed: none")
+        names = _names(args.controllers, scenario)
+        controllers, sources = resolve(args, scenario, names)
+        label = args.gains if args.gains in ("paper", "tuned") else Path(args.gains).name
     out = output_dir(args.out or str(Path("results") / "compare" / f"{scenario.name}_{label}"))
     from ..simulation.warmup import batch, precompile
 
     precompile([[batch(scenario, n, args.runs)] for n in names])  # a cold cache: one process per law, both cores
     league = compare(scenario, controllers, args.runs, args.seed, args.objective, args.penalty, sources,
                      threads=args.threads)  # fmt: skip
+    kind = f"Pareto points within {', '.join(args.budget)}" if budget else f"{args.gains} gains"
     title = (
-        f"{scenario.name}, {args.gains} gains: {args.runs} random scenarios (seed {args.seed}), "
+        f"{scenario.name}, {kind}: {args.runs} random scenarios (seed {args.seed}), "
         f"effort in {effort_unit(scenario)}, total variation (TV) of u in {effort_unit(scenario).split('^')[0]}"
     )
     text = markdown(league, title)
+    if budget:
+        from ._pareto import budget_text
+
+        text += budget_text(league, budget[0], budget[2])
     print(text, end="")
     try:
         write_text(out / "league.md", text)
-        write_text(out / "league.csv", league_csv(league.rows))
+        if budget:
+            from ._pareto import budget_columns
+
+            rows, extra = budget_columns(league, budget[0], budget[2])
+            write_text(out / "league.csv", league_csv(rows, extra))
+        else:
+            write_text(out / "league.csv", league_csv(league.rows))
         written = [out / "league.md", out / "league.csv"]
         written.append(write_table(out / "runs", concatenate_tables(league.tables.values()), args.format))
         if not args.no_figures:
@@ -118,6 +149,10 @@ def run(args) -> int:
             ):
                 write_with(out / f"{stem}.png", partial(fig.savefig, format="png", dpi=120))
                 written.append(out / f"{stem}.png")
+            if budget:
+                from ._pareto import fronts_figure
+
+                written.append(fronts_figure(out / "fronts.png", scenario.name, args.objective, *budget))
     except OSError as exc:
         raise UsageError(f"--out={str(out)!r} cannot be written: {exc.strerror or exc}") from None
     print("wrote " + ", ".join(str(p) for p in written))

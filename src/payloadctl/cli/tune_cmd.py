@@ -26,9 +26,15 @@ def add_parser(subparsers) -> None:
     p.add_argument("--trials", type=int, default=200, help="finished trials the study ends with (200)")
     p.add_argument("--runs", type=int, default=64, help="random scenarios per trial, the same for all trials (64)")
     p.add_argument("--seed", type=int, default=0, help="seed of the scenarios and the sampler; held-out: seed + 1")
-    p.add_argument("--objective", default="iae", help="metric whose median is minimised (iae)")
+    p.add_argument("--objective", default=None, help="metric whose median is minimised (iae)")
+    p.add_argument("--objectives", default=None, metavar="M1,M2[,M3]",
+                   help="two or three metrics: a multi-objective study, its Pareto front in pareto.csv")  # fmt: skip
+    p.add_argument("--constraint", action="append", default=[], metavar="METRIC<=BOUND",
+                   help="with --objectives: a bound on a metric's cost, or failed<=RATE (repeatable)")  # fmt: skip
+    p.add_argument("--population", type=int, default=20, help="with --objectives: NSGA-II's population (20)")
     p.add_argument("--penalty", type=float, default=1.0, help="cost of an all-diverged batch, metric units (1.0)")
-    p.add_argument("--sampler", default="cmaes", help="cmaes (CMA-ES, lr_adapt) or tpe (cmaes)")
+    p.add_argument("--sampler", default=None,
+                   help="cmaes (CMA-ES, lr_adapt) or tpe (cmaes); with --objectives: nsga2 or tpe (nsga2)")  # fmt: skip
     p.add_argument("--space", action="append", default=[], metavar="FIELD=LOW,HIGH[,log]",
                    help="search space entry replacing the law's default space (repeatable)")  # fmt: skip
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
@@ -54,6 +60,8 @@ def config_from_args(args):
     if arm_cmds.is_arm(args.scenario):  # the design knobs of an arm controller (payloadctl.arms.tuning)
         from ..arms.tuning import ArmFamily
 
+        if args.objectives is not None:
+            raise UsageError(f"--objectives is not allowed for the arm scenario {args.scenario!r}; allowed: none")
         if args.overrides:
             raise UsageError(f"--set is not allowed for the arm scenario {args.scenario!r}; allowed: none")
         scenario = ArmFamily(args.scenario)
@@ -88,9 +96,9 @@ def config_from_args(args):
         trials=args.trials,
         runs=args.runs,
         seed=args.seed,
-        objective=args.objective,
+        objective=args.objective or "iae",
         penalty=args.penalty,
-        sampler=args.sampler,
+        sampler=args.sampler or "cmaes",
         space=space,
     )
     check_config(config)
@@ -120,6 +128,12 @@ def run(args) -> int:
     from ..tuning import tune
     from ..tuning.output import trials_table, write_best, write_trials
 
+    if args.objectives is not None:
+        from . import _pareto
+
+        return _pareto.tune(args, config_from_args, _client)
+    if args.constraint:
+        raise UsageError(f"--constraint {args.constraint[0]!r} is not allowed without --objectives; allowed: none")
     config = config_from_args(args)
     out = output_dir(args.out or str(Path("results") / "tune" / f"{config.scenario.name}_{config.controller}"))
     bars: list = []  # the bar appears once the study is open (after every check)

@@ -9,8 +9,9 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import sqlite3
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import Any
 
 STUDY_NAME = "payloadctl-tune"
 STORE = "study.db"
@@ -94,7 +95,7 @@ def _not_a_study(path: Path) -> str | None:
     return None
 
 
-def open_store(config, folder: Path, resume: bool, directions: tuple = ("minimize",)):
+def open_store(config, folder: Path, resume: bool, directions: Sequence[Any] = ("minimize",)):
     """The stored study (created when new), after :func:`check_store` and the fingerprint check.
 
     ``directions`` has one entry per objective (a multi-objective study: :mod:`payloadctl.tuning.pareto`).

@@ -17,146 +17,25 @@ study is the local one; multi-objective TPE's is the cluster's worker threads.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
-import json
 import math
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .. import _validate as v
 from ..metrics import NAMES
 from . import _asktell as asktell
 from ._asktell import ORDERED
 from ._store import add_finished, check_store, locked, open_store
-from .objective import Problem, evaluate, make_problem, run_trial, score
-from .spaces import Range, mirror, search_space, space_dict
+from .objective import Problem, make_problem, run_trial, score
+from .pareto_config import FAILED as FAILED
+from .pareto_config import SAMPLERS as SAMPLERS
+from .pareto_config import ParetoConfig as ParetoConfig
+from .pareto_config import check_config as check_config
+from .pareto_config import check_objectives as check_objectives
+from .pareto_config import parse_bound as parse_bound
+from .spaces import mirror
 from .study import distributions, trial_seed
-
-SAMPLERS = ("nsga2", "tpe")
-FAILED = "failed"
-"""Constraint name of the share of feasible runs that diverged."""
-MAX_OBJECTIVES = 3
-
-
-def check_objectives(objectives) -> tuple[str, ...]:
-    """Two or three distinct metric names, else a one-line ValueError naming the value and what is allowed."""
-    names = tuple(objectives)
-    unknown = [o for o in names if o not in NAMES]
-    if unknown:
-        raise ValueError(f"objectives: {unknown[0]!r} is not a metric; allowed: {', '.join(NAMES)}")
-    twice = sorted({o for o in names if names.count(o) > 1})
-    if twice:
-        raise ValueError(f"objectives={','.join(names)!r} repeats {twice[0]!r}; allowed: each metric once")
-    if not 2 <= len(names) <= MAX_OBJECTIVES:
-        raise ValueError(
-            f"objectives={','.join(names)!r} has {len(names)} metrics; allowed: 2 or 3 (one: --objective)"
-        )
-    return names
-
-
-def parse_bound(text: str, option: str = "--constraint") -> tuple[str, float]:
-    """``METRIC<=BOUND`` (``--constraint``) or ``METRIC=BOUND`` (``--budget``) as ``(metric, bound)``.
-
-    The metric is one of :data:`payloadctl.metrics.NAMES` (``--constraint`` also takes ``failed``, a share of
-    runs in [0, 1]); the bound is a finite number >= 0 in the metric's unit. One-line ValueError otherwise.
-    """
-    sep = "<=" if option == "--constraint" else "="
-    name, found, rest = text.partition(sep)
-    name = name.strip()
-    if not found or not name:
-        raise ValueError(f"{option} {text!r} is not allowed; allowed: METRIC{sep}BOUND, e.g. total_variation{sep}50")
-    allowed = (*NAMES, FAILED) if option == "--constraint" else NAMES
-    if name not in allowed:
-        raise ValueError(f"{option} {text!r}: {name!r} is not a metric; allowed: {', '.join(allowed)}")
-    try:
-        bound = float(rest)
-    except ValueError:
-        raise ValueError(f"{option} {text!r}: {rest.strip()!r} is not a number; allowed: a number >= 0") from None
-    high = 1.0 if name == FAILED else math.inf
-    if not (math.isfinite(bound) and 0.0 <= bound <= high):
-        where = "[0, 1] (a share of the feasible runs)" if name == FAILED else "a finite number >= 0 (metric units)"
-        raise ValueError(f"{option} {name}{sep}{rest.strip()} is not allowed; allowed: {where}")
-    return name, bound
-
-
-@dataclass(frozen=True)
-class ParetoConfig:
-    """What one multi-objective study tunes (everything but ``trials`` is in its fingerprint).
-
-    Parameters
-    ----------
-    scenario : Scenario
-        The base scenario (its controller ``controller`` holds the paper's gains: the first trial).
-    controller : str
-        Short name of the tuned law.
-    objectives : tuple of str
-        Two or three metrics of :data:`payloadctl.metrics.NAMES`, all minimised.
-    constraints : tuple of (str, float)
-        ``(metric, bound)``: the metric's cost must be <= bound (metric units); ``("failed", rate)`` bounds the
-        share of feasible runs that diverged (default ``failed <= 0``).
-    trials, runs, seed, penalty, space :
-        As :class:`~payloadctl.tuning.study.TuneConfig` (held-out scenarios: seed ``seed + 1``).
-    sampler : {"nsga2", "tpe"}
-        NSGA-II (default) or multi-objective TPE.
-    population : int
-        NSGA-II's population (a generation), >= 2.
-    """
-
-    scenario: Any
-    controller: str
-    objectives: tuple = ("iae", "total_variation")
-    constraints: tuple = ()
-    trials: int = 200
-    runs: int = 64
-    seed: int = 0
-    penalty: float = 1.0
-    sampler: str = "nsga2"
-    population: int = 20
-    space: dict | None = field(default=None, hash=False)
-
-    def resolved_space(self) -> dict[str, Range]:
-        """The validated search space."""
-        return search_space(self.controller, self.scenario.controller(self.controller), self.space)
-
-    def bounds(self) -> dict[str, float]:
-        """Constraint name -> bound, ``failed`` included (0 unless given)."""
-        return {FAILED: 0.0, **dict(self.constraints)}
-
-    def fingerprint_data(self) -> dict:
-        """The configuration as plain data (see :meth:`payloadctl.tuning.TuneConfig.fingerprint_data`)."""
-        from .study import TuneConfig
-
-        base = TuneConfig(self.scenario, self.controller, runs=self.runs, seed=self.seed, objective=self.objectives[0],
-                          penalty=self.penalty, sampler="tpe", space=self.space).fingerprint_data()  # fmt: skip
-        base.pop("objective")
-        return {**base, "objectives": list(self.objectives), "constraints": self.bounds(), "sampler": self.sampler,
-                "population": self.population, "space": space_dict(self.resolved_space())}  # fmt: skip
-
-    def fingerprint(self) -> str:
-        return hashlib.sha256(json.dumps(self.fingerprint_data(), sort_keys=True).encode()).hexdigest()
-
-
-def check_config(config: ParetoConfig) -> dict[str, Range]:
-    """Validate a configuration before anything runs; returns its search space."""
-    check_objectives(config.objectives)
-    names = [name for name, _ in config.constraints]
-    if len(set(names)) != len(names):
-        raise ValueError(f"constraints name a metric twice ({', '.join(names)}); allowed: each metric once")
-    for name, bound in config.constraints:
-        parse_bound(f"{name}<={bound!r}")
-    v.positive_int("trials", config.trials)
-    v.positive_int("runs", config.runs)
-    if isinstance(config.seed, bool) or not isinstance(config.seed, int) or not 0 <= config.seed < 2**63 - 1:
-        raise ValueError(f"seed={config.seed!r} is not allowed; allowed: an integer in [0, 2**63 - 1)")
-    v.positive("penalty", config.penalty)
-    v.choice("sampler", config.sampler, SAMPLERS)
-    if isinstance(config.population, bool) or not isinstance(config.population, int) or config.population < 2:
-        raise ValueError(f"population={config.population!r} is not allowed; allowed: an integer >= 2")
-    if getattr(config.scenario, "tuning_problem", None) is not None:
-        raise ValueError(f"objectives on the arm scenario {config.scenario.name!r} are not allowed; allowed: none")
-    return config.resolved_space()
 
 
 def make_sampler(config: ParetoConfig, seed: int):
@@ -195,8 +74,13 @@ def scores(problem: Problem, config: ParetoConfig, params: dict, threads: int | 
         controller = dataclasses.replace(problem.scenario.controller(problem.controller), **params)
     except ValueError:
         values = dict.fromkeys(wanted, math.inf)
-        return {"values": values, "constraints": dict.fromkeys(config.bounds(), math.inf), "invalid": 1.0,
-                "feasible": float(sum(problem.feasible)), "failed": math.nan}  # fmt: skip
+        return {
+            "values": values,
+            "constraints": dict.fromkeys(config.bounds(), math.inf),
+            "invalid": 1.0,
+            "feasible": float(sum(problem.feasible)),
+            "failed": math.nan,
+        }
     batch = run_trial(problem, controller, threads)
     each = {name: score(dataclasses.replace(problem, objective=name), batch) for name in wanted}
     counts = next(iter(each.values()))
@@ -205,6 +89,14 @@ def scores(problem: Problem, config: ParetoConfig, params: dict, threads: int | 
     cons = {name: (rate if name == FAILED else each[name]["cost"]) - bound for name, bound in bounds.items()}
     out = {k: x for k, x in counts.items() if k not in ("cost", "median")}
     return {"values": {n: each[n]["cost"] for n in wanted}, "constraints": cons, **out, "invalid": 0.0}
+
+
+def _problem(config: ParetoConfig, seed: int) -> Problem:
+    """The study's random scenarios drawn with ``seed`` (training: the study's seed; held out: ``seed + 1``)."""
+    problem = make_problem(config.scenario, config.controller, config.runs, seed, config.objectives[0], config.penalty)
+    if not isinstance(problem, Problem):  # refused by check_config; kept for the type checker
+        raise ValueError(f"scenario {config.scenario.name!r} draws its own runs; allowed: a one-joint scenario")
+    return problem
 
 
 def _evaluate(problem, config, params, threads):  # a Dask task's function (module level: picklable)
@@ -243,8 +135,9 @@ class ParetoReport:
     batch: int = 1
 
 
-def tune_pareto(config: ParetoConfig, folder, resume: bool = False, scheduler=None, threads: int | None = None,
-                progress=None) -> ParetoReport:  # fmt: skip
+def tune_pareto(
+    config: ParetoConfig, folder, resume: bool = False, scheduler=None, threads: int | None = None, progress=None
+) -> ParetoReport:
     """Run (or resume) a multi-objective study until it has ``config.trials`` trials; its front, held out.
 
     Parameters
@@ -267,11 +160,10 @@ def tune_pareto(config: ParetoConfig, folder, resume: bool = False, scheduler=No
     own = config.scenario.controller(config.controller).tunable()
     paper = mirror(space, {k: own[k] for k in space})
     dist = distributions(space)
-    directions = ("minimize",) * len(config.objectives)
+    directions: list = ["minimize"] * len(config.objectives)
     with locked(folder):
         check_store(folder, resume)
-        problem = make_problem(config.scenario, config.controller, config.runs, config.seed, config.objectives[0],
-                               config.penalty)  # fmt: skip
+        problem = _problem(config, config.seed)
         study = open_store(config, folder, resume, directions)
         stored = study.get_trials(deepcopy=False)
         memory = optuna.create_study(directions=list(directions), sampler=make_sampler(config, config.seed))
@@ -318,8 +210,11 @@ def _tell(memory, config: ParetoConfig, trial, result: dict):
     import optuna
 
     values = [result["values"][o] for o in config.objectives]
-    safe = {k: (x if not isinstance(x, float) or math.isfinite(x) else None) for k, x in result.items()
-            if k not in ("values", "constraints")}  # fmt: skip
+    safe = {
+        k: (x if not isinstance(x, float) or math.isfinite(x) else None)
+        for k, x in result.items()
+        if k not in ("values", "constraints")
+    }
     trial.set_user_attr("score", {**safe, **{o: _finite(result["values"][o]) for o in result["values"]}})
     trial.set_user_attr("constraints", {k: _finite(x) for k, x in result["constraints"].items()})
     if all(math.isfinite(x) for x in values):
@@ -341,8 +236,11 @@ def _stored(frozen) -> dict:
     names = [k for k in s if k in NAMES]
     cons = frozen.user_attrs.get("constraints", {})
     out = {k: (math.nan if x is None else x) for k, x in s.items() if k not in NAMES}
-    return {"values": {n: (math.inf if s[n] is None else s[n]) for n in names},
-            "constraints": {k: (math.inf if x is None else x) for k, x in cons.items()}, **out}  # fmt: skip
+    return {
+        "values": {n: (math.inf if s[n] is None else s[n]) for n in names},
+        "constraints": {k: (math.inf if x is None else x) for k, x in cons.items()},
+        **out,
+    }
 
 
 def _run_dask(config, problem, memory, stored, space, scheduler, threads, ask, tell, persist) -> int:
@@ -385,8 +283,7 @@ def _nan(x) -> float:
 
 
 def _report(config, folder, trials, front, problem, space, done0, threads, batch) -> ParetoReport:
-    heldout = make_problem(config.scenario, config.controller, config.runs, config.seed + 1, config.objectives[0],
-                           config.penalty)  # fmt: skip
+    heldout = _problem(config, config.seed + 1)
     rows = [_row(config, space, t, scores(heldout, config, mirror(space, t.params), threads)) for t in front]
     rows.sort(key=lambda r: (r[config.objectives[0]], r["trial"]))
     first = next(t for t in trials if t.user_attrs.get("paper"))
