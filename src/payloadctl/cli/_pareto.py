@@ -225,7 +225,8 @@ def budget_controllers(args, scenario, budgets: dict[str, float]) -> tuple[dict,
             spent = ", ".join(f"{m} {x:.4g}" for m, x in least.items())
             print(f"{n}: no point of {path} within the budget (least {spent}): left out")
             continue
-        gains = {k: float(pick[k]) for k in scenario.controller(n).tunable() if k in pick}
+        own = scenario.controller(n).tunable()
+        gains = {k: float(x) for k, x in pick.items() if k in own}
         try:
             controllers[n] = dataclasses.replace(scenario.controller(n), **gains)
         except (TypeError, ValueError) as exc:
@@ -263,10 +264,14 @@ def budget_columns(league, budgets: dict[str, float], picked: dict[str, dict]) -
     return rows, tuple(extra)
 
 
-def budget_text(league, budgets: dict[str, float], picked: dict[str, dict]) -> str:
-    """Markdown lines: per law, each budget metric on the training runs and on this league's runs."""
+def budget_text(league, budgets: dict[str, float], picked: dict[str, dict], fronts: dict) -> str:
+    """Markdown lines: per law, each budget metric on the training runs and on this league's runs; the laws
+    left out."""
     rows, _ = budget_columns(league, budgets, picked)
     lines = [""]
+    left = [n for n in fronts if n not in picked]
+    if left:
+        lines.append(f"Left out (no point of the front within the budget): {', '.join(left)}.")
     for m, bound in budgets.items():
         cells = ", ".join(
             f"{r['controller']} {r[f'training_{m}']:.4g} (league median {r[f'league_{m}']:.4g})" for r in rows
@@ -278,5 +283,5 @@ def budget_text(league, budgets: dict[str, float], picked: dict[str, dict]) -> s
 def fronts_figure(path: Path, scenario: str, objective: str, budgets: dict, fronts: dict, picked: dict) -> Path:
     """``fronts.png``: every law's front, ``objective`` against the first budget metric, on the same axes."""
     x = next(iter(budgets))
-    title = f"{scenario}: Pareto fronts, {objective} against {x} (ring: the point within the budget)"
+    title = f"{scenario}: Pareto fronts (ring: the point picked within the budget)"
     return _figure(path, fronts, (objective, x), budgets=budgets, chosen=picked, title=title)

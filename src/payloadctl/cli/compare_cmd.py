@@ -124,7 +124,7 @@ def run(args) -> int:
     if budget:
         from ._pareto import budget_text
 
-        text += budget_text(league, budget[0], budget[2])
+        text += budget_text(league, budget[0], budget[2], budget[1])
     print(text, end="")
     try:
         write_text(out / "league.md", text)

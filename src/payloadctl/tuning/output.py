@@ -66,6 +66,11 @@ def best_toml(report) -> str:
         "paper_cost": report.paper_cost,
         "paper_heldout_cost": report.heldout_paper["cost"],
     }
+    batch = getattr(report, "batch", 1)
+    if batch > 1:  # a distributed study (payloadctl.tuning._asktell): the batch determines it with the seed
+        lines.insert(3, f"# trials asked in batches of {batch} after the first, told in trial order: the study is "
+                        "reproducible from its seed and batch")  # fmt: skip
+        meta["batch"] = batch
     lines += [f"{k} = {_toml_value(x)}" for k, x in meta.items()]
     return "\n".join(lines) + "\n"
 
