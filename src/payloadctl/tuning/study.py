@@ -5,7 +5,9 @@ transaction (``Study.add_trial``), so a kill at any moment leaves every trial ei
 The sampler works on an in-memory copy of the stored trials; it is rebuilt on ``resume`` and re-seeded before
 every trial from ``(seed, trial number)``, so a resumed study asks exactly the trials an uninterrupted one would.
 The study's configuration is stored as a fingerprint in its user attributes; ``resume`` with another one is
-refused. With a Dask scheduler address, trials run as Dask tasks, as many at a time as the cluster has threads.
+refused. With a Dask scheduler address, trials run as Dask tasks, asked in batches (a CMA-ES generation, or one
+trial per worker thread for TPE) and told in trial order, so that the study is a function of its seed and batch
+(``payloadctl.tuning._asktell``), whatever order the tasks finish in.
 """
 
 from __future__ import annotations
@@ -159,7 +161,7 @@ class TuneReport:
         Trials computed by this call (the rest were already stored).
     batch : int
         Trials asked before the first of them was told (1: sequential; a distributed study's batch, see
-        :func:`batch_size`): with the seed it determines the study.
+        ``batch_size``): with the seed it determines the study.
     """
 
     config: TuneConfig
