@@ -27,10 +27,19 @@ extensions = [
     "sphinx.ext.mathjax",
     "numpydoc",
     "sphinx_gallery.gen_gallery",
+    "matplotlib.sphinxext.plot_directive",
+    "myst_parser",
     "payloadctl_sphinx",
+    "payloadctl_cli",
 ]
 
-exclude_patterns = ["_build", "auto_examples/*.ipynb", "auto_examples/*.py", "auto_examples/*.zip"]
+# -- maths: MathJax from this tree, not from a CDN (the site reads offline) ---------------------------------------------
+# docs/_static/mathjax/tex-svg-full.js is the npm package mathjax 3.2.2's single self-contained file (TeX input, SVG
+# output, no fonts to fetch); a relative mathjax_path is resolved against _static.
+mathjax_path = "mathjax/tex-svg-full.js"
+
+exclude_patterns = ["_build", "_static", "auto_examples/*.ipynb", "auto_examples/*.py", "auto_examples/*.zip"]
+source_suffix = {".rst": "restructuredtext"}  # Markdown only where a page includes it (BENCHMARKS.md)
 templates_path = ["_templates"]
 
 # -- cross-references: a broken one fails the build ----------------------------------------------------------------
@@ -62,11 +71,24 @@ sphinx_gallery_conf = {
     "image_scrapers": ("payloadctl_sphinx", "matplotlib"),
     "download_all_examples": False,
     "remove_config_comments": True,
-    "within_subsection_order": "FileNameSortKey",
+    "within_subsection_order": "payloadctl_sphinx.NumberedSortKey",  # plot_10 after plot_9
     "reset_modules": ("matplotlib",),
     "abort_on_example_error": False,
     "only_warn_on_example_error": False,
+    # "Examples using X": the API pages and the guides' minigallery directives list the examples that call X
+    "doc_module": ("payloadctl",),
+    "backreferences_dir": "api/generated/backreferences",
+    "inspect_global_variables": False,
+    # two examples at a time, one per core: the build is bound by numba compiling each example's loops
+    "parallel": 2,
 }
+
+# -- figures drawn at build time (``.. plot::`` in the guides) -----------------------------------------------------------
+plot_include_source = False
+plot_html_show_source_link = False
+plot_html_show_formats = False
+plot_formats = [("png", 110)]
+plot_rcparams = {"figure.autolayout": True}
 
 # -- HTML --------------------------------------------------------------------------------------------------------------
 html_theme = "pydata_sphinx_theme"
@@ -74,7 +96,7 @@ html_title = f"payloadctl {release}"
 html_theme_options = {
     "navigation_with_keys": False,
     "show_toc_level": 2,
-    "header_links_before_dropdown": 6,
+    "header_links_before_dropdown": 7,
     "footer_start": ["copyright"],
     "footer_end": ["sphinx-version"],
     # the gallery's printed tables are about 100 characters wide: give its pages the right-hand column too
@@ -82,11 +104,14 @@ html_theme_options = {
         "index": ["page-toc", "sourcelink"],
         "quickstart": ["page-toc", "sourcelink"],
         "paper": ["page-toc", "sourcelink"],
+        "explanation": ["page-toc", "sourcelink"],
+        "performance": ["page-toc", "sourcelink"],
+        "contributing": ["page-toc", "sourcelink"],
         "guide/*": ["page-toc", "sourcelink"],
         "api/**": ["page-toc", "sourcelink"],
         "auto_examples/*": [],
     },
 }
-html_sidebars: dict[str, list[str]] = {"paper": [], "quickstart": []}  # pages with no children: no empty left column
+html_sidebars: dict[str, list[str]] = {"paper": [], "quickstart": [], "performance": []}  # pages with no children: no empty left column
 html_static_path = ["_static"]
 html_css_files = ["payloadctl.css"]
