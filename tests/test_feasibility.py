@@ -106,7 +106,7 @@ def test_schedules_whose_pieces_overlap_only_partly():
 
 
 def test_bad_arguments_name_the_parameter():
-    with pytest.raises(ValueError, match=r"payload=-1\.0 is not allowed; allowed: a finite number > 0 \(kg\)"):
+    with pytest.raises(ValueError, match=r"payload=-1\.0 is not allowed; allowed: a finite number >= 0 \(kg\)"):
         hold_input(ARM, -1.0, 1.0)
     with pytest.raises(ValueError, match="setpoint=nan"):
         hold_input(ARM, 1.0, float("nan"))

@@ -59,7 +59,8 @@ def hold_input(plant, payload: float, setpoint: float) -> float:
     Raises
     ------
     ValueError
-        For a payload that is not a finite number > 0 or a set-point that is not finite.
+        For a payload that is not a finite number >= 0 (or 0 kg on a plant that divides by it, the
+        :class:`~payloadctl.plants.DelftArm`) or a set-point that is not finite.
     """
     return _hold(plant, _parameters(plant), payload, setpoint)
 
@@ -72,6 +73,8 @@ def _parameters(plant):
 def _hold(plant, params, payload, setpoint) -> float:
     """:func:`hold_input`, with the built-in plant's parameters ``params`` packed once by the caller."""
     m = _payload(payload)
+    if m == 0.0:
+        plant.check_payload(m)  # a plant that divides by the payload refuses 0 kg by name
     if not math.isfinite(float(setpoint)):
         raise ValueError(f"setpoint={setpoint!r} is not allowed; allowed: a finite number (state units)")
     if params is not None:  # a built-in plant: the compiled hold input its runs' pieces use
@@ -87,9 +90,9 @@ def _payload(payload) -> float:
     try:
         m = float(payload)
     except (TypeError, ValueError):
-        raise ValueError(f"payload={payload!r} is not a number; allowed: a finite number > 0 (kg)") from None
-    if not (math.isfinite(m) and m > 0.0):
-        raise ValueError(f"payload={payload!r} is not allowed; allowed: a finite number > 0 (kg)")
+        raise ValueError(f"payload={payload!r} is not a number; allowed: a finite number >= 0 (kg)") from None
+    if not (math.isfinite(m) and m >= 0.0):
+        raise ValueError(f"payload={payload!r} is not allowed; allowed: a finite number >= 0 (kg)")
     return m
 
 
@@ -166,7 +169,9 @@ def _piece_holds(plant, payload, setpoint, duration: float) -> list[float]:
     if params is None:  # a user plant's own f and g, in Python
         return [_hold(plant, params, m, r) for _, m, r in pieces]
     masses = [m for _, m, _ in pieces]
-    _payload(min(masses))  # raises for the lightest, if any is not > 0 (a Schedule's values are finite)
+    lightest = _payload(min(masses))  # raises for a negative one (a Schedule's values are finite)
+    if lightest == 0.0:
+        plant.check_payload(lightest)  # a plant that divides by the payload refuses 0 kg by name
     return _holds(plant.kind, params, np.array([r for _, _, r in pieces]), np.array(masses), plant.order).tolist()
 
 

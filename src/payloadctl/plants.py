@@ -106,8 +106,11 @@ class _PlantBase:
         return dx
 
     def check_payload(self, payload: float) -> None:
-        """Raise for a non-positive or NaN payload; warn once outside the plant's design range."""
-        v.positive("payload", payload, "kg")
+        """Raise for a negative or NaN payload; warn once outside the plant's design range.
+
+        0 kg (an empty gripper) is allowed unless the plant's model divides by the payload (:class:`DelftArm`).
+        """
+        v.nonnegative("payload", payload, "kg")
         if self.payload_range is not None:
             lo, hi = self.payload_range
             if not lo <= payload <= hi:
@@ -176,6 +179,16 @@ class DelftArm(_PlantBase):
     def state_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """The arm has fallen when x1 leaves (0, pi) rad, where the input gain vanishes."""
         return np.array([0.0, -np.inf]), np.array([np.pi, np.inf])
+
+    def check_payload(self, payload: float) -> None:
+        """Raise for a payload that is not > 0 kg: the input gain ``-K r sin(x1) / (L^2 m)`` divides by it."""
+        if float(payload) == 0.0:
+            raise ValueError(
+                f"payload={payload!r} is not allowed for {type(self).__name__}: its input gain "
+                "-K r sin(x1) / (L^2 m) divides by the payload; allowed: a finite number > 0 kg"
+            )
+        v.positive("payload", payload, "kg")
+        super().check_payload(payload)
 
     def holding_input(self, payload: float) -> float:
         """Input that holds the payload at any angle, ``u_hold = m g L / (K r)``, m."""

@@ -29,6 +29,7 @@ def run(args) -> int:
     from .. import registry
     from .._io import write_json
     from ..experiments import effort_unit
+    from ..simulation.simulate import INPUT_LIMIT_SHARE
     from . import arm_cmds
 
     if arm_cmds.is_arm(args.scenario):
@@ -51,6 +52,10 @@ def run(args) -> int:
     units = {"control_effort": effort, "total_variation": effort.split("^")[0]}
     for name, value in m.items():
         print(f"  {name:<20} {value:.6g} {units.get(name, 'rad')}")
+    share = result.input_limit_share
+    if result.at_input_limit:
+        print(f"  warning: the input sat at its limit for {100 * share:.1f} % of the samples (more than "
+              f"{100 * INPUT_LIMIT_SHARE:g} %): the law has no authority left")  # fmt: skip
     stem = f"{scenario.name}_{args.controller}"
     record = {
         "scenario": scenario.name,
@@ -60,6 +65,8 @@ def run(args) -> int:
         "status": result.status.name,
         "message": result.message,
         "diverged_at": result.diverged_at,
+        "input_limit_share": json_number(share),
+        "at_input_limit": result.at_input_limit,
         "metrics": {k: json_number(v) for k, v in m.items()},
     }
     try:

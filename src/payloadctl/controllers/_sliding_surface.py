@@ -40,9 +40,11 @@ class SurfaceLaw(ControllerBase):
         v.positive("surface_slope", self.surface_slope, "1/s")
         v.finite("nominal_drift", self.nominal_drift)
         nonzero("nominal_gain", self.nominal_gain)
-        v.positive("nominal_payload", self.nominal_payload, "kg")
+        v.nonnegative("nominal_payload", self.nominal_payload, "kg")
         if self.nominal_plant is not None:
             check_model_plant("nominal_plant", self.nominal_plant, self.order)
+            if self.nominal_payload == 0.0:
+                self.nominal_plant.check_payload(0.0)  # 0 kg unless the model divides by the payload
 
     def surface(self) -> np.ndarray:
         """Coefficients ``c_i = C(n-1, i) lambda^(n-1-i)`` of ``sigma = sum_i c_i e^(i)``, shape (n,)."""

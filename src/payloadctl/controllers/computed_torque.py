@@ -107,7 +107,8 @@ class ComputedTorque(ControllerBase):
         if len(self.feedback) != self.order:
             raise ValueError(f"feedback={self.feedback!r} is not allowed; allowed: {self.order} numbers (the order)")
         check_model_plant("model", self.model, self.order)
-        v.positive("nominal_payload", self.nominal_payload, "kg")
+        if v.nonnegative("nominal_payload", self.nominal_payload, "kg") == 0.0:
+            self.model.check_payload(0.0)  # 0 kg unless the model divides by the payload
         if not isinstance(self.payload_known, bool | np.bool_):
             raise ValueError(f"payload_known={self.payload_known!r} is not allowed; allowed: True or False")
 

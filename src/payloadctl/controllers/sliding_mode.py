@@ -195,8 +195,8 @@ def design_sliding_mode(
         f0, g0, the ranges, F, beta, u_eq and the bound (25) (the paper's numbers with ``decimals=2``).
     """
     lo_m, hi_m = (float(payload_range[0]), float(payload_range[1]))
-    if not (0 < lo_m <= hi_m):
-        raise ValueError(f"payload_range={payload_range!r} is not allowed; allowed: 0 < low <= high (kg)")
+    if not (0 <= lo_m <= hi_m):
+        raise ValueError(f"payload_range={payload_range!r} is not allowed; allowed: 0 <= low <= high (kg)")
     if not angle_range[0] <= angle_range[1]:
         raise ValueError(f"angle_range={angle_range!r} is not allowed; allowed: low <= high (rad)")
     m0 = 0.5 * (lo_m + hi_m) if nominal_payload is None else float(nominal_payload)

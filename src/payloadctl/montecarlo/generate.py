@@ -61,7 +61,7 @@ class RandomSpec:
             a, b = v.finite(lo, getattr(self, lo)), v.finite(hi, getattr(self, hi))
             if a > b:
                 raise ValueError(f"{lo}={a!r} > {hi}={b!r}; allowed: {lo} <= {hi}")
-        v.positive("payload_low", self.payload_low, "kg")
+        v.nonnegative("payload_low", self.payload_low, "kg")
         v.positive("payload_interval_low", self.payload_interval_low, "s")
         v.nonnegative("setpoint_interval", self.setpoint_interval, "s")
         if not 0.0 <= self.parameter_spread < 1.0:

@@ -81,6 +81,26 @@ class SimulationResult:
     def ok(self) -> bool:
         return self.status is Status.OK
 
+    @property
+    def input_limit_share(self) -> float:
+        """Share of the samples (0 to 1) whose commanded input the actuator limit clipped (``u != u_cmd``), over
+        the samples the run reached."""
+        u, cmd = self.u[:-1], self.u_cmd[:-1]
+        reached = np.isfinite(u) & np.isfinite(cmd)
+        n = int(reached.sum())
+        return float((u[reached] != cmd[reached]).sum() / n) if n else float("nan")
+
+    @property
+    def at_input_limit(self) -> bool:
+        """Whether the law sat at its input limit for more than :data:`INPUT_LIMIT_SHARE` of the samples: a run
+        that completes so is a warning (the law has no authority left, and a larger load or error would lose it)."""
+        return bool(self.input_limit_share > INPUT_LIMIT_SHARE)
+
+
+INPUT_LIMIT_SHARE = 0.5
+"""Share of the samples above which a run that sat at its input limit is flagged (:attr:`SimulationResult.at_input_limit`,
+the ``at_input_limit`` field of ``payloadctl simulate``'s JSON and the warning it prints): 0.5, more than half."""
+
 
 MEMORY_SHARE = 0.25
 """Largest share of the machine's physical memory that the recorded signals of one :func:`simulate` run may take;
@@ -191,7 +211,8 @@ def simulate(
     x0 : array, shape (n,)
         Initial state (default zeros).
     payload : float or Schedule
-        m(t), kg (default: the plant's ``default_payload``). Non-positive raises; outside the arm's
+        m(t), kg (default: the plant's ``default_payload``). Negative raises, and so does 0 kg
+        on the :class:`~payloadctl.plants.DelftArm` (its input gain divides by the payload); outside the arm's
         [0.35, 2] kg warns once.
     setpoint : float or Schedule
         Set-point r(t), rad (default x0[0]).
