@@ -98,8 +98,9 @@ class SimulationResult:
 
 
 INPUT_LIMIT_SHARE = 0.5
-"""Share of the samples above which a run that sat at its input limit is flagged (:attr:`SimulationResult.at_input_limit`,
-the ``at_input_limit`` field of ``payloadctl simulate``'s JSON and the warning it prints): 0.5, more than half."""
+"""Share of the samples above which a run that sat at its input limit is flagged
+(:attr:`SimulationResult.at_input_limit`, the ``at_input_limit`` field of ``payloadctl simulate``'s JSON and the
+warning it prints): 0.5, more than half."""
 
 
 MEMORY_SHARE = 0.25
