@@ -21,6 +21,7 @@ Strings become scenarios only in :mod:`payloadctl.registry`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -42,6 +43,46 @@ ENCODER_RESOLUTION = 2 * PI / 4096
 SENSOR_NOISE_STD = (0.0, 0.02)
 """Sensor noise of :func:`paper_vb_experiment`: none on the encoder angle beyond its quantisation, 0.02 rad/s
 on the measured velocity (an assumption; the paper gives no sensor data)."""
+
+
+@dataclass(frozen=True)
+class MonteCarloRanges:
+    """What a Monte Carlo of a scenario draws from: part of the scenario, declared with its plant.
+
+    Parameters
+    ----------
+    payload : (float, float)
+        Payload masses uniform in [low, high], kg (0 <= low <= high).
+    setpoint : (float, float)
+        Set-points uniform in [low, high], rad.
+    perturbed_parameters : tuple of str
+        Plant dataclass fields perturbed by a Monte Carlo's parameter spread (empty: none; a user plant keeps its
+        parameters inside its functions, so has none).
+    payload_interval : (float, float)
+        Time between payload switches uniform in [low, high], s (0 < low <= high).
+    setpoint_interval : float
+        Time between set-point changes, s (0: keep the scenario's set-point schedule).
+    """
+
+    payload: tuple[float, float]
+    setpoint: tuple[float, float]
+    perturbed_parameters: tuple[str, ...] = ()
+    payload_interval: tuple[float, float] = (5.0, 15.0)
+    setpoint_interval: float = 25.0
+
+    def __post_init__(self) -> None:
+        for name, unit in (("payload", "kg"), ("setpoint", "rad"), ("payload_interval", "s")):
+            pair = tuple(float(x) for x in getattr(self, name))
+            if len(pair) != 2 or not all(math.isfinite(x) for x in pair) or pair[0] > pair[1]:
+                raise ValueError(f"{name}={getattr(self, name)!r} is not allowed; allowed: (low, high), low <= high ({unit})")
+            object.__setattr__(self, name, pair)
+        if self.payload[0] < 0:
+            raise ValueError(f"payload={self.payload!r} is not allowed; allowed: masses >= 0 kg")
+        if self.payload_interval[0] <= 0:
+            raise ValueError(f"payload_interval={self.payload_interval!r} is not allowed; allowed: low > 0 s")
+        if not (math.isfinite(self.setpoint_interval) and self.setpoint_interval >= 0):
+            raise ValueError(f"setpoint_interval={self.setpoint_interval!r} is not allowed; allowed: a number >= 0 s")
+        object.__setattr__(self, "perturbed_parameters", tuple(self.perturbed_parameters))
 
 
 @dataclass(frozen=True)
@@ -70,6 +111,10 @@ class Scenario:
         Encoder resolution on x1, rad.
     seed : int
         Noise seed.
+    ranges : MonteCarloRanges or None
+        What a Monte Carlo of this scenario draws (payloads, set-points, perturbed plant fields); None: the
+        scenario has none, and ``montecarlo``, ``compare``, ``tune`` and ``sweep`` refuse it, saying what to
+        declare (no range is borrowed from another plant).
     """
 
     name: str
@@ -88,6 +133,21 @@ class Scenario:
     noise_std: tuple = (0.0, 0.0)
     quantization: float = 0.0
     seed: int = 0
+    ranges: MonteCarloRanges | None = None
+
+    def __post_init__(self) -> None:
+        if self.ranges is None:
+            return
+        if not isinstance(self.ranges, MonteCarloRanges):
+            raise ValueError(f"ranges={self.ranges!r} is not allowed; allowed: a MonteCarloRanges or None")
+        fields = {f.name for f in dataclasses.fields(self.plant) if f.init}
+        for name in self.ranges.perturbed_parameters:
+            if name not in fields or not isinstance(getattr(self.plant, name), float | int):
+                allowed = ", ".join(sorted(f for f in fields if isinstance(getattr(self.plant, f), float)))
+                raise ValueError(
+                    f"ranges.perturbed_parameters contains {name!r}, not a number field of "
+                    f"{type(self.plant).__name__}; allowed: {allowed or 'none (leave it empty)'}"
+                )
 
     @property
     def controller_names(self) -> tuple[str, ...]:
@@ -134,6 +194,20 @@ class Scenario:
         )
 
 
+ARM_RANGES = MonteCarloRanges(
+    payload=(0.35, 2.0), setpoint=(PI / 3, 2 * PI / 3), perturbed_parameters=("spring_constant", "spring_arm")
+)
+"""Monte Carlo ranges of the arm's scenarios: the paper's payloads [0.35, 2] kg, set-points [pi/3, 2pi/3] rad
+(every 25 s, payloads every 5 to 15 s), K and r perturbed."""
+
+SERVO_RANGES = MonteCarloRanges(
+    payload=(0.01, 0.06), setpoint=(PI / 4, 3 * PI / 4), perturbed_parameters=("torque_constant", "inertia"),
+    setpoint_interval=20.0,
+)  # fmt: skip
+"""Monte Carlo ranges of the servo's scenarios: payloads [0.01, 0.06] kg (the paper's is 0.03 kg), set-points
+[pi/4, 3pi/4] rad every 20 s (payloads every 5 to 15 s), the torque constant and rotor inertia perturbed."""
+
+
 def paper_va() -> Scenario:
     """Section V-A: the arm with varying payload and set-points (Table I, Fig. 3); every law of
     :func:`payloadctl.laws.all_laws` with its default for the arm."""
@@ -147,6 +221,7 @@ def paper_va() -> Scenario:
         payload=Schedule.every(10.0, [0.35, 1.6, 0.35, 0.9, 0.35, 1.2, 0.35, 0.7, 0.35, 1.8]),
         setpoint=Schedule.every(25.0, [2 * PI / 3, PI / 3, 5 * PI / 6, PI / 2]),
         output_disturbance=Schedule.pulse(53.0, 53.1, 0.2),
+        ranges=ARM_RANGES,
     )
 
 
@@ -162,6 +237,7 @@ def paper_vb() -> Scenario:
         x0=(0.0, 0.0),
         payload=Schedule.constant(0.03),
         setpoint=Schedule.every(20.0, [PI / 2, PI / 4, 3 * PI / 4, PI / 3, 2 * PI / 3]),
+        ranges=SERVO_RANGES,
     )
 
 

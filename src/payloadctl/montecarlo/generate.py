@@ -13,7 +13,6 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .. import _validate as v
-from ..plants import DCServo
 from ..schedules import Schedule
 from ..simulation import BatchResult
 from ..simulation.batch import prepare_batch, run_cases
@@ -22,6 +21,9 @@ from ..simulation.batch import prepare_batch, run_cases
 @dataclass(frozen=True)
 class RandomSpec:
     """Distributions of a Monte Carlo.
+
+    :meth:`for_scenario` takes them from a scenario's declared ranges, which is what every command does; the
+    defaults of a bare ``RandomSpec()`` are the Delft arm's (Section V-A), for that plant only.
 
     Parameters
     ----------
@@ -71,25 +73,46 @@ class RandomSpec:
 
     @classmethod
     def for_scenario(cls, scenario, parameter_spread: float = 0.2, noise_std: float = 0.0) -> RandomSpec:
-        """Distributions that fit ``scenario``'s plant.
+        """The distributions ``scenario`` declares (its ``ranges``), with a parameter spread and sensor noise.
 
-        The arm: payloads in the paper's [0.35, 2] kg, set-points in [pi/3, 2pi/3] rad, K and r perturbed. The
-        servo: payloads in [0.01, 0.06] kg (the paper's is 0.03 kg), set-points in [pi/4, 3pi/4] rad, the torque
-        constant and rotor inertia perturbed. ``parameter_spread`` is the relative half-width (0.2 = +-20 %),
-        ``noise_std`` the sensor noise on x1 (rad).
+        Parameters
+        ----------
+        scenario : Scenario
+            Its ``ranges`` (:class:`payloadctl.scenarios.MonteCarloRanges`) give the payload and set-point ranges,
+            the switching intervals and the perturbed plant fields (the paper scenarios declare theirs:
+            ``payloadctl.scenarios.ARM_RANGES``, ``SERVO_RANGES``).
+        parameter_spread : float
+            Relative half-width of the perturbation of each perturbed field (0.2 = +-20 %); no effect on a scenario
+            that perturbs no field.
+        noise_std : float
+            Sensor noise on x1, rad (0: the scenario's).
+
+        Raises
+        ------
+        ValueError
+            For a scenario without ``ranges``: nothing is borrowed from another plant; the message says what to
+            declare.
         """
-        if isinstance(scenario.plant, DCServo):
-            return cls(
-                payload_low=0.01,
-                payload_high=0.06,
-                setpoint_low=math.pi / 4,
-                setpoint_high=3 * math.pi / 4,
-                setpoint_interval=20.0,
-                parameter_spread=parameter_spread,
-                perturbed_parameters=("torque_constant", "inertia"),
-                noise_std=noise_std,
+        ranges = getattr(scenario, "ranges", None)
+        if ranges is None:
+            name = getattr(scenario, "name", "?")
+            raise ValueError(
+                f"scenario {name!r} declares no Monte Carlo ranges; allowed: a scenario with "
+                "ranges=MonteCarloRanges(payload=(low, high) kg, setpoint=(low, high) rad, perturbed_parameters="
+                f"(fields of {type(scenario.plant).__name__}, or none)) (a [montecarlo] table in a scenario file)"
             )
-        return cls(parameter_spread=parameter_spread, noise_std=noise_std)
+        return cls(
+            payload_low=ranges.payload[0],
+            payload_high=ranges.payload[1],
+            payload_interval_low=ranges.payload_interval[0],
+            payload_interval_high=ranges.payload_interval[1],
+            setpoint_low=ranges.setpoint[0],
+            setpoint_high=ranges.setpoint[1],
+            setpoint_interval=ranges.setpoint_interval,
+            parameter_spread=parameter_spread if ranges.perturbed_parameters else 0.0,
+            perturbed_parameters=ranges.perturbed_parameters,
+            noise_std=noise_std,
+        )
 
 
 def _switch_times(rng, duration: float, lo: float, hi: float) -> list[float]:
@@ -154,7 +177,7 @@ def variation(scenario, spec: RandomSpec, seed_sequence: np.random.SeedSequence)
     return out
 
 
-def variations(scenario, runs: int, seed: int, spec: RandomSpec = RandomSpec(), start: int = 0) -> list[dict]:
+def variations(scenario, runs: int, seed: int, spec: RandomSpec | None = None, start: int = 0) -> list[dict]:
     """Variations ``start .. start+runs-1`` of the Monte Carlo with root ``seed``.
 
     Parameters
@@ -165,8 +188,8 @@ def variations(scenario, runs: int, seed: int, spec: RandomSpec = RandomSpec(), 
         Number of variations, >= 1.
     seed : int
         Root seed: variation ``i`` depends on ``seed`` and ``i`` only (``SeedSequence(seed).spawn``).
-    spec : RandomSpec
-        The distributions.
+    spec : RandomSpec or None
+        The distributions; None: the scenario's own (:meth:`RandomSpec.for_scenario` without parameter spread).
     start : int
         Index of the first variation.
 
@@ -176,6 +199,7 @@ def variations(scenario, runs: int, seed: int, spec: RandomSpec = RandomSpec(), 
         Keyword overrides of :func:`payloadctl.simulate`, one per run (payload, setpoint, plant, seed, ...).
     """
     v.positive_int("runs", runs)
+    spec = RandomSpec.for_scenario(scenario, parameter_spread=0.0) if spec is None else spec
     # child i of SeedSequence(seed).spawn(...), built directly: O(runs), not O(start + runs), per call
     children = (np.random.SeedSequence(seed, spawn_key=(i,)) for i in range(start, start + runs))
     return [variation(scenario, spec, ss) for ss in children]
@@ -233,7 +257,7 @@ def run_montecarlo(
     controller: str,
     runs: int,
     seed: int,
-    spec: RandomSpec = RandomSpec(),
+    spec: RandomSpec | None = None,
     start: int = 0,
     threads: int | None = None,
 ) -> BatchResult:

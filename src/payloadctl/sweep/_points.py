@@ -131,7 +131,8 @@ def build(sweep, values: tuple):
             scenario = registry.apply(scenario, fl.registry_key(section, field, sweep.controller), x)
     # scenario settings together: duration and sample_time are only checked against each other
     scenario = replace(scenario, **by["scenario"])
-    spec = RandomSpec(**by["random"])
+    # the scenario's own ranges (refused when it declares none), then the sweep's [random] settings
+    spec = replace(RandomSpec.for_scenario(scenario, parameter_spread=0.0), **by["random"])
     plant_fields = [f for f, kind in fl.section_kinds(base, sweep.controller)["plant"].items() if kind == "float"]
     for name in spec.perturbed_parameters:
         if name not in plant_fields:
