@@ -74,7 +74,8 @@ class MonteCarloRanges:
         for name, unit in (("payload", "kg"), ("setpoint", "rad"), ("payload_interval", "s")):
             pair = tuple(float(x) for x in getattr(self, name))
             if len(pair) != 2 or not all(math.isfinite(x) for x in pair) or pair[0] > pair[1]:
-                raise ValueError(f"{name}={getattr(self, name)!r} is not allowed; allowed: (low, high), low <= high ({unit})")
+                given = getattr(self, name)
+                raise ValueError(f"{name}={given!r} is not allowed; allowed: (low, high), low <= high ({unit})")
             object.__setattr__(self, name, pair)
         if self.payload[0] < 0:
             raise ValueError(f"payload={self.payload!r} is not allowed; allowed: masses >= 0 kg")
