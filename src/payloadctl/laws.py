@@ -159,6 +159,8 @@ def arm_laws() -> tuple[LawSpec, ...]:
 def controllers_for(plant) -> tuple:
     """``(name, instance)`` of every one-joint law with a default for ``plant``: a scenario's controllers.
 
+    A law whose default the plant contradicts (:func:`refused`) is left out; the paper's plants have every law.
+
     Parameters
     ----------
     plant : plant object
@@ -167,9 +169,42 @@ def controllers_for(plant) -> tuple:
     -------
     tuple of (str, controller)
     """
-    out = []
+    return tuple((name, c) for name, c in defaults(plant).items() if not isinstance(c, str))
+
+
+def defaults(plant) -> dict:
+    """Every one-joint law's default instance for ``plant``, or the reason it has none (a string).
+
+    Parameters
+    ----------
+    plant : plant object
+
+    Returns
+    -------
+    dict[str, controller or str]
+        In list order; a string for a law that refuses the plant (its assumption the plant contradicts: the sign
+        of g, the order, a range the plant does not state) or has no default for it.
+    """
+    out: dict = {}
     for spec in one_joint():
-        c = spec.instance(plant)
-        if c is not None:
-            out.append((spec.name, c))
-    return tuple(out)
+        try:
+            c = spec.instance(plant)
+        except ValueError as exc:
+            out[spec.name] = str(exc)
+            continue
+        out[spec.name] = f"law {spec.name!r} has no default for {type(plant).__name__}" if c is None else c
+    return out
+
+
+def refused(plant) -> dict[str, str]:
+    """Law -> why it has no default for ``plant`` (empty for the paper's plants).
+
+    Parameters
+    ----------
+    plant : plant object
+
+    Returns
+    -------
+    dict[str, str]
+    """
+    return {name: c for name, c in defaults(plant).items() if isinstance(c, str)}

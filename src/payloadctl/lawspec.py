@@ -175,8 +175,116 @@ def _check_space(space) -> None:
         raise ValueError(f"space={space!r} is not allowed; allowed: a mapping of field name to Range")
 
 
-def paper_plants(arm: Callable[[Any], Any], servo: Callable[[Any], Any]) -> Callable[[Any], Any]:
-    """A ``default`` for :class:`LawSpec` that knows the paper's two plants.
+@dataclass(frozen=True)
+class PlantPoint:
+    """Where the laws' defaults for a plant of one's own are designed, read from the plant (SI units).
+
+    Parameters
+    ----------
+    state : tuple of float
+        Nominal state: the plant's ``nominal_state``, else zeros (state units).
+    payload : float
+        Nominal payload: the plant's ``default_payload``, kg.
+    payload_range : (float, float)
+        The plant's ``payload_range``, else ``(payload, payload)``, kg.
+    angle_range : (float, float) or None
+        The plant's stated x1 box (``lower[0]``, ``upper[0]``), rad; None when it states none (or an infinite one).
+    f0, g0 : float
+        ``f`` and ``g`` at the nominal state and payload (units of x^(n), and of x^(n) per input unit).
+    gain_sign : int
+        The sign of ``g0``: +1 or -1.
+    """
+
+    state: tuple
+    payload: float
+    payload_range: tuple
+    angle_range: tuple | None
+    f0: float
+    g0: float
+    gain_sign: int
+
+    def require_angle_range(self, law: str) -> tuple:
+        """The stated x1 range, or ValueError naming ``law`` and what to declare."""
+        if self.angle_range is None:
+            raise ValueError(
+                f"law {law!r} has no default for this plant: its fuzzy basis spans the plant's stated x1 range, and "
+                "the plant states none; allowed: a plant with finite lower[0] and upper[0] (rad)"
+            )
+        return self.angle_range
+
+    def require_order(self, law: str, order: int, plant_order: int) -> None:
+        """ValueError naming ``law`` unless the plant is of the order the law's default is designed for."""
+        if plant_order != order:
+            raise ValueError(
+                f"law {law!r} has no default for a plant of order {plant_order}: its default is designed for order "
+                f"{order}; allowed: an instance of your own for this plant"
+            )
+
+    def input_scale(self, plant) -> float:
+        """A quarter of the input span (input units) when both limits are finite, else ``max(1, 2 |f0 / g0|)``:
+        the scale of the switching gains of the sliding-mode defaults."""
+        lo, hi = float(plant.input_min), float(plant.input_max)
+        if math.isfinite(lo) and math.isfinite(hi):
+            return 0.25 * (hi - lo)
+        return max(1.0, 2.0 * abs(self.f0 / self.g0))
+
+
+def plant_point(plant, grid: int = 101) -> PlantPoint:
+    """The nominal point of ``plant`` for the laws' defaults, checked against what every law assumes.
+
+    Parameters
+    ----------
+    plant : plant object
+        Its ``nominal_state`` (zeros if it has none), ``default_payload``, ``payload_range`` and state box.
+    grid : int
+        Points per range on which the sign of ``g`` is checked.
+
+    Returns
+    -------
+    PlantPoint
+
+    Raises
+    ------
+    ValueError
+        When g is 0 or not finite at the nominal point (no control authority there), or changes sign over the
+        stated x1 range and payload range (every law here divides by g or adapts it with one sign), naming where.
+    """
+    import numpy as np
+
+    n = plant.order
+    state = tuple(float(x) for x in (getattr(plant, "nominal_state", None) or (0.0,) * n))
+    m = float(plant.default_payload)
+    rng = getattr(plant, "payload_range", None)
+    prange = (m, m) if rng is None else (float(rng[0]), float(rng[1]))
+    lo, hi = plant.state_bounds()
+    angles = (float(lo[0]), float(hi[0])) if math.isfinite(lo[0]) and math.isfinite(hi[0]) else None
+    x = np.array(state)
+    f0, g0 = float(plant.f(x, m)), float(plant.g(x, m))
+    if not (math.isfinite(g0) and g0 != 0.0 and math.isfinite(f0)):
+        raise ValueError(
+            f"nominal_state={state!r} at payload {m!r} kg gives f = {f0!r}, g = {g0!r}; allowed: a nominal state "
+            "where f is finite and g is finite and != 0 (control authority)"
+        )
+    sign = 1 if g0 > 0 else -1
+    if angles is not None:
+        inner = np.linspace(angles[0], angles[1], grid + 2)[1:-1]  # the open box: its edges may lack authority
+        for mass in np.linspace(prange[0], prange[1], 5 if prange[1] > prange[0] else 1):
+            for a in inner:
+                x[0] = a
+                g = float(plant.g(x, float(mass)))
+                if not sign * g > 0:
+                    raise ValueError(
+                        f"g = {g!r} at x1 = {a:.4g} rad, payload {mass:.4g} kg has not the sign of g0 = {g0!r} at the "
+                        "nominal state; allowed: a plant whose input gain keeps one sign over its stated x1 range "
+                        "and payload range"
+                    )
+    return PlantPoint(state=state, payload=m, payload_range=prange, angle_range=angles, f0=f0, g0=g0, gain_sign=sign)
+
+
+def paper_plants(
+    arm: Callable[[Any], Any], servo: Callable[[Any], Any], other: Callable[[Any, PlantPoint], Any] | None = None
+) -> Callable[[Any], Any]:
+    """A ``default`` for :class:`LawSpec` that knows the paper's two plants, and derives the others' from the plant.
 
     Parameters
     ----------
@@ -184,11 +292,15 @@ def paper_plants(arm: Callable[[Any], Any], servo: Callable[[Any], Any]) -> Call
         ``arm(plant)``: the instance for a ``DelftArm`` (Section V-A, payload 0.35-1.8 kg).
     servo : callable
         ``servo(plant)``: the instance for a ``DCServo`` (Section V-B, 30 g).
+    other : callable or None
+        ``other(plant, point)``: the instance for any other plant (a user's :class:`~payloadctl.InputAffinePlant`),
+        designed at ``point = plant_point(plant)``; it raises ValueError with the reason when the plant contradicts
+        the law's assumptions. None: no default for other plants.
 
     Returns
     -------
     callable
-        ``plant -> instance``, None for any other plant.
+        ``plant -> instance``; None for another plant when ``other`` is None.
     """
 
     def default(plant):
@@ -196,6 +308,8 @@ def paper_plants(arm: Callable[[Any], Any], servo: Callable[[Any], Any]) -> Call
             return servo(plant)
         if isinstance(plant, DelftArm):
             return arm(plant)
-        return None
+        if other is None:
+            return None
+        return other(plant, plant_point(plant))
 
     return default

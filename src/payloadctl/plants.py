@@ -113,10 +113,11 @@ class _PlantBase:
         v.nonnegative("payload", payload, "kg")
         if self.payload_range is not None:
             lo, hi = self.payload_range
+            where = "the paper's range" if isinstance(self, DelftArm) else f"{type(self).__name__}'s design range"
             if not lo <= payload <= hi:
                 v.warn_once(
                     f"payload-range-{type(self).__name__}",
-                    f"payload={payload} kg is outside the paper's range [{lo}, {hi}] kg; the model still holds",
+                    f"payload={payload} kg is outside {where} [{lo}, {hi}] kg; the model still holds",
                 )
 
 
@@ -317,7 +318,14 @@ class InputAffinePlant(_PlantBase):
     lower, upper : tuple of float or None
         Open box of admissible states; a run leaving it is flagged as diverged.
     default_payload : float
-        Payload used when none is scheduled.
+        Payload used when none is scheduled, kg (>= 0); also the nominal payload of the laws' defaults for this
+        plant (:func:`payloadctl.lawspec.plant_point`).
+    payload_range : (float, float) or None
+        The payloads the plant is designed for, kg (0 <= low <= high); a run outside it warns once. The laws'
+        defaults that need a payload range (the payload estimator's bounds) take it from here.
+    nominal_state : tuple of float or None
+        The state at which the laws' defaults take their nominal model and the sign of g (default zeros, the
+        usual initial state), state units.
     """
 
     order: int = 2
@@ -328,6 +336,8 @@ class InputAffinePlant(_PlantBase):
     lower: tuple[float, ...] | None = None
     upper: tuple[float, ...] | None = None
     default_payload: float = 1.0
+    payload_range: tuple[float, float] | None = None
+    nominal_state: tuple[float, ...] | None = None
     kind: int = field(default=GENERIC, init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -335,10 +345,18 @@ class InputAffinePlant(_PlantBase):
         if not callable(self.f_function) or not callable(self.g_function):
             raise ValueError("f_function and g_function must be callables f(x, m) -> float and g(x, m) -> float")
         _check_input_range(self.input_min, self.input_max)
-        for name in ("lower", "upper"):
+        for name in ("lower", "upper", "nominal_state"):
             b = getattr(self, name)
             if b is not None and len(b) != self.order:
                 raise ValueError(f"{name}={b!r} has {len(b)} entries; allowed: {self.order} (the order)")
+        v.nonnegative("default_payload", self.default_payload, "kg")
+        if self.payload_range is not None:
+            lo, hi = (float(x) for x in self.payload_range)
+            if not (0.0 <= lo <= hi and math.isfinite(hi)):
+                raise ValueError(
+                    f"payload_range={self.payload_range!r} is not allowed; allowed: (low, high), 0 <= low <= high (kg)"
+                )
+            object.__setattr__(self, "payload_range", (lo, hi))
 
     def parameters(self) -> np.ndarray:
         """Generic plants keep their parameters inside ``f`` and ``g``: an empty-but-one vector."""

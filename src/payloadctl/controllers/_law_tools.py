@@ -7,6 +7,7 @@ from math import comb
 
 import numpy as np
 
+from .. import _validate as v
 from .._jit import jit_inline
 
 
@@ -64,6 +65,21 @@ def check_model_plant(name: str, plant, order: int) -> None:
         raise ValueError(f"{name}={plant!r} is not allowed; allowed: a plant (DelftArm, DCServo, InputAffinePlant)")
     if plant.order != order:
         raise ValueError(f"{name} has order {plant.order}; allowed: {order} (the controller's order)")
+
+
+def check_model_payload(name: str, value: float, model) -> float:
+    """Return ``value`` (kg) as float, or raise naming ``name`` if it is negative, or 0 kg for a model plant that
+    divides by the payload (the Delft arm)."""
+    m = v.nonnegative(name, value, "kg")
+    if m == 0.0 and model is not None:
+        try:
+            model.check_payload(0.0)
+        except ValueError as exc:
+            reason = str(exc).split(": ", 1)[-1]
+            raise ValueError(
+                f"{name}={value!r} is not allowed with the model {type(model).__name__}: {reason}"
+            ) from None
+    return m
 
 
 def nonzero(name: str, value: float, unit: str = "") -> float:

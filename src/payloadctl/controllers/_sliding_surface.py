@@ -15,7 +15,7 @@ import numpy as np
 from .. import _validate as v
 from .._jit import jit_inline
 from ._base import ControllerBase
-from ._law_tools import check_model_plant, nonzero, surface_coefficients
+from ._law_tools import check_model_payload, check_model_plant, nonzero, surface_coefficients
 
 USE_MODEL, F0, G0, M0, SURFACE = range(5)
 """Rows of the block relative to its offset; the surface coefficients start at ``SURFACE``."""
@@ -40,11 +40,9 @@ class SurfaceLaw(ControllerBase):
         v.positive("surface_slope", self.surface_slope, "1/s")
         v.finite("nominal_drift", self.nominal_drift)
         nonzero("nominal_gain", self.nominal_gain)
-        v.nonnegative("nominal_payload", self.nominal_payload, "kg")
         if self.nominal_plant is not None:
             check_model_plant("nominal_plant", self.nominal_plant, self.order)
-            if self.nominal_payload == 0.0:
-                self.nominal_plant.check_payload(0.0)  # 0 kg unless the model divides by the payload
+        check_model_payload("nominal_payload", self.nominal_payload, self.nominal_plant)
 
     def surface(self) -> np.ndarray:
         """Coefficients ``c_i = C(n-1, i) lambda^(n-1-i)`` of ``sigma = sum_i c_i e^(i)``, shape (n,)."""

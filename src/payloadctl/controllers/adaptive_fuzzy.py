@@ -364,6 +364,17 @@ def _arm_joint_laws(inertias, torque_limits, design) -> tuple:
     )  # fmt: skip
 
 
+def _for_plant(plant, point) -> AdaptiveFuzzy:
+    """A plant of one's own (order 2): the paper's error dynamics and learning rates (not derived: tune them), 11
+    memberships over the plant's stated x1 range, the sign of g from g0 at the nominal point, g's weights starting
+    at g0 and bounded below by ``0.2 |g0|``."""
+    point.require_order("afc", 2, plant.order)
+    lo, hi = point.require_angle_range("afc")
+    return AdaptiveFuzzy(basis=GaussianBasis.evenly_spaced(lo, hi, 11, (hi - lo) / 10, 0, True),
+                         gain_sign=point.gain_sign, gain_bound=0.2 * abs(point.g0), initial_f_weights=0.0,
+                         initial_g_weights=point.g0)  # fmt: skip
+
+
 SPEC = LawSpec(
     name="afc",
     cls=AdaptiveFuzzy,
@@ -378,6 +389,7 @@ SPEC = LawSpec(
             gain_bound=1.0,
             initial_g_weights=20.0,
         ),
+        other=_for_plant,
     ),
     space={
         "learning_rate_f": Range(1.0, 1e7, log=True),

@@ -154,6 +154,16 @@ SPEC = LawSpec(
     default=paper_plants(
         arm=lambda arm: AdaptiveGainSMC(),
         servo=lambda servo: AdaptiveGainSMC(surface_slope=15.0, nominal_plant=servo, nominal_payload=0.03),
+        other=lambda plant, point: AdaptiveGainSMC(
+            order=plant.order,
+            nominal_drift=point.f0,
+            nominal_gain=point.g0,
+            nominal_plant=plant,
+            nominal_payload=point.payload,
+            max_gain=2.0 * point.input_scale(plant),
+            initial_gain=0.1 * point.input_scale(plant),
+            boundary_layer=0.5,
+        ),  # fmt: skip
     ),
     space={
         "adaptation_rate": Range(0.1, 1e4, log=True),

@@ -18,7 +18,14 @@ from .._jit import jit_inline
 from ..lawspec import ArmUse, LawSpec, Range, paper_plants
 from ..plants import DCServo, DelftArm
 from ._base import ControllerBase
-from ._law_tools import check_model_plant, error_gains, hurwitz_feedback, pole_feedback, repeated_pole
+from ._law_tools import (
+    check_model_payload,
+    check_model_plant,
+    error_gains,
+    hurwitz_feedback,
+    pole_feedback,
+    repeated_pole,
+)
 
 SCRATCH_ROWS = (0.0,)
 
@@ -107,8 +114,7 @@ class ComputedTorque(ControllerBase):
         if len(self.feedback) != self.order:
             raise ValueError(f"feedback={self.feedback!r} is not allowed; allowed: {self.order} numbers (the order)")
         check_model_plant("model", self.model, self.order)
-        if v.nonnegative("nominal_payload", self.nominal_payload, "kg") == 0.0:
-            self.model.check_payload(0.0)  # 0 kg unless the model divides by the payload
+        check_model_payload("nominal_payload", self.nominal_payload, self.model)
         if not isinstance(self.payload_known, bool | np.bool_):
             raise ValueError(f"payload_known={self.payload_known!r} is not allowed; allowed: True or False")
 
@@ -173,7 +179,9 @@ def _nominal(plant) -> float:
 ORACLE_SPEC = LawSpec(
     name="ct_oracle",
     cls=ComputedTorque,
-    default=paper_plants(arm=ComputedTorque.oracle, servo=ComputedTorque.oracle),
+    default=paper_plants(
+        arm=ComputedTorque.oracle, servo=ComputedTorque.oracle, other=lambda plant, point: ComputedTorque.oracle(plant)
+    ),
     space=_SPACE,
     arm=ArmUse(_arm_joint_laws, structure="computed_torque", nominal_model=False, space=_ARM_SPACE),
 )
@@ -186,6 +194,7 @@ NOMINAL_SPEC = LawSpec(
     default=paper_plants(
         arm=lambda arm: ComputedTorque.fixed_payload(arm, _nominal(arm)),
         servo=lambda servo: ComputedTorque.fixed_payload(servo, _nominal(servo)),
+        other=lambda plant, point: ComputedTorque.fixed_payload(plant, point.payload),
     ),
     space=_SPACE,
     arm=ArmUse(_arm_joint_laws, structure="computed_torque", nominal_model=True, space=_ARM_SPACE),

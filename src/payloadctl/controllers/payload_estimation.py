@@ -19,7 +19,7 @@ from .._jit import jit_inline
 from ..lawspec import LawSpec, Range, paper_plants
 from ..plants import DelftArm
 from ._base import ControllerBase
-from ._law_tools import check_model_plant, error_gains, hurwitz_feedback
+from ._law_tools import check_model_payload, check_model_plant, error_gains, hurwitz_feedback
 from .adaptive_fuzzy import lyapunov_p
 
 SCRATCH_ROWS = (0.0,)
@@ -119,8 +119,8 @@ class PayloadEstimator(ControllerBase):
             )
         v.positive("adaptation_rate", self.adaptation_rate)
         check_model_plant("model", self.model, self.order)
-        v.positive("min_payload", self.min_payload, "kg")
-        v.positive("max_payload", self.max_payload, "kg")
+        check_model_payload("min_payload", self.min_payload, self.model)
+        v.nonnegative("max_payload", self.max_payload, "kg")
         if self.max_payload < self.min_payload:
             raise ValueError(f"max_payload={self.max_payload!r} is not allowed; allowed: >= {self.min_payload} kg")
         v.finite("initial_payload", self.initial_payload)
@@ -157,6 +157,19 @@ class PayloadEstimator(ControllerBase):
         return self.model
 
 
+def _for_plant(plant, point) -> PayloadEstimator:
+    """A plant of one's own (order 2): its own model, the estimate from its nominal payload within its stated
+    payload range (the adaptation rate is the class default: not derived, tune it)."""
+    point.require_order("payload_est", 2, plant.order)
+    lo, hi = point.payload_range
+    if not lo < hi:
+        raise ValueError(
+            "law 'payload_est' has no default for this plant: it estimates the payload within the plant's "
+            "payload_range, and the plant states none (or a single value); allowed: payload_range=(low, high) kg"
+        )
+    return PayloadEstimator(model=plant, initial_payload=point.payload, min_payload=lo, max_payload=hi)
+
+
 SPEC = LawSpec(
     name="payload_est",
     cls=PayloadEstimator,
@@ -165,6 +178,7 @@ SPEC = LawSpec(
         servo=lambda servo: PayloadEstimator(
             model=servo, adaptation_rate=1e-3, initial_payload=0.05, min_payload=0.005, max_payload=0.2
         ),
+        other=_for_plant,
     ),
     space={"adaptation_rate": Range(1e-6, 100.0, log=True)},
 )

@@ -209,7 +209,9 @@ SPEC = LawSpec(
     name="pid",
     cls=PID,
     default=paper_plants(
-        arm=lambda arm: PID(), servo=lambda servo: PID.for_plant(servo, state=(0.0, 0.0), payload=0.03)
+        arm=lambda arm: PID(),
+        servo=lambda servo: PID.for_plant(servo, state=(0.0, 0.0), payload=0.03),
+        other=lambda plant, point: PID.for_plant(plant, state=point.state, payload=point.payload),
     ),
     space={
         "proportional_gain": Range(1e-2, 1e3, log=True, signed=True),

@@ -279,6 +279,16 @@ def _arm_joint_laws(inertias, torque_limits, design) -> tuple:
     )  # fmt: skip
 
 
+def _for_plant(plant, point) -> SlidingMode:
+    """A plant of one's own: its own f, g as the nominal model at its nominal payload, surface slope 10 1/s, gain a
+    quarter of the input span (:meth:`~payloadctl.lawspec.PlantPoint.input_scale`) and the sat boundary layer
+    ``|g0| k Ts`` at Ts = 1 ms (the linear zone's stability needs ``|g| k Ts / phi < 2``)."""
+    k = point.input_scale(plant)
+    return SlidingMode(order=plant.order, surface_slope=10.0, gain=k, boundary_layer=abs(point.g0) * k * 1e-3,
+                       switching=Switching.SATURATION, nominal_drift=point.f0, nominal_gain=point.g0,
+                       nominal_plant=plant, nominal_payload=point.payload)  # fmt: skip
+
+
 SPEC = LawSpec(
     name="smc",
     cls=SlidingMode,
@@ -299,6 +309,7 @@ SPEC = LawSpec(
             nominal_plant=servo,
             nominal_payload=0.03,
         ),
+        other=_for_plant,
     ),  # fmt: skip
     space={
         "gain": Range(1e-3, 100.0, log=True),

@@ -143,6 +143,13 @@ SPEC = LawSpec(
     default=paper_plants(
         arm=lambda arm: SuperTwisting(),
         servo=lambda servo: SuperTwisting(surface_slope=15.0, nominal_plant=servo, nominal_payload=0.03),
+        other=lambda plant, point: SuperTwisting(
+            order=plant.order,
+            nominal_drift=point.f0,
+            nominal_gain=point.g0,
+            nominal_plant=plant,
+            nominal_payload=point.payload,
+        ),
     ),
     space={
         "k1": Range(0.1, 1e4, log=True),
