@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import sys
+import warnings
 from dataclasses import dataclass
 from enum import IntEnum
 from typing import Any
@@ -13,6 +14,7 @@ import numpy as np
 from .. import _validate as v
 from .._jit import jit_inline
 from ..lawspec import ArmUse, LawSpec, Range, paper_plants
+from ..plants import DCServo, DelftArm
 from ._sliding_surface import SurfaceLaw, block_payload, sliding_terms
 
 # switching functions psi (the values of :class:`Switching`)
@@ -128,6 +130,8 @@ class SlidingModeDesign:
         sqrt(g_abs_max / g_abs_min), dimensionless.
     u_eq : float
         |f0 / g0|, input units.
+    input_limit : float
+        The largest input magnitude the plant's actuator allows, ``max(|input_min|, |input_max|)`` (input units).
     """
 
     f0: float
@@ -139,6 +143,7 @@ class SlidingModeDesign:
     F: float
     beta: float
     u_eq: float
+    input_limit: float = math.inf
 
     @property
     def gain_bound_intercept(self) -> float:
@@ -151,8 +156,34 @@ class SlidingModeDesign:
         return self.beta
 
     def gain_bound(self, eta: float) -> float:
-        """Lower bound (25) on k: ``beta (F + eta) + (beta - 1) |u_eq|``."""
+        """Lower bound (25) on k as the paper prints it: ``beta (F + eta) + (beta - 1) |u_eq|``; it adds an
+        acceleration to an input (docs/paper.rst), so it is in no one unit."""
         return self.gain_bound_intercept + self.gain_bound_slope * eta
+
+    @property
+    def exceeds_input_limit(self) -> bool:
+        """Whether the unit-consistent bound at eta = 0 exceeds ``input_limit``: no admissible switching gain keeps
+        the sliding condition over the design's ranges (the Delft arm's is 0.206 m against its 0.2 m)."""
+        return self.consistent_gain_bound(0.0) > self.input_limit
+
+    def consistent_gain_bound(self, eta: float = 0.0) -> float:
+        """The bound (25) in input units: ``(beta (F + eta) + (beta - 1) |f0|) / |g0|``.
+
+        With ``u = u_eq - k psi`` the switching term acts as the acceleration ``k |g0|``; the sliding condition of
+        (25), written in accelerations (``F + eta``, ``|f0|``) and divided by ``|g0|``, bounds k in the input's own
+        unit (m for the arm, V for the servo, A for a current-driven motor) at rest (no reference acceleration).
+
+        Parameters
+        ----------
+        eta : float
+            The reaching rate of (25), units of x^(n).
+
+        Returns
+        -------
+        float
+            k, input units.
+        """
+        return (self.beta * (self.F + eta) + (self.beta - 1.0) * abs(self.f0)) / abs(self.g0)
 
     def controller(self, gain: float, **kwargs) -> SlidingMode:
         """A :class:`SlidingMode` with this design's constant f0, g0 and the given gain."""
@@ -161,10 +192,10 @@ class SlidingModeDesign:
 
 def design_sliding_mode(
     plant,
-    payload_range=(0.35, 2.0),
-    angle_range=(math.pi / 3, 2 * math.pi / 3),
+    payload_range=None,
+    angle_range=None,
     velocity_range=(0.0, 0.0),
-    nominal_angle=math.pi / 2,
+    nominal_angle=None,
     nominal_payload=None,
     decimals: int | None = None,
     grid: int = 2001,
@@ -174,14 +205,16 @@ def design_sliding_mode(
     Parameters
     ----------
     plant : DelftArm, DCServo or InputAffinePlant (order 2)
-    payload_range : (float, float)
-        Payload interval, kg.
-    angle_range : (float, float)
-        x1 interval, rad. The paper's numbers hold for [pi/3, 2pi/3] (not the stated [pi/6, 5pi/6]).
+    payload_range : (float, float) or None
+        Payload interval, kg (0 <= low <= high). None: the paper's (0.35, 2) kg for the paper's plants; required
+        for any other plant.
+    angle_range : (float, float) or None
+        x1 interval, rad. The paper's numbers hold for [pi/3, 2pi/3] (not the stated [pi/6, 5pi/6]), the default
+        for the paper's plants; required for any other plant.
     velocity_range : (float, float)
         x2 interval, rad/s (matters for the servo's friction).
-    nominal_angle : float
-        x1 of the nominal model, rad.
+    nominal_angle : float or None
+        x1 of the nominal model, rad: pi/2 for the paper's plants, the middle of ``angle_range`` for others.
     nominal_payload : float or None
         m0, kg; the midpoint of ``payload_range`` by default (the paper's 1.175 kg).
     decimals : int or None
@@ -192,8 +225,27 @@ def design_sliding_mode(
     Returns
     -------
     SlidingModeDesign
-        f0, g0, the ranges, F, beta, u_eq and the bound (25) (the paper's numbers with ``decimals=2``).
+        f0, g0, the ranges, F, beta, u_eq, the bound (25) as printed (``gain_bound``, the paper's numbers with
+        ``decimals=2``) and in input units (``consistent_gain_bound``).
+
+    Warns
+    -----
+    UserWarning
+        For a plant other than the paper's, when the unit-consistent bound exceeds the plant's input limit
+        (``exceeds_input_limit``): no admissible switching gain satisfies the sliding condition over these ranges.
+        The paper's arm is at that edge (0.206 m against 0.2 m; docs/paper.rst) and is not warned about.
     """
+    paper = isinstance(plant, DelftArm | DCServo)
+    if not paper and (payload_range is None or angle_range is None):
+        missing = "payload_range" if payload_range is None else "angle_range"
+        raise ValueError(
+            f"{missing}=None is not allowed for {type(plant).__name__}; allowed: the plant's own ranges, "
+            "payload_range=(low, high) kg and angle_range=(low, high) rad (the paper's are the Delft arm's)"
+        )
+    payload_range = (0.35, 2.0) if payload_range is None else payload_range
+    angle_range = (math.pi / 3, 2 * math.pi / 3) if angle_range is None else angle_range
+    if nominal_angle is None:
+        nominal_angle = math.pi / 2 if paper else 0.5 * (float(angle_range[0]) + float(angle_range[1]))
     lo_m, hi_m = (float(payload_range[0]), float(payload_range[1]))
     if not (0 <= lo_m <= hi_m):
         raise ValueError(f"payload_range={payload_range!r} is not allowed; allowed: 0 <= low <= high (kg)")
@@ -219,9 +271,20 @@ def design_sliding_mode(
         )
     F = f_max - f_min
     beta = _truncate(math.sqrt(g_max / g_min), decimals)
-    return SlidingModeDesign(
-        f0=f0, g0=g0, f_min=f_min, f_max=f_max, g_abs_min=g_min, g_abs_max=g_max, F=F, beta=beta, u_eq=abs(f0 / g0)
-    )
+    limit = max(abs(float(plant.input_min)), abs(float(plant.input_max)))
+    design = SlidingModeDesign(
+        f0=f0, g0=g0, f_min=f_min, f_max=f_max, g_abs_min=g_min, g_abs_max=g_max, F=F, beta=beta, u_eq=abs(f0 / g0),
+        input_limit=limit,
+    )  # fmt: skip
+    if not paper and design.exceeds_input_limit:  # the paper's arm sits at its edge: docs/paper.rst
+        warnings.warn(
+            f"the sliding-mode gain bound {design.consistent_gain_bound(0.0):.4g} (input units, eta = 0) exceeds the "
+            f"input limit {limit:.4g}: no admissible gain keeps sliding over payload_range={payload_range!r}, "
+            f"angle_range={angle_range!r}",
+            UserWarning,
+            stacklevel=2,
+        )
+    return design
 
 
 # ------------------------------------------------------------------------------------------- loop kernels
