@@ -65,10 +65,9 @@ def advance_sample(e, k, u, grid, env, xm, ref, acc, scratch):
     Ts, N, substeps, pf_on, pf_omega, pf_a, pf_np, E_Ts, end_start, tol, kind = grid
     x, z, pp, xlo, xhi, ulo, uhi, sch_t, sch_v, idx, cur, nxt, noise_std, quant, max_error, ev_end, ev_ws = env
     t, t1 = k * Ts, (k + 1) * Ts
+    ae, aes = abs(ref[e, 0] - xm[e, 0]), abs(ref[e, 0] - x[e, 0])  # sample k's errors, before the plant moves
     integrate_sample(kind, pp[e], x[e], u, t, t1, substeps, sch_t[e], sch_v[e], idx[e], cur[e], nxt[e], tol)
-    mt.add_input(
-        acc, e, k, t, abs(ref[e, 0] - xm[e, 0]), abs(ref[e, 0] - x[e, 0]), u, Ts, ev_end[e], ev_ws[e], end_start, tol
-    )
+    mt.add_input(acc, e, k, t, ae, aes, u, Ts, ev_end[e], ev_ws[e], end_start, tol)
     if pf_on:
         n, C = z.shape[1], idx.shape[1]
         E, zt, zsave, sid = scratch
