@@ -102,9 +102,8 @@ class Actuator:
     quantum: float = 0.0
 
     def __post_init__(self) -> None:
-        r = _nonnegative("rate_limit", self.rate_limit, "U/s", infinite=True)
-        if r == 0.0:
-            raise ValueError("rate_limit=0.0 is not allowed; allowed: a number > 0 or inf (U/s)")
+        if not float(self.rate_limit) > 0.0:
+            raise ValueError(f"rate_limit={self.rate_limit!r} is not allowed; allowed: a number > 0 or inf (U/s)")
         _nonnegative("time_constant", self.time_constant, "s")
         _nonnegative("bandwidth", self.bandwidth, "rad/s")
         if self.time_constant > 0.0 and self.bandwidth > 0.0:

@@ -28,6 +28,7 @@ import math
 from collections.abc import Callable
 
 from . import scenarios as sc
+from .actuation import Actuator, Sensor
 from .arms import ARM_MODELS
 from .controllers import AdaptiveFuzzy, Switching
 from .laws import one_joint
@@ -199,6 +200,8 @@ def settable_keys(scen: sc.Scenario) -> dict[str, str]:
     """Every ``--set`` key ``scen`` accepts, mapped to its kind (``float``, ``int``, ``bool``, ``floats``, ...)."""
     keys = {k: kind for k, (kind, _, _) in SCENARIO_KEYS.items()}
     keys.update(_object_keys("plant", scen.plant))
+    keys.update(_object_keys("actuator", scen.actuator or Actuator()))  # the ideal blocks when the scenario has none
+    keys.update(_object_keys("sensor", scen.sensor or Sensor()))
     for name, controller in scen.controllers:
         keys.update(_object_keys(name, controller))
     return keys
@@ -273,6 +276,9 @@ def apply(scen: sc.Scenario, key: str, value) -> sc.Scenario:
     prefix, name = key.split(".", 1)
     if prefix == "plant":
         return dataclasses.replace(scen, plant=dataclasses.replace(scen.plant, **{name: value}))
+    if prefix in ("actuator", "sensor"):
+        blocks = getattr(scen, prefix) or (Actuator() if prefix == "actuator" else Sensor())
+        return dataclasses.replace(scen, **{prefix: dataclasses.replace(blocks, **{name: value})})
     controller = scen.controller(prefix)
     if name == "normalised":
         changed = dataclasses.replace(controller, basis=dataclasses.replace(controller.basis, normalised=value))
