@@ -14,8 +14,8 @@ Delft arm: a DC motor turning a ball screw of lead ``p`` sets the spring's prelo
   over the inertia ``J`` of rotor and screw;
 - a position loop of bandwidth ``w_n`` and damping ``zeta`` around the motor.
 
-With the defaults (2 mm lead, 5000 rpm, 0.1 N m peak, 1.5e-5 kg m^2, efficiency 0.9, 10 Hz loop):
-v_max = 0.167 m/s, T_load = 0.040 N m, a_max = 1.27 m/s^2 (:func:`ball_screw_drive`, tested against this
+With the defaults (5 mm lead, 6000 rpm, 1 N m peak, 1.5e-5 kg m^2, efficiency 0.9, 20 Hz loop):
+v_max = 0.5 m/s, T_load = 0.100 N m, a_max = 47.7 m/s^2 (:func:`ball_screw_drive`, tested against this
 arithmetic).
 
 DC servo: a linear amplifier of bandwidth ``f_a`` (a first-order lag) and slew rate ``s`` (V/s); the voltage limit
@@ -52,12 +52,12 @@ class BallScrewDrive:
         Position loop damping ratio zeta.
     """
 
-    lead: float = 0.002
-    motor_speed: float = 5000.0
-    peak_torque: float = 0.1
+    lead: float = 0.005
+    motor_speed: float = 6000.0
+    peak_torque: float = 1.0
     inertia: float = 1.5e-5
     efficiency: float = 0.9
-    loop_bandwidth: float = 2.0 * math.pi * 10.0
+    loop_bandwidth: float = 2.0 * math.pi * 20.0
     damping: float = 1.0
 
     def __post_init__(self) -> None:

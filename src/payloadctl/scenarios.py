@@ -314,7 +314,7 @@ def paper_vb_experiment() -> Scenario:
 
 def paper_va_actuated() -> Scenario:
     """Section V-A with the macro-actuator as built: the ball-screw drive of :func:`payloadctl.drives.ball_screw_drive`
-    (a 10 Hz position loop, stroke speed 0.167 m/s and acceleration 1.27 m/s^2 with the assumed defaults) between
+    (a 20 Hz position loop, stroke speed 0.5 m/s and acceleration 47.7 m/s^2 with the assumed defaults) between
     every law and the spring preload u, in place of the paper's instantaneous actuator."""
     base = paper_va()
     return replace(
