@@ -172,3 +172,21 @@ def test_identify_command_refuses_bad_input_in_one_line(tmp_path, capsys, args, 
     assert main(["identify", "--out", str(tmp_path), *args]) == 2
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_guide_code_runs_and_prints_what_the_page_shows():
+    import contextlib
+    import io
+    import re
+    from pathlib import Path
+
+    page = (Path(__file__).resolve().parents[1] / "docs" / "guide" / "identification.rst").read_text()
+    blocks = re.findall(r"\.\. code-block:: python\n\n((?:   .*\n|\n)+)", page)
+    assert len(blocks) == 3
+    ns: dict = {}
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        for code in blocks:
+            exec("\n".join(line[3:] for line in code.splitlines()), ns)
+    assert out.getvalue() == "(0, 1, 3, 6) 2.0\n"
+    assert "prints ``(0, 1, 3, 6) 2.0``" in page
