@@ -180,7 +180,7 @@ def _two(joint2="", link2=None, extra_links=""):
             {},
             r"joint 'j\d': it branches the chain at link 'b'; allowed: a serial chain",
         ),
-        (_two(_joint("j2", "revolute", "b", "c").replace("<limit", "<nolimit")), {}, r"joint 'j2': a revolute joint"),
+        (_two(_joint("j2", "revolute", "b", "c").replace('effort="50"', 'effort="-1"')), {}, r"'j2': effort=-1.0"),
         (_two(_joint("j2", "revolute", "b", "c", axis=(0, 0, 0))), {}, r"joint 'j2': axis=\[0.0, 0.0, 0.0\]"),
         (_two().replace('xyz="0.3 0 0"', 'xyz="0.3 0"'), {}, r"joint 'j2': xyz='0.3 0' is not allowed"),
         ("<robot><link name='a'/></robot>", {}, r"has no revolute or continuous joint"),

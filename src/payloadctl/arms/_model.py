@@ -150,7 +150,9 @@ class SerialArm:
                 raise ValueError(f"attached has {record!r}; allowed: records made by SerialArm.attach")
 
     @classmethod
-    def from_urdf(cls, path, tool_offset=(0.0, 0.0, 0.0), tool_link: str | None = None) -> SerialArm:
+    def from_urdf(
+        cls, path, tool_offset=(0.0, 0.0, 0.0), tool_link: str | None = None, lock=None, lock_beyond_tool=False
+    ) -> SerialArm:
         """Read an arm from a URDF file (see :func:`payloadctl.arms.read_urdf` for the subset read).
 
         Parameters
@@ -161,8 +163,18 @@ class SerialArm:
             Payload point, m, in the frame of ``tool_link`` (default: the last moving link).
         tool_link : str or None
             A link rigidly fixed to the last moving link (e.g. a flange frame); None for the last moving link.
+        lock : dict of str to float, optional
+            Movable joints held at a position (rad or m), folded in as fixed ones.
+        lock_beyond_tool : bool
+            Also hold every movable joint not between the base and ``tool_link`` (at ``lock``'s value or 0).
+
+        Returns
+        -------
+        SerialArm
         """
-        return read_urdf(path, tool_offset=tool_offset, tool_link=tool_link)
+        return read_urdf(
+            path, tool_offset=tool_offset, tool_link=tool_link, lock=lock, lock_beyond_tool=lock_beyond_tool
+        )
 
     @property
     def dof(self) -> int:
@@ -319,7 +331,10 @@ def _vector(name: str, value, n: int) -> np.ndarray:
     return a
 
 
-def read_urdf(path, tool_offset=(0.0, 0.0, 0.0), tool_link: str | None = None, gravity=(0.0, 0.0, -9.81)):
+def read_urdf(
+    path, tool_offset=(0.0, 0.0, 0.0), tool_link: str | None = None, gravity=(0.0, 0.0, -9.81), lock=None,
+    lock_beyond_tool: bool = False,
+):  # fmt: skip
     """Read a :class:`SerialArm` from the URDF file ``path``.
 
     Parameters
@@ -332,6 +347,15 @@ def read_urdf(path, tool_offset=(0.0, 0.0, 0.0), tool_link: str | None = None, g
         A link rigidly fixed to the last moving link; None: the last moving link itself.
     gravity : array_like, shape (3,)
         Gravity in the base frame, m/s^2 (URDF has none).
+    lock : dict of str to float, optional
+        Movable joints (revolute, continuous, prismatic) held at a position, rad or m (within their limits),
+        folded in as fixed joints at that pose, as Pinocchio's ``buildReducedModel`` does.
+    lock_beyond_tool : bool
+        With ``tool_link``: also hold every movable joint not between the base and ``tool_link`` (a gripper's
+        fingers), at its ``lock`` value or 0; the rigid remainder joins the inertia of the link it rides on.
+
+    Torque limits: ``effort="0"``, a ``<limit>`` without ``effort`` and a joint without ``<limit>`` mean no torque
+    limit (``inf``); a revolute joint without ``<limit>`` also has no position limits.
 
     Returns
     -------
@@ -341,9 +365,10 @@ def read_urdf(path, tool_offset=(0.0, 0.0, 0.0), tool_link: str | None = None, g
     Raises
     ------
     ValueError
-        One line naming the element (and its name): a joint type other than revolute, continuous or fixed,
-        a joint naming a missing link, a link attached by no joint, a branched chain, a negative mass, an
-        inertia that is not positive definite, a ``tool_link`` that does not exist or does not ride on the last
-        moving link.
+        One line naming the element (and its name): a joint type other than revolute, continuous, prismatic or
+        fixed, a prismatic joint in the chain, a ``lock`` naming a joint that is missing, fixed or out of its
+        limits, a negative ``effort``, a joint naming a missing link, a link attached by no joint, a branched
+        chain, a negative mass, an inertia that is not positive definite, a ``tool_link`` that does not exist or
+        does not ride on the last moving link.
     """
-    return SerialArm(**urdf_fields(path, tool_offset, tool_link, gravity))
+    return SerialArm(**urdf_fields(path, tool_offset, tool_link, gravity, lock, lock_beyond_tool))
