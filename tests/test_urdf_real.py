@@ -1,5 +1,5 @@
 """Arms from standard robot descriptions (the ``example-robot-data`` package, skipped without it) against
-Pinocchio: the chain up to a tool link, the joints beyond it (a gripper's fingers) locked as Pinocchio's
+Pinocchio (mass matrix, bias, forward dynamics, the full regressor): the chain up to a tool link, the joints beyond it (a gripper's fingers) locked as Pinocchio's
 ``buildReducedModel`` locks them, and ``effort="0"`` or a missing limit read as no torque limit."""
 
 from __future__ import annotations
@@ -74,6 +74,9 @@ def test_arm_agrees_with_pinocchio(file, tool, lock, beyond):
         np.testing.assert_allclose(arm.bias(q, dq), pin.nonLinearEffects(model, data, qp, dq), rtol=1e-9, atol=1e-9)
         ddq = pin.aba(model, data, qp, dq, tau - arm.damping * dq)
         np.testing.assert_allclose(arm.forward_dynamics(q, dq, tau), ddq, rtol=1e-9, atol=1e-8)
+        ddq = rng.uniform(-5, 5, arm.dof)
+        y = pin.computeJointTorqueRegressor(model, data, qp, dq, ddq)
+        np.testing.assert_allclose(arm.regressor(q, dq, ddq), y, rtol=1e-9, atol=1e-9)
         pin.framesForwardKinematics(model, data, qp)
         np.testing.assert_allclose(arm.tool_position(q), data.oMf[frame].act(np.array([0.0, 0.0, 0.05])), atol=1e-12)
 
