@@ -1,6 +1,7 @@
 """Arms from standard robot descriptions (the ``example-robot-data`` package, skipped without it) against
-Pinocchio (mass matrix, bias, forward dynamics, the full regressor): the chain up to a tool link, the joints beyond it (a gripper's fingers) locked as Pinocchio's
-``buildReducedModel`` locks them, and ``effort="0"`` or a missing limit read as no torque limit."""
+Pinocchio (mass matrix, bias, forward dynamics, the full regressor): the chain up to a tool link, the joints
+beyond it (a gripper's fingers) locked as Pinocchio's ``buildReducedModel`` locks them, and ``effort="0"`` or a
+missing limit read as no torque limit."""
 
 from __future__ import annotations
 
