@@ -10,7 +10,8 @@ Usage::
 
     python benchmarks/bench_regressor.py [--repeats 5] [--states 65536] [--lanes 16] [--json PATH]
 
-Every figure is a median of ``--repeats`` runs of wall time on one thread; compilation is done before timing.
+Every figure is evaluations per second from the median of ``--repeats`` runs on one thread, of wall time and of
+this process's CPU time (less sensitive to other load on a shared machine); compilation is done before timing.
 """
 
 from __future__ import annotations
@@ -57,7 +58,7 @@ def main() -> None:
     arm = arms.puma560()
     n, rng = arm.dof, np.random.default_rng(0)
     params, targets = arm.parameters(), reg.regressor_targets(arm)
-    rows: dict[str, float] = {}
+    rows: dict[str, tuple[float, float]] = {}  # evaluations per second of wall time, of CPU time
     for lanes in (a.lanes, 1):
         groups = a.states // lanes
         x = rng.uniform(-3, 3, (groups, 2 * n * lanes))
@@ -66,8 +67,11 @@ def main() -> None:
         for full, cols in ((False, 10), (True, 10 * n)):
             out = np.empty(n * cols * lanes)
             _drive(params, targets, x, ddq, out, scratch, groups, lanes, n, full)  # compile
-            wall, _ = timed(lambda: _drive(params, targets, x, ddq, out, scratch, groups, lanes, n, full), a.repeats)  # noqa: B023
-            rows[f"{'full' if full else 'payload'} regressor, {lanes} lane(s) per call"] = groups * lanes / wall
+            wall, cpu = timed(lambda: _drive(params, targets, x, ddq, out, scratch, groups, lanes, n, full), a.repeats)  # noqa: B023
+            rows[f"{'full' if full else 'payload'} regressor, {lanes} lane(s) per call"] = (
+                groups * lanes / wall,
+                groups * lanes / cpu,
+            )
     import pinocchio as pin
 
     with resources.as_file(arms.model_path("puma560")) as path:
@@ -84,14 +88,15 @@ def main() -> None:
         for t in range(count // 10):
             arm.payload_regressor(qs[t], dqs[t], ddqs[t])
 
-    wall, _ = timed(pinocchio_loop, a.repeats)
-    rows["Pinocchio computeJointTorqueRegressor from Python, per call"] = count / wall
+    wall, cpu = timed(pinocchio_loop, a.repeats)
+    rows["Pinocchio computeJointTorqueRegressor from Python, per call"] = (count / wall, count / cpu)
     python_loop()
-    wall, _ = timed(python_loop, a.repeats)
-    rows["SerialArm.payload_regressor from Python, per call"] = (count // 10) / wall
+    wall, cpu = timed(python_loop, a.repeats)
+    rows["SerialArm.payload_regressor from Python, per call"] = ((count // 10) / wall, (count // 10) / cpu)
     print(f"CPU: {cpu_model()}; PUMA 560 (6 joints), one thread, median of {a.repeats}")
-    for k, value in rows.items():
-        print(f"  {k:62s} {value:14,.0f} evaluations/s")
+    print(f"  {'':62s} {'per wall s':>14s} {'per CPU s':>14s}")
+    for k, (wall, cpu) in rows.items():
+        print(f"  {k:62s} {wall:14,.0f} {cpu:14,.0f}")
     if a.json:
         _io.write_json(a.json, {"cpu": cpu_model(), "evaluations_per_s": rows, "repeats": a.repeats})
 
