@@ -337,6 +337,10 @@ def read_urdf(
 ):  # fmt: skip
     """Read a :class:`SerialArm` from the URDF file ``path``.
 
+    Torque limits: ``effort="0"``, a ``<limit>`` without ``effort`` and a joint without ``<limit>`` mean no torque
+    limit (``inf``); a revolute joint without ``<limit>`` also has no position limits (the module
+    ``payloadctl.arms._urdf`` lists what is read).
+
     Parameters
     ----------
     path : str or path-like
@@ -353,9 +357,6 @@ def read_urdf(
     lock_beyond_tool : bool
         With ``tool_link``: also hold every movable joint not between the base and ``tool_link`` (a gripper's
         fingers), at its ``lock`` value or 0; the rigid remainder joins the inertia of the link it rides on.
-
-    Torque limits: ``effort="0"``, a ``<limit>`` without ``effort`` and a joint without ``<limit>`` mean no torque
-    limit (``inf``); a revolute joint without ``<limit>`` also has no position limits.
 
     Returns
     -------
