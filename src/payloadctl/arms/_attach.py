@@ -1,7 +1,7 @@
 """Rigid loads attached to a link of a :class:`~payloadctl.arms.SerialArm` and detached again, exactly.
 
 Attaching merges the load's mass, centre of mass and inertia into the link's (a rigid body of both); the arm
-keeps the link's values from before in :attr:`SerialArm.attached`, so that detaching restores them bit for bit
+keeps the link's values from before in ``SerialArm.attached``, so that detaching restores them bit for bit
 (no subtraction, which would leave rounding errors behind). Detaching one load of several gives the arm that
 attaching the others in their order gives.
 """
@@ -27,15 +27,15 @@ class Payload:
         kg (> 0).
     com : array_like, shape (3,)
         Centre of mass, m, in the URDF frame of the link that holds it (for a load at the tool point, start from
-        :attr:`SerialArm.tool_offset`, which is in the last link's frame).
+        ``SerialArm.tool_offset``, which is in the last link's frame).
     inertia : array_like, shape (3, 3), optional
         Inertia about the centre of mass, kg m^2, the link's axes (symmetric positive definite, or zero for a
         point mass, the default).
     link : int or str
         The link that holds it: an index ``0 .. n - 1`` (negative counts from the end; default -1, the last
-        link) or a name of :attr:`SerialArm.link_names`.
+        link) or a name of ``SerialArm.link_names``.
     name : str
-        Name of the load, for :meth:`SerialArm.detach`.
+        Name of the load, for :meth:`~payloadctl.arms.SerialArm.detach`.
     """
 
     mass: float
@@ -85,7 +85,7 @@ def _with_links(arm, mass, com, inertia, attached):
 
 
 def attach(arm, payload: Payload):
-    """``arm`` with ``payload`` merged into its link (see :meth:`SerialArm.attach`)."""
+    """``arm`` with ``payload`` merged into its link (see :meth:`~payloadctl.arms.SerialArm.attach`)."""
     if not isinstance(payload, Payload):
         raise ValueError(f"payload={payload!r} is not allowed; allowed: a payloadctl.arms.Payload")
     if any(p.name == payload.name for p, _ in arm.attached):
@@ -101,7 +101,7 @@ def attach(arm, payload: Payload):
 
 
 def detach(arm, name: str | None = None):
-    """``arm`` without the load ``name`` (None: the last attached); see :meth:`SerialArm.detach`."""
+    """``arm`` without the load ``name`` (None: the last attached); see :meth:`~payloadctl.arms.SerialArm.detach`."""
     if not arm.attached:
         raise ValueError(f"detach(name={name!r}): the arm carries no attached payload; allowed: after attach()")
     names = [p.name for p, _ in arm.attached]

@@ -254,7 +254,7 @@ class SerialArm:
         -------
         SerialArm
             A new arm (this one is unchanged): the link's mass, centre of mass and inertia those of the link and
-            the load as one rigid body; the link's values before are kept in :attr:`attached`.
+            the load as one rigid body; the link's values before are kept in ``attached``.
         """
         return attach(self, payload)
 

@@ -11,7 +11,7 @@ from and to a mass, a centre of mass and an inertia about it.
 Two regressors, both from the numba kernels of :mod:`._regressor` (one state here; ``*_lanes`` for batches):
 
 - the payload regressor (n x 10): ``pi`` of a load rigidly held by the last link, in the tool frame (origin at
-  :attr:`SerialArm.tool_offset`, the axes of the last link's URDF frame); ``Y pi`` is the torque the load adds;
+  ``SerialArm.tool_offset``, the axes of the last link's URDF frame); ``Y pi`` is the torque the load adds;
 - the full regressor (n x 10 n): block ``j`` multiplies link ``j``'s parameters in its URDF frame (origin at
   joint ``j``, as Pinocchio's ``computeJointTorqueRegressor``); ``Y pi`` is the inverse dynamics without friction.
 """
@@ -174,7 +174,7 @@ def arm_parameters(arm) -> np.ndarray:
 
 
 def batch_inverse_dynamics(arm, q, dq, ddq, payload: float = 0.0) -> np.ndarray:
-    """:meth:`SerialArm.inverse_dynamics` (N m, no friction) at T states at once, shape (T, n).
+    """:meth:`~payloadctl.arms.SerialArm.inverse_dynamics` (N m, no friction) at T states at once, shape (T, n).
 
     Parameters
     ----------

@@ -6,7 +6,7 @@ estimates, and online estimation with change detection.
 - :mod:`.consistent`: the estimate under a positive semidefinite pseudo-inertia (cvxpy, optional);
 - :mod:`.online`: recursive least squares with forgetting and a CUSUM detector of payload changes;
 - :mod:`.experiment`: simulated torque logs (exact inverse dynamics plus noise);
-- :mod:`.run`: one simulated identification end to end (:func:`identify_tool_load`).
+- ``run``: one simulated identification end to end (:func:`identify_tool_load`).
 """
 
 from __future__ import annotations

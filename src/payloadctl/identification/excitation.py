@@ -6,8 +6,9 @@ periodic, with closed-form velocities and accelerations, band-limited to ``H`` h
 
 :func:`design_excitation` chooses the coefficients ``a, b`` (``q0`` fixed, the arm's mid-range pose by default)
 with ``scipy.optimize.minimize`` (SLSQP) to minimise ``log cond(Y_s)``, ``Y_s`` the payload regressor stacked
-over ``samples`` instants of one period, restricted to the identifiable columns (:func:`~.batch.identifiable`) and
-each column scaled to unit norm (so the number is free of the parameters' units), under inequality constraints
+over ``samples`` instants of one period, restricted to the identifiable columns
+(:func:`~payloadctl.identification.identifiable`) and each column scaled to unit norm (so the number is free of
+the parameters' units), under inequality constraints
 at the same instants: joint positions inside the arm's limits and within ``amplitude`` of ``q0``, speeds below
 ``max_speed``, accelerations below ``max_acceleration``, and the torques of the arm carrying ``nominal`` (kg, at
 the tool) below 90 % of its torque limits (between the instants a bound may be exceeded slightly: sample

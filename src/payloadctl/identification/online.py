@@ -106,7 +106,7 @@ def online_estimate(
     sigma : array_like, shape (n,)
         Noise standard deviation of each joint's torque, N m (> 0).
     columns : sequence of int, optional
-        Entries to estimate; default those :func:`~.batch.identifiable` from the whole log.
+        Entries to estimate; default those :func:`~payloadctl.identification.identifiable` from the whole log.
     forgetting : float
         Forgetting factor ``lambda`` in (0, 1].
     threshold, drift : float

@@ -79,11 +79,11 @@ def identify_tool_load(
     rate : float
         Samples per second.
     noise : float
-        Relative torque noise (:func:`~.experiment.simulate_log`).
+        Relative torque noise (:func:`~payloadctl.identification.simulate_log`).
     seed : int
         Seed of the excitation's start and of the noise.
     maxiter, samples : int
-        Of :func:`~.excitation.design_excitation`.
+        Of :func:`~payloadctl.identification.design_excitation`.
 
     Returns
     -------
