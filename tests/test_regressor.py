@@ -103,3 +103,30 @@ def test_parameters_round_trip_and_bad_input():
         arms.planar_2link().payload_regressor([0, 0], [0, 0, 0], [0, 0])
     with pytest.raises(ValueError, match="allowed: the same count"):
         arms.planar_2link().payload_regressor(np.zeros((3, 2)), np.zeros((2, 2)), np.zeros((3, 2)))
+
+
+def test_kernels_run_inside_compiled_code_on_a_range_of_lanes():
+    """As an arm law would call them: from a compiled function, lanes lo..hi of L, the other lanes untouched."""
+    from payloadctl._jit import jit
+    from payloadctl.arms._regressor import arm_payload_regressor_lanes, arm_regressor_lanes, regressor_scratch_size
+
+    @jit
+    def both(params, targets, x, ddq, out_p, out_f, scratch, lo, hi, lanes, n):
+        arm_payload_regressor_lanes(params, targets, x, ddq, out_p, scratch, lo, hi, lanes, n)
+        arm_regressor_lanes(params, targets, x, ddq, out_f, scratch, lo, hi, lanes, n)
+
+    arm, lanes = arms.puma560(), 5
+    rng = np.random.default_rng(7)
+    qs, dqs, ddqs = (rng.uniform(-3, 3, (lanes, 6)) for _ in range(3))
+    x = np.concatenate([qs.T, dqs.T]).reshape(-1)
+    out_p, out_f = np.full(60 * lanes, -1.0), np.full(360 * lanes, -1.0)
+    scratch = np.empty(regressor_scratch_size(6) * lanes)
+    params, targets = reg.packed(arm)
+    both(params, targets, x, ddqs.T.reshape(-1), out_p, out_f, scratch, 1, 4, lanes, 6)
+    yp, yf = out_p.reshape(6, 10, lanes), out_f.reshape(6, 60, lanes)
+    for l in range(lanes):
+        if 1 <= l < 4:
+            assert np.array_equal(yp[:, :, l], arm.payload_regressor(qs[l], dqs[l], ddqs[l]))
+            assert np.array_equal(yf[:, :, l], arm.regressor(qs[l], dqs[l], ddqs[l]))
+        else:
+            assert np.all(yp[:, :, l] == -1.0) and np.all(yf[:, :, l] == -1.0)
