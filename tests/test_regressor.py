@@ -130,3 +130,18 @@ def test_kernels_run_inside_compiled_code_on_a_range_of_lanes():
             assert np.array_equal(yf[:, :, l], arm.regressor(qs[l], dqs[l], ddqs[l]))
         else:
             assert np.all(yp[:, :, l] == -1.0) and np.all(yf[:, :, l] == -1.0)
+
+
+def test_moved_parameters_agree_with_pinocchio_and_invert():
+    rng = np.random.default_rng(12)
+    pi = reg.inertial_parameters(1.4, (0.05, -0.02, 0.08), np.diag([0.02, 0.03, 0.025]))
+    origin = rng.normal(0, 0.1, 3)
+    rot = pin.rpy.rpyToMatrix(*rng.uniform(-2, 2, 3))
+    moved = reg.moved_parameters(pi, origin, rot)
+    # Pinocchio: the inertia of frame A seen from frame B is X_AB^-1 applied: B.actInv
+    expected = pin.SE3(rot, origin).actInv(pin.Inertia.FromDynamicParameters(pi)).toDynamicParameters()
+    np.testing.assert_allclose(moved, expected, atol=1e-14)
+    back = reg.moved_parameters(moved, -rot.T @ origin, rot.T)
+    np.testing.assert_allclose(back, pi, atol=1e-14)
+    m, c, _ = reg.inertial_from_parameters(moved)
+    np.testing.assert_allclose(c, rot.T @ (np.array([0.05, -0.02, 0.08]) - origin), atol=1e-14)

@@ -194,3 +194,38 @@ def batch_inverse_dynamics(arm, q, dq, ddq, payload: float = 0.0) -> np.ndarray:
     m = np.full(count, float(payload))
     arm_inverse_dynamics_lanes(packed(arm)[0], x, a, m, out, scratch, 0, count, count, n)
     return np.ascontiguousarray(out.reshape(n, count).T)
+
+
+def moved_parameters(pi, origin=(0.0, 0.0, 0.0), rotation=None) -> np.ndarray:
+    """The 10 parameters of the same body in another frame ``B``, from those in frame ``A``.
+
+    Parameters
+    ----------
+    pi : array_like, shape (10,)
+        The body's parameters in frame ``A`` (inertia about ``A``'s origin).
+    origin : array_like, shape (3,)
+        ``B``'s origin in ``A``, m.
+    rotation : array_like, shape (3, 3), optional
+        ``B``'s axes as columns in ``A``'s coordinates (default: the same axes).
+
+    Returns
+    -------
+    numpy.ndarray, shape (10,)
+        The parameters in ``B`` (inertia about ``B``'s origin, ``B``'s axes). With a rotated tool frame, the payload
+        regressor's parameters (last link's axes) are ``moved_parameters(pi_tool, rotation=R_tool)`` of the
+        parameters ``pi_tool`` in the tool's axes, ``R_tool`` the tool axes in the last link's.
+    """
+    p = np.asarray(pi, dtype=float).reshape(10)
+    r = np.eye(3) if rotation is None else np.asarray(rotation, dtype=float).reshape(3, 3)
+    o = np.asarray(origin, dtype=float).reshape(3)
+    m, h = float(p[0]), p[1:4]
+    io = np.array([[p[4], p[5], p[7]], [p[5], p[6], p[8]], [p[7], p[8], p[9]]])
+
+    # about B's origin, A's axes: I_B = I_A + S(o) S(h) + S(h) S(o) - m S(o) S(o), h_B = h - m o
+    def skew(v):
+        return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+    so, sh = skew(o), skew(h)
+    ib = r.T @ (io + so @ sh + sh @ so - m * so @ so) @ r
+    hb = r.T @ (h - m * o)
+    return np.array([m, *hb, ib[0, 0], ib[0, 1], ib[1, 1], ib[0, 2], ib[1, 2], ib[2, 2]])
