@@ -19,7 +19,18 @@ MODEL_ROWS = 4
 
 
 def model_step(payload: float) -> float:
-    """Payload step of the forward difference giving df/dm and dg/dm, kg (the loop's own rule)."""
+    """Payload step of the forward difference giving df/dm and dg/dm (the loop's own rule).
+
+    Parameters
+    ----------
+    payload : float
+        The model's payload, kg.
+
+    Returns
+    -------
+    float
+        The step, kg: ``1e-6 * max(payload, 1e-3)``.
+    """
     return 1e-6 * max(payload, 1e-3)
 
 
