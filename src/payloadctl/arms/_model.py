@@ -9,9 +9,11 @@ import numpy as np
 
 from .. import _validate as v
 from . import _kernels as k
+from ._attach import Payload, attach, detach
 from ._pack import pack
 from ._spatial import axis_angle, check_inertial, rpy_matrix
 from ._urdf import urdf_fields
+from .regressor import full_regressor, payload_regressor
 
 
 def _array(name: str, value, shape: tuple[int, ...], allow_inf: bool = False) -> np.ndarray:
@@ -78,6 +80,9 @@ class SerialArm:
         Names (from the URDF), for messages.
     name : str
         Name of the arm.
+    attached : tuple
+        The loads merged into links by :meth:`attach`, each ``(Payload, (mass, com, inertia) of the link
+        before)``, in their order; () for none (the default). Set by :meth:`attach` and :meth:`detach` only.
     """
 
     joint_xyz: np.ndarray
@@ -95,6 +100,7 @@ class SerialArm:
     joint_names: tuple[str, ...] = ()
     link_names: tuple[str, ...] = ()
     name: str = "arm"
+    attached: tuple = ()
 
     def __post_init__(self) -> None:
         mass = np.atleast_1d(np.array(self.link_mass, dtype=float))
@@ -138,9 +144,15 @@ class SerialArm:
                 raise ValueError(f"{where}: position limits [{lo!r}, {hi!r}] are not allowed; allowed: lower < upper")
         s(self, "gravity", _array("gravity", self.gravity, (3,)))
         s(self, "tool_offset", _array("tool_offset", self.tool_offset, (3,)))
+        s(self, "attached", tuple(self.attached))
+        for record in self.attached:
+            if not (isinstance(record, tuple) and len(record) == 2 and isinstance(record[0], Payload)):
+                raise ValueError(f"attached has {record!r}; allowed: records made by SerialArm.attach")
 
     @classmethod
-    def from_urdf(cls, path, tool_offset=(0.0, 0.0, 0.0), tool_link: str | None = None) -> SerialArm:
+    def from_urdf(
+        cls, path, tool_offset=(0.0, 0.0, 0.0), tool_link: str | None = None, lock=None, lock_beyond_tool=False
+    ) -> SerialArm:
         """Read an arm from a URDF file (see :func:`payloadctl.arms.read_urdf` for the subset read).
 
         Parameters
@@ -151,8 +163,18 @@ class SerialArm:
             Payload point, m, in the frame of ``tool_link`` (default: the last moving link).
         tool_link : str or None
             A link rigidly fixed to the last moving link (e.g. a flange frame); None for the last moving link.
+        lock : dict of str to float, optional
+            Movable joints held at a position (rad or m), folded in as fixed ones.
+        lock_beyond_tool : bool
+            Also hold every movable joint not between the base and ``tool_link`` (at ``lock``'s value or 0).
+
+        Returns
+        -------
+        SerialArm
         """
-        return read_urdf(path, tool_offset=tool_offset, tool_link=tool_link)
+        return read_urdf(
+            path, tool_offset=tool_offset, tool_link=tool_link, lock=lock, lock_beyond_tool=lock_beyond_tool
+        )
 
     @property
     def dof(self) -> int:
@@ -219,6 +241,51 @@ class SerialArm:
         k.arm_accel_lanes(self.parameters(), self._state(q, dq), t, self._payload(payload), out, scratch, 0, 1, 1, n)
         return out
 
+    def attach(self, payload: Payload) -> SerialArm:
+        """This arm with a rigid load merged into one of its links; :meth:`detach` undoes it exactly.
+
+        Parameters
+        ----------
+        payload : Payload
+            Mass (kg), centre of mass (m, in the holding link's URDF frame), inertia about it (kg m^2) and the
+            link (index or name).
+
+        Returns
+        -------
+        SerialArm
+            A new arm (this one is unchanged): the link's mass, centre of mass and inertia those of the link and
+            the load as one rigid body; the link's values before are kept in ``attached``.
+        """
+        return attach(self, payload)
+
+    def detach(self, name: str | None = None) -> SerialArm:
+        """This arm without the attached load ``name`` (None: the last one attached).
+
+        The links get back the values they had before the first load bit for bit, and the other loads are
+        attached again in their order: detaching every load gives arrays equal (``np.array_equal``) to the arm's
+        before any :meth:`attach`.
+
+        Raises
+        ------
+        ValueError
+            If no load of that name is attached.
+        """
+        return detach(self, name)
+
+    def payload_regressor(self, q, dq, ddq) -> np.ndarray:
+        """The payload regressor ``Y`` (n x 10): ``Y @ pi`` is the torque (N m) that a rigid load adds to
+        :meth:`inverse_dynamics`, ``pi`` its 10 parameters at the tool frame (origin ``tool_offset``, axes of the
+        last link): ``(m, m c (3), Ixx, Ixy, Iyy, Ixz, Iyz, Izz)`` in kg, kg m, kg m^2 (inertia about the tool
+        point), see :mod:`payloadctl.arms.regressor`. ``q``, ``dq``, ``ddq``: rad, rad/s, rad/s^2, shape (n,) or
+        (T, n) for T states (then Y has shape (T, n, 10))."""
+        return payload_regressor(self, q, dq, ddq)
+
+    def regressor(self, q, dq, ddq) -> np.ndarray:
+        """The full-arm regressor ``Y`` (n x 10 n): ``Y @ pi`` is :meth:`inverse_dynamics` without payload (N m),
+        block ``j`` of ``pi`` link ``j``'s parameters in its URDF frame (about joint ``j``'s origin, as
+        Pinocchio's ``computeJointTorqueRegressor``). Arguments as :meth:`payload_regressor`."""
+        return full_regressor(self, q, dq, ddq)
+
     def friction_torque(self, dq) -> np.ndarray:
         """Joint viscous friction torque ``D dq``, N m, shape (n,), that opposes the motion."""
         return self.damping * _vector("dq", dq, self.dof)
@@ -264,8 +331,15 @@ def _vector(name: str, value, n: int) -> np.ndarray:
     return a
 
 
-def read_urdf(path, tool_offset=(0.0, 0.0, 0.0), tool_link: str | None = None, gravity=(0.0, 0.0, -9.81)):
+def read_urdf(
+    path, tool_offset=(0.0, 0.0, 0.0), tool_link: str | None = None, gravity=(0.0, 0.0, -9.81), lock=None,
+    lock_beyond_tool: bool = False,
+):  # fmt: skip
     """Read a :class:`SerialArm` from the URDF file ``path``.
+
+    Torque limits: ``effort="0"``, a ``<limit>`` without ``effort`` and a joint without ``<limit>`` mean no torque
+    limit (``inf``); a revolute joint without ``<limit>`` also has no position limits (the module
+    ``payloadctl.arms._urdf`` lists what is read).
 
     Parameters
     ----------
@@ -277,6 +351,12 @@ def read_urdf(path, tool_offset=(0.0, 0.0, 0.0), tool_link: str | None = None, g
         A link rigidly fixed to the last moving link; None: the last moving link itself.
     gravity : array_like, shape (3,)
         Gravity in the base frame, m/s^2 (URDF has none).
+    lock : dict of str to float, optional
+        Movable joints (revolute, continuous, prismatic) held at a position, rad or m (within their limits),
+        folded in as fixed joints at that pose, as Pinocchio's ``buildReducedModel`` does.
+    lock_beyond_tool : bool
+        With ``tool_link``: also hold every movable joint not between the base and ``tool_link`` (a gripper's
+        fingers), at its ``lock`` value or 0; the rigid remainder joins the inertia of the link it rides on.
 
     Returns
     -------
@@ -286,9 +366,10 @@ def read_urdf(path, tool_offset=(0.0, 0.0, 0.0), tool_link: str | None = None, g
     Raises
     ------
     ValueError
-        One line naming the element (and its name): a joint type other than revolute, continuous or fixed,
-        a joint naming a missing link, a link attached by no joint, a branched chain, a negative mass, an
-        inertia that is not positive definite, a ``tool_link`` that does not exist or does not ride on the last
-        moving link.
+        One line naming the element (and its name): a joint type other than revolute, continuous, prismatic or
+        fixed, a prismatic joint in the chain, a ``lock`` naming a joint that is missing, fixed or out of its
+        limits, a negative ``effort``, a joint naming a missing link, a link attached by no joint, a branched
+        chain, a negative mass, an inertia that is not positive definite, a ``tool_link`` that does not exist or
+        does not ride on the last moving link.
     """
-    return SerialArm(**urdf_fields(path, tool_offset, tool_link, gravity))
+    return SerialArm(**urdf_fields(path, tool_offset, tool_link, gravity, lock, lock_beyond_tool))

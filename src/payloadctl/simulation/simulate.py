@@ -81,6 +81,27 @@ class SimulationResult:
     def ok(self) -> bool:
         return self.status is Status.OK
 
+    @property
+    def input_limit_share(self) -> float:
+        """Share of the samples (0 to 1) whose commanded input the actuator limit clipped (``u != u_cmd``), over
+        the samples the run reached."""
+        u, cmd = self.u[:-1], self.u_cmd[:-1]
+        reached = np.isfinite(u) & np.isfinite(cmd)
+        n = int(reached.sum())
+        return float((u[reached] != cmd[reached]).sum() / n) if n else float("nan")
+
+    @property
+    def at_input_limit(self) -> bool:
+        """Whether the law sat at its input limit for more than :data:`INPUT_LIMIT_SHARE` of the samples: a run
+        that completes so is a warning (the law has no authority left, and a larger load or error would lose it)."""
+        return bool(self.input_limit_share > INPUT_LIMIT_SHARE)
+
+
+INPUT_LIMIT_SHARE = 0.5
+"""Share of the samples above which a run that sat at its input limit is flagged
+(:attr:`SimulationResult.at_input_limit`, the ``at_input_limit`` field of ``payloadctl simulate``'s JSON and the
+warning it prints): 0.5, more than half."""
+
 
 MEMORY_SHARE = 0.25
 """Largest share of the machine's physical memory that the recorded signals of one :func:`simulate` run may take;
@@ -173,6 +194,8 @@ def simulate(
     quantization: float = 0.0,
     seed: int = 0,
     max_error: float = DEFAULT_MAX_ERROR,
+    actuator=None,
+    sensor=None,
     controller_state=None,
     record_weights: bool = False,
 ) -> SimulationResult:
@@ -194,7 +217,8 @@ def simulate(
     x0 : array, shape (n,)
         Initial state (default zeros).
     payload : float or Schedule
-        m(t), kg (default: the plant's ``default_payload``). Non-positive raises; outside the arm's
+        m(t), kg (default: the plant's ``default_payload``). Negative raises, and so does 0 kg
+        on the :class:`~payloadctl.plants.DelftArm` (its input gain divides by the payload); outside the arm's
         [0.35, 2] kg warns once.
     setpoint : float or Schedule
         Set-point r(t), rad (default x0[0]).
@@ -216,6 +240,12 @@ def simulate(
     max_error : float
         A run whose |e| exceeds this (rad; > 0, inf allowed) is flagged as diverged (``ERROR_BOUND``); default
         :data:`~payloadctl.simulation.setup.DEFAULT_MAX_ERROR`, pi rad.
+    actuator : payloadctl.Actuator or None
+        The drive between the law and the plant (rate limit, lag or position loop, delay, quantisation); None:
+        the law's saturated input reaches the plant at once. ``result.u`` is then the actuator's output and
+        ``result.u_cmd`` the law's command.
+    sensor : payloadctl.Sensor or None
+        Sensor delay and velocity by a filtered difference; None: the state as measured (noise, quantisation).
     controller_state : array or None
         Initial controller state (default ``controller.init_state()``).
     record_weights : bool
@@ -243,6 +273,8 @@ def simulate(
         quantization=quantization,
         seed=seed,
         max_error=max_error,
+        actuator=actuator,
+        sensor=sensor,
         controller_state=controller_state,
     )
     return run_case(plant, case, record_weights)
