@@ -66,6 +66,8 @@ sphinx_gallery_conf = {
     "examples_dirs": str(ROOT / "examples"),
     "gallery_dirs": "auto_examples",
     "filename_pattern": r"/plot_",
+    # the other scripts in examples/ (a user's plant file) are not gallery pages
+    "ignore_pattern": r"(?:^|[/\\])(?!plot_)[^/\\]*\.py$",
     # payloadctl's scraper first: it must see the block's pyplot figures while they are still open, to leave them
     # to the matplotlib scraper (which saves and closes them)
     "image_scrapers": ("payloadctl_sphinx", "matplotlib"),

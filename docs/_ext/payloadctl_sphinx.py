@@ -122,21 +122,22 @@ def _resolve_alias(app, env, node, contnode):
     """Resolve a Python reference that names a documented object by another of its public names.
 
     ``payloadctl.controllers.Switching`` is documented once, as ``payloadctl.Switching``; a docstring that
-    writes the longer name still links to it. A bare name (``BatchResult``) resolves when exactly one documented
-    object ends with it. Anything else stays unresolved, and the nitpicky build fails on it.
+    writes the longer name still links to it. A bare or partial name (``BatchResult``, ``SimulationResult.ok``)
+    resolves when exactly one documented object ends with it. Anything else stays unresolved, and the nitpicky
+    build fails on it.
     """
     if node.get("refdomain") != "py":
         return None
     domain = env.get_domain("py")
     target = node["reftarget"]
-    if "." not in target:
+    if not target.startswith("payloadctl."):  # a bare or partial name (``BatchResult``, ``SimulationResult.ok``)
         # one object may be registered under two names (autodoc's :canonical: alias): count places, not names
         matches = {(e.docname, e.node_id): n for n, e in domain.objects.items() if n.endswith("." + target)}
         if len(matches) == 1:
             target = next(iter(matches.values()))
         else:
             return None
-    elif target.startswith("payloadctl."):
+    else:
         obj = _import(target)
         if obj is None:
             return None
@@ -149,8 +150,6 @@ def _resolve_alias(app, env, node, contnode):
         target = cache.get(id(obj))
         if target is None:
             return None
-    else:
-        return None
     entry = domain.objects[target]
     from sphinx.util.nodes import make_refnode
 
