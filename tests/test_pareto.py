@@ -170,6 +170,7 @@ def _error(capsys, argv) -> str:
         (["--objectives", "iae,total_variation", "--objective", "iae"], "one of the two"),
         (["--objectives", "iae,total_variation", "--population", "1"], "--population=1 is not allowed"),
         (["--constraint", "iae<=1"], "without --objectives"),
+        (["--population", "10"], "--population=10 is not allowed without --objectives"),
     ],
 )  # fmt: skip
 def test_bad_objectives_and_constraints_are_one_line_errors(capsys, tmp_path, extra, message):

@@ -45,8 +45,9 @@ def pareto_config(args, base_config):
     sampler = args.sampler or "nsga2"
     if sampler not in ("nsga2", "tpe"):
         raise UsageError(f"--sampler={sampler!r} with --objectives is not allowed; allowed: nsga2, tpe")
-    if args.population < 2:
-        raise UsageError(f"--population={args.population!r} is not allowed; allowed: an integer >= 2")
+    population = 20 if args.population is None else args.population
+    if population < 2:
+        raise UsageError(f"--population={population!r} is not allowed; allowed: an integer >= 2")
     single = base_config(argparse.Namespace(**{**vars(args), "sampler": "tpe", "objective": "iae"}))
     config = ParetoConfig(
         single.scenario,
@@ -58,7 +59,7 @@ def pareto_config(args, base_config):
         single.seed,
         single.penalty,
         sampler,
-        args.population,
+        population,
         single.space,
     )
     check_config(config)

@@ -31,7 +31,7 @@ def add_parser(subparsers) -> None:
                    help="two or three metrics: a multi-objective study, its Pareto front in pareto.csv")  # fmt: skip
     p.add_argument("--constraint", action="append", default=[], metavar="METRIC<=BOUND",
                    help="with --objectives: a bound on a metric's cost, or failed<=RATE (repeatable)")  # fmt: skip
-    p.add_argument("--population", type=int, default=20, help="with --objectives: NSGA-II's population (20)")
+    p.add_argument("--population", type=int, default=None, help="with --objectives: NSGA-II's population (20)")
     p.add_argument("--penalty", type=float, default=1.0, help="cost of an all-diverged batch, metric units (1.0)")
     p.add_argument("--sampler", default=None,
                    help="cmaes (CMA-ES, lr_adapt) or tpe (cmaes); with --objectives: nsga2 or tpe (nsga2)")  # fmt: skip
@@ -134,6 +134,8 @@ def run(args) -> int:
         return _pareto.tune(args, config_from_args, _client)
     if args.constraint:
         raise UsageError(f"--constraint {args.constraint[0]!r} is not allowed without --objectives; allowed: none")
+    if args.population is not None:
+        raise UsageError(f"--population={args.population!r} is not allowed without --objectives; allowed: none")
     config = config_from_args(args)
     out = output_dir(args.out or str(Path("results") / "tune" / f"{config.scenario.name}_{config.controller}"))
     bars: list = []  # the bar appears once the study is open (after every check)

@@ -146,7 +146,7 @@ def tune_pareto(
     folder : str or Path
         Holds ``study.db``; :mod:`payloadctl.tuning.pareto_output` writes the rest.
     resume, scheduler, threads, progress :
-        As :func:`payloadctl.tuning.tune` (``progress(finished, front size)``).
+        As :func:`payloadctl.tuning.tune` (``progress(finished)``, after each stored trial and once at the start).
 
     Returns
     -------
