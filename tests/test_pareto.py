@@ -265,3 +265,21 @@ def test_the_fronts_figure_draws_every_law_on_one_axes(study):
     assert len(dots) == 2 and math.isclose(ys[1], 2 * ys[0])
     vlines = [ln for ln in ax.get_lines() if list(ln.get_xdata()) == [0.08, 0.08]]
     assert len(vlines) == 1
+
+
+def test_only_trials_told_in_trial_order_are_replayed():
+    import optuna
+
+    def trials(histories, ordered):
+        out = []
+        for i, h in enumerate(histories):
+            attrs = {"ask": i, "history": h, **({asktell.ORDERED: True} if ordered else {})}
+            t = optuna.trial.create_trial(value=1.0, user_attrs=attrs)
+            t.number = i
+            out.append(t)
+        return out
+
+    assert asktell.replayable(trials([0, 1, 2, 3], ordered=False))  # sequential
+    assert asktell.replayable(trials([0, 1, 1, 1, 4], ordered=True))  # ordered batches of 3
+    assert not asktell.replayable(trials([0, 1, 1, 1, 4], ordered=False))  # told as they came (older Dask studies)
+    assert not asktell.replayable(trials([0, 1, 2, 1], ordered=True))  # a history that goes back
