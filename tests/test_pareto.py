@@ -283,3 +283,13 @@ def test_only_trials_told_in_trial_order_are_replayed():
     assert asktell.replayable(trials([0, 1, 1, 1, 4], ordered=True))  # ordered batches of 3
     assert not asktell.replayable(trials([0, 1, 1, 1, 4], ordered=False))  # told as they came (older Dask studies)
     assert not asktell.replayable(trials([0, 1, 2, 1], ordered=True))  # a history that goes back
+
+
+def test_multi_objective_tpe_with_three_objectives(tmp_path):
+    config = _config(trials=8, sampler="tpe", objectives=("iae", "total_variation", "control_effort"),
+                     constraints=(("failed", 0.5),))  # fmt: skip
+    report = tune_pareto(config, tmp_path)
+    assert len(report.trials) == 8 and all(len(t.values) == 3 for t in report.trials if t.values is not None)
+    assert report.front and all({"control_effort", "heldout_control_effort"} <= set(r) for r in report.front)
+    again = tune_pareto(config, tmp_path / "again")
+    assert [t.params for t in again.trials] == [t.params for t in report.trials]
