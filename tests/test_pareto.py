@@ -256,7 +256,7 @@ def test_the_fronts_figure_draws_every_law_on_one_axes(study):
                         papers={"smc": study.paper})  # fmt: skip
     [ax] = fig.axes
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
-    n = len(study.front)
+    n = len({(r["total_variation"], r["iae"]) for r in study.front})  # distinct points
     assert labels == [f"smc ({n} points)", f"twice ({n} points)", "budget total_variation = 0.08"]
     assert ax.get_xscale() == ax.get_yscale() == "log"
     assert ax.get_xlabel().startswith("total variation") and ax.get_ylabel().startswith("IAE")

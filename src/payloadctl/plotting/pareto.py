@@ -12,6 +12,7 @@ from .montecarlo import LABELS
 
 def _xy(rows, x: str, y: str) -> tuple[np.ndarray, np.ndarray]:
     pts = np.array([(float(r[x]), float(r[y])) for r in rows if _ok(r.get(x)) and _ok(r.get(y))]).reshape(-1, 2)
+    pts = np.unique(pts, axis=0)  # trials with the same costs (a sampler may ask the same gains again) drawn once
     order = np.lexsort((pts[:, 1], pts[:, 0]))
     return pts[order, 0], pts[order, 1]
 
@@ -49,7 +50,8 @@ def pareto_fronts(
     Returns
     -------
     matplotlib.figure.Figure
-        One axes: a step line and dots per law (colour ``Ci`` for the i-th law).
+        One axes: a step line and dots per law (colour ``Ci`` for the i-th law; trials with the same costs are one
+        dot, and the legend counts the distinct points).
     """
     fig = Figure(figsize=(7.0, 4.8), layout="constrained")
     ax = fig.subplots()
