@@ -293,3 +293,12 @@ def test_multi_objective_tpe_with_three_objectives(tmp_path):
     assert report.front and all({"control_effort", "heldout_control_effort"} <= set(r) for r in report.front)
     again = tune_pareto(config, tmp_path / "again")
     assert [t.params for t in again.trials] == [t.params for t in report.trials]
+
+
+def test_objectives_and_budgets_on_an_arm_scenario_are_refused(capsys, tmp_path):
+    err = _error(capsys, ["tune", "--scenario", "two_link_payload", "--controller", "pid", "--objectives",
+                          "iae,total_variation", "--out", str(tmp_path / "t")])  # fmt: skip
+    assert "--objectives is not allowed for the arm scenario 'two_link_payload'" in err
+    err = _error(capsys, ["compare", "--scenario", "two_link_payload", "--budget", "total_variation=1",
+                          "--out", str(tmp_path / "c")])  # fmt: skip
+    assert "--budget is not allowed for the arm scenario 'two_link_payload'" in err
