@@ -170,6 +170,7 @@ def _error(capsys, argv) -> str:
         (["--objectives", "iae,total_variation", "--objective", "iae"], "one of the two"),
         (["--objectives", "iae,total_variation", "--population", "1"], "--population=1 is not allowed"),
         (["--constraint", "iae<=1"], "without --objectives"),
+        (["--population", "10"], "--population=10 is not allowed without --objectives"),
     ],
 )  # fmt: skip
 def test_bad_objectives_and_constraints_are_one_line_errors(capsys, tmp_path, extra, message):
@@ -255,7 +256,7 @@ def test_the_fronts_figure_draws_every_law_on_one_axes(study):
                         papers={"smc": study.paper})  # fmt: skip
     [ax] = fig.axes
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
-    n = len(study.front)
+    n = len({(r["total_variation"], r["iae"]) for r in study.front})  # distinct points
     assert labels == [f"smc ({n} points)", f"twice ({n} points)", "budget total_variation = 0.08"]
     assert ax.get_xscale() == ax.get_yscale() == "log"
     assert ax.get_xlabel().startswith("total variation") and ax.get_ylabel().startswith("IAE")
@@ -264,3 +265,40 @@ def test_the_fronts_figure_draws_every_law_on_one_axes(study):
     assert len(dots) == 2 and math.isclose(ys[1], 2 * ys[0])
     vlines = [ln for ln in ax.get_lines() if list(ln.get_xdata()) == [0.08, 0.08]]
     assert len(vlines) == 1
+
+
+def test_only_trials_told_in_trial_order_are_replayed():
+    import optuna
+
+    def trials(histories, ordered):
+        out = []
+        for i, h in enumerate(histories):
+            attrs = {"ask": i, "history": h, **({asktell.ORDERED: True} if ordered else {})}
+            t = optuna.trial.create_trial(value=1.0, user_attrs=attrs)
+            t.number = i
+            out.append(t)
+        return out
+
+    assert asktell.replayable(trials([0, 1, 2, 3], ordered=False))  # sequential
+    assert asktell.replayable(trials([0, 1, 1, 1, 4], ordered=True))  # ordered batches of 3
+    assert not asktell.replayable(trials([0, 1, 1, 1, 4], ordered=False))  # told as they came (older Dask studies)
+    assert not asktell.replayable(trials([0, 1, 2, 1], ordered=True))  # a history that goes back
+
+
+def test_multi_objective_tpe_with_three_objectives(tmp_path):
+    config = _config(trials=8, sampler="tpe", objectives=("iae", "total_variation", "control_effort"),
+                     constraints=(("failed", 0.5),))  # fmt: skip
+    report = tune_pareto(config, tmp_path)
+    assert len(report.trials) == 8 and all(len(t.values) == 3 for t in report.trials if t.values is not None)
+    assert report.front and all({"control_effort", "heldout_control_effort"} <= set(r) for r in report.front)
+    again = tune_pareto(config, tmp_path / "again")
+    assert [t.params for t in again.trials] == [t.params for t in report.trials]
+
+
+def test_objectives_and_budgets_on_an_arm_scenario_are_refused(capsys, tmp_path):
+    err = _error(capsys, ["tune", "--scenario", "two_link_payload", "--controller", "pid", "--objectives",
+                          "iae,total_variation", "--out", str(tmp_path / "t")])  # fmt: skip
+    assert "--objectives is not allowed for the arm scenario 'two_link_payload'" in err
+    err = _error(capsys, ["compare", "--scenario", "two_link_payload", "--budget", "total_variation=1",
+                          "--out", str(tmp_path / "c")])  # fmt: skip
+    assert "--budget is not allowed for the arm scenario 'two_link_payload'" in err
