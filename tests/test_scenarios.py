@@ -103,13 +103,21 @@ def test_experiment_variant_has_noise_quantisation_and_inertia_mismatch():
     assert var.plant.g(x, 0.03) == pytest.approx(base.plant.g(x, 0.03) / (1 + 0.03 * 0.042**2 / 1.91e-4), rel=1e-12)
 
 
+LOST_BEHIND_THE_DRIVE = {("paper_va_actuated", "smc")}
+"""The paper's SMC chatters its preload command; behind the ball-screw drive's 20 Hz position loop it loses the arm
+within the first second (docs/guide/actuators.rst): a physical outcome the scenario exists to show."""
+
+
 @pytest.mark.parametrize("name", sorted(registry.SCENARIOS))
 @pytest.mark.parametrize("controller", ["smc", "afc"])
 def test_every_registered_scenario_runs_and_is_deterministic(name, controller):
     s = dataclasses.replace(registry.scenario(name), duration=2.0)
     a, b = s.simulate(controller), s.simulate(controller)
-    assert a.ok, a.message
-    assert np.all(np.isfinite(a.x)) and np.all(np.isfinite(a.u[:-1]))
+    if (name, controller) in LOST_BEHIND_THE_DRIVE:  # a flagged divergence, at a fixed time: data, not an error
+        assert not a.ok and a.status.name == "OUT_OF_BOUNDS" and a.diverged_at == b.diverged_at < 2.0
+    else:
+        assert a.ok, a.message
+        assert np.all(np.isfinite(a.x)) and np.all(np.isfinite(a.u[:-1]))
     np.testing.assert_array_equal(a.x, b.x)
     assert s.name == name
 
