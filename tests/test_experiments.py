@@ -25,8 +25,8 @@ RTOL = 0.05  # bands on our own numbers: loose enough for a re-optimised kernel,
 
 
 @pytest.fixture(scope="module")
-def rep():
-    return ex.reproduce()
+def rep(reproduced):
+    return reproduced  # one reproduce() per test process (conftest.py), shared with the other modules
 
 
 def _claim(rep, key):

@@ -6,15 +6,14 @@ import sys
 import pytest
 from matplotlib.figure import Figure
 
-from payloadctl import experiments as ex
 from payloadctl.plotting import paper as pp
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.fixture(scope="module")
-def rep():
-    return ex.reproduce()
+def rep(reproduced):
+    return reproduced  # one reproduce() per test process (conftest.py), shared with the other modules
 
 
 def _labelled(ax) -> dict[str, str]:
