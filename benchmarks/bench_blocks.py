@@ -23,6 +23,7 @@ import time
 import numpy as np
 
 import payloadctl as pc
+from payloadctl import scenarios
 from payloadctl.drives import ball_screw_drive
 from payloadctl.simulation import simulate_batch
 
@@ -52,7 +53,7 @@ def main() -> None:
     payloads, setpoints = rng.uniform(0.35, 2.0, args.runs), rng.uniform(np.pi / 3, 2 * np.pi / 3, args.runs)
     out: dict = {"cpu": _cpu()}
     for law in ("smc", "afc"):
-        controller = pc.scenarios.paper_va().controller(law)
+        controller = scenarios.paper_va().controller(law)
         for name, blocks in variants.items():
             runs = [
                 {"payload": float(m), "setpoint": float(r), **blocks} for m, r in zip(payloads, setpoints, strict=True)
