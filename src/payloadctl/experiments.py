@@ -172,8 +172,15 @@ class Table:
 
 
 def effort_unit(scenario: Scenario) -> str:
-    """Unit of ``integral u^2 dt`` for the scenario's plant: ``V^2 s`` for the servo, ``m^2 s`` for the arm."""
-    return "V^2 s" if type(scenario.plant).__name__ == "DCServo" else "m^2 s"
+    """Unit of ``integral u^2 dt`` for the scenario's plant: ``V^2 s`` for the servo, ``m^2 s`` for the arm, ``u^2 s``
+    (the input's own unit squared) for a plant of one's own, or its ``input_unit`` squared when it states one."""
+    name = type(scenario.plant).__name__
+    if name == "DCServo":
+        return "V^2 s"
+    if name.startswith("DelftArm"):
+        return "m^2 s"
+    unit = getattr(scenario.plant, "input_unit", "") or "u"
+    return f"{unit}^2 s"
 
 
 PAPER_CONTROLLERS = ("smc", "afc")

@@ -326,6 +326,8 @@ class InputAffinePlant(_PlantBase):
     nominal_state : tuple of float or None
         The state at which the laws' defaults take their nominal model and the sign of g (default zeros, the
         usual initial state), state units.
+    input_unit : str
+        The input's unit, in reports (``A`` for a current amplifier; empty: ``u``).
     """
 
     order: int = 2
@@ -338,6 +340,7 @@ class InputAffinePlant(_PlantBase):
     default_payload: float = 1.0
     payload_range: tuple[float, float] | None = None
     nominal_state: tuple[float, ...] | None = None
+    input_unit: str = ""
     kind: int = field(default=GENERIC, init=False, repr=False)
 
     def __post_init__(self) -> None:

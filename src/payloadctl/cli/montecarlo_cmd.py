@@ -100,8 +100,14 @@ def summary_lines(summaries: dict[str, dict[str, float]]) -> list[str]:
             lines.append(f"{name:<10} {m:<20} {ci:>34} {s[m + '_p5']:>11.4g} {s[m + '_p95']:>11.4g}")
         lines.append(f"{name:<10} {'divergence_rate':<20} {s['divergence_rate']:>34.4f}  ({int(s['diverged'])} runs)")
         failed, infeasible = int(s["failed"]), int(s["infeasible"])
-        lines.append(f"{name:<10} {'  failure_rate':<20} {s['failure_rate']:>34.4f}  ({failed} feasible runs)")
-        lines.append(f"{name:<10} {'  infeasible_rate':<20} {s['infeasible_rate']:>34.4f}  ({infeasible} infeasible)")
+        feasible = int(s["runs"]) - infeasible
+        lines.append(
+            f"{name:<10} {'  failure_rate':<20} {s['failure_rate']:>34.4f}  ({failed} of {feasible} feasible runs lost)"
+        )
+        lines.append(
+            f"{name:<10} {'  infeasible_rate':<20} {s['infeasible_rate']:>34.4f}  ({infeasible} of {int(s['runs'])} "
+            "runs no admissible input could hold)"
+        )
     return lines
 
 

@@ -15,6 +15,7 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from .. import registry
 from . import _fields as fl
 
 MAX_POINTS = 100_000  #: largest sweep one file may describe (split bigger studies into several sweeps)
@@ -291,7 +292,9 @@ def parse_sweep(doc: dict, default_name: str = "sweep") -> Sweep:
             f"sweep.name={fl.show(name)} is not allowed; allowed: ASCII letters, digits, '-', '_', '.', "
             "starting with a letter or digit"
         )
-    scenario = _str("sweep.scenario", head.get("scenario", "paper_va"), scenario_names())
+    scenario = head.get("scenario", "paper_va")
+    if not registry.is_reference(scenario):  # a scenario of one's own: checked when it is built, just below
+        scenario = _str("sweep.scenario", scenario, scenario_names())
     controller = _str("sweep.controller", head.get("controller", "smc"), base_scenario(scenario).controller_names)
     kinds = fl.section_kinds(base_scenario(scenario), controller)
     runs = _int("sweep.runs", head.get("runs", 16), 1, 10**7)

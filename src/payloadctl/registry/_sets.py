@@ -1,25 +1,5 @@
-"""The one place where strings become objects: scenario, plant, controller and switching-function names.
-
-Used at the command-line and configuration edge (``payloadctl simulate``, Monte Carlo, sweeps); the library
-itself takes objects. Every lookup raises ``ValueError`` naming the bad name and the valid ones.
-
-========================  ==============================================================================
-table                     maps
-========================  ==============================================================================
-:data:`SCENARIOS`         scenario name -> factory ``() -> Scenario`` (``paper_va``, ``paper_vb``, ...)
-:data:`PLANTS`            plant name -> plant class (``arm``, ``arm_full``, ``servo``, ``input_affine``)
-:data:`CONTROLLERS`       controller short name -> controller class (``smc``, ``afc``, ``pid``, ...)
-:data:`SWITCHING`         switching-function name -> :class:`~payloadctl.controllers.Switching`
-========================  ==============================================================================
-
-:func:`resolve_set` applies one ``--set KEY=VALUE`` override to a scenario; :func:`settable_keys` lists the
-keys a scenario accepts. Keys are a scenario field (``duration``, ``sample_time``, ``substeps``, ``seed``,
-``quantization``, ``prefilter_frequency``, ``noise_std``), or ``plant.<field>``, ``smc.<field>``,
-``afc.<field>`` for a numeric, boolean or switching field of the plant or a controller
-(``plant.spring_constant``, ``smc.gain``, ``smc.boundary_layer``, ``smc.switching``,
-``afc.learning_rate_f``, ``afc.feedback``, ``afc.normalised``, ...). ``plant.<field>`` changes the true
-plant only: a controller's nominal model stays as it was (that is a model mismatch, on purpose).
-"""
+"""``--set KEY=VALUE`` overrides of a scenario (the registry's part for them; :mod:`payloadctl.registry` re-exports
+it)."""
 
 from __future__ import annotations
 
@@ -27,91 +7,11 @@ import dataclasses
 import math
 from collections.abc import Callable
 
-from . import scenarios as sc
-from .arms import ARM_MODELS
-from .controllers import AdaptiveFuzzy, Switching
-from .laws import one_joint
-from .plants import DCServo, DelftArm, DelftArmFull, InputAffinePlant
-
-SCENARIOS: dict[str, Callable[[], sc.Scenario]] = {
-    "paper_va": sc.paper_va,
-    "paper_va_sgn": sc.paper_va_sgn,
-    "paper_va_unnormalised": sc.paper_va_unnormalised,
-    "paper_vb": sc.paper_vb,
-    "paper_vb_s15": sc.paper_vb_s15,
-    "paper_vb_pn_from_q": sc.paper_vb_pn_from_q,
-    "paper_vb_experiment": sc.paper_vb_experiment,
-}
-"""Scenario name -> factory returning a fresh :class:`~payloadctl.scenarios.Scenario`."""
-
-PLANTS: dict[str, type] = {
-    "arm": DelftArm,
-    "arm_full": DelftArmFull,
-    "servo": DCServo,
-    "input_affine": InputAffinePlant,
-}
-"""Plant name -> plant class."""
-
-CONTROLLERS: dict[str, type] = {spec.name: spec.cls for spec in one_joint()}
-"""Controller short name -> controller class: every law of :func:`payloadctl.laws.all_laws` with a one-joint form
-(``ct_oracle`` and ``ct_nominal`` are both ``ComputedTorque``, ``payload_known`` True and False)."""
+from .. import scenarios as sc
+from ..controllers import AdaptiveFuzzy, Switching
 
 SWITCHING: dict[str, Switching] = {"sgn": Switching.SIGN, "sat": Switching.SATURATION, "tanh": Switching.TANH}
 """Switching-function name -> :class:`~payloadctl.controllers.Switching`."""
-
-
-def _lookup(kind: str, name: str, table: dict):
-    if name not in table:
-        raise ValueError(f"{kind}={name!r} is not known; allowed: {', '.join(table)}")
-    return table[name]
-
-
-def scenario(name: str) -> sc.Scenario:
-    """A fresh scenario by name (see :data:`SCENARIOS`)."""
-    return _lookup("scenario", name, SCENARIOS)()
-
-
-def plant_class(name: str) -> type:
-    """A plant class by name (see :data:`PLANTS`)."""
-    return _lookup("plant", name, PLANTS)
-
-
-def controller_class(name: str) -> type:
-    """A controller class by short name (see :data:`CONTROLLERS`)."""
-    return _lookup("controller", name, CONTROLLERS)
-
-
-def switching(name: str) -> Switching:
-    """A switching function by name: ``sgn`` (eq. 24), ``sat`` (eq. 27) or ``tanh``."""
-    return _lookup("switching", name, SWITCHING)
-
-
-def _describe(fn) -> str:
-    return (fn.__doc__ or "").strip().splitlines()[0].replace("``", "")
-
-
-def descriptions() -> dict[str, dict[str, str]]:
-    """One line per registered plant, controller and scenario (what ``payloadctl list`` prints)."""
-    return {
-        "plants": {k: _describe(c) for k, c in PLANTS.items()},
-        "controllers": {k: _describe(c) for k, c in CONTROLLERS.items()},
-        "scenarios": {**{k: f().description for k, f in SCENARIOS.items()}, **_arm_scenarios()},
-        "arms": {k: _describe(f) for k, f in ARM_MODELS.items()},
-    }
-
-
-def _arm_scenarios() -> dict[str, str]:
-    from .arms.scenarios import ARM_CONTROLLERS, CASES
-
-    out = {}
-    for name, case in CASES.items():
-        lo, hi = case.mass_range
-        out[name] = (
-            f"{case.arm().name} ({len(case.home)} joints): pick up {case.mass:g} kg at {case.times[1]:g} s, put it "
-            f"down at {case.times[3]:g} s (Monte Carlo: {lo:g}-{hi:g} kg, poses +-{case.pose_spread:g} rad); "
-            f"controllers {', '.join(ARM_CONTROLLERS)}"
-        )
-    return out
 
 
 # ---------------------------------------------------------------------------------------------- --set overrides
