@@ -57,3 +57,9 @@ def test_declared_ranges_are_drawn_and_checked():
         replace(paper_vb(), ranges=replace(own, perturbed_parameters=("spring_constant",)))
     with pytest.raises(ValueError, match=r"payload=\(-1.0, 1.0\) is not allowed; allowed: masses >= 0 kg"):
         MonteCarloRanges(payload=(-1.0, 1.0), setpoint=(0.0, 1.0))
+
+
+def test_the_paper_names_are_the_registered_ones():
+    from payloadctl.scenarios import PAPER_NAMES
+
+    assert PAPER_NAMES == set(registry.SCENARIOS)

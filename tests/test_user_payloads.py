@@ -41,3 +41,15 @@ def test_a_run_at_its_input_limit_is_flagged():
                                                     nominal_plant=pc.DCServo(), nominal_payload=0.0),
                        duration=2.0, setpoint=0.2, payload=0.0)  # fmt: skip
     assert free.ok and not free.at_input_limit and free.input_limit_share < INPUT_LIMIT_SHARE
+
+
+def test_the_realtime_stepper_tells_an_oracle_the_payload_of_each_sample():
+    from payloadctl.realtime.stepper import Stepper
+
+    servo = pc.DCServo()
+    stepper = Stepper(pc.ComputedTorque.oracle(servo), 1e-3, (servo.input_min, servo.input_max))
+    x, ref = np.array([1.0, 0.0]), np.array([1.0, 0.0, 0.0])
+    light = stepper.step(x, ref, payload=0.03)[0]
+    heavy = stepper.step(x, ref, payload=0.3)[0]
+    assert heavy > light  # the hold voltage grows with the payload, m g L sin(x1) R / K
+    assert stepper.step(x, ref)[0] == heavy  # kept for the next samples

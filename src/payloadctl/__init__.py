@@ -4,9 +4,15 @@ Implements Beyhan, Lendek, Babuska, Wisse and Alci, "Adaptive Fuzzy and Sliding-
 Manipulator with Varying Payload", IEEE CDC 2011. SI units throughout (the arm's input u is in metres).
 """
 
+from .controllers import PID as PID
 from .controllers import AdaptiveFuzzy as AdaptiveFuzzy
+from .controllers import AdaptiveGainSMC as AdaptiveGainSMC
+from .controllers import ComputedTorque as ComputedTorque
+from .controllers import PayloadEstimator as PayloadEstimator
+from .controllers import RobustFuzzy as RobustFuzzy
 from .controllers import SlidingMode as SlidingMode
 from .controllers import SlidingModeDesign as SlidingModeDesign
+from .controllers import SuperTwisting as SuperTwisting
 from .controllers import Switching as Switching
 from .controllers import design_sliding_mode as design_sliding_mode
 from .fuzzy import GaussianBasis as GaussianBasis

@@ -297,3 +297,11 @@ def paper_vb_experiment() -> Scenario:
         noise_std=SENSOR_NOISE_STD,
         quantization=ENCODER_RESOLUTION,
     )
+
+
+PAPER_NAMES = frozenset(
+    {"paper_va", "paper_va_sgn", "paper_va_unnormalised", "paper_vb", "paper_vb_s15", "paper_vb_pn_from_q",
+     "paper_vb_experiment"}
+)  # fmt: skip
+"""Names of the paper's scenarios above (what ``payloadctl.registry.SCENARIOS`` registers): their laws carry the
+paper's gains (a league table's gains column says "paper" for them, "scenario" for another scenario's own)."""

@@ -45,9 +45,12 @@ def _overrides(name: str, controller: str, assignments):
     from ..arms.control import with_controller
     from ..arms.scenarios import CASES, arm_controller, arm_scenario
     from ..arms.tuning import ArmFamily
+    from ..laws import law
 
     design = ArmFamily(name).controller(controller)
-    knobs = [f.name for f in dataclasses.fields(design)]
+    use = law(controller).arm
+    # the knobs this law reads (its design space): another law's knob would be accepted and change nothing
+    knobs = list(use.space) if use is not None and use.space else [f.name for f in dataclasses.fields(design)]
     allowed = "mass=KG, duration=S, " + ", ".join(f"{controller}.{k}=VALUE" for k in knobs)
     mass, duration = None, None
     changes: dict[str, float] = {}
@@ -156,6 +159,11 @@ def _refuse(args, **allowed) -> None:
     for option, default in allowed.items():
         value = getattr(args, option, default)
         if value != default:
+            if option == "overrides":  # argparse's destination of --set
+                raise UsageError(
+                    f"--set {' '.join(value)} is not allowed for the arm scenario {args.scenario!r} here; allowed: "
+                    "none (simulate takes --set; tune takes the design knobs as its search space)"
+                )
             flag = "--" + option.replace("_", "-")
             raise UsageError(
                 f"{flag}={value!r} is not allowed for the arm scenario {args.scenario!r}; allowed: {default!r}"

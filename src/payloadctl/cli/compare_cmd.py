@@ -54,8 +54,11 @@ def _names(text: str, scenario) -> list[str]:
 
 def resolve(args, scenario, names: list[str]) -> tuple[dict, dict[str, str]]:
     """Controllers to run and where their gains come from."""
-    if args.gains == "paper":
-        return {n: scenario.controller(n) for n in names}, {n: "paper" for n in names}
+    if args.gains == "paper":  # the scenario's own gains: the paper's for the paper's scenarios
+        from ..registry import SCENARIOS
+
+        label = "paper" if args.scenario in SCENARIOS else "scenario"
+        return {n: scenario.controller(n) for n in names}, {n: label for n in names}
     return with_tuned_gains(args.gains, scenario.name, names, scenario.controller)
 
 

@@ -5,13 +5,15 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from .montecarlo import LABELS, metric_distributions
+from .montecarlo import LABELS, as_tables, metric_distributions
 
 
 def feasible_distributions(
     tables: dict[str, dict], metrics=("iae", "max_abs_error", "control_effort", "total_variation")
 ) -> Figure:
-    """:func:`payloadctl.plotting.montecarlo.metric_distributions` over the feasible runs of each law."""
+    """:func:`payloadctl.plotting.montecarlo.metric_distributions` over the feasible runs of each law (``tables``: a
+    :func:`payloadctl.tuning.compare` League or its ``tables``)."""
+    tables = as_tables(tables)
     kept = {}
     for name, t in tables.items():
         f = np.asarray(t["feasible"], bool)
@@ -27,12 +29,13 @@ def error_against_load(tables: dict[str, dict], metric: str = "iae") -> Figure:
 
     Parameters
     ----------
-    tables : dict[str, dict]
-        Law -> per-run columns with ``status``, ``feasible``, ``load_ratio`` and the metrics
+    tables : League or dict[str, dict]
+        A league, or law -> per-run columns with ``status``, ``feasible``, ``load_ratio`` and the metrics
         (:attr:`payloadctl.tuning.compare.League.tables`).
     metric : str
         Metric column (``iae``: rad).
     """
+    tables = as_tables(tables)
     fig = Figure(figsize=(4.6 * len(tables), 3.8), layout="constrained")
     axes = fig.subplots(1, len(tables), squeeze=False, sharey=True).ravel()
     finite = np.concatenate([np.asarray(t[metric], float) for t in tables.values()])

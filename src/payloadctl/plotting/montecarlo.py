@@ -17,6 +17,18 @@ LABELS = {
 }
 
 
+def as_tables(result) -> dict[str, dict]:
+    """The per-run tables of ``result``: a ``MonteCarloResult`` or a ``League`` (their ``tables``), or the tables
+    themselves (controller -> columns)."""
+    tables = getattr(result, "tables", result)
+    if not isinstance(tables, dict) or not all(isinstance(t, dict) for t in tables.values()):
+        raise ValueError(
+            f"tables of type {type(result).__name__} are not allowed; allowed: a MonteCarloResult, a League, or a "
+            "dict of controller -> per-run columns"
+        )
+    return tables
+
+
 def _ok(table: dict) -> np.ndarray:
     return np.asarray(table["status"]) == "OK"
 
@@ -26,11 +38,13 @@ def metric_distributions(tables: dict[str, dict], metrics=NAMES) -> Figure:
 
     Parameters
     ----------
-    tables : dict[str, dict]
-        Controller short name -> per-run table (:func:`payloadctl.montecarlo.table.runs_table` columns).
+    tables : MonteCarloResult or dict[str, dict]
+        A :func:`payloadctl.montecarlo.monte_carlo` result, or controller short name -> per-run table
+        (:func:`payloadctl.montecarlo.table.runs_table` columns).
     metrics : sequence of str
         Metric columns to show (:data:`payloadctl.metrics.NAMES` by default).
     """
+    tables = as_tables(tables)
     cols = 3
     rows = int(np.ceil(len(metrics) / cols))
     fig = Figure(figsize=(4.2 * cols, 3.2 * rows), layout="constrained")
@@ -61,8 +75,9 @@ def error_against_payload(tables: dict[str, dict], metric: str = "max_abs_error"
     limit; the payload over the largest holdable payload for the arm and the servo): right of 1 no admissible
     input can hold the payload (shaded). Diverged runs are drawn above the finite errors: red crosses where the run
     was feasible (the law failed), grey ones where it was not (physics). Tables without a load ratio fall back to
-    the largest payload (kg).
+    the largest payload (kg). ``tables``: a :func:`payloadctl.montecarlo.monte_carlo` result or its ``tables``.
     """
+    tables = as_tables(tables)
     fig = Figure(figsize=(5.0 * len(tables), 3.8), layout="constrained")
     axes = fig.subplots(1, len(tables), squeeze=False, sharey=True).ravel()
     for ax, (name, t) in zip(axes, tables.items(), strict=True):

@@ -100,7 +100,7 @@ def simulate_delayed(scenario, controller: str, *, duration: float, delay: float
         yr[k] = reference.step(k)[0]
         if k == N:
             break
-        _, u = stepper.step(x, reference.ref)
+        _, u = stepper.step(x, reference.ref, payload=cur[0])  # an oracle law is told this sample's payload
         us[k] = u
         if delay > 0.0:
             K.integrate_sample(plant.kind, pp, x, u_prev, t, t + delay, 1, sch_t, sch_v, idx, cur, nxt, tol)

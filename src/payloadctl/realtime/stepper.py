@@ -37,7 +37,8 @@ class Stepper:
     state : array or None
         Initial controller state (default ``controller.init_state()``); ``state`` is updated in place.
     payload : float or None
-        The payload, kg, that an oracle law is told (default: the model plant's ``default_payload``).
+        The payload, kg, that an oracle law is told at first (default: the model plant's ``default_payload``);
+        ``step(..., payload=m)`` tells it the payload of that sample (a pick-and-place cycle changes it).
     """
 
     def __init__(self, controller, sample_time: float, input_limits, state=None, payload=None) -> None:
@@ -75,8 +76,18 @@ class Stepper:
         self._model[0], self._model[1] = f, g
         self._model[2], self._model[3] = (f2 - f) / dm, (g2 - g) / dm
 
-    def step(self, x, reference) -> tuple[float, float]:
+    def step(self, x, reference, payload: float | None = None) -> tuple[float, float]:
         """One sample: the law at measured state ``x`` (n,) and reference ``(y_r, .., y_r^(n))`` (n + 1,).
+
+        Parameters
+        ----------
+        x : array, shape (n,)
+            Measured state (rad, rad/s, ...).
+        reference : array, shape (n + 1,)
+            ``(y_r, .., y_r^(n))``.
+        payload : float or None
+            The payload of this sample, kg, for a law told the true payload (an oracle: ``ct_oracle``); it is
+            kept for the next samples. None: the last one given (at first, the constructor's).
 
         Returns
         -------
@@ -86,6 +97,8 @@ class Stepper:
         """
         self._xm[:] = x
         self._ref[:] = reference
+        if payload is not None:
+            self._payload = float(payload)
         if self._plant is not None:
             self._model_rows()
         K = self._law

@@ -85,7 +85,8 @@ def league_rows(
     penalty : float
         Cost of diverged feasible runs, metric units (see the module docstring).
     gains : dict[str, str] or None
-        Law -> where its gains come from ("paper", a file), shown in the ``gains`` column.
+        Law -> where its gains come from ("paper", "scenario", a file), shown in the ``gains`` column; a law
+        without an entry shows "given".
     confidence, resamples, seed :
         Bootstrap of the median (:func:`payloadctl.montecarlo.bootstrap_median_interval`).
 
@@ -115,7 +116,7 @@ def league_rows(
         rows.append(
             {
                 "controller": name,
-                "gains": (gains or {}).get(name, "paper"),
+                "gains": (gains or {}).get(name, "given"),
                 "cost": float(cost),
                 "median": median,
                 "ci_low": lo,
@@ -163,7 +164,8 @@ def compare(
     runs, seed : int
         Monte Carlo size and root seed (:func:`payloadctl.montecarlo.variations`).
     objective, penalty, gains :
-        As :func:`league_rows`.
+        As :func:`league_rows`; without ``gains``, the column says "paper" for the paper's scenarios (their
+        registered names) and "scenario" for another scenario's own gains.
     spec : RandomSpec or None
         Distributions (default :meth:`~payloadctl.montecarlo.RandomSpec.for_scenario`).
     threads : int or None
@@ -187,6 +189,11 @@ def compare(
         for name, batch in pending.items():
             results[name] = batch.result()
             tables[name] = {**runs_table(name, results[name], var, largest, 0), "feasible": feas, "load_ratio": ratio}
+    if gains is None:
+        from ..scenarios import PAPER_NAMES
+
+        label = "paper" if scenario.name in PAPER_NAMES else "scenario"
+        gains = {name: label for name in controllers}
     rows = league_rows(results, feas, objective, penalty, gains)
     return League(rows=rows, tables=tables, objective=objective, runs=runs, seed=seed)
 
@@ -195,15 +202,27 @@ def _fmt(x, digits: int = 4) -> str:
     return "n/a" if isinstance(x, float) and math.isnan(x) else f"{x:.{digits}g}"
 
 
-def markdown(league: League, title: str = "", unit: str = "rad") -> str:
-    """The league table in Markdown: one row per law, best first."""
-    obj = league.objective
+def markdown(league, title: str = "", unit: str = "rad", objective: str | None = None) -> str:
+    """The league table in Markdown: one row per law, best first.
+
+    Parameters
+    ----------
+    league : League or list of dict
+        A :func:`compare` result, or the rows :func:`league_rows` returns.
+    title : str
+    unit : str
+        The objective's unit.
+    objective : str or None
+        The objective's name in the header (default: the League's, or ``iae`` for rows).
+    """
+    rows = league.rows if isinstance(league, League) else list(league)
+    obj = objective or (league.objective if isinstance(league, League) else "iae")
     head = (
         f"| rank | law | gains | cost | median {obj} [95 % CI] ({unit}) | CI overlaps | p95 max\\|e\\| (rad) | "
         "effort | TV of u | failed | infeasible | completed |"
     )
     lines = [f"{title}\n" if title else "", head, "|" + "---|" * 12]
-    for r in league.rows:
+    for r in rows:
         ci = f"{_fmt(r['median'])} [{_fmt(r['ci_low'])}, {_fmt(r['ci_high'])}]"
         lines.append(
             f"| {r['rank']} | {r['controller']} | {r['gains']} | {_fmt(r['cost'])} | {ci} | {r['ties'] or '-'} | "
