@@ -159,8 +159,12 @@ def run(args) -> int:
     print(f"best gains: {gains}")
     print(f"  best,  training: {_score(_training(report))}")
     print(f"  best,  held-out (seed {c.seed + 1}): {_score(report.heldout_best)}")
-    print(f"  paper, training: cost {report.paper_cost:.5g}")
-    print(f"  paper, held-out (seed {c.seed + 1}): {_score(report.heldout_paper)}")
+    from ..scenarios import PAPER_NAMES
+    from . import arm_cmds
+
+    start = "paper" if getattr(c.scenario, "name", None) in PAPER_NAMES or arm_cmds.is_arm(args.scenario) else "start"
+    print(f"  {start}, training: cost {report.paper_cost:.5g}")  # the scenario's own gains: the first trial
+    print(f"  {start}, held-out (seed {c.seed + 1}): {_score(report.heldout_paper)}")
     try:
         written = [write_best(out, report), write_trials(out, report, args.format)]
         if not args.no_figure:
