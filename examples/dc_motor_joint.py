@@ -47,6 +47,7 @@ def plant() -> pc.InputAffinePlant:
     return pc.InputAffinePlant(
         order=2, f_function=drift, g_function=gain, input_min=-CURRENT_LIMIT, input_max=CURRENT_LIMIT,
         lower=(-math.pi, -50.0), upper=(math.pi, 50.0), default_payload=0.0, payload_range=(0.0, 1.5),
+        input_unit="A",
     )  # fmt: skip
 
 

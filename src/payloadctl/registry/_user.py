@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import os
 import sys
 from pathlib import Path
 
@@ -52,8 +53,8 @@ def import_object(text: str, folder: Path | None = None, what: str = "object"):
 
 
 def _import_file(where: str, folder: Path | None):
-    """The module of a ``.py`` file, imported once under its stem (its folder joins ``sys.path``, so that processes
-    and pickles find it by name)."""
+    """The module of a ``.py`` file, imported once under its stem (its folder joins ``sys.path`` and, for child
+    processes, ``PYTHONPATH``, so that processes and pickles find it by name)."""
     path = (Path(where) if folder is None else folder / where).resolve()
     if not path.is_file():
         raise ValueError(f"{where!r} is not a file (looked for {str(path)!r}); allowed: an existing .py file")
@@ -61,8 +62,15 @@ def _import_file(where: str, folder: Path | None):
     origin = getattr(known, "__file__", None)
     if known is not None and origin is not None and Path(origin).resolve() == path:
         return known
-    if str(path.parent) not in sys.path:
-        sys.path.insert(0, str(path.parent))
+    folder = str(path.parent)
+    if folder not in sys.path:
+        sys.path.insert(0, folder)
+    # and for the child processes that compile loops ahead (simulation.warmup): they unpickle the plant's functions
+    # by module name; a child that cannot import the module rebuilds them under the name '<dynamic>', and the loop it
+    # writes to the disk cache would then fail to load here
+    paths = [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
+    if folder not in paths:
+        os.environ["PYTHONPATH"] = os.pathsep.join([folder, *paths])
     spec = importlib.util.spec_from_file_location(path.stem, path)
     if spec is None or spec.loader is None:
         raise ValueError(f"{where!r} cannot be imported; allowed: a Python source file")
