@@ -68,7 +68,7 @@ def test_home_page_links_every_part():
         assert re.search(rf"^   {re.escape(part)}$", index, re.M), part
 
 
-def test_gallery_has_the_nine_examples_with_titles():
+def test_gallery_has_the_ten_examples_with_titles():
     conf = (DOCS / "conf.py").read_text()
     pattern = re.search(r'"filename_pattern": r"([^"]+)"', conf).group(1)
     scripts = sorted(p.name for p in (ROOT / "examples").glob("*.py") if re.search(pattern, "/" + p.name))
@@ -82,6 +82,7 @@ def test_gallery_has_the_nine_examples_with_titles():
         "plot_7_baseline_laws.py",
         "plot_8_two_link_arm.py",
         "plot_9_arm_closed_loop.py",
+        "plot_9b_own_plant.py",
     ]
     for name in scripts:
         doc = (ROOT / "examples" / name).read_text().split('"""')[1].strip().splitlines()
