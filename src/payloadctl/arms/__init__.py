@@ -28,8 +28,12 @@ from .control import Structure as Structure
 from .control import run_arm_batch as run_arm_batch
 from .control import simulate_arm as simulate_arm
 from .design import ArmDesign as ArmDesign
+from .design import design_for_arm as design_for_arm
 from .scenarios import ARM_CONTROLLERS as ARM_CONTROLLERS
 from .scenarios import CASES as CASES
+from .scenarios import ArmCase as ArmCase
+from .scenarios import arm_case as arm_case
+from .scenarios import arm_controller as arm_controller
 from .scenarios import arm_scenario as arm_scenario
 from .scenarios import compare_arms as compare_arms
 from .scenarios import random_arm_scenarios as random_arm_scenarios

@@ -26,9 +26,11 @@ controller only (a spec without a one-joint ``default``, of class ``PID``).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -38,7 +40,9 @@ from ..lawspec import ArmUse
 from ..schedules import Schedule
 from ._model import SerialArm
 from .control import ArmBatchResult, ArmController, ArmScenario, Structure, run_arm_batch
-from .design import ArmDesign
+from .cycle_file import is_arm_file
+from .cycle_file import read as read_arm_file
+from .design import ArmDesign, design_for_arm
 from .shipped import planar_2link, puma560
 
 
@@ -58,9 +62,14 @@ class ArmCase:
     bandwidth: float  # rad/s
     times: tuple  # s: move to pick, attach, move to place, release, return
     duration: float  # s
+    design: ArmDesign | None = None  # the controllers' design knobs; None: ArmDesign(bandwidth)
 
     def arm(self) -> SerialArm:
         return self.arm_factory()
+
+    def default_design(self) -> ArmDesign:
+        """The controllers' design knobs: ``design``, else the defaults at ``bandwidth``."""
+        return ArmDesign(bandwidth=self.bandwidth) if self.design is None else self.design
 
 
 CASES = {
@@ -115,7 +124,7 @@ def arm_controller(name: str, arm: SerialArm, case: ArmCase, design=None) -> Arm
     """The controller ``name`` of :data:`ARM_CONTROLLERS` for ``arm``, its gains from the joint inertias of
     ``case`` and ``design`` (a :class:`~payloadctl.arms.ArmDesign`; None: the shipped one)."""
     if design is None:
-        design = ArmDesign(bandwidth=case.bandwidth)
+        design = case.default_design()
     use = _arm_use(name)
     laws = use.joint_laws(_inertias(arm, case), arm.torque_limit, design)
     structure = Structure[use.structure.upper()]
@@ -125,9 +134,63 @@ def arm_controller(name: str, arm: SerialArm, case: ArmCase, design=None) -> Arm
 
 
 def _case(name: str) -> ArmCase:
-    if name not in CASES:
-        raise ValueError(f"scenario={name!r} is not an arm scenario; allowed: {', '.join(CASES)}")
-    return CASES[name]
+    return arm_case(name)
+
+
+def is_arm(name) -> bool:
+    """Whether ``name`` is an arm scenario: a name of :data:`CASES` or an arm scenario file
+    (:mod:`payloadctl.arms.cycle_file`)."""
+    return name in CASES or is_arm_file(name)
+
+
+def arm_case(name: str) -> ArmCase:
+    """The arm scenario family ``name``: one of :data:`CASES`, or an arm scenario file of one's own.
+
+    Parameters
+    ----------
+    name : str
+        A name of :data:`CASES`, or a ``.toml`` file with ``[arm]`` and ``[cycle]`` tables
+        (:mod:`payloadctl.arms.cycle_file`: a URDF, its tool link and a pick-and-place cycle). Without a
+        ``bandwidth``, the controllers' design knobs come from the arm (:func:`~payloadctl.arms.design_for_arm`).
+
+    Returns
+    -------
+    ArmCase
+
+    Raises
+    ------
+    ValueError
+        For an unknown name or a bad file (one line naming the key).
+    """
+    if name in CASES:
+        return CASES[name]
+    if is_arm_file(name):
+        return _file_case(str(Path(name).resolve()))
+    raise ValueError(
+        f"scenario={name!r} is not an arm scenario; allowed: {', '.join(CASES)}, or an arm scenario file (.toml "
+        "with [arm] and [cycle])"
+    )
+
+
+@functools.lru_cache(maxsize=32)
+def _file_case(path: str) -> ArmCase:
+    doc = read_arm_file(path)
+    urdf, tool = str(doc["urdf"]), doc["tool_link"]
+
+    def factory(tool_offset=doc["tool_offset"]) -> SerialArm:
+        return SerialArm.from_urdf(urdf, tool_offset=tool_offset, tool_link=tool)
+
+    arm = factory()
+    if len(doc["home"]) != arm.dof:
+        raise ValueError(f"{Path(path).name}: cycle.home has {len(doc['home'])} angles; allowed: {arm.dof}")
+    design = None
+    if doc["bandwidth"] is None:
+        design = design_for_arm(arm, doc["home"], doc["mass_range"])
+    fields = {k: doc[k] for k in ("home", "pick", "place", "pose_spread", "mass", "nominal_payload", "times")}
+    return ArmCase(
+        name=doc["name"], arm_factory=factory, mass_range=doc["mass_range"], duration=doc["duration"], design=design,
+        bandwidth=design.bandwidth if design is not None else doc["bandwidth"], **fields,
+    )  # fmt: skip
 
 
 def _cycle(case: ArmCase, pick, place, mass) -> tuple[tuple, Schedule]:
@@ -161,7 +224,7 @@ def arm_scenario(name: str, controller: str = "smc", mass: float | None = None) 
     setpoints, payload = _cycle(case, case.pick, case.place, m)
     return ArmScenario(
         arm=arm, controller=arm_controller(controller, arm, case), setpoints=setpoints, payload=payload,
-        duration=case.duration, name=name,
+        duration=case.duration, name=case.name,
     )  # fmt: skip
 
 
@@ -200,7 +263,12 @@ def random_arm_scenarios(name: str, controller: str, runs: int, seed: int = 0) -
         setpoints, payload = _cycle(case, picks[i], places[i], masses[i])
         out.append(
             ArmScenario(
-                arm=arm, controller=ctrl, setpoints=setpoints, payload=payload, duration=case.duration, name=name
+                arm=arm,
+                controller=ctrl,
+                setpoints=setpoints,
+                payload=payload,
+                duration=case.duration,
+                name=case.name,
             )
         )
     return out
@@ -265,7 +333,8 @@ def compare_arms(
     designs : dict or None
         Controller name -> :class:`~payloadctl.arms.ArmDesign` (tuned knobs); the shipped design otherwise.
     sources : dict or None
-        Controller name -> where its gains come from, for the ``gains`` column (default "shipped").
+        Controller name -> where its gains come from, for the ``gains`` column (default "shipped", "from the arm"
+        for an arm scenario file).
 
     Returns
     -------
@@ -290,7 +359,8 @@ def compare_arms(
         res, _ = run_arm_batch(scen, threads=threads)
         results[c] = JointSum(res)
         tables[c] = {"tool_max_error": res.tool_max_error, "tool_mean_error": res.tool_mean_error}
-    rows = league_rows(results, feas, gains={c: sources.get(c, "shipped") for c in controllers})
+    default = "shipped" if name in CASES else "from the arm"  # a file's design: design_for_arm or its bandwidth
+    rows = league_rows(results, feas, gains={c: sources.get(c, default) for c in controllers})
     for r in rows:
         t = tables[r["controller"]]["tool_mean_error"]
         r["tool_mean_error_median"] = float(np.nanmedian(t)) if np.isfinite(t).any() else math.nan

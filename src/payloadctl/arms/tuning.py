@@ -20,7 +20,7 @@ from ..laws import arm_laws
 from ..lawspec import Range
 from .control import run_arm_batch, with_controller
 from .design import ArmDesign
-from .scenarios import ARM_CONTROLLERS, CASES, JointSum, arm_controller, feasible, random_arm_scenarios
+from .scenarios import ARM_CONTROLLERS, JointSum, arm_case, arm_controller, feasible, random_arm_scenarios
 
 ARM_SPACES: dict[str, dict[str, Range]] = {spec.name: dict(spec.arm.space) for spec in arm_laws() if spec.arm}
 """Default search space of each arm controller (design knob -> Range): its ``LawSpec.arm.space``."""
@@ -39,8 +39,7 @@ class ArmFamily:
     name: str
 
     def __post_init__(self) -> None:
-        if self.name not in CASES:
-            raise ValueError(f"scenario={self.name!r} is not an arm scenario; allowed: {', '.join(CASES)}")
+        arm_case(self.name)  # raises for a name that is not an arm scenario
 
     @property
     def controller_names(self) -> tuple:
@@ -50,7 +49,7 @@ class ArmFamily:
         """The shipped design of controller ``name`` (its knobs at their defaults)."""
         if name not in ARM_CONTROLLERS:
             raise ValueError(f"controller={name!r} is not known for arms; allowed: {', '.join(ARM_CONTROLLERS)}")
-        return ArmDesign(bandwidth=CASES[self.name].bandwidth)
+        return arm_case(self.name).default_design()
 
     def space(self, name: str) -> dict[str, Range]:
         """The default search space of controller ``name``."""
@@ -127,7 +126,7 @@ def evaluate_arm(problem: ArmProblem, params: dict, threads: int | None = None) 
     try:
         design = dataclasses.replace(problem.scenario.controller(problem.controller), **params)
         s0 = problem.runs[0]
-        case = CASES[problem.scenario.name]
+        case = arm_case(problem.scenario.name)
         ctrl = arm_controller(problem.controller, s0.arm, case, design)
     except ValueError:
         return {"cost": math.inf, "median": math.nan, "feasible": float(feas.sum()), "failed": math.nan,
@@ -153,7 +152,7 @@ def design_summary(family: ArmFamily, controller: str, design: ArmDesign, runs: 
     from ..montecarlo import summarize
 
     scen = random_arm_scenarios(family.name, controller, runs, seed)
-    ctrl = arm_controller(controller, scen[0].arm, CASES[family.name], design)
+    ctrl = arm_controller(controller, scen[0].arm, arm_case(family.name), design)
     result, _ = run_arm_batch([with_controller(s, ctrl) for s in scen], threads=threads)
     feas = np.array([feasible(s) for s in scen])
     out = summarize(JointSum(result), feasible=feas)

@@ -20,9 +20,9 @@ from ._common import json_number, output_dir
 
 def is_arm(name: str) -> bool:
     """Whether ``name`` is an arm scenario."""
-    from ..arms.scenarios import CASES
+    from ..arms.scenarios import is_arm as arm_scenario_name
 
-    return name in CASES
+    return arm_scenario_name(name)
 
 
 def _controllers(text: str) -> list[str]:
@@ -43,7 +43,7 @@ def _overrides(name: str, controller: str, assignments):
     """The scenario with ``--set mass=KG``, ``duration=S`` and ``<controller>.<knob>=VALUE`` (a design knob of
     :class:`~payloadctl.arms.ArmDesign`, as ``tune`` writes them in best.toml)."""
     from ..arms.control import with_controller
-    from ..arms.scenarios import CASES, arm_controller, arm_scenario
+    from ..arms.scenarios import arm_case, arm_controller, arm_scenario
     from ..arms.tuning import ArmFamily
     from ..laws import law
 
@@ -72,7 +72,7 @@ def _overrides(name: str, controller: str, assignments):
     try:
         out = arm_scenario(name, controller, mass)
         if changes:
-            ctrl = arm_controller(controller, out.arm, CASES[name], dataclasses.replace(design, **changes))
+            ctrl = arm_controller(controller, out.arm, arm_case(name), dataclasses.replace(design, **changes))
             out = with_controller(out, ctrl)
         return dataclasses.replace(out, duration=duration) if duration is not None else out
     except ValueError as exc:
@@ -257,7 +257,9 @@ def compare(args) -> int:
     names = _controllers(args.controllers)
     designs, sources = _tuned(args, names)
     label = args.gains if args.gains in ("paper", "tuned") else Path(args.gains).name
-    out = output_dir(args.out or f"results/compare/{args.scenario}_{label}")
+    from ..arms.scenarios import arm_case
+
+    out = output_dir(args.out or f"results/compare/{arm_case(args.scenario).name}_{label}")
     _precompile(args.scenario, names, args.runs)
     league = compare_arms(args.scenario, names, args.runs, args.seed, args.threads, designs, sources)
     kind = "shipped" if args.gains == "paper" else "tuned"

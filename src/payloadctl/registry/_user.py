@@ -62,15 +62,15 @@ def _import_file(where: str, folder: Path | None):
     origin = getattr(known, "__file__", None)
     if known is not None and origin is not None and Path(origin).resolve() == path:
         return known
-    folder = str(path.parent)
-    if folder not in sys.path:
-        sys.path.insert(0, folder)
+    home = str(path.parent)
+    if home not in sys.path:
+        sys.path.insert(0, home)
     # and for the child processes that compile loops ahead (simulation.warmup): they unpickle the plant's functions
     # by module name; a child that cannot import the module rebuilds them under the name '<dynamic>', and the loop it
     # writes to the disk cache would then fail to load here
     paths = [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
-    if folder not in paths:
-        os.environ["PYTHONPATH"] = os.pathsep.join([folder, *paths])
+    if home not in paths:
+        os.environ["PYTHONPATH"] = os.pathsep.join([home, *paths])
     spec = importlib.util.spec_from_file_location(path.stem, path)
     if spec is None or spec.loader is None:
         raise ValueError(f"{where!r} cannot be imported; allowed: a Python source file")

@@ -31,17 +31,17 @@ def scenario_names() -> tuple[str, ...]:
 @functools.cache
 def base_scenario(name: str):
     """The named scenario (frozen, so one shared copy); an arm scenario as a :class:`payloadctl.arms.ArmFamily`."""
-    from ..arms.scenarios import CASES
+    from ..arms.scenarios import is_arm as is_arm_name
     from ..arms.tuning import ArmFamily
 
-    return ArmFamily(name) if name in CASES else registry.scenario(name)
+    return ArmFamily(name) if is_arm_name(name) else registry.scenario(name)
 
 
 def is_arm(sweep) -> bool:
     """Whether the sweep starts from an arm scenario (its axes are the controller's design knobs)."""
-    from ..arms.scenarios import CASES
+    from ..arms.scenarios import is_arm as is_arm_name
 
-    return sweep.scenario in CASES
+    return is_arm_name(sweep.scenario)
 
 
 def arm_design(sweep, values: tuple):
@@ -169,10 +169,10 @@ def check_points(sweep) -> None:
     for i in range(sweep.points):
         values = point_values(sweep, i)
         if is_arm(sweep):
-            from ..arms.scenarios import CASES, arm_controller
+            from ..arms.scenarios import arm_case, arm_controller
 
             try:
-                case = CASES[sweep.scenario]
+                case = arm_case(sweep.scenario)
                 arm_controller(sweep.controller, case.arm(), case, arm_design(sweep, values))
             except (ValueError, TypeError, ArithmeticError) as exc:
                 msg = " ".join(str(exc).split()) or type(exc).__name__
