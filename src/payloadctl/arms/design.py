@@ -85,7 +85,8 @@ def design_for_arm(arm, home, payload_range, error_step: float = 0.1, bandwidth_
     Raises
     ------
     ValueError
-        For a load the arm cannot hold at the home pose (a joint with no free torque), naming the joint.
+        For a load the arm cannot hold at the home pose (a joint with no free torque), naming the joint (1 is the
+        first).
     """
     import numpy as np
 
@@ -102,7 +103,7 @@ def design_for_arm(arm, home, payload_range, error_step: float = 0.1, bandwidth_
     if np.any(free <= 0):
         j = int(np.argmin(free))
         raise ValueError(
-            f"payload_range={payload_range!r}: joint {j} needs {limit[j] - free[j]:.4g} N m to hold {hi} kg at the "
+            f"payload_range={payload_range!r}: joint {j + 1} needs {limit[j] - free[j]:.4g} N m to hold {hi} kg at the "
             f"home pose, beyond its {limit[j]:.4g} N m; allowed: loads the arm can hold"
         )
     w = float(np.min(np.sqrt(free / (3.0 * inertia * error_step))))

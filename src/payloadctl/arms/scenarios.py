@@ -48,7 +48,32 @@ from .shipped import planar_2link, puma560
 
 @dataclass(frozen=True)
 class ArmCase:
-    """A scenario family: the arm, the poses, timing, payload range (kg) and the controllers' design values."""
+    """A scenario family: the arm, the poses, timing, payload range (kg) and the controllers' design values.
+
+    Parameters
+    ----------
+    name : str
+    arm_factory : callable
+        ``() -> SerialArm``.
+    home, pick, place : tuple of float
+        Poses of the cycle, rad (one angle per joint).
+    pose_spread : float
+        Monte Carlo spread of the pick and place poses, rad.
+    mass : float
+        The nominal cycle's load, kg.
+    mass_range : (float, float)
+        Monte Carlo range of the load, kg.
+    nominal_payload : float
+        The model-based laws' fixed payload, kg.
+    bandwidth : float
+        The controllers' bandwidth, rad/s.
+    times : tuple of float
+        Move to pick, attach, move to place, release, return, s.
+    duration : float
+        s.
+    design : ArmDesign or None
+        The controllers' design knobs (None: :class:`ArmDesign` at ``bandwidth``).
+    """
 
     name: str
     arm_factory: Callable[[], SerialArm]
@@ -121,8 +146,22 @@ ARM_CONTROLLERS = tuple(spec.name for spec in arm_laws())
 
 
 def arm_controller(name: str, arm: SerialArm, case: ArmCase, design=None) -> ArmController:
-    """The controller ``name`` of :data:`ARM_CONTROLLERS` for ``arm``, its gains from the joint inertias of
-    ``case`` and ``design`` (a :class:`~payloadctl.arms.ArmDesign`; None: the shipped one)."""
+    """The controller ``name`` of :data:`ARM_CONTROLLERS` for ``arm``, its gains from the joint inertias of ``case``.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`ARM_CONTROLLERS`.
+    arm : SerialArm
+    case : ArmCase
+        Its home pose and nominal payload give the joint inertias ``J_i = M_ii(home, nominal_payload)``.
+    design : ArmDesign or None
+        The design knobs; None: the case's (:meth:`ArmCase.default_design`).
+
+    Returns
+    -------
+    ArmController
+    """
     if design is None:
         design = case.default_design()
     use = _arm_use(name)
