@@ -159,10 +159,11 @@ def run(args) -> int:
     print(f"best gains: {gains}")
     print(f"  best,  training: {_score(_training(report))}")
     print(f"  best,  held-out (seed {c.seed + 1}): {_score(report.heldout_best)}")
+    from ..arms.scenarios import CASES
     from ..scenarios import PAPER_NAMES
-    from . import arm_cmds
 
-    start = "paper" if getattr(c.scenario, "name", None) in PAPER_NAMES or arm_cmds.is_arm(args.scenario) else "start"
+    shipped = getattr(c.scenario, "name", None) in PAPER_NAMES or args.scenario in CASES
+    start = "paper" if shipped else "start"
     print(f"  {start}, training: cost {report.paper_cost:.5g}")  # the scenario's own gains: the first trial
     print(f"  {start}, held-out (seed {c.seed + 1}): {_score(report.heldout_paper)}")
     try:
