@@ -104,3 +104,12 @@ def test_simulate_runs_the_ur5_cycle(tmp_path):
     )
     record = json.loads((out / "ur5_pick_place_pid.json").read_text())
     assert record["ok"] and len(record["joints"]) == 6 and record["tool_max_error"] < 0.3
+    assert len(record["torque_limit_share"]) == 6 and all(0 <= x < 0.5 for x in record["torque_limit_share"])
+
+
+def test_the_share_at_the_torque_limit_counts_clipped_samples():
+    from payloadctl.cli.arm_cmds import _limit_share
+
+    # three samples reached, then a divergence (NaN); the last row repeats the held torque and is not a sample
+    torque = np.array([[5.0, 1.0], [-5.0, 2.0], [4.0, 3.0], [np.nan, np.nan], [np.nan, np.nan]])
+    assert _limit_share(torque, [5.0, 3.0]).tolist() == [2 / 3, 1 / 3]

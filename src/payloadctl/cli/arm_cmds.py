@@ -79,6 +79,17 @@ def _overrides(name: str, controller: str, assignments):
         raise UsageError(f"--set: {exc}") from None
 
 
+def _limit_share(torque: np.ndarray, limits) -> np.ndarray:
+    """Per joint, the share of the samples the run reached (0 to 1) whose applied torque sat at its limit (N m):
+    the applied torque is the law's clipped to the limit, so it equals the limit exactly there."""
+    tau = torque[:-1]
+    reached = np.all(np.isfinite(tau), axis=1)
+    if not reached.any():
+        return np.full(tau.shape[1], np.nan)
+    at = np.abs(tau[reached]) >= np.asarray(limits, dtype=float)
+    return at.mean(axis=0)
+
+
 def _precompile(case: str, names: list[str], runs: int) -> None:
     """On a cold cache, the arm loops that batches of ``runs`` runs of the arm scenario ``case`` under the
     controllers ``names`` need, in parallel processes: one job per loop (controllers of one law class share it, so
@@ -110,7 +121,7 @@ def simulate(args) -> int:
     run = simulate_arm(sc)
     res = run.result
     status = int(res.status[0])
-    message = status_message(status, float(res.last[0]) * sc.sample_time)
+    message = status_message(status, float(res.last[0]) * sc.sample_time, max_error=sc.max_error)
     print(f"{sc.name} / {names[0]}: {message}")
     from ..metrics import NAMES
 
@@ -118,12 +129,19 @@ def simulate(args) -> int:
         iae, emax, eff = (res.metrics[0, j, NAMES.index(k)] for k in ("iae", "max_abs_error", "control_effort"))
         print(f"  joint {j + 1}: iae {iae:.6g} rad, max|e| {emax:.6g} rad, effort {eff:.6g} N^2 m^2 s")
     print(f"  tool: max error {res.tool_max_error[0]:.6g} m, mean error {res.tool_mean_error[0]:.6g} m")
+    share = _limit_share(run.torque, sc.arm.torque_limit)
+    from ..simulation import INPUT_LIMIT_SHARE
+
+    for pinned in np.flatnonzero(share > INPUT_LIMIT_SHARE).tolist():
+        print(f"  warning: joint {pinned + 1} sat at its torque limit for {100 * share[pinned]:.1f} % of the "
+              f"samples (more than {100 * INPUT_LIMIT_SHARE:g} %): the law has no authority left")  # fmt: skip
     stem = f"{sc.name}_{names[0]}"
     record = {
         "scenario": sc.name, "controller": names[0], "overrides": list(args.overrides), "ok": status == 0,
         "message": message,
         "joints": [{k: json_number(res.metrics[0, j, i]) for i, k in enumerate(NAMES)} for j in range(sc.arm.dof)],
         "tool_max_error": json_number(res.tool_max_error[0]), "tool_mean_error": json_number(res.tool_mean_error[0]),
+        "torque_limit_share": [json_number(x) for x in share],
     }  # fmt: skip
     try:
         write_json(out / f"{stem}.json", record)
