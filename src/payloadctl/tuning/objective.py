@@ -89,8 +89,8 @@ def make_problem(
     penalty : float
         Cost of a diverged feasible run, metric units, > 0.
     spec : RandomSpec or None
-        What is drawn; default :meth:`payloadctl.montecarlo.RandomSpec.for_scenario` (payloads over the plant's
-        range, +-20 % plant parameters).
+        What is drawn; default :meth:`payloadctl.montecarlo.RandomSpec.for_scenario` (the scenario's declared
+        ranges, +-20 % on its perturbed plant fields; refused for a scenario without ranges).
 
     Returns
     -------
