@@ -29,6 +29,9 @@ import math
 import tomllib
 from pathlib import Path
 
+from ._model import SerialArm
+from .design import design_for_arm
+
 _CYCLE = ("home", "pick", "place", "times", "duration", "mass", "mass_range", "pose_spread", "nominal_payload")
 
 
@@ -116,3 +119,33 @@ def read(path) -> dict:
         out[k] = _number(f"{p.name}: cycle.{k}", cycle[k])
     out["bandwidth"] = _number(f"{p.name}: cycle.bandwidth", cycle["bandwidth"]) if "bandwidth" in cycle else None
     return out
+
+
+def case_fields(path) -> dict:
+    """The keyword arguments of :class:`~payloadctl.arms.scenarios.ArmCase` for the file at ``path``: its arm from
+    the URDF, its cycle, and the design from the arm (:func:`~payloadctl.arms.design_for_arm`) unless the file
+    gives a ``bandwidth``.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    dict
+    """
+    doc = read(path)
+    urdf, tool = str(doc["urdf"]), doc["tool_link"]
+
+    def factory(tool_offset=doc["tool_offset"]) -> SerialArm:
+        return SerialArm.from_urdf(urdf, tool_offset=tool_offset, tool_link=tool)
+
+    arm = factory()
+    if len(doc["home"]) != arm.dof:
+        raise ValueError(f"{Path(path).name}: cycle.home has {len(doc['home'])} angles; allowed: {arm.dof}")
+    design = None if doc["bandwidth"] is not None else design_for_arm(arm, doc["home"], doc["mass_range"])
+    keep = ("name", "home", "pick", "place", "pose_spread", "mass", "mass_range", "nominal_payload", "times")
+    return {
+        **{k: doc[k] for k in keep}, "arm_factory": factory, "duration": doc["duration"], "design": design,
+        "bandwidth": doc["bandwidth"] if design is None else design.bandwidth,
+    }  # fmt: skip

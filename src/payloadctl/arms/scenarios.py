@@ -40,9 +40,8 @@ from ..lawspec import ArmUse
 from ..schedules import Schedule
 from ._model import SerialArm
 from .control import ArmBatchResult, ArmController, ArmScenario, Structure, run_arm_batch
-from .cycle_file import is_arm_file
-from .cycle_file import read as read_arm_file
-from .design import ArmDesign, design_for_arm
+from .cycle_file import case_fields, is_arm_file
+from .design import ArmDesign
 from .shipped import planar_2link, puma560
 
 
@@ -213,23 +212,7 @@ def arm_case(name: str) -> ArmCase:
 
 @functools.lru_cache(maxsize=32)
 def _file_case(path: str) -> ArmCase:
-    doc = read_arm_file(path)
-    urdf, tool = str(doc["urdf"]), doc["tool_link"]
-
-    def factory(tool_offset=doc["tool_offset"]) -> SerialArm:
-        return SerialArm.from_urdf(urdf, tool_offset=tool_offset, tool_link=tool)
-
-    arm = factory()
-    if len(doc["home"]) != arm.dof:
-        raise ValueError(f"{Path(path).name}: cycle.home has {len(doc['home'])} angles; allowed: {arm.dof}")
-    design = None
-    if doc["bandwidth"] is None:
-        design = design_for_arm(arm, doc["home"], doc["mass_range"])
-    fields = {k: doc[k] for k in ("home", "pick", "place", "pose_spread", "mass", "nominal_payload", "times")}
-    return ArmCase(
-        name=doc["name"], arm_factory=factory, mass_range=doc["mass_range"], duration=doc["duration"], design=design,
-        bandwidth=design.bandwidth if design is not None else doc["bandwidth"], **fields,
-    )  # fmt: skip
+    return ArmCase(**case_fields(path))
 
 
 def _cycle(case: ArmCase, pick, place, mass) -> tuple[tuple, Schedule]:

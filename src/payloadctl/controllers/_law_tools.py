@@ -82,6 +82,19 @@ def check_model_payload(name: str, value: float, model) -> float:
     return m
 
 
+def fuzzy_for_plant(law: str, plant, point) -> dict:
+    """The fields the fuzzy laws' defaults for a plant of one's own derive from it (``point``: its
+    :class:`~payloadctl.lawspec.PlantPoint`): 11 memberships over its stated x1 range, the sign of g from g0,
+    g's weights starting at g0 and bounded below by ``0.2 |g0|``; order 2 (the paper's error dynamics and
+    Lyapunov Q). The learning rates keep the class defaults (not derived: tune them)."""
+    from ..fuzzy import GaussianBasis
+
+    point.require_order(law, 2, plant.order)
+    lo, hi = point.require_angle_range(law)
+    return dict(basis=GaussianBasis.evenly_spaced(lo, hi, 11, (hi - lo) / 10, 0, True), gain_sign=point.gain_sign,
+                gain_bound=0.2 * abs(point.g0), initial_f_weights=0.0, initial_g_weights=point.g0)  # fmt: skip
+
+
 def nonzero(name: str, value: float, unit: str = "") -> float:
     """Return ``value`` as float, or raise if it is not a finite number != 0."""
     try:

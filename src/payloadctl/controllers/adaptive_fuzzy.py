@@ -14,6 +14,7 @@ from .._jit import jit_inline, jit_loop_leaf, row_count
 from ..fuzzy import GaussianBasis, basis_lanes, basis_structure, divisor
 from ..lawspec import ArmUse, LawSpec, Range, paper_plants
 from ._base import ControllerBase
+from ._law_tools import fuzzy_for_plant
 
 # parameter layout of parameters(): a head, then lambda = [lambda_n ... lambda_1], p_n, the initial weights
 AFC_N, AFC_GAMMA_F, AFC_GAMMA_G, AFC_LEAK, AFC_SIGN, AFC_BOUND, AFC_RULES, AFC_HEAD = range(8)
@@ -364,17 +365,6 @@ def _arm_joint_laws(inertias, torque_limits, design) -> tuple:
     )  # fmt: skip
 
 
-def _for_plant(plant, point) -> AdaptiveFuzzy:
-    """A plant of one's own (order 2): the paper's error dynamics and learning rates (not derived: tune them), 11
-    memberships over the plant's stated x1 range, the sign of g from g0 at the nominal point, g's weights starting
-    at g0 and bounded below by ``0.2 |g0|``."""
-    point.require_order("afc", 2, plant.order)
-    lo, hi = point.require_angle_range("afc")
-    return AdaptiveFuzzy(basis=GaussianBasis.evenly_spaced(lo, hi, 11, (hi - lo) / 10, 0, True),
-                         gain_sign=point.gain_sign, gain_bound=0.2 * abs(point.g0), initial_f_weights=0.0,
-                         initial_g_weights=point.g0)  # fmt: skip
-
-
 SPEC = LawSpec(
     name="afc",
     cls=AdaptiveFuzzy,
@@ -389,7 +379,7 @@ SPEC = LawSpec(
             gain_bound=1.0,
             initial_g_weights=20.0,
         ),
-        other=_for_plant,
+        other=lambda plant, point: AdaptiveFuzzy(**fuzzy_for_plant("afc", plant, point)),
     ),
     space={
         "learning_rate_f": Range(1.0, 1e7, log=True),

@@ -15,10 +15,9 @@ import numpy as np
 
 from .. import _validate as v
 from .._jit import jit_inline, row_count
-from ..fuzzy import GaussianBasis
 from ..lawspec import LawSpec, Range, paper_plants
 from . import adaptive_fuzzy as afc
-from ._law_tools import sat
+from ._law_tools import fuzzy_for_plant, sat
 from .adaptive_fuzzy import AdaptiveFuzzy
 
 SCRATCH_ROWS = afc.SCRATCH_ROWS
@@ -114,16 +113,6 @@ class RobustFuzzy(AdaptiveFuzzy):
         return None
 
 
-def _for_plant(plant, point) -> RobustFuzzy:
-    """A plant of one's own (order 2): as the AFC's default for it (basis over the stated x1 range, sign and
-    initial g from g0), the robust term's class defaults."""
-    point.require_order("robust_afc", 2, plant.order)
-    lo, hi = point.require_angle_range("robust_afc")
-    return RobustFuzzy(basis=GaussianBasis.evenly_spaced(lo, hi, 11, (hi - lo) / 10, 0, True),
-                       gain_sign=point.gain_sign, gain_bound=0.2 * abs(point.g0), initial_f_weights=0.0,
-                       initial_g_weights=point.g0)  # fmt: skip
-
-
 SPEC = LawSpec(
     name="robust_afc",
     cls=RobustFuzzy,
@@ -139,7 +128,7 @@ SPEC = LawSpec(
             robust_gain=2.0,
             robust_boundary_layer=0.5,
         ),
-        other=_for_plant,
+        other=lambda plant, point: RobustFuzzy(**fuzzy_for_plant("robust_afc", plant, point)),
     ),
     space={
         "learning_rate_f": Range(1.0, 1e7, log=True),
