@@ -1,10 +1,10 @@
 """The arm scenarios (``two_link_payload``, ``six_joint_payload``) under ``simulate``, ``montecarlo`` and ``compare``.
 
-Each command hands a scenario name of :data:`payloadctl.arms.scenarios.CASES` to the function of the same name
-here; the options mean what they mean for the one-joint scenarios, and those an arm scenario has no use for
-(``--parameter-spread``, ``--noise-std``, ``--objective`` other than ``iae``, ``--set`` under ``compare`` and
-``tune``) are refused, never ignored. ``tune`` and ``compare --gains tuned`` work on the controllers' design knobs
-(``payloadctl.arms.tuning``).
+Each command hands a scenario name of :data:`payloadctl.arms.scenarios.CASES`, or an arm scenario file of one's own
+(:mod:`payloadctl.arms.cycle_file`), to the function of the same name here; the options mean what they mean for
+the one-joint scenarios, and those an arm scenario has no use for (``--parameter-spread``, ``--noise-std``,
+``--objective`` other than ``iae``, ``--set`` under ``compare`` and ``tune``) are refused, never ignored. ``tune``
+and ``compare --gains tuned`` work on the controllers' design knobs (``payloadctl.arms.tuning``).
 """
 
 from __future__ import annotations
