@@ -52,9 +52,11 @@ def test_declared_ranges_are_drawn_and_checked():
     for run in variations(vb, 8, 3, spec):
         assert all(0.0 <= m <= 0.02 for m in run["payload"].values)
         assert all(0.1 <= r <= 0.2 for r in run["setpoint"].values)
+    swapped = replace(paper_vb(), ranges=replace(own, perturbed_parameters=("spring_constant",)))
     with pytest.raises(ValueError, match=r"ranges.perturbed_parameters contains 'spring_constant', not a number "
                                          r"field of DCServo; allowed: .*torque_constant"):  # fmt: skip
-        replace(paper_vb(), ranges=replace(own, perturbed_parameters=("spring_constant",)))
+        RandomSpec.for_scenario(swapped, parameter_spread=0.2)
+    assert RandomSpec.for_scenario(swapped, parameter_spread=0.0).parameter_spread == 0.0  # nothing perturbed
     with pytest.raises(ValueError, match=r"payload=\(-1.0, 1.0\) is not allowed; allowed: masses >= 0 kg"):
         MonteCarloRanges(payload=(-1.0, 1.0), setpoint=(0.0, 1.0))
 

@@ -137,18 +137,42 @@ class Scenario:
     ranges: MonteCarloRanges | None = None
 
     def __post_init__(self) -> None:
-        if self.ranges is None:
-            return
-        if not isinstance(self.ranges, MonteCarloRanges):
+        if self.ranges is not None and not isinstance(self.ranges, MonteCarloRanges):
             raise ValueError(f"ranges={self.ranges!r} is not allowed; allowed: a MonteCarloRanges or None")
+
+    def check_ranges(self, perturbed: bool = True) -> MonteCarloRanges:
+        """The scenario's Monte Carlo ranges, checked against its plant (what a Monte Carlo draws from).
+
+        Parameters
+        ----------
+        perturbed : bool
+            Whether the plant fields will be perturbed (then each must be a number field of the plant).
+
+        Returns
+        -------
+        MonteCarloRanges
+
+        Raises
+        ------
+        ValueError
+            Without ranges (the message says what to declare), or for a perturbed parameter that is not a number
+            field of the plant (a plant swapped by ``replace`` keeps the ranges it was given).
+        """
+        if self.ranges is None:
+            raise ValueError(
+                f"scenario {self.name!r} declares no Monte Carlo ranges; allowed: a scenario with "
+                "ranges=MonteCarloRanges(payload=(low, high) kg, setpoint=(low, high) rad, perturbed_parameters="
+                f"(fields of {type(self.plant).__name__}, or none)) (a [montecarlo] table in a scenario file)"
+            )
         fields = {f.name for f in dataclasses.fields(self.plant) if f.init}
-        for name in self.ranges.perturbed_parameters:
+        for name in self.ranges.perturbed_parameters if perturbed else ():
             if name not in fields or not isinstance(getattr(self.plant, name), float | int):
                 allowed = ", ".join(sorted(f for f in fields if isinstance(getattr(self.plant, f), float)))
                 raise ValueError(
                     f"ranges.perturbed_parameters contains {name!r}, not a number field of "
                     f"{type(self.plant).__name__}; allowed: {allowed or 'none (leave it empty)'}"
                 )
+        return self.ranges
 
     @property
     def controller_names(self) -> tuple[str, ...]:

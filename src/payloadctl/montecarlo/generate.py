@@ -93,14 +93,7 @@ class RandomSpec:
             For a scenario without ``ranges``: nothing is borrowed from another plant; the message says what to
             declare.
         """
-        ranges = getattr(scenario, "ranges", None)
-        if ranges is None:
-            name = getattr(scenario, "name", "?")
-            raise ValueError(
-                f"scenario {name!r} declares no Monte Carlo ranges; allowed: a scenario with "
-                "ranges=MonteCarloRanges(payload=(low, high) kg, setpoint=(low, high) rad, perturbed_parameters="
-                f"(fields of {type(scenario.plant).__name__}, or none)) (a [montecarlo] table in a scenario file)"
-            )
+        ranges = scenario.check_ranges(perturbed=parameter_spread > 0)
         return cls(
             payload_low=ranges.payload[0],
             payload_high=ranges.payload[1],
