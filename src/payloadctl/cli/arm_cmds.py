@@ -1,10 +1,10 @@
 """The arm scenarios (``two_link_payload``, ``six_joint_payload``) under ``simulate``, ``montecarlo`` and ``compare``.
 
-Each command hands a scenario name of :data:`payloadctl.arms.scenarios.CASES` to the function of the same name
-here; the options mean what they mean for the one-joint scenarios, and those an arm scenario has no use for
-(``--parameter-spread``, ``--noise-std``, ``--objective`` other than ``iae``, ``--set`` under ``compare`` and
-``tune``) are refused, never ignored. ``tune`` and ``compare --gains tuned`` work on the controllers' design knobs
-(``payloadctl.arms.tuning``).
+Each command hands a scenario name of :data:`payloadctl.arms.scenarios.CASES`, or an arm scenario file of one's own
+(:mod:`payloadctl.arms.cycle_file`), to the function of the same name here; the options mean what they mean for
+the one-joint scenarios, and those an arm scenario has no use for (``--parameter-spread``, ``--noise-std``,
+``--objective`` other than ``iae``, ``--set`` under ``compare`` and ``tune``) are refused, never ignored. ``tune``
+and ``compare --gains tuned`` work on the controllers' design knobs (``payloadctl.arms.tuning``).
 """
 
 from __future__ import annotations
@@ -20,9 +20,9 @@ from ._common import json_number, output_dir
 
 def is_arm(name: str) -> bool:
     """Whether ``name`` is an arm scenario."""
-    from ..arms.scenarios import CASES
+    from ..arms.scenarios import is_arm as arm_scenario_name
 
-    return name in CASES
+    return arm_scenario_name(name)
 
 
 def _controllers(text: str) -> list[str]:
@@ -43,11 +43,14 @@ def _overrides(name: str, controller: str, assignments):
     """The scenario with ``--set mass=KG``, ``duration=S`` and ``<controller>.<knob>=VALUE`` (a design knob of
     :class:`~payloadctl.arms.ArmDesign`, as ``tune`` writes them in best.toml)."""
     from ..arms.control import with_controller
-    from ..arms.scenarios import CASES, arm_controller, arm_scenario
+    from ..arms.scenarios import arm_case, arm_controller, arm_scenario
     from ..arms.tuning import ArmFamily
+    from ..laws import law
 
     design = ArmFamily(name).controller(controller)
-    knobs = [f.name for f in dataclasses.fields(design)]
+    use = law(controller).arm
+    # the knobs this law reads (its design space): another law's knob would be accepted and change nothing
+    knobs = list(use.space) if use is not None and use.space else [f.name for f in dataclasses.fields(design)]
     allowed = "mass=KG, duration=S, " + ", ".join(f"{controller}.{k}=VALUE" for k in knobs)
     mass, duration = None, None
     changes: dict[str, float] = {}
@@ -69,11 +72,22 @@ def _overrides(name: str, controller: str, assignments):
     try:
         out = arm_scenario(name, controller, mass)
         if changes:
-            ctrl = arm_controller(controller, out.arm, CASES[name], dataclasses.replace(design, **changes))
+            ctrl = arm_controller(controller, out.arm, arm_case(name), dataclasses.replace(design, **changes))
             out = with_controller(out, ctrl)
         return dataclasses.replace(out, duration=duration) if duration is not None else out
     except ValueError as exc:
         raise UsageError(f"--set: {exc}") from None
+
+
+def _limit_share(torque: np.ndarray, limits) -> np.ndarray:
+    """Per joint, the share of the samples the run reached (0 to 1) whose applied torque sat at its limit (N m):
+    the applied torque is the law's clipped to the limit, so it equals the limit exactly there."""
+    tau = torque[:-1]
+    reached = np.all(np.isfinite(tau), axis=1)
+    if not reached.any():
+        return np.full(tau.shape[1], np.nan)
+    at = np.abs(tau[reached]) >= np.asarray(limits, dtype=float)
+    return at.mean(axis=0)
 
 
 def _precompile(case: str, names: list[str], runs: int) -> None:
@@ -107,7 +121,7 @@ def simulate(args) -> int:
     run = simulate_arm(sc)
     res = run.result
     status = int(res.status[0])
-    message = status_message(status, float(res.last[0]) * sc.sample_time)
+    message = status_message(status, float(res.last[0]) * sc.sample_time, max_error=sc.max_error)
     print(f"{sc.name} / {names[0]}: {message}")
     from ..metrics import NAMES
 
@@ -115,12 +129,19 @@ def simulate(args) -> int:
         iae, emax, eff = (res.metrics[0, j, NAMES.index(k)] for k in ("iae", "max_abs_error", "control_effort"))
         print(f"  joint {j + 1}: iae {iae:.6g} rad, max|e| {emax:.6g} rad, effort {eff:.6g} N^2 m^2 s")
     print(f"  tool: max error {res.tool_max_error[0]:.6g} m, mean error {res.tool_mean_error[0]:.6g} m")
+    share = _limit_share(run.torque, sc.arm.torque_limit)
+    from ..simulation import INPUT_LIMIT_SHARE
+
+    for pinned in np.flatnonzero(share > INPUT_LIMIT_SHARE).tolist():
+        print(f"  warning: joint {pinned + 1} sat at its torque limit for {100 * share[pinned]:.1f} % of the "
+              f"samples (more than {100 * INPUT_LIMIT_SHARE:g} %): the law has no authority left")  # fmt: skip
     stem = f"{sc.name}_{names[0]}"
     record = {
         "scenario": sc.name, "controller": names[0], "overrides": list(args.overrides), "ok": status == 0,
         "message": message,
         "joints": [{k: json_number(res.metrics[0, j, i]) for i, k in enumerate(NAMES)} for j in range(sc.arm.dof)],
         "tool_max_error": json_number(res.tool_max_error[0]), "tool_mean_error": json_number(res.tool_mean_error[0]),
+        "torque_limit_share": [json_number(x) for x in share],
     }  # fmt: skip
     try:
         write_json(out / f"{stem}.json", record)
@@ -156,6 +177,11 @@ def _refuse(args, **allowed) -> None:
     for option, default in allowed.items():
         value = getattr(args, option, default)
         if value != default:
+            if option == "overrides":  # argparse's destination of --set
+                raise UsageError(
+                    f"--set {' '.join(value)} is not allowed for the arm scenario {args.scenario!r} here; allowed: "
+                    "none (simulate takes --set; tune takes the design knobs as its search space)"
+                )
             flag = "--" + option.replace("_", "-")
             raise UsageError(
                 f"{flag}={value!r} is not allowed for the arm scenario {args.scenario!r}; allowed: {default!r}"
@@ -249,7 +275,9 @@ def compare(args) -> int:
     names = _controllers(args.controllers)
     designs, sources = _tuned(args, names)
     label = args.gains if args.gains in ("paper", "tuned") else Path(args.gains).name
-    out = output_dir(args.out or f"results/compare/{args.scenario}_{label}")
+    from ..arms.scenarios import arm_case
+
+    out = output_dir(args.out or f"results/compare/{arm_case(args.scenario).name}_{label}")
     _precompile(args.scenario, names, args.runs)
     league = compare_arms(args.scenario, names, args.runs, args.seed, args.threads, designs, sources)
     kind = "shipped" if args.gains == "paper" else "tuned"
