@@ -136,6 +136,7 @@ def test_gallery_has_the_ten_examples_with_titles():
         "plot_8_two_link_arm.py",
         "plot_9_arm_closed_loop.py",
         "plot_10_realtime_loop.py",
+        "plot_9b_own_plant.py",
     ]
     for name in scripts:
         doc = (ROOT / "examples" / name).read_text().split('"""')[1].strip().splitlines()

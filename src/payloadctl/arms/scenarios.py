@@ -26,9 +26,11 @@ controller only (a spec without a one-joint ``default``, of class ``PID``).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -38,13 +40,39 @@ from ..lawspec import ArmUse
 from ..schedules import Schedule
 from ._model import SerialArm
 from .control import ArmBatchResult, ArmController, ArmScenario, Structure, run_arm_batch
+from .cycle_file import case_fields, is_arm_file
 from .design import ArmDesign
 from .shipped import planar_2link, puma560
 
 
 @dataclass(frozen=True)
 class ArmCase:
-    """A scenario family: the arm, the poses, timing, payload range (kg) and the controllers' design values."""
+    """A scenario family: the arm, the poses, timing, payload range (kg) and the controllers' design values.
+
+    Parameters
+    ----------
+    name : str
+    arm_factory : callable
+        ``() -> SerialArm``.
+    home, pick, place : tuple of float
+        Poses of the cycle, rad (one angle per joint).
+    pose_spread : float
+        Monte Carlo spread of the pick and place poses, rad.
+    mass : float
+        The nominal cycle's load, kg.
+    mass_range : (float, float)
+        Monte Carlo range of the load, kg.
+    nominal_payload : float
+        The model-based laws' fixed payload, kg.
+    bandwidth : float
+        The controllers' bandwidth, rad/s.
+    times : tuple of float
+        Move to pick, attach, move to place, release, return, s.
+    duration : float
+        s.
+    design : ArmDesign or None
+        The controllers' design knobs (None: :class:`ArmDesign` at ``bandwidth``).
+    """
 
     name: str
     arm_factory: Callable[[], SerialArm]
@@ -58,9 +86,14 @@ class ArmCase:
     bandwidth: float  # rad/s
     times: tuple  # s: move to pick, attach, move to place, release, return
     duration: float  # s
+    design: ArmDesign | None = None  # the controllers' design knobs; None: ArmDesign(bandwidth)
 
     def arm(self) -> SerialArm:
         return self.arm_factory()
+
+    def default_design(self) -> ArmDesign:
+        """The controllers' design knobs: ``design``, else the defaults at ``bandwidth``."""
+        return ArmDesign(bandwidth=self.bandwidth) if self.design is None else self.design
 
 
 CASES = {
@@ -112,10 +145,24 @@ ARM_CONTROLLERS = tuple(spec.name for spec in arm_laws())
 
 
 def arm_controller(name: str, arm: SerialArm, case: ArmCase, design=None) -> ArmController:
-    """The controller ``name`` of :data:`ARM_CONTROLLERS` for ``arm``, its gains from the joint inertias of
-    ``case`` and ``design`` (a :class:`~payloadctl.arms.ArmDesign`; None: the shipped one)."""
+    """The controller ``name`` of :data:`ARM_CONTROLLERS` for ``arm``, its gains from the joint inertias of ``case``.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`ARM_CONTROLLERS`.
+    arm : SerialArm
+    case : ArmCase
+        Its home pose and nominal payload give the joint inertias ``J_i = M_ii(home, nominal_payload)``.
+    design : ArmDesign or None
+        The design knobs; None: the case's (:meth:`ArmCase.default_design`).
+
+    Returns
+    -------
+    ArmController
+    """
     if design is None:
-        design = ArmDesign(bandwidth=case.bandwidth)
+        design = case.default_design()
     use = _arm_use(name)
     laws = use.joint_laws(_inertias(arm, case), arm.torque_limit, design)
     structure = Structure[use.structure.upper()]
@@ -125,9 +172,47 @@ def arm_controller(name: str, arm: SerialArm, case: ArmCase, design=None) -> Arm
 
 
 def _case(name: str) -> ArmCase:
-    if name not in CASES:
-        raise ValueError(f"scenario={name!r} is not an arm scenario; allowed: {', '.join(CASES)}")
-    return CASES[name]
+    return arm_case(name)
+
+
+def is_arm(name) -> bool:
+    """Whether ``name`` is an arm scenario: a name of :data:`CASES` or an arm scenario file
+    (:mod:`payloadctl.arms.cycle_file`)."""
+    return name in CASES or is_arm_file(name)
+
+
+def arm_case(name: str) -> ArmCase:
+    """The arm scenario family ``name``: one of :data:`CASES`, or an arm scenario file of one's own.
+
+    Parameters
+    ----------
+    name : str
+        A name of :data:`CASES`, or a ``.toml`` file with ``[arm]`` and ``[cycle]`` tables
+        (:mod:`payloadctl.arms.cycle_file`: a URDF, its tool link and a pick-and-place cycle). Without a
+        ``bandwidth``, the controllers' design knobs come from the arm (:func:`~payloadctl.arms.design_for_arm`).
+
+    Returns
+    -------
+    ArmCase
+
+    Raises
+    ------
+    ValueError
+        For an unknown name or a bad file (one line naming the key).
+    """
+    if name in CASES:
+        return CASES[name]
+    if is_arm_file(name):
+        return _file_case(str(Path(name).resolve()))
+    raise ValueError(
+        f"scenario={name!r} is not an arm scenario; allowed: {', '.join(CASES)}, or an arm scenario file (.toml "
+        "with [arm] and [cycle])"
+    )
+
+
+@functools.lru_cache(maxsize=32)
+def _file_case(path: str) -> ArmCase:
+    return ArmCase(**case_fields(path))
 
 
 def _cycle(case: ArmCase, pick, place, mass) -> tuple[tuple, Schedule]:
@@ -161,7 +246,7 @@ def arm_scenario(name: str, controller: str = "smc", mass: float | None = None) 
     setpoints, payload = _cycle(case, case.pick, case.place, m)
     return ArmScenario(
         arm=arm, controller=arm_controller(controller, arm, case), setpoints=setpoints, payload=payload,
-        duration=case.duration, name=name,
+        duration=case.duration, name=case.name,
     )  # fmt: skip
 
 
@@ -200,7 +285,12 @@ def random_arm_scenarios(name: str, controller: str, runs: int, seed: int = 0) -
         setpoints, payload = _cycle(case, picks[i], places[i], masses[i])
         out.append(
             ArmScenario(
-                arm=arm, controller=ctrl, setpoints=setpoints, payload=payload, duration=case.duration, name=name
+                arm=arm,
+                controller=ctrl,
+                setpoints=setpoints,
+                payload=payload,
+                duration=case.duration,
+                name=case.name,
             )
         )
     return out
@@ -265,7 +355,8 @@ def compare_arms(
     designs : dict or None
         Controller name -> :class:`~payloadctl.arms.ArmDesign` (tuned knobs); the shipped design otherwise.
     sources : dict or None
-        Controller name -> where its gains come from, for the ``gains`` column (default "shipped").
+        Controller name -> where its gains come from, for the ``gains`` column (default "shipped", "from the arm"
+        for an arm scenario file).
 
     Returns
     -------
@@ -290,7 +381,8 @@ def compare_arms(
         res, _ = run_arm_batch(scen, threads=threads)
         results[c] = JointSum(res)
         tables[c] = {"tool_max_error": res.tool_max_error, "tool_mean_error": res.tool_mean_error}
-    rows = league_rows(results, feas, gains={c: sources.get(c, "shipped") for c in controllers})
+    default = "shipped" if name in CASES else "from the arm"  # a file's design: design_for_arm or its bandwidth
+    rows = league_rows(results, feas, gains={c: sources.get(c, default) for c in controllers})
     for r in rows:
         t = tables[r["controller"]]["tool_mean_error"]
         r["tool_mean_error_median"] = float(np.nanmedian(t)) if np.isfinite(t).any() else math.nan

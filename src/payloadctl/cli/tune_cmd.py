@@ -31,7 +31,7 @@ def add_parser(subparsers) -> None:
                    help="two or three metrics: a multi-objective study, its Pareto front in pareto.csv")  # fmt: skip
     p.add_argument("--constraint", action="append", default=[], metavar="METRIC<=BOUND",
                    help="with --objectives: a bound on a metric's cost, or failed<=RATE (repeatable)")  # fmt: skip
-    p.add_argument("--population", type=int, default=20, help="with --objectives: NSGA-II's population (20)")
+    p.add_argument("--population", type=int, default=None, help="with --objectives: NSGA-II's population (20)")
     p.add_argument("--penalty", type=float, default=1.0, help="cost of an all-diverged batch, metric units (1.0)")
     p.add_argument("--sampler", default=None,
                    help="cmaes (CMA-ES, lr_adapt) or tpe (cmaes); with --objectives: nsga2 or tpe (nsga2)")  # fmt: skip
@@ -134,6 +134,8 @@ def run(args) -> int:
         return _pareto.tune(args, config_from_args, _client)
     if args.constraint:
         raise UsageError(f"--constraint {args.constraint[0]!r} is not allowed without --objectives; allowed: none")
+    if args.population is not None:
+        raise UsageError(f"--population={args.population!r} is not allowed without --objectives; allowed: none")
     config = config_from_args(args)
     out = output_dir(args.out or str(Path("results") / "tune" / f"{config.scenario.name}_{config.controller}"))
     bars: list = []  # the bar appears once the study is open (after every check)
@@ -173,8 +175,13 @@ def run(args) -> int:
     print(f"best gains: {gains}")
     print(f"  best,  training: {_score(_training(report))}")
     print(f"  best,  held-out (seed {c.seed + 1}): {_score(report.heldout_best)}")
-    print(f"  paper, training: cost {report.paper_cost:.5g}")
-    print(f"  paper, held-out (seed {c.seed + 1}): {_score(report.heldout_paper)}")
+    from ..arms.scenarios import CASES
+    from ..scenarios import PAPER_NAMES
+
+    shipped = getattr(c.scenario, "name", None) in PAPER_NAMES or args.scenario in CASES
+    start = "paper" if shipped else "start"
+    print(f"  {start}, training: cost {report.paper_cost:.5g}")  # the scenario's own gains: the first trial
+    print(f"  {start}, held-out (seed {c.seed + 1}): {_score(report.heldout_paper)}")
     try:
         written = [write_best(out, report), write_trials(out, report, args.format)]
         if not args.no_figure:
