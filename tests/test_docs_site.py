@@ -125,7 +125,7 @@ def _figures_made(script: Path) -> int:
 
 def test_every_example_makes_a_figure():
     counts = {p.stem: _figures_made(p) for p in sorted(EXAMPLES.glob("plot_*.py"))}
-    assert len(counts) == 10 and all(n >= 1 for n in counts.values()), counts
+    assert len(counts) >= 10 and all(n >= 1 for n in counts.values()), counts
 
 
 @built

@@ -38,7 +38,8 @@ def figure_scraper(block, block_vars, gallery_conf):
 
 
 class NumberedSortKey:
-    """The gallery's order: by the number in ``plot_<n>_...py`` (``plot_10`` after ``plot_9``, not after ``plot_1``).
+    """The gallery's order: by the number in ``plot_<n>[letter]_...py`` (``plot_10`` after ``plot_9`` and
+    ``plot_9b``, not after ``plot_1``).
 
     sphinx-gallery calls it with the examples folder, then with each file name (``within_subsection_order`` in
     ``conf.py``).
@@ -48,8 +49,8 @@ class NumberedSortKey:
         self.src_dir = src_dir
 
     def __call__(self, filename: str) -> tuple:
-        m = re.match(r"plot_(\d+)_", filename)
-        return (int(m.group(1)) if m else 1_000_000, filename)
+        m = re.match(r"plot_(\d+)([a-z]?)_", filename)  # plot_9b_... after plot_9_..., before plot_10_...
+        return (int(m.group(1)), m.group(2), filename) if m else (1_000_000, "", filename)
 
     def __repr__(self) -> str:
         return f"<{self.__class__.__name__}>"
