@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import weakref
 
@@ -140,8 +141,12 @@ def _resolve_alias(app, env, node, contnode):
             return None
     else:
         obj = _import(target)
-        if obj is None:
-            return None
+        if obj is None:  # a dataclass field (no class attribute to import): the link goes to its class
+            owner, _, field = target.rpartition(".")
+            cls = _import(owner)
+            if not (dataclasses.is_dataclass(cls) and field in {f.name for f in dataclasses.fields(cls)}):
+                return None
+            obj = cls
         cache = env.app.__dict__.setdefault("_payloadctl_objects", {})
         if not cache:
             for name in domain.objects:
@@ -149,8 +154,12 @@ def _resolve_alias(app, env, node, contnode):
                 if o is not None and not isinstance(o, (int, float, str, tuple, dict)):
                     cache.setdefault(id(o), name)
         target = cache.get(id(obj))
-        if target is None:
-            return None
+        if target is None:  # a method (a new bound object at every access): its class's documented name
+            tail = ".".join(target_parts := node["reftarget"].split(".")[-2:])
+            found = {(e.docname, e.node_id): n for n, e in domain.objects.items() if n.endswith("." + tail)}
+            if len(target_parts) < 2 or len(found) != 1:
+                return None
+            target = next(iter(found.values()))
     entry = domain.objects[target]
     from sphinx.util.nodes import make_refnode
 
