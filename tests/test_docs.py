@@ -107,7 +107,7 @@ def test_home_page_links_every_part():
         assert f":doc:`{part}`" in index or f"<{part}>`" in index, part  # and its paragraph links it
 
 
-def test_gallery_has_the_ten_examples_with_titles():
+def test_gallery_has_the_eleven_examples_with_titles():
     conf = (DOCS / "conf.py").read_text()
     pattern = re.search(r'"filename_pattern": r"([^"]+)"', conf).group(1)
     scripts = sorted(
@@ -125,7 +125,7 @@ def test_gallery_has_the_ten_examples_with_titles():
         "plot_8_two_link_arm.py",
         "plot_9_arm_closed_loop.py",
         "plot_10_realtime_loop.py",
-        "plot_9b_own_plant.py",
+        "plot_11_own_plant.py",
     ]
     for name in scripts:
         doc = (ROOT / "examples" / name).read_text().split('"""')[1].strip().splitlines()
