@@ -24,6 +24,7 @@ COMMANDS = (
     "servo-sim",
     "experiment",
     "identify",
+    "train",
 )
 
 

@@ -78,11 +78,12 @@ def advance_sample(e, k, u, grid, env, xm, ref, acc, scratch):
     return _state_status(x[e], xlo[e], xhi[e])
 
 
-def _step(a, grid, env, state, out, noise, op, error_scale):
+def _step(a, grid, env, state, out, noise, op, error_scale, smoothness):
     """Every live environment over one decision: the action ``a[e]`` (in [-1, 1]) held for ``hold`` samples.
 
     ``state = (k, xm, ref, ostate, acc)``, ``out = (reward, status, done, u_applied, metrics, obs)``: the rewards
-    (mean of ``1 / (1 + |e| / error_scale)`` over the samples reached), the status of an ended episode, whether it
+    (mean of ``1 / (1 + |e| / error_scale)`` over the samples reached, less ``smoothness`` times the change of
+    the normalised applied input since the last decision), the status of an ended episode, whether it
     ended (completed at sample N or diverged), the applied input, the metrics of completed episodes, the next
     observation. ``noise`` (hold, envs, n) standard normals (zeros when noiseless).
     """
@@ -96,7 +97,9 @@ def _step(a, grid, env, state, out, noise, op, error_scale):
     for e in range(a.shape[0]):
         u = min(max(ob.action_input(op, 0, a[e], 0, 1), ulo[e]), uhi[e])
         u_applied[e] = u
+        previous = ostate[e, 2] if op[ob.HISTORY] > 0 else (u - op[ob.U_MID]) / op[ob.U_HALF]
         ob.advance(op, 0, ostate[e], 0, xm[e], ref[e], u, 0, 1)
+        change = abs((u - op[ob.U_MID]) / op[ob.U_HALF] - previous)
         total, count, st, fin = 0.0, 0, engine.OK, False
         for j in range(hold):
             st = advance_sample(e, k[e], u, grid, env, xm, ref, acc, scratch)
@@ -112,7 +115,7 @@ def _step(a, grid, env, state, out, noise, op, error_scale):
                 mt.finish(acc, e, N, Ts, metrics[e])
                 fin = True
                 break
-        reward[e] = total / max(count, 1)
+        reward[e] = total / max(count, 1) - smoothness * change
         status[e] = st
         done[e] = fin or st != engine.OK
         if st != engine.OK:

@@ -56,6 +56,8 @@ class VectorCore:
         Root seed of the episodes, >= 0.
     episode_duration : float or None
         Episode length, s (default the scenario's duration); a whole number of samples.
+    smoothness : float
+        >= 0: weight of the reward's penalty on the change of the normalised input between decisions.
 
     Attributes
     ----------
@@ -73,6 +75,7 @@ class VectorCore:
         randomise: bool = True,
         seed: int = 0,
         episode_duration: float | None = None,
+        smoothness: float = 0.0,
     ) -> None:
         if not isinstance(scenario, Scenario):
             raise ValueError(f"scenario={scenario!r} is not allowed; allowed: a payloadctl Scenario")
@@ -92,6 +95,9 @@ class VectorCore:
         self.random_spec = RandomSpec.for_scenario(scenario, parameter_spread=0.0) if random_spec is None else random_spec
         self.randomise = bool(randomise)
         self.seed = int(seed)
+        if not (isinstance(smoothness, int | float) and 0.0 <= smoothness < np.inf):
+            raise ValueError(f"smoothness={smoothness!r} is not allowed; allowed: a finite number >= 0")
+        self.smoothness = float(smoothness)
         self.episodes = np.zeros(self.num_envs, dtype=np.int64)
         plant = scenario.plant
         self._observe, self._step = _kernels.step_kernel(engine.plant_kernels(plant), plant.kind != GENERIC)
@@ -132,6 +138,7 @@ class VectorCore:
         self._acc = mt.accumulator(N)
         self.obs = np.zeros((N, self.spec.size))
         self._rngs: list = [None] * N
+        self._zeros: np.ndarray | None = None
         self._out = (
             np.zeros(N), np.zeros(N, dtype=np.int64), np.zeros(N, dtype=np.bool_), np.zeros(N),
             np.full((N, len(mt.NAMES)), np.nan), np.zeros((N, self.spec.size)),
@@ -181,6 +188,10 @@ class VectorCore:
         features(self._op, 0, self._ostate[i], 0, self._xm[i], self._ref[i], self.obs[i], 0, 0, 1)
 
     def _noise(self, hold: int) -> np.ndarray:
+        if all(rng is None for rng in self._rngs):
+            if self._zeros is None or self._zeros.shape[0] != hold:
+                self._zeros = np.zeros((hold, self.num_envs, 2))
+            return self._zeros  # noiseless: read only
         out = np.zeros((hold, self.num_envs, 2))
         for i, rng in enumerate(self._rngs):
             if rng is not None:
@@ -224,7 +235,8 @@ class VectorCore:
         obs : ndarray (num_envs, D)
             Next observations (the first of a new episode where one ended).
         reward : ndarray (num_envs,)
-            Mean of ``1 / (1 + |e| / error_scale)`` over the decision's samples (in (0, 1]; e the measured error).
+            Mean of ``1 / (1 + |e| / error_scale)`` over the decision's samples (in (0, 1]; e the measured error),
+            less ``smoothness |a_k - a_(k-1)|`` (the normalised applied inputs).
         terminated : ndarray of bool
             The episode diverged (state out of bounds or not finite, or the error bound).
         truncated : ndarray of bool
@@ -241,7 +253,7 @@ class VectorCore:
         state = (self._k, self._xm, self._ref, self._ostate, self._acc)
         reward, status, done, u, metrics, obs = self._out
         metrics[:] = np.nan
-        self._step(a, self._grid, self._env, state, self._out, self._noise(hold), self._op, self.spec.error_scale)
+        self._step(a, self._grid, self._env, state, self._out, self._noise(hold), self._op, self.spec.error_scale, self.smoothness)
         terminated = done & (status != engine.OK)
         truncated = done & ~terminated
         env = self._env
