@@ -28,6 +28,7 @@ from .controllers import (
     computed_torque,
     payload_estimation,
     pid,
+    policy,
     robust_fuzzy,
     sliding_mode,
     super_twisting,
@@ -45,6 +46,7 @@ LAWS: tuple[LawSpec, ...] = (
     robust_fuzzy.SPEC,
     payload_estimation.SPEC,
     pid.PD_GRAVITY,
+    policy.SPEC,
 )
 """The package's laws, in the order of every table derived from them (the paper's two first)."""
 
