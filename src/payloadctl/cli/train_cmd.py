@@ -22,6 +22,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--history", type=int, default=4, help="past actions and errors in the observation (0-64)")
     p.add_argument("--episode-duration", type=float, default=10.0, help="training episode length, s")
     p.add_argument("--smoothness", type=float, default=0.0, help="reward penalty on input changes (>= 0)")
+    p.add_argument("--parameter-spread", type=float, default=0.1, help="plant parameter spread in training, [0, 1)")
     p.add_argument("--out", required=True, help="folder for policy.npz and train.json")
     p.set_defaults(func=run)
 
@@ -42,6 +43,7 @@ def run(args) -> int:
     config = TrainConfig(
         algo=args.algo, steps=args.steps, seed=args.seed, num_envs=args.envs, hidden=hidden, hold=args.hold,
         history=args.history, episode_duration=args.episode_duration, smoothness=args.smoothness,
+        parameter_spread=args.parameter_spread,
     )  # fmt: skip
     if scenario.plant.order != 2:
         raise UsageError(f"--scenario={args.scenario!r} has a plant of order {scenario.plant.order}; allowed: 2")

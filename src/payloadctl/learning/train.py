@@ -8,7 +8,7 @@ pass (the test of the export compares the two to 1e-12). The critic is larger (6
 
 Training distribution (:func:`training_spec`): episodes of ``episode_duration`` s (10 by default) of the scenario,
 payloads over the scenario's range switching every 2-5 s, set-points in the Monte Carlo range every 3 s, the
-plant parameters spread by +-10 %.
+plant parameters spread by +-``parameter_spread`` (10 % by default).
 """
 
 from __future__ import annotations
@@ -54,6 +54,8 @@ class TrainConfig:
         Discount per decision.
     smoothness : float
         Reward penalty on input changes (``VectorCore``'s), >= 0.
+    parameter_spread : float
+        Relative half-width of the plant parameters' spread in training, in [0, 1).
     """
 
     algo: str = "ppo"
@@ -66,6 +68,7 @@ class TrainConfig:
     episode_duration: float = 10.0
     gamma: float = 0.98
     smoothness: float = 0.0
+    parameter_spread: float = 0.1
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
@@ -87,18 +90,20 @@ class TrainConfig:
         return self.num_envs or (64 if self.algo == "ppo" else 8)
 
 
-def training_spec(scenario) -> RandomSpec:
+def training_spec(scenario, parameter_spread: float = 0.1) -> RandomSpec:
     """The training distribution of ``scenario`` (see the module docstring).
 
     Parameters
     ----------
     scenario : Scenario
+    parameter_spread : float
+        Relative half-width of the plant parameters' spread, in [0, 1).
 
     Returns
     -------
     RandomSpec
     """
-    base = RandomSpec.for_scenario(scenario, parameter_spread=0.1)
+    base = RandomSpec.for_scenario(scenario, parameter_spread=parameter_spread)
     return replace(base, payload_interval_low=2.0, payload_interval_high=5.0, setpoint_interval=3.0)
 
 
@@ -192,8 +197,9 @@ def train(scenario, config: TrainConfig, out_dir, command: str = ""):
 
     out = Path(out_dir)
     spec = ObservationSpec.for_plant(scenario.plant, hold=config.hold, history=config.history)
+    randomised = training_spec(scenario, config.parameter_spread)
     venv = sb3_vec_env(
-        scenario, config.envs, spec=spec, random_spec=training_spec(scenario), seed=config.seed,
+        scenario, config.envs, spec=spec, random_spec=randomised, seed=config.seed,
         episode_duration=config.episode_duration, smoothness=config.smoothness,
     )  # fmt: skip
     t0 = time.perf_counter()

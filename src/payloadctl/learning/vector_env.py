@@ -92,7 +92,9 @@ class VectorCore:
         self.spec = ObservationSpec.for_plant(scenario.plant) if spec is None else spec
         if not isinstance(self.spec, ObservationSpec):
             raise ValueError(f"spec={spec!r} is not allowed; allowed: an ObservationSpec or None")
-        self.random_spec = RandomSpec.for_scenario(scenario, parameter_spread=0.0) if random_spec is None else random_spec
+        self.random_spec = (
+            RandomSpec.for_scenario(scenario, parameter_spread=0.0) if random_spec is None else random_spec
+        )
         self.randomise = bool(randomise)
         self.seed = int(seed)
         if not (isinstance(smoothness, int | float) and 0.0 <= smoothness < np.inf):
@@ -151,7 +153,13 @@ class VectorCore:
             env = self._env
         x, z, pp, xlo, xhi, ulo, uhi, sch_t, sch_v, idx, cur, nxt, noise_std, quant, max_error, ev_end, ev_ws = env
         x[i], z[i], pp[i], xlo[i], xhi[i] = case.x0, case.x0, case.pp, case.xlo, case.xhi
-        ulo[i], uhi[i], noise_std[i], quant[i], max_error[i] = case.ulo, case.uhi, case.noise_std, case.quant, case.max_error
+        ulo[i], uhi[i], noise_std[i], quant[i], max_error[i] = (
+            case.ulo,
+            case.uhi,
+            case.noise_std,
+            case.quant,
+            case.max_error,
+        )
         p = case.sch_t.shape[1]
         sch_t[i], sch_t[i, :, :p] = np.inf, case.sch_t
         sch_v[i, :, :p], sch_v[i, :, p:] = case.sch_v, case.sch_v[:, -1:]
@@ -181,7 +189,7 @@ class VectorCore:
                     b[..., a.shape[-1] :] = a[..., -1:]
             else:
                 b[...] = a
-        self._env = tuple(new)
+        self._env = tuple(new)  # type: ignore[assignment]
         self._k, self._xm, self._ref, self._ostate, self._acc, self.obs, self._rngs = state
 
     def _features(self, i: int) -> None:
@@ -253,7 +261,17 @@ class VectorCore:
         state = (self._k, self._xm, self._ref, self._ostate, self._acc)
         reward, status, done, u, metrics, obs = self._out
         metrics[:] = np.nan
-        self._step(a, self._grid, self._env, state, self._out, self._noise(hold), self._op, self.spec.error_scale, self.smoothness)
+        self._step(
+            a,
+            self._grid,
+            self._env,
+            state,
+            self._out,
+            self._noise(hold),
+            self._op,
+            self.spec.error_scale,
+            self.smoothness,
+        )
         terminated = done & (status != engine.OK)
         truncated = done & ~terminated
         env = self._env
@@ -263,7 +281,7 @@ class VectorCore:
             "status": status.copy(), "metrics": metrics.copy(), "final_obs": obs.copy(),
         }  # fmt: skip
         self.obs[:] = obs
-        for i in np.flatnonzero(done):
+        for i in np.flatnonzero(done).tolist():
             self.episodes[i] += 1
             self._load(i, self._case(i))
         return self.obs.copy(), reward.copy(), terminated, truncated, info
