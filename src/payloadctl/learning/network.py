@@ -27,7 +27,7 @@ FORMAT = "payloadctl-mlp-1"
 """The ``format`` entry of a policy file."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Network:
     """A fully connected network with one output.
 
@@ -61,6 +61,19 @@ class Network:
             raise ValueError(f"output={self.output!r} is not allowed; allowed: {', '.join(OUTPUTS)}")
         object.__setattr__(self, "weights", ws)
         object.__setattr__(self, "biases", bs)
+
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, Network):
+            return NotImplemented
+        mine, theirs = (*self.weights, *self.biases), (*other.weights, *other.biases)
+        return (
+            self.output == other.output
+            and len(mine) == len(theirs)
+            and all(a.shape == b.shape and np.array_equal(a, b) for a, b in zip(mine, theirs, strict=True))
+        )
+
+    def __hash__(self) -> int:
+        return hash((self.output, *(a.tobytes() for a in (*self.weights, *self.biases))))
 
     @property
     def inputs(self) -> int:
