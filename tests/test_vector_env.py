@@ -174,3 +174,41 @@ def test_bad_actions_and_specs_are_refused():
         ObservationSpec(hold=0)
     with pytest.raises(ValueError, match="input_min=0.2, input_max=0.1"):
         ObservationSpec(input_min=0.2, input_max=0.1)
+
+
+_NOJIT = r"""
+import json, sys
+from payloadctl import scenarios
+from payloadctl.learning.network import actions
+from payloadctl.learning.vector_env import VectorCore
+from payloadctl.learning.observation import ObservationSpec
+sys.path.insert(0, sys.argv[1])
+from test_vector_env import pd_network, SPEC
+core = VectorCore(scenarios.paper_va(), 2, spec=SPEC, seed=1, episode_duration=0.05)
+out = []
+for _ in range(5):
+    o, r, te, tr, info = core.step(actions(pd_network(), core.obs))
+    out.append(o.ravel().tolist() + r.tolist())
+json.dump({"steps": out, "metrics": info["metrics"].tolist()}, sys.stdout)
+"""
+
+
+def test_the_environment_runs_as_plain_python_and_agrees_with_the_compiled_one():
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    here = str(Path(__file__).resolve().parent)
+    runs = [
+        json.loads(
+            subprocess.run(
+                [sys.executable, "-c", _NOJIT, here], capture_output=True, text=True, check=True,
+                env={**os.environ, "NUMBA_DISABLE_JIT": flag},
+            ).stdout
+        )
+        for flag in ("1", "0")
+    ]  # fmt: skip
+    np.testing.assert_allclose(runs[0]["steps"], runs[1]["steps"], rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(runs[0]["metrics"], runs[1]["metrics"], rtol=1e-12)

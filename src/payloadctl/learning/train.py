@@ -8,7 +8,8 @@ pass (the test of the export compares the two to 1e-12). The critic is larger (6
 
 Training distribution (:func:`training_spec`): episodes of ``episode_duration`` s (10 by default) of the scenario,
 payloads over the scenario's range switching every 2-5 s, set-points in the Monte Carlo range every 3 s, the
-plant parameters spread by +-``parameter_spread`` (10 % by default).
+plant parameters spread by +-``parameter_spread`` (10 % by default), and the output disturbance of the scenario, if
+it has one, as two pulses per episode (:func:`training_scenario`).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..montecarlo.generate import RandomSpec
+from ..schedules import Schedule
 from .network import Network, save
 from .observation import ObservationSpec
 
@@ -105,6 +107,29 @@ def training_spec(scenario, parameter_spread: float = 0.1) -> RandomSpec:
     """
     base = RandomSpec.for_scenario(scenario, parameter_spread=parameter_spread)
     return replace(base, payload_interval_low=2.0, payload_interval_high=5.0, setpoint_interval=3.0)
+
+
+def training_scenario(scenario, episode_duration: float):
+    """``scenario`` as trained on: its output disturbance, if it has one, replaced by pulses of its largest magnitude
+    (0.1 s long, + at 30 % and - at 70 % of the episode), so that a policy meets the measurement pulses it will
+    meet in evaluation (the paper's +0.2 rad at 53 s on V-A) inside the short training episodes.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    episode_duration : float
+        s.
+
+    Returns
+    -------
+    Scenario
+    """
+    size = max(abs(v) for v in scenario.output_disturbance.values)
+    if size == 0.0:
+        return scenario
+    a, b = round(0.3 * episode_duration, 3), round(0.7 * episode_duration, 3)
+    pulses = Schedule((0.0, a, a + 0.1, b, b + 0.1), (0.0, size, 0.0, -size, 0.0))
+    return replace(scenario, output_disturbance=pulses)
 
 
 def _model(config: TrainConfig, venv):
@@ -196,6 +221,7 @@ def train(scenario, config: TrainConfig, out_dir, command: str = ""):
     from .gym_env import sb3_vec_env
 
     out = Path(out_dir)
+    scenario = training_scenario(scenario, config.episode_duration)
     spec = ObservationSpec.for_plant(scenario.plant, hold=config.hold, history=config.history)
     randomised = training_spec(scenario, config.parameter_spread)
     venv = sb3_vec_env(
