@@ -158,6 +158,7 @@ BOUNDS = {
     "adaptive_smc": (0.15, 0.0033, 2e-4, 1e-5),
     "robust_afc": (0.35, 0.033, 0.0065, 1.7e-4),
     "payload_est": (0.23, 0.0056, 0.04, 1e-4),
+    "policy": (0.15, 0.0047, 0.0041, 7.5e-4),  # the shipped policies of payloadctl/policies
 }
 
 
