@@ -9,7 +9,8 @@ sample (for ``--hold`` > 1 a decision counts ``hold`` samples as well, reported 
 
 Part 2: the policy law (``payloadctl.controllers.policy``, a 16x16 ReLU network of random weights damped to stay
 finite) in the batch engine, ``--runs`` V-A scenarios of ``--duration`` s through ``run_cases`` on all threads:
-scenario-steps per second (completed runs count N samples, diverged runs the samples they reached).
+scenario-steps per second of wall time and per CPU-second of this process (completed runs count N samples,
+diverged runs the samples they reached).
 
 Usage::
 
@@ -96,13 +97,15 @@ def policy_law(args) -> None:
         runs = variations(va, args.runs, 1, RandomSpec.for_scenario(va, parameter_spread=0.0))
         cases = prepare_batch(va.plant, pol, runs, **va.simulation_kwargs())
         run_cases(cases[:64])  # compiled before the clock
-        out = []
+        out, cpu = [], []
         for _ in range(args.repeats):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             res = run_cases(cases)
-            out.append(scenario_steps(res, cases[0].N, cases[0].Ts) / (time.perf_counter() - t0))
-        print(f"policy law, 16x16 ReLU, hold {hold}: {statistics.median(out):.3g} scenario-steps/s "
-              f"({int(res.ok.sum())}/{len(res)} completed)")  # fmt: skip
+            steps = scenario_steps(res, cases[0].N, cases[0].Ts)
+            out.append(steps / (time.perf_counter() - t0))
+            cpu.append(steps / (time.process_time() - c0))
+        print(f"policy law, 16x16 ReLU, hold {hold}: {statistics.median(out):.3g} scenario-steps/s wall, "
+              f"{statistics.median(cpu):.3g} per CPU-second ({int(res.ok.sum())}/{len(res)} completed)")  # fmt: skip
 
 
 def main(argv=None) -> int:

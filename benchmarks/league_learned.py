@@ -75,9 +75,7 @@ def main(argv=None) -> int:
         iae = np.concatenate([i[feasible] for i, _ in entries])
         ok = np.concatenate([o[feasible] for _, o in entries])
         point, lo, hi = stratified_bootstrap(scores(name), interquartile_mean, reps=2000, seed=0)
-        pi = np.mean(
-            [probability_of_improvement(a, b) for a, b in zip(scores(name), scores(args.versus), strict=True)]
-        )
+        pi = np.mean([probability_of_improvement(a, b) for a, b in zip(scores(name), scores(args.versus), strict=True)])
         print(f"| {name} | {len(entries)} | {np.median(iae[ok]):.4g} | {100 * np.mean(~ok):.1f} % | "
               f"{point:.4g} [{lo:.4g}, {hi:.4g}] | {pi:.2f} |")  # fmt: skip
     return 0
