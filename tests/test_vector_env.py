@@ -61,7 +61,7 @@ def test_a_policy_through_the_environment_is_the_policy_law_in_the_batch_engine(
     inputs agree to the last bit here, the metrics to 1e-12 (the loop contracts multiply-adds where LLVM chooses,
     which may round the last bit otherwise)."""
     rspec = replace(RandomSpec.for_scenario(VA, parameter_spread=0.1), setpoint_interval=1.0)
-    T, envs = 3.0, 3
+    T, envs = 3.0, 33  # 33 runs: the batch runs them 32 lanes side by side, and one more group
     core = VectorCore(VA, envs, spec=SPEC, random_spec=rspec, seed=2, episode_duration=T)
     net = pd_network()
     steps = int(round(T / (SPEC.hold * VA.sample_time)))
@@ -76,7 +76,7 @@ def test_a_policy_through_the_environment_is_the_policy_law_in_the_batch_engine(
     sc = replace(VA, duration=T)
     runs = [variation(sc, rspec, np.random.SeedSequence(2, spawn_key=(i, 0))) for i in range(envs)]
     kw = sc.simulation_kwargs()
-    out = simulate_batch(VA.plant, LearnedPolicy(network=net, spec=SPEC), runs, threads=1, **kw)
+    out = simulate_batch(VA.plant, LearnedPolicy(network=net, spec=SPEC), runs, threads=2, **kw)
     assert out.ok.all()
     np.testing.assert_allclose(metrics, out.metrics, rtol=1e-12, atol=1e-15)
     one = {**kw, **runs[1]}
