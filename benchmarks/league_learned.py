@@ -3,7 +3,8 @@
 Every law and every policy file runs the same ``--runs`` Monte Carlo scenarios of ``--scenario`` (seed ``--seed``,
 ``RandomSpec.for_scenario``: payloads, set-points, plant parameters +-20 %, as ``payloadctl compare``). The feasible
 scenarios (``feasibility.variation_feasible``: an admissible input can hold every payload) are split into
-``--strata`` groups by their largest payload (the tasks of a stratified bootstrap). Per method: the median IAE of
+``--strata`` groups by their largest payload (``--payload-scale`` multiplies the payload range: out of the
+training distribution) (the tasks of a stratified bootstrap). Per method: the median IAE of
 the completed feasible runs, the failure rate of the feasible runs, the interquartile mean (IQM) of the IAE over
 (seed, scenario) with a 95 % stratified-bootstrap interval (runs resampled within each stratum; a failed run
 scores ``--fail-score`` rad, the error bound's order, so failures count against a method), and the probability
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -41,11 +43,18 @@ def main(argv=None) -> int:
     p.add_argument("--strata", type=int, default=4)
     p.add_argument("--fail-score", type=float, default=1.0)
     p.add_argument("--versus", default="smc")
+    p.add_argument("--payload-scale", type=float, default=1.0, help="payload range times this (out of distribution)")
     args = p.parse_args(argv)
     sc = registry.scenario(args.scenario)
-    runs = variations(sc, args.runs, args.seed, RandomSpec.for_scenario(sc))
+    spec = RandomSpec.for_scenario(sc)
+    k = args.payload_scale
+    spec = replace(spec, payload_low=spec.payload_low * k, payload_high=spec.payload_high * k)
+    runs = variations(sc, args.runs, args.seed, spec)
     feasible = np.array([variation_feasible(sc, v) for v in runs])
     load = np.array([largest_payload(v, sc) for v in runs])
+    if feasible.sum() < args.strata:
+        print(f"{sc.name}: {int(feasible.sum())} of {args.runs} scenarios feasible; allowed: >= --strata")
+        return 1
     edges = np.quantile(load[feasible], np.linspace(0, 1, args.strata + 1)[1:-1])
     stratum = np.searchsorted(edges, load)
     methods: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
@@ -67,7 +76,8 @@ def main(argv=None) -> int:
             out.append(np.concatenate([np.where(ok, iae, args.fail_score)[mask] for iae, ok in methods[name]]))
         return out
 
-    print(f"{sc.name}: {args.runs} scenarios (seed {args.seed}), {int(feasible.sum())} feasible, "
+    print(f"{sc.name}: {args.runs} scenarios (seed {args.seed}), payloads in [{spec.payload_low:.3g}, "
+          f"{spec.payload_high:.3g}] kg, {int(feasible.sum())} feasible, "
           f"{args.strata} strata by largest payload; {wall:.0f} s\n")  # fmt: skip
     print(f"| method | seeds | median IAE (rad) | failed | IQM IAE [95 % CI] (rad) | P(better than {args.versus}) |")
     print("|---|---|---|---|---|---|")
