@@ -10,8 +10,10 @@ built once per plant's ``integrate_sample`` (``step_kernel``): for the built-in 
 
 from __future__ import annotations
 
+import hashlib
 import math
 import types
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -127,6 +129,21 @@ def _step(a, grid, env, state, out, noise, op, error_scale, smoothness):
 _KERNELS: dict = {}
 
 
+def _sources_digest() -> str:
+    """A digest of the sources these kernels inline or call: numba checks only this file for staleness, so a
+    change to the observation, the metrics or the engine's pieces must give the cached copies another name."""
+    package = Path(__file__).resolve().parents[1]
+    files = [
+        package / "learning" / "_kernels.py", package / "learning" / "observation.py", package / "metrics.py",
+        package / "_jit.py", package / "plants.py", package / "schedules.py",
+        *sorted((package / "simulation").glob("*.py")),
+    ]  # fmt: skip
+    digest = hashlib.sha1()
+    for f in files:
+        digest.update(f.read_bytes())
+    return digest.hexdigest()[:10]
+
+
 def step_kernel(plant_kernels, builtin: bool):
     """``(observe, step)`` compiled against ``plant_kernels.integrate_sample`` (the namespace of
     ``engine.plant_kernels(plant)``): once per plant's kernels, cached on disk for the built-in plants (``builtin``),
@@ -136,7 +153,7 @@ def step_kernel(plant_kernels, builtin: bool):
     if hit is None or hit[0] is not plant_kernels:
         g = dict(globals())
         g["integrate_sample"] = plant_kernels.integrate_sample
-        tag = "builtin" if builtin else f"user{len(_KERNELS)}"
+        tag = f"builtin_{_sources_digest()}" if builtin else f"user{len(_KERNELS)}"
         for name in ("observe", "advance_sample", "_step"):
             py = python_function(globals()[name])
             fn = types.FunctionType(py.__code__, g, f"{name}__{tag}", py.__defaults__, py.__closure__)
