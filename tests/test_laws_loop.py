@@ -129,9 +129,11 @@ def _run(env_extra):
 # |sigma|^(1/2) are discontinuous or not Lipschitz at a switch, so a last-bit difference (the compiled loop fuses
 # multiply-adds) can flip a switch; the payload estimator's regressor is a forward difference over dm = 1e-6 m,
 # which scales a last-bit difference of f, g by 1e6. Measured (x, any signal): adaptive_smc 4.5e-3 rad, 1e-2;
-# st_smc 4.6e-12 rad, 5.3e-11; payload_est 8.2e-12 rad, 7.1e-11. Bounds (signals, metrics relative) for them;
-# every other law to 1e-12.
-LOOSE = {"adaptive_smc": (2e-2, 0.2), "st_smc": (1e-8, 1e-8), "payload_est": (1e-9, 1e-9)}
+# st_smc 4.6e-12 rad, 5.3e-11; payload_est 8.2e-12 rad, 7.1e-11. The shipped V-A policy is a high-gain law (its input
+# chatters between the limits) whose network sums hundreds of products, each fused or not: x 9.2e-10 rad, its state
+# 4.6e-9, metrics 7.6e-10 relative (V-B: 1.3e-13). Bounds (signals, metrics relative) for them; every other law to
+# 1e-12.
+LOOSE = {"adaptive_smc": (2e-2, 0.2), "st_smc": (1e-8, 1e-8), "payload_est": (1e-9, 1e-9), "policy": (5e-8, 1e-8)}
 
 
 def _compare(jit, py):
