@@ -158,7 +158,11 @@ def step_kernel(plant_kernels, builtin: bool):
             py = python_function(globals()[name])
             fn = types.FunctionType(py.__code__, g, f"{name}__{tag}", py.__defaults__, py.__closure__)
             fn.__qualname__ = f"{py.__qualname__}__{tag}"
-            g[name] = numba.njit(cache=builtin, nogil=True, error_model="numpy", fastmath=set(CONTRACT))(fn)
+            # the per-sample pieces inlined into the step: no call passing (and reference counting) 17 arrays
+            inline = "never" if name == "_step" else "always"
+            g[name] = numba.njit(cache=builtin, nogil=True, error_model="numpy", fastmath=set(CONTRACT), inline=inline)(
+                fn
+            )
         hit = _KERNELS[key] = (plant_kernels, g["observe"], g["_step"])
     return hit[1], hit[2]
 
