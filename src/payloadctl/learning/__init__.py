@@ -7,6 +7,7 @@ module                                  what it holds
 :mod:`~payloadctl.learning.network`      an MLP as plain arrays, its loop kernel and its ``.npz`` file
 :mod:`~payloadctl.learning.vector_env`   many scenarios stepped at once with actions from outside
 :mod:`~payloadctl.learning.gym_env`      the Gymnasium vector and single environments, the SB3 ``VecEnv``
+:mod:`~payloadctl.learning.sb3_env`      the stable-baselines3 ``VecEnv`` class (imports stable-baselines3)
 :mod:`~payloadctl.learning.train`        training with stable-baselines3 (the ``train`` extra)
 :mod:`~payloadctl.learning.stats`        interquartile mean and stratified-bootstrap intervals
 ======================================  ===================================================================
