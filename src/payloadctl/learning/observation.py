@@ -14,8 +14,8 @@ entry         quantity                                         scale (field of O
 2             reference position ``y_r - centre``              ``position_scale`` rad
 3             reference acceleration ``y_r''``                 ``acceleration_scale`` rad/s^2
 4             sum of e over the decisions (clipped)            ``integral_scale`` rad
-5 .. 4+H      the last H actions (normalised, newest first)    none: already in [-1, 1]
-5+H .. 4+2H   the last H error entries (entry 0), newest first none: already in (-1, 1)
+5 .. 4+H      the last H actions (normalised), newest first    none: already in [-1, 1]
+5+H .. 4+2H   the last H error entries (entry 0), newest       none: already in (-1, 1)
 ============  ===============================================  ==============================
 
 The history lets a policy infer the payload (the input it took to hold the error it saw), as history-conditioned
