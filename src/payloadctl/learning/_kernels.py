@@ -159,10 +159,11 @@ def step_kernel(plant_kernels, builtin: bool):
             fn = types.FunctionType(py.__code__, g, f"{name}__{tag}", py.__defaults__, py.__closure__)
             fn.__qualname__ = f"{py.__qualname__}__{tag}"
             # the per-sample pieces inlined into the step: no call passing (and reference counting) 17 arrays
-            inline = "never" if name == "_step" else "always"
-            g[name] = numba.njit(cache=builtin, nogil=True, error_model="numpy", fastmath=set(CONTRACT), inline=inline)(
-                fn
-            )
+            options = dict(cache=builtin, nogil=True, error_model="numpy", fastmath=set(CONTRACT))
+            if name == "_step":
+                g[name] = numba.njit(**options)(fn)  # type: ignore[call-overload]
+            else:
+                g[name] = numba.njit(inline="always", **options)(fn)  # type: ignore[call-overload]
         hit = _KERNELS[key] = (plant_kernels, g["observe"], g["_step"])
     return hit[1], hit[2]
 
