@@ -174,9 +174,10 @@ def apply(scen: sc.Scenario, key: str, value) -> sc.Scenario:
     prefix, name = key.split(".", 1)
     if prefix == "plant":
         return dataclasses.replace(scen, plant=dataclasses.replace(scen.plant, **{name: value}))
-    if prefix in ("actuator", "sensor"):
-        blocks = getattr(scen, prefix) or (Actuator() if prefix == "actuator" else Sensor())
-        return dataclasses.replace(scen, **{prefix: dataclasses.replace(blocks, **{name: value})})
+    if prefix == "actuator":
+        return dataclasses.replace(scen, actuator=dataclasses.replace(scen.actuator or Actuator(), **{name: value}))
+    if prefix == "sensor":
+        return dataclasses.replace(scen, sensor=dataclasses.replace(scen.sensor or Sensor(), **{name: value}))
     controller = scen.controller(prefix)
     if name == "normalised":
         changed = dataclasses.replace(controller, basis=dataclasses.replace(controller.basis, normalised=value))
