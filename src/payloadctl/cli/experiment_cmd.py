@@ -23,7 +23,9 @@ def add_parser(subparsers) -> None:
     )
     p.add_argument("--device", required=True, help="udp://HOST:PORT or serial:///dev/ttyX[?baud=B]")
     p.add_argument("--scenario", default="paper_vb", help="scenario name (see `payloadctl list`)")
-    p.add_argument("--controller", required=True, help="controller short name: smc or afc")
+    p.add_argument(
+        "--controller", required=True, help="controller short name (any law of the scenario; see `payloadctl list`)"
+    )
     p.add_argument("--duration", type=float, default=None, help="run length, s (default: the scenario's)")
     p.add_argument("--rate", type=float, default=1000.0, help="sample rate, Hz (default 1000; at most 10000)")
     p.add_argument("--assume-device", default=None, metavar="KIND",
