@@ -127,7 +127,7 @@ def test_gallery_has_the_examples_in_order_with_titles():
         (p.name for p in (ROOT / "examples").glob("*.py") if re.search(pattern, "/" + p.name)),
         key=NumberedSortKey(str(ROOT / "examples")),
     )
-    first = [
+    first = [  # numbered: the gallery shows them in this order (plot_10 after plot_9, not after plot_1)
         "plot_1_reproduce_paper.py",
         "plot_2_single_run.py",
         "plot_3_montecarlo.py",
@@ -137,8 +137,10 @@ def test_gallery_has_the_examples_in_order_with_titles():
         "plot_7_baseline_laws.py",
         "plot_8_two_link_arm.py",
         "plot_9_arm_closed_loop.py",
+        "plot_10_realtime_loop.py",
+        "plot_11_own_plant.py",
     ]
-    assert scripts[:9] == first and scripts[-1] == "plot_10_realtime_loop.py", scripts  # numbered: shown in order
+    assert scripts[: len(first)] == first, scripts
     for name in scripts:
         doc = (ROOT / "examples" / name).read_text().split('"""')[1].strip().splitlines()
         assert len(doc) > 2 and set(doc[1]) == {"="} and len(doc[1]) == len(doc[0]), name

@@ -10,8 +10,10 @@ built once per plant's ``integrate_sample`` (``step_kernel``): for the built-in 
 
 from __future__ import annotations
 
+import hashlib
 import math
 import types
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -78,11 +80,12 @@ def advance_sample(e, k, u, grid, env, xm, ref, acc, scratch):
     return _state_status(x[e], xlo[e], xhi[e])
 
 
-def _step(a, grid, env, state, out, noise, op, error_scale):
+def _step(a, grid, env, state, out, noise, op, error_scale, smoothness):
     """Every live environment over one decision: the action ``a[e]`` (in [-1, 1]) held for ``hold`` samples.
 
     ``state = (k, xm, ref, ostate, acc)``, ``out = (reward, status, done, u_applied, metrics, obs)``: the rewards
-    (mean of ``1 / (1 + |e| / error_scale)`` over the samples reached), the status of an ended episode, whether it
+    (mean of ``1 / (1 + |e| / error_scale)`` over the samples reached, less ``smoothness`` times the change of
+    the normalised applied input since the last decision), the status of an ended episode, whether it
     ended (completed at sample N or diverged), the applied input, the metrics of completed episodes, the next
     observation. ``noise`` (hold, envs, n) standard normals (zeros when noiseless).
     """
@@ -96,7 +99,9 @@ def _step(a, grid, env, state, out, noise, op, error_scale):
     for e in range(a.shape[0]):
         u = min(max(ob.action_input(op, 0, a[e], 0, 1), ulo[e]), uhi[e])
         u_applied[e] = u
+        previous = ostate[e, 2] if op[ob.HISTORY] > 0 else (u - op[ob.U_MID]) / op[ob.U_HALF]
         ob.advance(op, 0, ostate[e], 0, xm[e], ref[e], u, 0, 1)
+        change = abs((u - op[ob.U_MID]) / op[ob.U_HALF] - previous)
         total, count, st, fin = 0.0, 0, engine.OK, False
         for j in range(hold):
             st = advance_sample(e, k[e], u, grid, env, xm, ref, acc, scratch)
@@ -112,7 +117,7 @@ def _step(a, grid, env, state, out, noise, op, error_scale):
                 mt.finish(acc, e, N, Ts, metrics[e])
                 fin = True
                 break
-        reward[e] = total / max(count, 1)
+        reward[e] = total / max(count, 1) - smoothness * change
         status[e] = st
         done[e] = fin or st != engine.OK
         if st != engine.OK:
@@ -124,6 +129,21 @@ def _step(a, grid, env, state, out, noise, op, error_scale):
 _KERNELS: dict = {}
 
 
+def _sources_digest() -> str:
+    """A digest of the sources these kernels inline or call: numba checks only this file for staleness, so a
+    change to the observation, the metrics or the engine's pieces must give the cached copies another name."""
+    package = Path(__file__).resolve().parents[1]
+    files = [
+        package / "learning" / "_kernels.py", package / "learning" / "observation.py", package / "metrics.py",
+        package / "_jit.py", package / "plants.py", package / "schedules.py",
+        *sorted((package / "simulation").glob("*.py")),
+    ]  # fmt: skip
+    digest = hashlib.sha1()
+    for f in files:
+        digest.update(f.read_bytes())
+    return digest.hexdigest()[:10]
+
+
 def step_kernel(plant_kernels, builtin: bool):
     """``(observe, step)`` compiled against ``plant_kernels.integrate_sample`` (the namespace of
     ``engine.plant_kernels(plant)``): once per plant's kernels, cached on disk for the built-in plants (``builtin``),
@@ -133,12 +153,17 @@ def step_kernel(plant_kernels, builtin: bool):
     if hit is None or hit[0] is not plant_kernels:
         g = dict(globals())
         g["integrate_sample"] = plant_kernels.integrate_sample
-        tag = "builtin" if builtin else f"user{len(_KERNELS)}"
+        tag = f"builtin_{_sources_digest()}" if builtin else f"user{len(_KERNELS)}"
         for name in ("observe", "advance_sample", "_step"):
             py = python_function(globals()[name])
             fn = types.FunctionType(py.__code__, g, f"{name}__{tag}", py.__defaults__, py.__closure__)
             fn.__qualname__ = f"{py.__qualname__}__{tag}"
-            g[name] = numba.njit(cache=builtin, nogil=True, error_model="numpy", fastmath=set(CONTRACT))(fn)
+            # the per-sample pieces inlined into the step: no call passing (and reference counting) 17 arrays
+            options = dict(cache=builtin, nogil=True, error_model="numpy", fastmath=set(CONTRACT))
+            if name == "_step":
+                g[name] = numba.njit(**options)(fn)  # type: ignore[call-overload]
+            else:
+                g[name] = numba.njit(inline="always", **options)(fn)  # type: ignore[call-overload]
         hit = _KERNELS[key] = (plant_kernels, g["observe"], g["_step"])
     return hit[1], hit[2]
 
