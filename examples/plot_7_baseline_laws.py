@@ -27,12 +27,15 @@ for name, r in results.items():
 # %%
 # Tracking error of every law
 # ---------------------------
-fig, axes = plt.subplots(3, 3, sharex=True, sharey=True, figsize=(9, 6), layout="constrained")
-for ax, (name, r) in zip(axes.flat, results.items(), strict=True):
+rows = -(-len(results) // 3)  # three laws a row
+fig, axes = plt.subplots(rows, 3, sharex=True, sharey=True, figsize=(9, 2 * rows), layout="constrained")
+for ax in axes.flat[len(results) :]:
+    ax.set_visible(False)
+for ax, (name, r) in zip(axes.flat, results.items(), strict=False):
     ax.plot(r.t, r.e, lw=0.8)
     ax.set_title(name, fontsize="small")
     ax.set_ylim(-0.3, 0.3)
-for ax in axes[-1]:
+for ax in axes.flat[len(results) - 3 : len(results)]:
     ax.set_xlabel("t (s)")
 for ax in axes[:, 0]:
     ax.set_ylabel("e (rad)")
