@@ -75,6 +75,7 @@ def escape_bars(line: str) -> str:
 
 
 _LITERAL = re.compile(r"``.*?``")
+_BARE_ATTR = re.compile(r":attr:`([A-Za-z_]\w*)`")
 
 
 def keep_sentence(line: str) -> str:
@@ -135,6 +136,13 @@ def _resolve_alias(app, env, node, contnode):
     if not target.startswith("payloadctl."):  # a bare or partial name (``BatchResult``, ``SimulationResult.ok``)
         # one object may be registered under two names (autodoc's :canonical: alias): count places, not names
         matches = {(e.docname, e.node_id): n for n, e in domain.objects.items() if n.endswith("." + target)}
+        module, cls = node.get("py:module") or "", node.get("py:class") or ""
+        own = f"{module}.{cls}" if module and cls else ""
+        mine = {k: n for k, n in matches.items() if own and n == f"{own}.{target}"}
+        if mine:  # the name of the class whose docstring this is
+            matches = mine
+        elif own and own in domain.objects and "." not in target:
+            matches = {(0, 0): own}  # an attribute of that class without an entry of its own: its class's page
         if len(matches) == 1:
             target = next(iter(matches.values()))
         else:
@@ -144,9 +152,15 @@ def _resolve_alias(app, env, node, contnode):
         if obj is None:  # a dataclass field (no class attribute to import): the link goes to its class
             owner, _, field = target.rpartition(".")
             cls = _import(owner)
-            if not (dataclasses.is_dataclass(cls) and field in {f.name for f in dataclasses.fields(cls)}):
-                return None
-            obj = cls
+            if dataclasses.is_dataclass(cls) and field in {f.name for f in dataclasses.fields(cls)}:
+                obj = cls
+            else:  # a name of a subpackage's module (``payloadctl.learning.X`` for ``payloadctl.learning.m.X``)
+                found = {n for n in domain.objects if n.startswith(owner + ".") and n.endswith("." + field)}
+                if len(found) != 1:
+                    return None
+                obj = _import(next(iter(found)))
+                if obj is None:
+                    return None
         cache = env.app.__dict__.setdefault("_payloadctl_objects", {})
         if not cache:
             for name in domain.objects:
@@ -179,7 +193,9 @@ def _summaries_keep_literals() -> None:
         return
 
     def extract_summary(doc, settings):
-        return original([keep_sentence(escape_bars(line)) for line in doc], settings)
+        # a bare :attr:`x` names an attribute of the summarised class, which the summary table cannot resolve
+        doc = [_BARE_ATTR.sub(r"``\1``", keep_sentence(escape_bars(line))) for line in doc]
+        return original(doc, settings)
 
     extract_summary._payloadctl = True  # type: ignore[attr-defined]
     autosummary.extract_summary = extract_summary
