@@ -35,8 +35,9 @@ for ax, (name, r) in zip(axes.flat, results.items(), strict=False):
     ax.plot(r.t, r.e, lw=0.8)
     ax.set_title(name, fontsize="small")
     ax.set_ylim(-0.3, 0.3)
-for ax in axes.flat[len(results) - 3 : len(results)]:
+for ax in axes.flat[len(results) - 3 : len(results)]:  # the lowest plot of each column
     ax.set_xlabel("t (s)")
+    ax.xaxis.set_tick_params(labelbottom=True)
 for ax in axes[:, 0]:
     ax.set_ylabel("e (rad)")
 
