@@ -45,7 +45,9 @@ def test_defaults_come_from_the_plant():
     point = plant_point(joint)
     assert point.g0 == pytest.approx(62.5) and point.gain_sign == 1 and point.angle_range == (-math.pi, math.pi)
     got = dict(controllers_for(joint))
-    assert set(got) == {s.name for s in pc.laws.one_joint()}  # every law has a default for this plant
+    # every law has a default for this plant but the learned policy, which is trained for its scenario's plant
+    assert set(got) == {s.name for s in pc.laws.one_joint()} - {"policy"}
+    assert refused(joint) == {"policy": "law 'policy' has no default for InputAffinePlant"}
     afc, smc = got["afc"], got["smc"]
     assert afc.gain_sign == 1 and afc.initial_g_weights == pytest.approx(62.5)
     assert afc.basis.centres[0][0] == -math.pi and afc.basis.centres[0][-1] == math.pi
@@ -58,7 +60,7 @@ def test_defaults_come_from_the_plant():
 def test_contradictions_are_refused_with_the_reason():
     unbounded = _joint(lower=None, upper=None, payload_range=None)
     reasons = refused(unbounded)
-    assert set(reasons) == {"afc", "robust_afc", "payload_est"}
+    assert set(reasons) == {"afc", "robust_afc", "payload_est", "policy"}
     assert "fuzzy basis spans the plant's stated x1 range" in reasons["afc"]
     assert "payload_range=(low, high) kg" in reasons["payload_est"]
     with pytest.raises(ValueError, match=r"has not the sign of g0 .* keeps one sign over its stated x1 range"):

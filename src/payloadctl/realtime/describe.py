@@ -132,10 +132,10 @@ def kind_code(name, parameter: str = "assume") -> int:
 
 
 def plant_unit(plant) -> int:
-    """The input unit code of ``plant``: its ``input_unit`` (a symbol or name of :data:`UNITS`) if it has one, else
-    the unit of its kind (:data:`KIND_UNITS`)."""
+    """The input unit code of ``plant``: its ``input_unit`` (a symbol or name of :data:`UNITS`) if it states one,
+    else the unit of its kind (:data:`KIND_UNITS`)."""
     unit = getattr(plant, "input_unit", None)
-    if unit is not None:
+    if unit:  # None or "" (a plant that states no unit): the unit of its kind
         for code, symbol in UNITS.items():
             if unit == symbol:
                 return code
