@@ -113,7 +113,7 @@ def render(report: dict, path: Path, argv) -> None:
         load = f" (1-minute load average {report['load_average_start']:.1f} at the start, "
         load += f"{report['load_average_end']:.1f} at the end)"
     lines.append(f"- Machine: {report['cpu']} (`lscpu | grep \"Model name\"`), {report['platform']}, Python "
-                 f"{report['python']}; shared with other developers while this ran{load}")  # fmt: skip
+                 f"{report['python']}; under other load while this ran{load}")  # fmt: skip
     lines.append(f"- Command: `python benchmarks/bench_realtime.py {' '.join(argv)}`")
     lines.append(f"- The AFC of `paper_vb` against `payloadctl servo-sim` over loopback UDP, {report['duration']:g} s "
                  f"per run; every figure is the median over {report['repeats']} runs of that run's statistic. "

@@ -34,7 +34,7 @@ def render(report: dict) -> str:
         "The paper's Section V-A closed loop (Delft arm, payload every 10 s, set-point every 25 s, 100 s at a 1 ms",
         "sample time: 1e5 controller samples, one RK4 plant step each) timed four ways in one process by",
         "`benchmarks/bench_closed_loop.py`. Every figure is a **median** of repeated runs; ratios are of medians",
-        "measured in the same process. The machine was shared with other developers while this ran, so absolute",
+        "measured in the same process. The machine was under other load while this ran, so absolute",
         "times carry noise; the CPU-time throughput (steps per CPU-second of this process) is less affected.",
         "",
         f"- Machine: {m['cpu']}, {m['cores']} cores, {m['platform']}",
@@ -219,7 +219,7 @@ def render(report: dict) -> str:
             "machine; CPU times (all threads of this process) much less.",
             "",
             f"- Command: `{tune['command']}`",
-            f"- CPU: {tune['cpu']}, {tune['cores']} cores, shared with other developers while this ran (load average "
+            f"- CPU: {tune['cpu']}, {tune['cores']} cores, under other load while this ran (load average "
             f"{tune.get('load_before', float('nan')):.1f} before, {tune.get('load_after', float('nan')):.1f} after)",
             "",
             "| quantity | median |",
