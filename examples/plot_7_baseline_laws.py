@@ -1,5 +1,5 @@
 """
-Nine control laws on one payload schedule
+Every control law on one payload schedule
 =========================================
 
 The paper's two laws and the seven baselines of ``payloadctl.controllers`` (PID, computed torque with the true
