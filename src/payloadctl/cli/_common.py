@@ -32,3 +32,25 @@ def output_dir(path, option: str = "--out") -> Path:
 def json_number(x: float) -> float | None:
     """``x``, or None for NaN and infinities (JSON has no NaN)."""
     return float(x) if math.isfinite(x) else None
+
+
+def run_study(study, config, out: Path, args, client, bars: list, progress):
+    """``study(config, out, ...)`` (a single- or multi-objective tuning) with the command's ``--resume``,
+    ``--threads`` and ``--no-progress``; an unwritable ``--out`` becomes a one-line error; the progress ``bars``
+    and the Dask ``client`` (or None) are closed whatever happens. Returns the study's report."""
+    try:
+        return study(
+            config,
+            out,
+            resume=args.resume,
+            scheduler=client,
+            threads=args.threads,
+            progress=None if args.no_progress else progress,
+        )
+    except OSError as exc:
+        raise UsageError(f"--out={str(out)!r} cannot be written: {exc.strerror or exc}") from None
+    finally:
+        for bar in bars:
+            bar.close()
+        if client is not None:
+            client.close()

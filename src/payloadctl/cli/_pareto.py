@@ -9,7 +9,7 @@ from functools import partial
 from pathlib import Path
 
 from . import UsageError
-from ._common import output_dir
+from ._common import output_dir, run_study
 
 FRONT_ROOT = Path("results") / "tune"
 """Where ``compare --budget`` looks for fronts by default: ``payloadctl tune``'s default output folders."""
@@ -89,22 +89,7 @@ def tune(args, base_config, make_client) -> int:
         bars[0].refresh()
 
     client = make_client(args.scheduler)
-    try:
-        report = tune_pareto(
-            c,
-            out,
-            resume=args.resume,
-            scheduler=client,
-            threads=args.threads,
-            progress=None if args.no_progress else progress,
-        )
-    except OSError as exc:
-        raise UsageError(f"--out={str(out)!r} cannot be written: {exc.strerror or exc}") from None
-    finally:
-        for bar in bars:
-            bar.close()
-        if client is not None:
-            client.close()
+    report = run_study(tune_pareto, c, out, args, client, bars, progress)
     bounds = ", ".join(f"{k}<={x:g}" for k, x in c.bounds().items())
     print(
         f"tune {c.controller} on {c.scenario.name}: {len(report.trials)} trials ({report.computed} computed now) of "

@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from . import UsageError
-from ._common import output_dir
+from ._common import output_dir, run_study
 
 _ADDRESS = re.compile(r"^(tcp|tls|inproc|ucx|ws|wss)://[^\s/:]+(:\d{1,5})?$")
 
@@ -150,22 +150,7 @@ def run(args) -> int:
         bars[0].refresh()
 
     client = _client(args.scheduler)
-    try:
-        report = tune(
-            config,
-            out,
-            resume=args.resume,
-            scheduler=client,
-            threads=args.threads,
-            progress=None if args.no_progress else progress,
-        )
-    except OSError as exc:
-        raise UsageError(f"--out={str(out)!r} cannot be written: {exc.strerror or exc}") from None
-    finally:
-        for bar in bars:
-            bar.close()
-        if client is not None:
-            client.close()
+    report = run_study(tune, config, out, args, client, bars, progress)
     c = config
     print(
         f"tune {c.controller} on {c.scenario.name}: {len(report.trials)} trials ({report.computed} computed now) of "
