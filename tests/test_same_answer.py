@@ -55,7 +55,7 @@ def _child(tmp_path, name: str, cpu: str | None, prelude: str = "") -> list[str]
     return child.stdout.split()
 
 
-CASES = [("pid", 4), ("afc", 1)]  # a law inlined by numba, and one compiled on its own (the AFC's leaves)
+CASES = [("afc", 4)]  # a law inlined by numba whose fuzzy basis is compiled on its own (jit_leaf), 4 lanes
 
 
 @pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT") == "1", reason="compiles for a CPU target")

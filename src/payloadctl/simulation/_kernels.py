@@ -131,22 +131,35 @@ def law_sources(path) -> list[Path]:
     return sorted(seen)
 
 
+def loop_sources(path) -> list[Path]:
+    """Every source file a law's compiled loop is built from: the law's (:func:`law_sources`), the loop's own (its
+    pieces in modules of their own, found from ``_loop.py``'s imports: numba checks only ``_loop.py`` itself for
+    staleness), the fuzzy basis and this module (a user plant's functions are wrapped here).
+
+    Parameters
+    ----------
+    path : str or Path
+        The law module's file.
+
+    Returns
+    -------
+    list of Path
+        Sorted, resolved.
+    """
+    package = Path(__file__).resolve().parents[1]
+    files = {*law_sources(path), *law_sources(Path(__file__).with_name("_loop.py"))}
+    return sorted(files | {(package / "fuzzy.py").resolve(), Path(__file__).resolve()})
+
+
 def _law_tag(law) -> str:
-    """A name for the law's compiled loop: its module's name and a digest of the sources it may inline (its own
-    file and what it imports, :func:`law_sources`; the fuzzy basis, elementary functions and the loop's pieces).
-    numba checks only the loop module's own source for staleness, so a changed law or helper must get a fresh
-    cache entry, and a change to one law leaves every other law's loop in the cache."""
+    """A name for the law's compiled loop: its module's name and a digest of :func:`loop_sources`. A changed law
+    or loop piece so gets a fresh cache entry, and a change to one law leaves every other law's loop in the
+    cache."""
     name = law.__name__.rsplit(".", 1)[-1]
     path = getattr(law, "__file__", None)
     if not path:
         return f"{name}_nosource"
-    package = Path(__file__).resolve().parents[1]
-    files = law_sources(path)
-    files += [package / f for f in ("fuzzy.py", "_elementary.py", "_jit.py", "plants.py", "metrics.py", "schedules.py")]
-    # the loop's own pieces in modules of their own (``_loop`` imports them; numba checks only ``_loop.py``)
-    # (and this module: a user plant's functions are wrapped here)
-    pieces = ("_channels.py", "_integration.py", "_lanes.py", "_outcome.py", "_prefilter.py", "_kernels.py")
-    files += [package / "simulation" / f for f in pieces]
+    files = loop_sources(path)
     digest = hashlib.sha1()
     for f in files:
         if f.exists():
