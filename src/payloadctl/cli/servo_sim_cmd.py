@@ -16,7 +16,9 @@ def add_parser(subparsers) -> None:
         "servo-sim",
         help="serve a simulated DC servo over UDP on 127.0.0.1",
         description="Integrates the scenario's plant (eq. 28 for paper_vb) in real time and answers the frames of "
-        "payloadctl.realtime.protocol, DESCRIBE with the plant's kind, input unit and limits. Prints 'servo-sim "
+        "payloadctl.realtime.protocol, DESCRIBE with the plant's kind, input unit and limits. An actuated scenario's "
+        "actuator (paper_vb_actuated: the amplifier's bandwidth and slew rate) acts on every command, stepped at the "
+        "scenario's sample time. Prints 'servo-sim "
         "ready udp://HOST:PORT' when it listens, and its counters as one JSON line on exit (SIGINT or SIGTERM).",
     )
     p.add_argument("--port", type=int, required=True, help="UDP port (0: any free port, printed)")
@@ -32,6 +34,8 @@ def add_parser(subparsers) -> None:
     p.add_argument("--watchdog", type=float, default=0.1, help="zero the input after this long without a command, s")
     p.add_argument("--seed", type=int, default=0, help="seed of the noise and the loss")
     p.add_argument("--priority", type=int, default=None, help="SCHED_FIFO priority 1..99 (where permitted)")
+    p.add_argument("--ideal-actuator", action="store_true",
+                   help="commands reach the plant as received (no actuator model of the scenario)")  # fmt: skip
     p.add_argument("--protocol-version", type=int, default=2, metavar="V",
                    help="wire format version: 2 (default) or 1, a device without DESCRIBE (for testing)")  # fmt: skip
     p.set_defaults(func=run)
@@ -66,6 +70,8 @@ def run(args) -> int:
         watchdog=args.watchdog,
         seed=args.seed,
         protocol_version=args.protocol_version,
+        actuator=None if args.ideal_actuator else scenario.actuator,
+        sample_time=scenario.sample_time,
     )
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:

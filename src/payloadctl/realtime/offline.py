@@ -18,6 +18,7 @@ from .. import metrics as mt
 from ..schedules import Schedule, pack
 from ..simulation import engine
 from ..simulation.engine import plant_kernels
+from .amplifier import ActuatorStage
 from .held_plant import HeldPlant
 from .stepper import Reference, Stepper
 
@@ -136,7 +137,9 @@ class Replay:
     metrics: mt.Metrics
 
 
-def replay(log, scenario, controller: str, sample_time: float, max_step: float = 1e-3, watchdog: float = 0.1) -> Replay:
+def replay(
+    log, scenario, controller: str, sample_time: float, max_step: float = 1e-3, watchdog: float = 0.1, actuator=None
+) -> Replay:
     """The run of ``log`` again, offline, at the instants the device reported: an exact account of its timing.
 
     Each reading is taken at its device time stamp ``t_device``, and each input reaches the plant at the device
@@ -166,6 +169,9 @@ def replay(log, scenario, controller: str, sample_time: float, max_step: float =
         Largest RK4 step, s.
     watchdog : float
         The device's watchdog time, s (servo-sim's default 0.1 s).
+    actuator : Actuator or None
+        The device's own actuator (``ServoConfig.actuator``, stepped once per applied input at ``sample_time``, as
+        servo-sim does); None: none.
 
     Returns
     -------
@@ -188,6 +194,9 @@ def replay(log, scenario, controller: str, sample_time: float, max_step: float =
     # the device's plant from its state when the run opened it (exact: the same commits), else the first reading
     t0, *x0 = log.initial if log.initial is not None else (log.t_device[first], log.y[first], log.velocity[first])
     held = HeldPlant(plant, scenario.payload.values[0], x0, t0, watchdog, max_step)
+    limits = (float(plant.input_min), float(plant.input_max))
+    stage = None if actuator is None else ActuatorStage(actuator, sample_time, plant.order, limits)
+    trips = 0
     if first == 0:
         reference.reset((log.y[0], log.velocity[0]))  # as the loop: the prefilter starts at the first reading
     u_held = 0.0  # the loop's last input
@@ -203,7 +212,14 @@ def replay(log, scenario, controller: str, sample_time: float, max_step: float =
             continue
         t_k = float(log.t_device[k])
         if pending is not None and pending[0] <= t_k:
-            held.apply(*pending)  # (the device's watchdog, if due before, fires inside)
+            t_apply, u_apply = pending
+            held.advance(t_apply)  # (the device's watchdog, if due before, fires here)
+            if stage is not None:
+                if held.trips > trips:
+                    stage.reset()  # as the device: the next input after a trip settles its actuator
+                u_apply = stage.step(min(max(u_apply, limits[0]), limits[1]))
+            trips = held.trips
+            held.apply(t_apply, u_apply)
             pending = None
         x = held.state_at(t_k)
         reported = reported or bool(flags[k] & DEVICE_WATCHDOG)

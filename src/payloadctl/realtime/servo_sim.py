@@ -24,7 +24,9 @@ from typing import Any
 import numpy as np
 
 from .. import _validate as v
+from ..actuation import Actuator
 from . import protocol as pr
+from .amplifier import ActuatorStage
 from .describe import describe_plant
 from .held_plant import HeldPlant
 from .timing import MAX_RATE
@@ -61,6 +63,12 @@ class ServoConfig:
     protocol_version : int
         Wire-format version the device speaks: 2 (:data:`~payloadctl.realtime.protocol.VERSION`, with DESCRIBE)
         or 1 (a device of version 1, which knows no DESCRIBE).
+    actuator : Actuator or None
+        The device's own actuator between the received command and the plant (an amplifier's bandwidth and slew
+        rate, :class:`~payloadctl.realtime.amplifier.ActuatorStage`), stepped once per command at
+        ``sample_time``; None: the command reaches the plant as received.
+    sample_time : float
+        The control rate's sample time the actuator's discrete model is computed for, s.
     """
 
     plant: object
@@ -75,6 +83,8 @@ class ServoConfig:
     max_step: float = 1e-3
     seed: int = 0
     protocol_version: int = pr.VERSION
+    actuator: Actuator | None = None
+    sample_time: float = 1e-3
 
     def __post_init__(self) -> None:
         v.nonnegative("latency", self.latency, "s")
@@ -85,6 +95,9 @@ class ServoConfig:
             raise ValueError(f"encoder_counts={self.encoder_counts!r} is not allowed; allowed: an integer >= 0")
         v.positive("watchdog", self.watchdog, "s")
         v.positive("max_step", self.max_step, "s")
+        v.positive("sample_time", self.sample_time, "s")
+        if self.actuator is not None and not isinstance(self.actuator, Actuator):
+            raise ValueError(f"actuator={self.actuator!r} is not allowed; allowed: a payloadctl.Actuator or None")
         if self.protocol_version not in pr.VERSION_TYPES:
             raise ValueError(
                 f"protocol_version={self.protocol_version!r} is not allowed; allowed: {sorted(pr.VERSION_TYPES)}"
@@ -109,6 +122,11 @@ class ServoEngine:
         plant = config.plant
         self.plant = HeldPlant(plant, config.payload, config.x0, now, config.watchdog, config.max_step)
         self._ulo, self._uhi = float(plant.input_min), float(plant.input_max)  # type: ignore[attr-defined]
+        self._stage = (
+            None
+            if config.actuator is None
+            else ActuatorStage(config.actuator, config.sample_time, plant.order, (self._ulo, self._uhi))  # type: ignore[attr-defined]
+        )
         self.ack = 0
         self.flags = 0
         self.commands = self.stops = self.watchdog_trips = 0
@@ -132,6 +150,8 @@ class ServoEngine:
         if self.plant.trips > self.watchdog_trips:
             self.watchdog_trips = self.plant.trips
             self.flags |= pr.WATCHDOG
+            if self._stage is not None:
+                self._stage.reset()  # the input was zeroed: the next command settles the actuator again
 
     def watchdog_deadline(self) -> float:
         """Device time at which the watchdog fires (inf when it is not armed), s."""
@@ -172,6 +192,8 @@ class ServoEngine:
             return self.state_frame(frame.seq, now)
         if frame.kind == pr.STOP:
             self.plant.stop(now)
+            if self._stage is not None:
+                self._stage.reset()
             self.stops += 1
             self.flags = pr.STOPPED
             self.ack = frame.seq  # a STOP starts a new sequence of commands
@@ -185,7 +207,8 @@ class ServoEngine:
             if not math.isfinite(u):
                 self.dropped["unexpected"] += 1
                 return None
-            self.plant.apply(now, min(max(u, self._ulo), self._uhi))
+            u = min(max(u, self._ulo), self._uhi)
+            self.plant.apply(now, u if self._stage is None else self._stage.step(u))
             self.ack = frame.seq
             self.commands += 1
             self.flags = 0

@@ -15,7 +15,9 @@ Kernels (numba, called from other kernels or from Python with arrays as document
 - :data:`prefilter_transition`, :data:`prefilter_apply`, :data:`prefilter_step`, :data:`reference`: the
   critically damped set-point prefilter ``(s + omega)^n`` (omega rad/s), exact over a sample;
 - :data:`add_error`, :data:`add_input`: the in-kernel metrics' accumulation (rad, and the input's unit);
-- :data:`stack`, :data:`count`: lane-major scratch arrays and counts read from float vectors.
+- :data:`stack`, :data:`count`: lane-major scratch arrays and counts read from float vectors;
+- :data:`actuate`, :data:`block_state_rows`: one sample of the actuator block of ``payloadctl.actuation`` in one
+  lane (the input's unit), and the rows of a lane's block state.
 
 Status codes of a run (``Status`` names them): :data:`OK`, :data:`NONFINITE_STATE`, :data:`NONFINITE_INPUT`,
 :data:`OUT_OF_BOUNDS`, :data:`ERROR_BOUND`.
@@ -23,6 +25,8 @@ Status codes of a run (``Status`` names them): :data:`OK`, :data:`NONFINITE_STAT
 
 from __future__ import annotations
 
+from ._blocks import actuate as actuate
+from ._blocks import state_rows as block_state_rows
 from ._callees import _A1 as ARRAY_1D
 from ._callees import _A2 as ARRAY_2D
 from ._callees import _A3 as ARRAY_3D
@@ -67,11 +71,13 @@ __all__ = [
     "NONFINITE_STATE",
     "OK",
     "OUT_OF_BOUNDS",
+    "actuate",
     "add_error",
     "add_input",
     "advance_all",
     "advance_channel",
     "advance_channels",
+    "block_state_rows",
     "count",
     "engine_common",
     "is_leaf",
