@@ -112,7 +112,8 @@ def main() -> None:
         w.writeheader()
         w.writerows(rows)
     tmp.replace(args.out / "hil.csv")
-    print("\n| law | gains | simulated IAE (rad s) | HIL IAE (rad s) | HIL / sim | simulated TV (V) | HIL TV (V) | HIL outcome |")
+    head = "| law | gains | sim IAE (rad s) | HIL IAE (rad s) | HIL / sim | sim TV (V) | HIL TV (V) | HIL outcome |"
+    print("\n" + head)
     print("|---|---|---|---|---|---|---|---|")
     for r in rows:
         ratio = r["hil_iae"] / r["sim_iae"] if r["sim_iae"] > 0 else math.nan
