@@ -22,11 +22,16 @@ def scenario():
     return registry.scenario("paper_vb")
 
 
-@pytest.mark.parametrize("controller", ["smc", "afc"])
+LAWS = [name for name, _ in registry.scenario("paper_vb").controllers]  # every law of the list with a V-B default
+
+
+@pytest.mark.parametrize("controller", LAWS)
 def test_delay_free_offline_loop_is_simulate(scenario, controller):
-    """Stepper + Reference + the loop's plant step, sampled at k Ts with no delay, reproduce ``simulate``."""
-    ideal = replace(scenario, duration=DURATION).simulate(controller)
-    run = simulate_delayed(scenario, controller, duration=DURATION)
+    """Stepper + Reference + the loop's plant step, sampled at k Ts with no delay, reproduce ``simulate``: every
+    law the scenario has runs in the real-time loop's compute step (the paper's two for 3 s, the others 1 s)."""
+    duration = DURATION if controller in ("smc", "afc") else 1.0
+    ideal = replace(scenario, duration=duration).simulate(controller)
+    run = simulate_delayed(scenario, controller, duration=duration)
     np.testing.assert_allclose(run.x, ideal.x, rtol=0, atol=1e-11)
     np.testing.assert_allclose(run.u, ideal.u, rtol=0, atol=1e-10)
     np.testing.assert_allclose(run.y_ref, ideal.y_ref, rtol=0, atol=1e-12)
