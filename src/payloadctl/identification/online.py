@@ -23,14 +23,19 @@ from .._jit import jit
 
 
 @jit
-def rls_cusum_run(y, tau, theta, p, p0, sigma, lam, threshold, drift, holdoff, thetas, stats, flags):
+def rls_cusum_run(data, state, settings, out):
     """Run the estimator over ``T`` samples in place.
 
-    ``y`` (T, n, q), ``tau`` (T, n) N m, ``theta`` (q,) and ``p`` (q, q) the state (updated), ``p0`` (q, q) the
-    covariance after a detection, ``sigma`` (n,) N m, ``lam`` the forgetting factor, ``threshold``, ``drift``
-    (dimensionless), ``holdoff`` samples; out: ``thetas`` (T, q), ``stats`` (T,) the CUSUM, ``flags`` (T,) 1 at
-    a detection. Returns the CUSUM after the last sample.
+    ``data = (y, tau)``: ``y`` (T, n, q), ``tau`` (T, n) N m; ``state = (theta, p)``: ``theta`` (q,) and ``p``
+    (q, q), updated; ``settings = (p0, sigma, lam, threshold, drift, holdoff)``: ``p0`` (q, q) the covariance after
+    a detection, ``sigma`` (n,) N m, ``lam`` the forgetting factor, ``threshold``, ``drift`` (dimensionless),
+    ``holdoff`` samples; ``out = (thetas, stats, flags)``: ``thetas`` (T, q), ``stats`` (T,) the CUSUM, ``flags``
+    (T,) 1 at a detection. Returns the CUSUM after the last sample.
     """
+    y, tau = data
+    theta, p = state
+    p0, sigma, lam, threshold, drift, holdoff = settings
+    thetas, stats, flags = out
     t_count, n, q = y.shape
     g, quiet = 0.0, 0
     for k in range(t_count):
@@ -144,8 +149,10 @@ def online_estimate(
     th = np.ascontiguousarray(theta[cols])
     count = yy.shape[0]
     thetas, stats, flags = np.empty((count, len(cols))), np.empty(count), np.zeros(count, dtype=np.int64)
-    rls_cusum_run(np.ascontiguousarray(yy[:, :, cols]), np.ascontiguousarray(b), th, p0.copy(), p0, s,
-                  float(forgetting), float(threshold), float(drift), int(holdoff), thetas, stats, flags)  # fmt: skip
+    rls_cusum_run(
+        (np.ascontiguousarray(yy[:, :, cols]), np.ascontiguousarray(b)), (th, p0.copy()),
+        (p0, s, float(forgetting), float(threshold), float(drift), int(holdoff)), (thetas, stats, flags),
+    )  # fmt: skip
     out = np.zeros((count, 10))
     out[:, cols] = thetas
     return OnlineResult(out, stats, np.flatnonzero(flags), tuple(cols))

@@ -111,8 +111,15 @@ class Stepper:
 
 
 @jit
-def _reference_step(pf_on, pf_a, pf_np, omega, E_Ts, E, z, zt, sp_t, sp_v, t, t1, tol, ref, n):
-    """``(y_r, .., y_r^(n))`` at ``t`` into ``ref``, then the prefilter state ``z`` advanced to ``t1`` (s)."""
+def _reference_step(prefilter, state, setpoint, times, ref, n):
+    """``(y_r, .., y_r^(n))`` at ``t`` into ``ref``, then the prefilter state ``z`` advanced to ``t1`` (s).
+
+    ``prefilter = (pf_on, pf_a, pf_np, omega, E_Ts, E)`` (its matrices, rad/s and scratch), ``state = (z, zt)``,
+    ``setpoint = (times, values)`` of r(t) (s, rad), ``times = (t, t1, tol)`` (s)."""
+    pf_on, pf_a, pf_np, omega, E_Ts, E = prefilter
+    z, zt = state
+    sp_t, sp_v = setpoint
+    t, t1, tol = times
     j = 0
     while j + 1 < sp_t.shape[0] and sp_t[j + 1] <= t + tol:
         j += 1
@@ -176,7 +183,7 @@ class Reference:
         """
         Ts = self.sample_time
         _reference_step(
-            self.omega > 0.0, self._a, self._powers, self.omega, self._E_Ts, self._E, self._z, self._zt,
-            self._sp_t, self._sp_v, k * Ts, (k + 1) * Ts, 1e-9 * Ts, self.ref, self.order,
+            (self.omega > 0.0, self._a, self._powers, self.omega, self._E_Ts, self._E), (self._z, self._zt),
+            (self._sp_t, self._sp_v), (k * Ts, (k + 1) * Ts, 1e-9 * Ts), self.ref, self.order,
         )  # fmt: skip
         return self.ref
