@@ -113,7 +113,7 @@ def test_bad_bounds_are_one_line_errors(controller, space, message):
 def test_bad_bounds_on_the_command_line_are_one_line_errors_before_anything_is_written(capsys, tmp_path):
     cases = [
         (["--controller", "ct_nominal", "--sampler", "tpe", "--space", "bandwidth=20,100,log"], "value 10.0"),
-        (["--controller", "ct_nominal"], "sampler='cmaes' with 1 field is not allowed; allowed: 2 or more fields"),
+        (["--controller", "ct_nominal", "--sampler", "cmaes"], "sampler='cmaes' with 1 field is not allowed"),
         (["--controller", "pid", "--space", "proportional_gain=-1,10,log", "--space", "integral_gain=-5,-1"],
          "allowed: low > 0 or high < 0"),
     ]  # fmt: skip
@@ -125,7 +125,7 @@ def test_bad_bounds_on_the_command_line_are_one_line_errors_before_anything_is_w
         assert not out.exists()
 
 
-@pytest.mark.parametrize(("scenario", "law", "extra"), [("paper_va", "ct_nominal", ["--sampler", "tpe"]),
+@pytest.mark.parametrize(("scenario", "law", "extra"), [("paper_va", "ct_nominal", []),  # one field: TPE by default
                                                         ("paper_va", "pid", []), ("paper_vb", "pid", [])])  # fmt: skip
 def test_a_short_study_with_the_default_space_writes_a_best_toml_that_simulate_accepts(
     scenario, law, extra, tmp_path, capsys
@@ -140,6 +140,7 @@ def test_a_short_study_with_the_default_space_writes_a_best_toml_that_simulate_a
     scen, name, gains, meta = read_best(path)
     own = registry.scenario(scenario).controller(law)
     assert (scen, name, meta["trials"]) == (scenario, law, 4) and set(gains) == set(SPACES[law])
+    assert meta["sampler"] == ("tpe" if len(SPACES[law]) == 1 else "cmaes")  # CMA-ES needs two fields
     assert doc[law] == doc["controller"] == gains
     if law == "pid":  # the sign of the scenario's gains, for every trial in the table
         table = read_table(next(out.glob("trials.*")))

@@ -281,7 +281,7 @@ def test_resume_of_a_study_db_that_is_not_a_study_is_one_line_and_leaves_it_unch
         (["--space", "spring=1,2", "--space", "gain=1,20"], "space field 'smc.spring' is not known; allowed: "),
         (["--space", "gain=11,20", "--space", "boundary_layer=1,20"], "leaves out the scenario's value 10.0"),
         (["--space", "gain=1"], "--space 'gain=1' is not allowed; allowed: FIELD=LOW,HIGH"),
-        (["--space", "gain=1,20"], "sampler='cmaes' with 1 field is not allowed"),
+        (["--sampler", "cmaes", "--space", "gain=1,20"], "sampler='cmaes' with 1 field is not allowed"),
         (["--sampler", "grid"], "sampler='grid' is not allowed; allowed: 'cmaes', 'tpe'"),
         (["--penalty", "0"], "--penalty=0.0 is not allowed"),
         (["--runs", "0"], "--runs=0 is not allowed"),

@@ -7,6 +7,7 @@ Writes into ``--out`` (default ``results/tune/<scenario>_<controller>``): ``stud
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import sys
@@ -34,7 +35,8 @@ def add_parser(subparsers) -> None:
     p.add_argument("--population", type=int, default=None, help="with --objectives: NSGA-II's population (20)")
     p.add_argument("--penalty", type=float, default=1.0, help="cost of an all-diverged batch, metric units (1.0)")
     p.add_argument("--sampler", default=None,
-                   help="cmaes (CMA-ES, lr_adapt) or tpe (cmaes); with --objectives: nsga2 or tpe (nsga2)")  # fmt: skip
+                   help="cmaes (CMA-ES, lr_adapt) or tpe (cmaes; tpe for a space of one field); with --objectives: "
+                        "nsga2 or tpe (nsga2)")  # fmt: skip
     p.add_argument("--space", action="append", default=[], metavar="FIELD=LOW,HIGH[,log]",
                    help="search space entry replacing the law's default space (repeatable)")  # fmt: skip
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
@@ -101,6 +103,8 @@ def config_from_args(args):
         sampler=args.sampler or "cmaes",
         space=space,
     )
+    if args.sampler is None and len(config.resolved_space()) < 2:  # CMA-ES needs two fields: the default is TPE
+        config = dataclasses.replace(config, sampler="tpe")
     check_config(config)
     return config
 
