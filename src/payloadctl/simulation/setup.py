@@ -237,6 +237,9 @@ def prepare(
     substeps = v.positive_int("substeps", substeps)
     n = plant.order
     _check_nominal_model(plant, controller)
+    check_sample_time = getattr(controller, "check_sample_time", None)  # a law bound to the loop's rate (MPC)
+    if check_sample_time is not None:
+        check_sample_time(Ts)
     if controller.order != n:
         raise ValueError(f"controller order {controller.order} does not match the plant order {n}; allowed: {n}")
     x0 = np.zeros(n) if x0 is None else v.finite_array("x0", x0)
