@@ -8,7 +8,8 @@ in a batch of any lane count and in a single run. It builds each deciding lane's
 Per lane, at the measured state ``x0``, the held input ``u_h`` and the model's payload ``m``:
 
 1. linearise ``x^(n) = F(x, u) = f(x, m) + g(x, m) u``: ``F ~ F0 + J (x - x0) + g0 (u - u_h)``, J by central
-   differences (of the model plant's kernel ``plants.plant_fg``);
+   differences (of the model plant's kernel ``plants.plant_fg``; 0 for a user's plant, whose functions the law
+   cannot call: its f and g at x0 are held over the horizon);
 2. discretise the affine model ``x' = A x + B u + c`` over the decision interval Delta by the exponential of the
    augmented matrix ``[[A, B, c], [0, 0, 0]] Delta`` (zero-order hold): ``x_(j+1) = A_d x_j + B_d u_j + c_d``;
 3. condense over N decisions: ``x_j = Phi_j + G_j u``, u = (u_0, ..., u_(N-1));
@@ -22,7 +23,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ..plants import plant_fg
+from ..plants import GENERIC, plant_fg
 
 _jit_exact = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=False)
 _jit_objmode = numba.njit(cache=True, error_model="numpy", fastmath=False)
@@ -94,27 +95,33 @@ def _accel(kind, p, x, m, u):
 
 
 @_jit_exact
-def discretise(kind, p, x0, m, u_h, delta, Ad, Bd, cd):
+def discretise(kind, p, x0, m, u_h, f_row, g_row, delta, Ad, Bd, cd):
     """``A_d`` (n, n), ``B_d`` (n,), ``c_d`` (n,) of the model linearised at ``(x0, u_h)`` and payload ``m``, held
-    over ``delta`` s; returns ``g0 = g(x0, m)``."""
+    over ``delta`` s. A built-in model's Jacobian is taken by central differences of its kernel; a user's plant
+    (``GENERIC``: the law cannot call its functions) has only ``f_row, g_row``, f and g at x0 from the loop's model
+    rows, which the prediction holds over the horizon (Jacobian 0)."""
     n = x0.size
-    F0, f0, g0 = _accel(kind, p, x0, m, u_h)
-    xp = x0.copy()
     M = np.zeros((n + 2, n + 2))
     for i in range(n - 1):
         M[i, i + 1] = delta  # x_i' = x_(i+1)
-    c = F0
-    for i in range(n):
-        h = 1e-6 * max(1.0, abs(x0[i]))
-        xp[i] = x0[i] + h
-        Fp = _accel(kind, p, xp, m, u_h)[0]
-        xp[i] = x0[i] - h
-        Fm = _accel(kind, p, xp, m, u_h)[0]
-        xp[i] = x0[i]
-        J = (Fp - Fm) / (2.0 * h)
-        M[n - 1, i] = J * delta
-        c -= J * x0[i]
-    c -= g0 * u_h
+    if kind == GENERIC:
+        g0 = g_row
+        c = f_row
+    else:
+        F0, _, g0 = _accel(kind, p, x0, m, u_h)
+        xp = x0.copy()
+        c = F0
+        for i in range(n):
+            h = 1e-6 * max(1.0, abs(x0[i]))
+            xp[i] = x0[i] + h
+            Fp = _accel(kind, p, xp, m, u_h)[0]
+            xp[i] = x0[i] - h
+            Fm = _accel(kind, p, xp, m, u_h)[0]
+            xp[i] = x0[i]
+            J = (Fp - Fm) / (2.0 * h)
+            M[n - 1, i] = J * delta
+            c -= J * x0[i]
+        c -= g0 * u_h
     M[n - 1, n] = g0 * delta
     M[n - 1, n + 1] = c * delta
     E = np.empty((n + 2, n + 2))
@@ -124,7 +131,6 @@ def discretise(kind, p, x0, m, u_h, delta, Ad, Bd, cd):
             Ad[i, j] = E[i, j]
         Bd[i] = E[i, n]
         cd[i] = E[i, n + 1]
-    return g0
 
 
 @_jit_exact
@@ -185,7 +191,7 @@ def condense(Ad, Bd, cd, x0, ref, N, delta, q, r_rate, u_h, derivatives, H, h):
 
 
 @_jit_objmode
-def decide(cp, cs, xm, ref, work, row, L, n):
+def decide(cp, cs, xm, ref, model, work, row, L, n):
     """The first input of the QP of every lane whose counter is 0, into ``work`` row ``row`` (other lanes untouched);
     a lane whose data is not finite, or whose QP the solver does not solve, gets NaN (its run ends, flagged)."""
     E = 4 + 2 * n  # the law's block follows the payload estimator's (payload_estimation's layout)
@@ -223,12 +229,12 @@ def decide(cp, cs, xm, ref, work, row, L, n):
         for i in range(n + 1):
             rf[i] = ref[i * L + l]
         m = cs[l]
+        f_row, g_row = model[l], model[L + l]  # f, g at x0 and m (the loop's model rows)
         if cs[STARTED * L + l] == 1.0:
             u_h = cs[HELD * L + l]
         else:  # the first decision: linearised at the input that holds the model still, within the limits
-            _, f0, g0 = _accel(kind, p, x0, m, 0.0)
-            u_h = min(max(-f0 / g0, u_lo), u_hi)
-        discretise(kind, p, x0, m, u_h, delta, Ad, Bd, cd)
+            u_h = min(max(-f_row / g_row, u_lo), u_hi)
+        discretise(kind, p, x0, m, u_h, f_row, g_row, delta, Ad, Bd, cd)
         q[0] = cp[(E + Q_ERROR) * L + l]
         if n > 1:
             q[1] = cp[(E + Q_VELOCITY) * L + l]

@@ -22,11 +22,11 @@ import numpy as np
 from .. import _validate as v
 from .._jit import jit_inline
 from ..lawspec import LawSpec, Range, paper_plants
-from ..plants import GENERIC, DelftArm
+from ..plants import DelftArm
 from . import _mpc_qp as qp
 from . import payload_estimation as pe
 from ._base import ControllerBase
-from ._law_tools import check_model_plant, nominal_point
+from ._law_tools import check_model_payload, check_model_plant, nominal_point
 
 SCRATCH_ROWS = pe.SCRATCH_ROWS  # e_s of the estimator
 MODEL_SENSITIVITY = True  # the estimator reads df/dm, dg/dm
@@ -44,7 +44,7 @@ def command(cp, bp, cs, work, sums, xm, ref, model, u_out, L, n):
     for l in range(L):
         any_decides = any_decides or cs[COUNT * L + l] == 0.0
     if any_decides:
-        qp.decide(cp, cs, xm, ref, work, 1, L, n)
+        qp.decide(cp, cs, xm, ref, model, work, 1, L, n)
     for l in range(L):
         u_out[l] = work[L + l] if cs[COUNT * L + l] == 0.0 else cs[HELD * L + l]
 
@@ -93,8 +93,9 @@ class MPC(ControllerBase):
     order : int
         Plant order n (the model's).
     model : plant
-        Model plant: a :class:`~payloadctl.DelftArm` or :class:`~payloadctl.DCServo` (the law evaluates its kernel
-        at perturbed states; a user's :class:`~payloadctl.InputAffinePlant` is not supported).
+        Model plant (its input limits are the QP's). A :class:`~payloadctl.DelftArm` or :class:`~payloadctl.DCServo`
+        is linearised at the measured state; of a user's :class:`~payloadctl.InputAffinePlant` the law has only f
+        and g there (the loop's model rows: the kernel cannot call the user's functions), held over the horizon.
     horizon : int
         N, decisions predicted, 1 to 200.
     decision_interval : float
@@ -135,11 +136,6 @@ class MPC(ControllerBase):
     def __post_init__(self) -> None:
         v.positive_int("order", self.order)
         check_model_plant("model", self.model, self.order)
-        if self.model.kind == GENERIC:
-            raise ValueError(
-                "model is an InputAffinePlant; allowed: a DelftArm or DCServo model (the law evaluates its model's "
-                "kernel at perturbed states, which it has only for the built-in plants)"
-            )
         v.positive_int("horizon", self.horizon)
         if self.horizon > 200:
             raise ValueError(f"horizon={self.horizon!r} is not allowed; allowed: an integer in [1, 200] (decisions)")
@@ -163,7 +159,7 @@ class MPC(ControllerBase):
                     "at estimator.initial_payload)"
                 )
         elif self.payload is not None:
-            v.positive("payload", self.payload, "kg")
+            check_model_payload("payload", self.payload, self.model)
         try:
             import daqp  # noqa: F401
         except ImportError:
@@ -234,6 +230,33 @@ def _estimator(plant) -> pe.PayloadEstimator:
     return pe.SPEC.instance(plant)
 
 
+def rate_weight(g0: float, decision_interval: float, error_weight: float = 1.0) -> float:
+    """The default ``input_rate_weight``, ``r_du = 10 q_e (g0 Delta^2)^2``: a step of the input costs ten times the
+    squared error it makes in one decision (``g0 Delta^2`` rad per input unit), per input unit squared.
+
+    Parameters
+    ----------
+    g0 : float
+        The model's input gain at its nominal point, units of x^(n) per input unit.
+    decision_interval : float
+        Delta, s.
+    error_weight : float
+        q_e.
+
+    Returns
+    -------
+    float
+    """
+    return 10.0 * error_weight * (g0 * decision_interval**2) ** 2
+
+
+def _for_plant(plant, point) -> MPC:
+    """A plant of one's own: its own model at its nominal payload (no estimator: its adaptation rate is not derived
+    from the plant, so adaptive MPC is an instance of one's own), r_du from :func:`rate_weight` at g0."""
+    r_du = rate_weight(point.g0, 0.02)
+    return MPC(order=plant.order, model=plant, payload=point.payload, input_rate_weight=r_du)
+
+
 def _servo(servo) -> MPC:
     """On the servo: payload_est's estimator at a tenth of its rate (at its own, 1e-3, the estimate wanders to
     its bounds under MPC on paper_vb), weights for inputs in V."""
@@ -244,8 +267,8 @@ def _servo(servo) -> MPC:
 SPEC = LawSpec(
     name="mpc",
     cls=MPC,
-    default=paper_plants(arm=lambda arm: MPC(model=arm, estimator=_estimator(arm)), servo=_servo),
+    default=paper_plants(arm=lambda arm: MPC(model=arm, estimator=_estimator(arm)), servo=_servo, other=_for_plant),
     space={"velocity_weight": Range(1e-4, 10.0, log=True), "input_rate_weight": Range(1e-2, 1e4, log=True)},
 )
 """Model predictive control, ``mpc``: adaptive, with payload_est's estimator, on the arm (the class defaults) and
-on the servo (:func:`_servo`); no default for a user's plant (its model cannot be linearised in the kernel)."""
+on the servo (:func:`_servo`); on a plant of one's own :func:`_for_plant`."""
