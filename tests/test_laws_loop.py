@@ -131,9 +131,10 @@ def _run(env_extra):
 # which scales a last-bit difference of f, g by 1e6. Measured (x, any signal): adaptive_smc 4.5e-3 rad, 1e-2;
 # st_smc 4.6e-12 rad, 5.3e-11; payload_est 8.2e-12 rad, 7.1e-11. The shipped V-A policy is a high-gain law (its input
 # chatters between the limits) whose network sums hundreds of products, each fused or not: x 9.2e-10 rad, its state
-# 4.6e-9, metrics 7.6e-10 relative (V-B: 1.3e-13). Bounds (signals, metrics relative) for them; every other law to
-# 1e-12.
-LOOSE = {"adaptive_smc": (2e-2, 0.2), "st_smc": (1e-8, 1e-8), "payload_est": (1e-9, 1e-9), "policy": (5e-8, 1e-8)}
+# 4.6e-9, metrics 7.6e-10 relative (V-B: 1.3e-13). MPC runs payload_est's estimator (its QP is built without
+# fast-math). Bounds (signals, metrics relative) for them; every other law to 1e-12.
+LOOSE = {"adaptive_smc": (2e-2, 0.2), "st_smc": (1e-8, 1e-8), "payload_est": (1e-9, 1e-9), "policy": (5e-8, 1e-8),
+         "mpc": (1e-9, 1e-9)}
 
 
 def _compare(jit, py):
@@ -161,6 +162,7 @@ BOUNDS = {
     "robust_afc": (0.35, 0.033, 0.0065, 1.7e-4),
     "payload_est": (0.23, 0.0056, 0.04, 1e-4),
     "policy": (0.15, 0.0047, 0.0041, 7.5e-4),  # the shipped policies of payloadctl/policies
+    "mpc": (0.23, 0.0049, 0.042, 2.9e-4),  # adaptive, payload_est's estimator
 }
 
 
