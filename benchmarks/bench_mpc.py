@@ -4,7 +4,7 @@ Per decision: the QPs of the decisions of one V-A run (the law's default, record
 and payload estimates every 20 ms; the reference derivatives by differences of the recorded y_r) are built and
 solved by the law's own ``_mpc_qp.decide`` (linearise, discretise, condense in numba, then one object-mode call to
 DAQP for every lane that decides), in calls of 16 lanes and of 1 lane; reported the median time per decision. Also
-DAQP's own ``solve`` per QP from Python (the same QPs), and the solve time DAQP reports.
+DAQP's own ``solve`` per QP from Python (the same QPs), and the setup and solve time DAQP reports.
 
 League: ``payloadctl compare --scenario paper_va --controllers mpc --runs 500 --seed 2`` (``--no-figures``, a
 temporary ``--out``) in a subprocess, its wall time, after a warm-up compare of 4 runs (compilation).
@@ -72,7 +72,7 @@ def time_decide(cp, xs, refs, held, payloads, models, L: int, repeats: int = 3) 
 
 
 def time_daqp(cp, xs, refs, held, payloads, models) -> tuple[float, float]:
-    """Median time of ``daqp.solve`` per QP from Python, and of the solve time DAQP reports, s."""
+    """Median time of ``daqp.solve`` per QP from Python, and of the setup and solve time DAQP reports, s."""
     import daqp
 
     n = xs.shape[1]
@@ -95,7 +95,7 @@ def time_daqp(cp, xs, refs, held, payloads, models) -> tuple[float, float]:
         t0 = time.perf_counter()
         _, _, _, info = daqp.solve(H, h, A, upper, lower, sense)
         wall.append(time.perf_counter() - t0)
-        own.append(info["solve_time"])
+        own.append(info["setup_time"] + info["solve_time"])
     return statistics.median(wall), statistics.median(own)
 
 
@@ -129,7 +129,7 @@ def main(argv=None) -> int:
         t = time_decide(*data, L=L)
         print(f"decide, {L:2d} lanes per call: median {t * 1e6:.2f} us per decision (build + object mode + DAQP)")
     wall, own = time_daqp(*data)
-    print(f"daqp.solve from Python: median {wall * 1e6:.2f} us per QP; DAQP's own solve time {own * 1e6:.2f} us")
+    print(f"daqp.solve from Python: median {wall * 1e6:.2f} us per QP; DAQP's own setup + solve time {own * 1e6:.2f} us")
     if not args.no_league:
         t = league(args.runs)
         print(f"league entry, {args.runs} runs: {t:.1f} s wall; load average {os.getloadavg()[0]:.2f} (1 min) after")
