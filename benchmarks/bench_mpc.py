@@ -129,7 +129,9 @@ def main(argv=None) -> int:
         t = time_decide(*data, L=L)
         print(f"decide, {L:2d} lanes per call: median {t * 1e6:.2f} us per decision (build + object mode + DAQP)")
     wall, own = time_daqp(*data)
-    print(f"daqp.solve from Python: median {wall * 1e6:.2f} us per QP; DAQP's own setup + solve time {own * 1e6:.2f} us")
+    print(
+        f"daqp.solve from Python: median {wall * 1e6:.2f} us per QP; DAQP's own setup + solve time {own * 1e6:.2f} us"
+    )
     if not args.no_league:
         t = league(args.runs)
         print(f"league entry, {args.runs} runs: {t:.1f} s wall; load average {os.getloadavg()[0]:.2f} (1 min) after")

@@ -133,8 +133,13 @@ def _run(env_extra):
 # chatters between the limits) whose network sums hundreds of products, each fused or not: x 9.2e-10 rad, its state
 # 4.6e-9, metrics 7.6e-10 relative (V-B: 1.3e-13). MPC runs payload_est's estimator (its QP is built without
 # fast-math). Bounds (signals, metrics relative) for them; every other law to 1e-12.
-LOOSE = {"adaptive_smc": (2e-2, 0.2), "st_smc": (1e-8, 1e-8), "payload_est": (1e-9, 1e-9), "policy": (5e-8, 1e-8),
-         "mpc": (1e-9, 1e-9)}
+LOOSE = {
+    "adaptive_smc": (2e-2, 0.2),
+    "st_smc": (1e-8, 1e-8),
+    "payload_est": (1e-9, 1e-9),
+    "policy": (5e-8, 1e-8),
+    "mpc": (1e-9, 1e-9),
+}
 
 
 def _compare(jit, py):

@@ -163,7 +163,9 @@ class MPC(ControllerBase):
         try:
             import daqp  # noqa: F401
         except ImportError:
-            raise ValueError(f"law 'mpc' needs the QP solver DAQP, which is not installed; allowed: {INSTALL}") from None
+            raise ValueError(
+                f"law 'mpc' needs the QP solver DAQP, which is not installed; allowed: {INSTALL}"
+            ) from None
 
     @property
     def kernels(self) -> ModuleType:
