@@ -182,6 +182,8 @@ def test_adaptive_estimate_converges_and_beats_the_nominal_model():
     m_hat = adaptive.weights[:, 0]
     assert m_hat[0] == 1.175 and m_hat[-1] == pytest.approx(1.6, rel=0.01)
     assert adaptive.metrics.iae < 0.5 * nominal.metrics.iae
+    # without an estimator the payload stays at the nominal one: the middle of the arm's range, the servo's default
+    assert nominal.controller_state[0] == 1.175 and MPC(model=pc.DCServo()).nominal_payload() == 0.03
 
 
 def test_bad_parameters_are_refused_by_name():

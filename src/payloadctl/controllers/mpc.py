@@ -270,7 +270,7 @@ SPEC = LawSpec(
     name="mpc",
     cls=MPC,
     default=paper_plants(arm=lambda arm: MPC(model=arm, estimator=_estimator(arm)), servo=_servo, other=_for_plant),
-    space={"velocity_weight": Range(1e-4, 10.0, log=True), "input_rate_weight": Range(1e-2, 1e4, log=True)},
+    space={"velocity_weight": Range(1e-4, 10.0, log=True), "input_rate_weight": Range(1e-5, 1e4, log=True)},
 )
 """Model predictive control, ``mpc``: adaptive, with payload_est's estimator, on the arm (the class defaults) and
 on the servo (:func:`_servo`); on a plant of one's own :func:`_for_plant`."""
