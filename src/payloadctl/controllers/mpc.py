@@ -228,8 +228,8 @@ class MPC(ControllerBase):
 
 
 def _estimator(plant) -> pe.PayloadEstimator:
-    """payload_est's default for the plant: adaptive MPC's estimator."""
-    return pe.SPEC.instance(plant)
+    """payload_est's default for the plant, on the plant as its model (the MPC's): adaptive MPC's estimator."""
+    return replace(pe.SPEC.instance(plant), model=plant)
 
 
 def rate_weight(g0: float, decision_interval: float, error_weight: float = 1.0) -> float:
