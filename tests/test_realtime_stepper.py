@@ -32,8 +32,11 @@ def test_delay_free_offline_loop_is_simulate(scenario, controller):
     duration = DURATION if controller in ("smc", "afc") else 1.0
     ideal = replace(scenario, duration=duration).simulate(controller)
     run = simulate_delayed(scenario, controller, duration=duration)
-    np.testing.assert_allclose(run.x, ideal.x, rtol=0, atol=1e-11)
-    np.testing.assert_allclose(run.u, ideal.u, rtol=0, atol=1e-10)
+    # the MPC linearises its model by central differences, which amplify the last-bit differences between the
+    # loop's compilation of a law and the stepper's (as in tests/test_laws_loop.py's LOOSE laws)
+    loose = 100.0 if controller == "mpc" else 1.0
+    np.testing.assert_allclose(run.x, ideal.x, rtol=0, atol=1e-11 * loose)
+    np.testing.assert_allclose(run.u, ideal.u, rtol=0, atol=1e-10 * loose)
     np.testing.assert_allclose(run.y_ref, ideal.y_ref, rtol=0, atol=1e-12)
     for name, value in ideal.metrics.as_dict().items():
         assert getattr(run.metrics, name) == pytest.approx(value, rel=1e-8, abs=1e-15), name
