@@ -40,13 +40,25 @@ def regressor_scratch_size(n):
 
 
 @kernel
-def _rot(t, b, v0, v1, v2):
+def rot(t, b, v0, v1, v2):
     """``R v`` with the rotation of target block ``b``."""
     return (
         t[b] * v0 + t[b + 1] * v1 + t[b + 2] * v2,
         t[b + 3] * v0 + t[b + 4] * v1 + t[b + 5] * v2,
         t[b + 6] * v0 + t[b + 7] * v1 + t[b + 8] * v2,
     )
+
+
+@kernel
+def target_twist(targets, b, sc, o, l, L):
+    """A joint's twist (slots from row ``o``: omega, v at the link's origin, kernel frame) at target frame ``b``'s
+    origin, in its axes: ``(R omega, R (v + omega x r))``."""
+    rx, ry, rz = targets[b + 9], targets[b + 10], targets[b + 11]
+    o0, o1, o2 = sc[o + l], sc[o + L + l], sc[o + 2 * L + l]
+    e0, e1, e2 = cross(o0, o1, o2, rx, ry, rz)
+    v0, v1, v2 = rot(targets, b, sc[o + 3 * L + l] + e0, sc[o + 4 * L + l] + e1, sc[o + 5 * L + l] + e2)
+    o0, o1, o2 = rot(targets, b, o0, o1, o2)
+    return o0, o1, o2, v0, v1, v2
 
 
 @kernel
@@ -80,8 +92,18 @@ def _kinematics(params, x, ddq, sc, lo, hi, L, n, j):
             sc[DW * L + l], sc[(DW + 1) * L + l] = d0 + qd * w1, d1 - qd * w0
             sc[(DW + 2) * L + l] = d2 + qdd
             sc[A * L + l], sc[(A + 1) * L + l], sc[(A + 2) * L + l] = a0, a1, a2
+    jacobian(params, sc, lo, hi, L, j, COL)
+
+
+@kernel
+def jacobian(params, sc, lo, hi, L, j, col):
+    """The body Jacobian carried into link ``j``'s frame: the twists ``(omega_i, v_i)`` of the joints ``i < j`` (6
+    slots each from slot ``col``) moved from link ``j - 1``'s frame, and joint ``j``'s own, ``(z, 0)``; the cosine and
+    sine of joint ``j`` in the ``CS`` slots."""
+    if j > 0:
+        ca, sa, px, py, pz = frame_of(params, j)
         for i in range(j):  # joint i's twist moved from frame j - 1 to frame j: v + omega x p, then rotated
-            o = (COL + 6 * i) * L
+            o = (col + 6 * i) * L
             for l in range(lo, hi):
                 c, s = sc[CS * L + l], sc[(CS + 1) * L + l]
                 o0, o1, o2 = sc[o + l], sc[o + L + l], sc[o + 2 * L + l]
@@ -91,7 +113,7 @@ def _kinematics(params, x, ddq, sc, lo, hi, L, n, j):
                 v0, v1, v2 = down(ca, sa, c, s, v0, v1, v2)
                 sc[o + l], sc[o + L + l], sc[o + 2 * L + l] = o0, o1, o2
                 sc[o + 3 * L + l], sc[o + 4 * L + l], sc[o + 5 * L + l] = v0, v1, v2
-    o = (COL + 6 * j) * L
+    o = (col + 6 * j) * L
     for l in range(lo, hi):
         sc[o + l], sc[o + L + l], sc[o + 2 * L + l] = 0.0, 0.0, 1.0
         sc[o + 3 * L + l], sc[o + 4 * L + l], sc[o + 5 * L + l] = 0.0, 0.0, 0.0
@@ -108,11 +130,11 @@ def _rows(targets, b, sc, out, lo, hi, L, n, j, cols, k0):
         e0, e1, e2 = cross(w0, w1, w2, rx, ry, rz)
         t0, t1, t2 = cross(w0, w1, w2, e0, e1, e2)
         u0, u1, u2 = cross(d0, d1, d2, rx, ry, rz)
-        a0, a1, a2 = _rot(
+        a0, a1, a2 = rot(
             targets, b, sc[A * L + l] + u0 + t0, sc[(A + 1) * L + l] + u1 + t1, sc[(A + 2) * L + l] + u2 + t2
         )
-        w0, w1, w2 = _rot(targets, b, w0, w1, w2)
-        d0, d1, d2 = _rot(targets, b, d0, d1, d2)
+        w0, w1, w2 = rot(targets, b, w0, w1, w2)
+        d0, d1, d2 = rot(targets, b, d0, d1, d2)
         sc[TW * L + l], sc[(TW + 1) * L + l], sc[(TW + 2) * L + l] = w0, w1, w2
         sc[TDW * L + l], sc[(TDW + 1) * L + l], sc[(TDW + 2) * L + l] = d0, d1, d2
         sc[TA * L + l], sc[(TA + 1) * L + l], sc[(TA + 2) * L + l] = a0, a1, a2
@@ -122,10 +144,7 @@ def _rows(targets, b, sc, out, lo, hi, L, n, j, cols, k0):
             w0, w1, w2 = sc[TW * L + l], sc[(TW + 1) * L + l], sc[(TW + 2) * L + l]
             d0, d1, d2 = sc[TDW * L + l], sc[(TDW + 1) * L + l], sc[(TDW + 2) * L + l]
             a0, a1, a2 = sc[TA * L + l], sc[(TA + 1) * L + l], sc[(TA + 2) * L + l]
-            o0, o1, o2 = sc[o + l], sc[o + L + l], sc[o + 2 * L + l]
-            e0, e1, e2 = cross(o0, o1, o2, rx, ry, rz)
-            v0, v1, v2 = _rot(targets, b, sc[o + 3 * L + l] + e0, sc[o + 4 * L + l] + e1, sc[o + 5 * L + l] + e2)
-            o0, o1, o2 = _rot(targets, b, o0, o1, o2)
+            o0, o1, o2, v0, v1, v2 = target_twist(targets, b, sc, o, l, L)
             h0, h1, h2 = cross(v0, v1, v2, d0, d1, d2)
             e0, e1, e2 = cross(w0, w1, w2, v0, v1, v2)
             t0, t1, t2 = cross(w0, w1, w2, e0, e1, e2)

@@ -14,6 +14,10 @@ Two regressors, both from the numba kernels of :mod:`._regressor` (one state her
   ``SerialArm.tool_offset``, the axes of the last link's URDF frame); ``Y pi`` is the torque the load adds;
 - the full regressor (n x 10 n): block ``j`` multiplies link ``j``'s parameters in its URDF frame (origin at
   joint ``j``, as Pinocchio's ``computeJointTorqueRegressor``); ``Y pi`` is the inverse dynamics without friction.
+
+At a reference motion (the adaptive computed torque of Slotine and Li, :mod:`payloadctl.controllers.adaptive_ct`),
+from the kernels of :mod:`._slotine_li`: :func:`reference_dynamics` ``M(q) a + C(q, dq) v + g(q)`` and
+:func:`reference_payload_regressor` ``Y_p(q, dq, v, a)``, with ``C`` the Christoffel factorisation.
 """
 
 from __future__ import annotations
@@ -25,6 +29,8 @@ import numpy as np
 from ._kernels import arm_inverse_dynamics_lanes, scratch_size
 from ._pack import kernel_frames
 from ._regressor import arm_payload_regressor_lanes, arm_regressor_lanes, regressor_scratch_size
+from ._slotine_li import arm_reference_dynamics_lanes, arm_reference_payload_regressor_lanes
+from ._slotine_li import reference_dynamics_scratch_size, reference_regressor_scratch_size
 
 
 def regressor_targets(arm) -> np.ndarray:
@@ -130,6 +136,71 @@ def full_regressor(arm, q, dq, ddq) -> np.ndarray:
         Block ``j`` (columns ``10 j .. 10 j + 9``) multiplies link ``j``'s parameters in its URDF frame.
     """
     return _evaluate(arm, arm_regressor_lanes, 10 * arm.dof, q, dq, ddq)
+
+
+def _reference_states(arm, q, dq, v, a):
+    """State (2 n T,), reference velocities and accelerations (n T,) each, and T, in the lane layout."""
+    x, acc, count = _states(arm, q, dq, a)
+    xv, _, again = _states(arm, q, v, a)
+    if again != count:  # pragma: no cover - _states checks the counts of q and a, so of v too
+        raise AssertionError
+    return x, np.ascontiguousarray(xv[arm.dof * count :]), acc, count
+
+
+def reference_payload_regressor(arm, q, dq, v, a) -> np.ndarray:
+    """The payload regressor at a reference motion: ``Y_p(q, dq, v, a) pi`` is what a rigid load of parameters
+    ``pi`` at the tool adds to ``M(q) a + C(q, dq) v + g(q)`` (N m), ``C`` the Christoffel factorisation.
+
+    Parameters
+    ----------
+    arm : SerialArm
+        The arm.
+    q, dq : array_like, shape (n,) or (T, n)
+        Joint angles (rad) and velocities (rad/s).
+    v, a : array_like, shape (n,) or (T, n)
+        Reference velocities (rad/s) and accelerations (rad/s^2); ``v = dq``, ``a = ddq`` give
+        :func:`payload_regressor`.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 10) or (T, n, 10)
+    """
+    n = arm.dof
+    x, vr, acc, count = _reference_states(arm, q, dq, v, a)
+    out = np.empty(n * 10 * count)
+    scratch = np.empty(reference_regressor_scratch_size(n) * count)
+    arm_reference_payload_regressor_lanes(*packed(arm), x, vr, acc, out, scratch, 0, count, count, n)
+    y = out.reshape(n, 10, count).transpose(2, 0, 1)
+    return y[0].copy() if np.ndim(q) == 1 else np.ascontiguousarray(y)
+
+
+def reference_dynamics(arm, q, dq, v, a, payload: float = 0.0) -> np.ndarray:
+    """``M(q, m) a + C(q, dq, m) v + g(q, m)`` (N m, no friction), ``m`` a point mass at the tool, ``C`` the
+    Christoffel factorisation (``dM/dt - 2 C`` skew-symmetric).
+
+    Parameters
+    ----------
+    arm : SerialArm
+        The arm.
+    q, dq, v, a : array_like, shape (n,) or (T, n)
+        Joint angles (rad), velocities (rad/s), reference velocities (rad/s) and accelerations (rad/s^2).
+    payload : float
+        Point mass at the tool, kg (>= 0).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,) or (T, n)
+    """
+    if not (np.isfinite(payload) and payload >= 0.0):
+        raise ValueError(f"payload={payload!r} is not allowed; allowed: a number >= 0 kg")
+    n = arm.dof
+    x, vr, acc, count = _reference_states(arm, q, dq, v, a)
+    out = np.empty(n * count)
+    scratch = np.empty(reference_dynamics_scratch_size(n) * count)
+    m = np.full(count, float(payload))
+    arm_reference_dynamics_lanes(packed(arm)[0], x, vr, acc, m, out, scratch, 0, count, count, n)
+    tau = out.reshape(n, count).T
+    return tau[0].copy() if np.ndim(q) == 1 else np.ascontiguousarray(tau)
 
 
 def inertial_parameters(mass: float, com=(0.0, 0.0, 0.0), inertia=None) -> np.ndarray:
