@@ -12,8 +12,8 @@ scenarios' controllers (each law's ``default`` for the scenario's plant), ``payl
 ``payloadctl.arms.ARM_CONTROLLERS`` and ``ARM_SPACES`` (the laws with an ``arm`` use), and so the CLI's choices.
 
 A name is one law: a one-joint law and an arm controller of one name are one spec (``pid``, ``smc``, ``afc``,
-``ct_oracle`` and ``ct_nominal`` have both forms); ``pd_gravity`` is an arm controller only (its spec has no
-``default``). Two specs of one name are refused (ValueError naming both), here at import for the package's own
+``ct_oracle`` and ``ct_nominal`` have both forms); ``pd_gravity`` and ``adaptive_ct`` are arm controllers only (their
+specs have no ``default``). Two specs of one name are refused (ValueError naming both), here at import for the package's own
 and in :func:`all_laws` for an entry point's.
 """
 
@@ -23,6 +23,7 @@ import functools
 from importlib import metadata
 
 from .controllers import (
+    adaptive_ct,
     adaptive_fuzzy,
     adaptive_gain_smc,
     computed_torque,
@@ -47,6 +48,7 @@ LAWS: tuple[LawSpec, ...] = (
     payload_estimation.SPEC,
     pid.PD_GRAVITY,
     policy.SPEC,
+    adaptive_ct.SPEC,
 )
 """The package's laws, in the order of every table derived from them (the paper's two first)."""
 

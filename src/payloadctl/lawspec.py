@@ -19,7 +19,7 @@ from typing import Any
 
 from .plants import DCServo, DelftArm
 
-STRUCTURES = ("decentralised", "computed_torque", "gravity_compensation")
+STRUCTURES = ("decentralised", "computed_torque", "gravity_compensation", "adaptive_computed_torque")
 """How an arm's joint laws become torques (``payloadctl.arms.Structure`` by lower-case name)."""
 
 _NAME = re.compile(r"[a-z][a-z0-9_]*$")
@@ -94,24 +94,36 @@ class ArmUse:
         arrays of one entry per joint, ``design`` an ``payloadctl.arms.ArmDesign`` (the knobs in rad/s, ...).
     structure : str
         One of :data:`STRUCTURES`: ``decentralised`` (each output is its joint's torque, N m),
-        ``computed_torque`` (outputs are accelerations, rad/s^2) or ``gravity_compensation`` (torque plus g(q, m)).
+        ``computed_torque`` (outputs are accelerations, rad/s^2), ``gravity_compensation`` (torque plus g(q, m)) or
+        ``adaptive_computed_torque`` (outputs are feedback torques, N m, plus the model torque of the links and of
+        an adapted payload; the joint laws are ``payloadctl.controllers.adaptive_ct.SlotineLi``).
     nominal_model : bool
         The structure's arm model takes the case's nominal payload (True) or the true one, an oracle (False);
-        unused by ``decentralised``.
+        unused by ``decentralised`` and ``adaptive_computed_torque``.
     space : mapping of str to Range
         Default search space of the arm controller's design knobs (``bandwidth``, ...).
+    adaptation : callable or None
+        ``adaptation(arm, inertias, design) -> PayloadAdaptation`` (``payloadctl.controllers.adaptive_ct``): the
+        arm's adaptation law, given for ``adaptive_computed_torque`` and only for it.
     """
 
     joint_laws: Callable[..., tuple]
     structure: str = "decentralised"
     nominal_model: bool = False
     space: Mapping[str, Range] = field(default_factory=dict)
+    adaptation: Callable[..., Any] | None = None
 
     def __post_init__(self) -> None:
         if not callable(self.joint_laws):
             raise ValueError(f"joint_laws={self.joint_laws!r} is not allowed; allowed: a callable")
         if self.structure not in STRUCTURES:
             raise ValueError(f"structure={self.structure!r} is not allowed; allowed: {', '.join(STRUCTURES)}")
+        adaptive = self.structure == "adaptive_computed_torque"
+        if adaptive != (self.adaptation is not None) or not (self.adaptation is None or callable(self.adaptation)):
+            raise ValueError(
+                f"adaptation={self.adaptation!r} with structure={self.structure!r} is not allowed; allowed: a callable "
+                "for adaptive_computed_torque, None for the other structures"
+            )
         _check_space(self.space)
 
 

@@ -13,8 +13,10 @@ and the control law's ``command`` and ``update`` (one law per joint, each with i
 What is the arm's own: the plant step (``arm_rk4_lanes`` with the payload switched exactly inside a sample),
 the controller structure that maps the joint laws' outputs to torques (decentralised: the outputs are the
 torques; computed torque: ``tau = M(q, m) v + C dq + g(q, m) + D dq`` with ``v`` the laws' outputs;
-gravity compensation: ``tau = u + g(q, m)``), the torque limits, the task-space error of the tool, and
-divergence, which retires every joint of an arm together.
+gravity compensation: ``tau = u + g(q, m)``; adaptive computed torque: ``tau = tau_links(q, dq, q_r', q_r'') +
+Y_p pi_hat + D dq + u`` with ``q_r'``, ``q_r''`` from the laws' ``work`` rows and the payload estimate ``pi_hat``
+the arm's controller state, advanced by ``pi_hat' = -Gamma Y_p' s``), the torque limits, the task-space error of
+the tool, and divergence, which retires every joint of an arm together.
 """
 
 from __future__ import annotations
@@ -46,16 +48,21 @@ from ..simulation.engine import (
 from ._kernels import arm_inverse_dynamics_lanes, scratch_size
 from ._lanes import BLOCK, HEAD, sincos, up
 from ._rk4 import arm_rk4_lanes, rk4_scratch_size
+from ._slotine_li import arm_reference_dynamics_lanes, arm_reference_payload_regressor_lanes
+from ._slotine_li import reference_dynamics_scratch_size, reference_regressor_scratch_size
 
 DECENTRALISED = 0
 COMPUTED_TORQUE = 1
 GRAVITY_COMPENSATION = 2
+ADAPTIVE_COMPUTED_TORQUE = 3
+P = 10  # the payload's inertial parameters, adapted by ADAPTIVE_COMPUTED_TORQUE
 
 law = None
 """The joint law's kernel module; ``run_arm_lanes`` is compiled against each law in turn (``_arm_kernels``)."""
 
 _BLOWUP = 1e9
 _CHANNEL_ROWS = (0.0,) * len(CHANNELS)
+_PARAMETER_ROWS = (0.0,) * P
 
 
 @jit_inline
@@ -156,29 +163,67 @@ def _torques(structure, params, x, ucmd, mhat, tau, xg, dyn, La, J, L):
         tau[kl] += ucmd[kl]
 
 
+@_loop_leaf
+def _adaptive_torques(params, targets, x, work, est, ucmd, tau, vr, ar, mzero, yreg, dyn, rsc, La, J, L):
+    """Adaptive computed torque (Slotine and Li 1987, eq. 8): ``tau = M a + C(q, dq) v + g`` of the links at the
+    reference motion ``v = q_r'``, ``a = q_r''`` (the laws' ``work`` rows 0 and 1), plus ``Y_p(q, dq, v, a) pi_hat``
+    of the payload estimate, plus ``D dq`` and the laws' outputs ``-K_D s``; ``Y_p`` into ``yreg``."""
+    for kl in range(L):
+        vr[kl] = work[kl]
+        ar[kl] = work[L + kl]
+    arm_reference_dynamics_lanes(params, x, vr, ar, mzero, tau, dyn, 0, La, La, J)
+    arm_reference_payload_regressor_lanes(params, targets, x, vr, ar, yreg, rsc, 0, La, La, J)
+    for j in range(J):
+        damping = params[HEAD + BLOCK * j + 16]
+        for a in range(La):
+            t = tau[j * La + a]
+            for k in range(P):
+                t += yreg[(j * P + k) * La + a] * est[k * La + a]
+            tau[j * La + a] = t + damping * x[(J + j) * La + a] + ucmd[j * La + a]
+
+
+@_loop_leaf
+def _adapt(work, yreg, gain, floor, est, Ts, La, J, L):
+    """``pi_hat += -Ts Gamma Y_p' s`` (eq. 9 by forward Euler, ``s`` the laws' ``work`` row 2), then the mass
+    estimate kept at or above ``floor`` (0 with the projection, -inf without)."""
+    for k in range(P):
+        for a in range(La):
+            ys = 0.0
+            for j in range(J):
+                ys += yreg[(j * P + k) * La + a] * work[2 * L + j * La + a]
+            est[k * La + a] -= Ts * gain[k * La + a] * ys
+    for a in range(La):
+        est[a] = max(est[a], floor[a])
+
+
 @_jit_loop
 def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs):
     """Run arm scenarios ``lo <= s < hi``, ``len(lanes)`` at a time, each ``N`` samples of ``Ts`` s.
 
     - ``arm = (params, x0, xlo, xhi, tau_max)``: the arm's kernel parameters (shared), initial states (S, 2J),
       the state box (2J,) and the torque limits (J,), N m;
-    - ``controller = (cp, bp, cs, work_size, structure, model_payload)``: the joint laws' parameters, bases and
-      states (one row per joint of each scenario, row ``s * J + j``), the structure (``DECENTRALISED`` ...) and
-      the payload (S,) its model uses (kg; NaN: the true payload);
+    - ``controller = (cp, bp, cs, work_size, structure, model_payload, adaptation)``: the joint laws' parameters,
+      bases and states (one row per joint of each scenario, row ``s * J + j``), the structure (``DECENTRALISED``
+      ...), the payload (S,) its model uses (kg; NaN: the true payload) and ``adaptation = (targets, gain, floor,
+      estimate)`` of ``ADAPTIVE_COMPUTED_TORQUE``: the regressor's frames (``regressor.regressor_targets``), the
+      diagonal of Gamma (S, 10), the lowest mass estimate (S,) and the payload estimate (S, 10), read at the start
+      and written back as it is at the end (or where the run diverged);
     - ``signals = (sch_t, sch_v)``: packed schedules, one row per joint;
     - ``grid = (Ts, N, substeps, pf_omega, pf_a, pf_np, E_Ts, max_error, max_tool, ev_end, ev_ws, end_start)``,
       the error bound (rad) per joint row, the tool's error bound (m) and the event windows per scenario;
-    - ``outputs = (record, out_x, out_ref, out_u, out_m, out_tool, metrics, task, status, last)``: recorded
-      trajectories (filled where reached), metrics per joint row, task-space metrics (S, 2: max and mean of the
-      tool's distance to its reference point, m), status and last sample per scenario.
+    - ``outputs = (record, out_x, out_ref, out_u, out_m, out_tool, metrics, task, status, last, out_est)``:
+      recorded trajectories (filled where reached), metrics per joint row, task-space metrics (S, 2: max and mean
+      of the tool's distance to its reference point, m), status and last sample per scenario, and the recorded
+      payload estimate (S, N + 1, 10) of ``ADAPTIVE_COMPUTED_TORQUE``.
 
     ``joints`` and ``lanes`` are tuples of zeros whose lengths (J, La) are compiled in.
     """
     params, x0, xlo, xhi, tau_max = arm
-    cp, bp, cs, work_size, structure, model_payload = controller
+    cp, bp, cs, work_size, structure, model_payload, adaptation = controller
+    targets, gains, floors, estimate = adaptation
     sch_t, sch_v = signals
     Ts, N, substeps, pf_omega, pf_a, pf_np, E_Ts, max_error, max_tool, ev_end, ev_ws, end_start = grid
-    record, out_x, out_ref, out_u, out_m, out_tool, metrics, task, status, last = outputs
+    record, out_x, out_ref, out_u, out_m, out_tool, metrics, task, status, last, out_est = outputs
     J, La = len(joints), len(lanes)
     L = J * La
     # plain int64s for _retire_arm (with count(k), count(st) at the calls: numba types both as literal 0 on some
@@ -209,6 +254,14 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
     E = np.empty((n, n))
     dyn = np.empty(rk4_scratch_size(J) * La)
     dyn2 = np.empty(scratch_size(J) * La)
+    adaptive = structure == ADAPTIVE_COMPUTED_TORQUE
+    est, gain, floor = stack(_PARAMETER_ROWS, lanes), stack(_PARAMETER_ROWS, lanes), stack(row, lanes)
+    vr, ar, mzero = stack(joints, lanes), stack(joints, lanes), stack(row, lanes)
+    yreg = np.empty(P * J * La)
+    dyn3 = np.empty(reference_dynamics_scratch_size(J) * La)
+    rsc = np.empty(reference_regressor_scratch_size(J) * La)
+    for a in range(La):
+        mzero[a] = 0.0  # the links alone: the payload is the estimate's
     for kl in range(L):
         model[L + kl] = 1.0  # the joint laws see a unit double integrator as their model (f = 0, g = 1)
     pf_on = pf_omega > 0.0
@@ -220,6 +273,10 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
             live[a] = a < used
             tool_max[a] = 0.0
             tool_iae[a] = 0.0
+            floor[a] = floors[s]
+            for k in range(P):
+                est[k * La + a] = estimate[s, k]
+                gain[k * La + a] = gains[s, k]
             for i in range(2 * J):
                 x[i * La + a] = x0[s, i]
             for j in range(J):
@@ -274,6 +331,9 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
                         out_x[s, k, i] = x[i * La + a]
                     for j in range(J):
                         out_ref[s, k, j] = ref[j * La + a]
+                    if adaptive:
+                        for i in range(P):
+                            out_est[s, k, i] = est[i * La + a]
             for a in range(La):
                 if live[a]:
                     for j in range(J):
@@ -291,10 +351,13 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
                                 out_u[sida[a], k, j] = uu[j * La + a]
                 break
             law.command(cpl, bpl, csl, work, sums, xm, ref, model, ucmd, L, n)
-            for a in range(La):
-                mp = model_payload[sida[a]]
-                mhat[a] = cur[PAYLOAD * L + a] if math.isnan(mp) else mp
-            _torques(structure, params, xm, ucmd, mhat, tau, xg, dyn2, La, J, L)
+            if adaptive:
+                _adaptive_torques(params, targets, xm, work, est, ucmd, tau, vr, ar, mzero, yreg, dyn3, rsc, La, J, L)
+            else:
+                for a in range(La):
+                    mp = model_payload[sida[a]]
+                    mhat[a] = cur[PAYLOAD * L + a] if math.isnan(mp) else mp
+                _torques(structure, params, xm, ucmd, mhat, tau, xg, dyn2, La, J, L)
             for a in range(La):
                 if live[a]:
                     for j in range(J):
@@ -311,6 +374,12 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
             _integrate_arms(params, x, uu, mvec, t, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xsave,
                             split, dyn, La, J, L)  # fmt: skip
             law.update(cpl, csl, work, sums, xm, ref, model, ulaw, Ts, L, n)
+            if adaptive:
+                _adapt(work, yreg, gain, floor, est, Ts, La, J, L)
+                for a in range(La):
+                    if live[a]:  # the estimate as it is now: the state written back, also if the arm diverges later
+                        for i in range(P):
+                            estimate[sida[a], i] = est[i * La + a]
             for j in range(J):
                 for a in range(La):
                     kl, s = j * La + a, sida[a]

@@ -40,6 +40,8 @@ def shared(joints: int, lanes: int) -> list[tuple]:
             (*(_A1,) * 4, _F8, _F8, _I8, _A3, _A3, _I1, _I2, _A1, _A2, _F8, _A1, _BOOL1, _A1, La, J, _I8),
         ),  # fmt: skip
         (_loop._torques, (_I8, *(_A1,) * 7, La, J, _I8)),
+        (_loop._adaptive_torques, (*(_A1,) * 13, La, J, _I8)),
+        (_loop._adapt, (*(_A1,) * 5, _F8, La, J, _I8)),
         (_loop._retire_arm, (*(_I8,) * 6, _A1, _A2, _A2, _A2, _I1, _I1)),
         *engine_common(),
         (mt.accumulator, (_I8,)),

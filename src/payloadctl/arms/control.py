@@ -23,11 +23,13 @@ import numpy as np
 from .. import _validate as v
 from .. import metrics as mt
 from .._exact import exact, exact_module
+from ..controllers.adaptive_ct import PARAMETERS, PayloadAdaptation, SlotineLi
 from ..schedules import Schedule, pack
 from ..simulation.batch import run_ranges
 from ..simulation.engine import law_tag, prefilter_matrices_sampled
 from . import _loop
 from ._model import SerialArm
+from .regressor import regressor_targets
 
 
 class Structure(IntEnum):
@@ -36,6 +38,8 @@ class Structure(IntEnum):
     DECENTRALISED = _loop.DECENTRALISED  #: each law's output is its joint's torque, N m
     COMPUTED_TORQUE = _loop.COMPUTED_TORQUE  #: outputs are accelerations v; tau = M v + C dq + g + D dq
     GRAVITY_COMPENSATION = _loop.GRAVITY_COMPENSATION  #: tau = u + g(q, m)
+    #: tau = M(q) q_r'' + C(q, dq) q_r' + g(q) of the links + Y_p pi_hat + D dq + u, pi_hat adapted (Slotine-Li)
+    ADAPTIVE_COMPUTED_TORQUE = _loop.ADAPTIVE_COMPUTED_TORQUE
 
 
 @dataclass(frozen=True)
@@ -52,15 +56,21 @@ class ArmController:
         ``nominal_gain`` (rad/s^2 per N m), the joint seen as an inertia. Under computed torque the laws see a
         unit double integrator as their model (f = 0, g = 1: what the inverse dynamics leaves of each joint).
     structure : Structure
-        ``DECENTRALISED``, ``COMPUTED_TORQUE`` or ``GRAVITY_COMPENSATION``.
+        ``DECENTRALISED``, ``COMPUTED_TORQUE``, ``GRAVITY_COMPENSATION`` or ``ADAPTIVE_COMPUTED_TORQUE`` (its joint
+        laws :class:`~payloadctl.controllers.adaptive_ct.SlotineLi`, outputs N m).
     model_payload : float or None
         Payload (kg) of the arm model used by computed torque and gravity compensation; None: the true payload
-        m(t) (an oracle). Unused by decentralised control.
+        m(t) (an oracle). Unused by decentralised control and refused by the adaptive structure (its payload is
+        the estimate).
+    adaptation : PayloadAdaptation or None
+        The payload estimate's adaptation law (:class:`~payloadctl.controllers.adaptive_ct.PayloadAdaptation`):
+        required by ``ADAPTIVE_COMPUTED_TORQUE``, refused by the other structures.
     """
 
     joints: tuple
     structure: Structure = Structure.DECENTRALISED
     model_payload: float | None = None
+    adaptation: PayloadAdaptation | None = None
 
     def __post_init__(self) -> None:
         try:
@@ -88,8 +98,32 @@ class ArmController:
                     f"joints[{i}] ({type(law).__name__}) estimates a payload per joint; not allowed on an arm"
                 )
         object.__setattr__(self, "joints", joints)
+        self._check_adaptation()
         if self.model_payload is not None:
             object.__setattr__(self, "model_payload", v.nonnegative("model_payload", self.model_payload, "kg"))
+
+    def _check_adaptation(self) -> None:
+        adaptive = self.structure == Structure.ADAPTIVE_COMPUTED_TORQUE
+        if adaptive and not isinstance(self.adaptation, PayloadAdaptation):
+            raise ValueError(
+                f"adaptation={self.adaptation!r} is not allowed for ADAPTIVE_COMPUTED_TORQUE; allowed: a "
+                "PayloadAdaptation"
+            )
+        if not adaptive and self.adaptation is not None:
+            raise ValueError(
+                f"adaptation={self.adaptation!r} is not allowed for {self.structure.name}; allowed: None (only "
+                "ADAPTIVE_COMPUTED_TORQUE adapts a payload)"
+            )
+        if adaptive and self.model_payload is not None:
+            raise ValueError(
+                f"model_payload={self.model_payload!r} is not allowed for ADAPTIVE_COMPUTED_TORQUE; allowed: None "
+                "(its model's payload is the estimate)"
+            )
+        if adaptive != isinstance(self.joints[0], SlotineLi):
+            raise ValueError(
+                f"joints of {type(self.joints[0]).__name__} with {self.structure.name} are not allowed; allowed: "
+                "SlotineLi joint laws for ADAPTIVE_COMPUTED_TORQUE and only for it"
+            )
 
     @classmethod
     def decentralised(cls, law, joints: int) -> ArmController:
@@ -220,6 +254,9 @@ class ArmBatchResult:
         The sample at which each run ended.
     final_state : ndarray, shape (S, n, controller state size)
         Each joint law's state at the end.
+    payload_estimate : ndarray, shape (S, 10), or None
+        The adaptive structure's payload estimate at the end (where a run diverged: as it was then), the order of
+        :mod:`payloadctl.arms.regressor` (kg, kg m, kg m^2); None for the other structures.
     """
 
     metrics: np.ndarray
@@ -228,6 +265,7 @@ class ArmBatchResult:
     status: np.ndarray
     last: np.ndarray
     final_state: np.ndarray
+    payload_estimate: np.ndarray | None = None
 
     @property
     def ok(self) -> np.ndarray:
@@ -260,6 +298,8 @@ class ArmRun:
         Distance of the tool to its reference point, m.
     result : ArmBatchResult
         The run's metrics and status (one scenario).
+    payload_estimate : ndarray, shape (N + 1, 10), or None
+        The adaptive structure's payload estimate at each sample (the one its torque used), None for the others.
     """
 
     t: np.ndarray
@@ -270,6 +310,7 @@ class ArmRun:
     payload: np.ndarray
     tool_error: np.ndarray
     result: ArmBatchResult
+    payload_estimate: np.ndarray | None = None
 
 
 _LOOPS: dict = {}
@@ -369,7 +410,8 @@ def run_arm_batch(scenarios: Sequence[ArmScenario], *, record: bool = False, thr
         Metrics, tool errors and status of every run.
     recorded : tuple of ndarray or None
         With ``record``: states (S, N + 1, 2 n) in rad and rad/s, references (S, N + 1, n) in rad, torques
-        (S, N + 1, n) in N m, payloads (S, N + 1) in kg and tool errors (S, N + 1) in m.
+        (S, N + 1, n) in N m, payloads (S, N + 1) in kg, tool errors (S, N + 1) in m and the adaptive structure's
+        payload estimates (S, N + 1, 10) (shape (S, N + 1, 0) for the other structures: nothing adapted).
     """
     scenarios = list(scenarios)
     if not scenarios:
@@ -420,12 +462,14 @@ def run_arm_batch(scenarios: Sequence[ArmScenario], *, record: bool = False, thr
     out_x = np.full((*shape, 2 * n), np.nan)
     out_ref, out_u = np.full((*shape, n), np.nan), np.full((*shape, n), np.nan)
     out_m, out_tool = np.full(shape, np.nan), np.full(shape, np.nan)
+    adaptive = s0.controller.structure == Structure.ADAPTIVE_COMPUTED_TORQUE
+    adaptation, out_est = _adaptation(arm, scenarios, shape if record and adaptive else (1, 1))
     args = (
         (arm.parameters(), x0, xlo, xhi, np.array(arm.torque_limit, float)),  # writeable, as after pickling: one type
-        (cp, bp, cs, work, int(s0.controller.structure), mp),
+        (cp, bp, cs, work, int(s0.controller.structure), mp, adaptation),
         (sch_t, sch_v),
         (Ts, N, int(s0.substeps), omega, pf_a, pf_np, E_Ts, max_error, max_tool, ev_end, ev_ws, end_start),
-        (bool(record), out_x, out_ref, out_u, out_m, out_tool, metrics, task, status, last),
+        (bool(record), out_x, out_ref, out_u, out_m, out_tool, metrics, task, status, last, out_est),
     )
     La = int(lanes) if lanes is not None else lane_count(S)
     run = _kernel(s0.controller.law)
@@ -435,9 +479,23 @@ def run_arm_batch(scenarios: Sequence[ArmScenario], *, record: bool = False, thr
     result = ArmBatchResult(
         metrics=metrics.reshape(S, n, -1), tool_max_error=task[:, 0], tool_mean_error=task[:, 1],
         status=status, last=last, final_state=cs.reshape(S, n, -1),
+        payload_estimate=adaptation[3] if adaptive else None,
     )  # fmt: skip
-    recorded = (out_x, out_ref, out_u, out_m, out_tool) if record else None
+    est = out_est if adaptive else np.empty((S, N + 1, 0))  # no adapted parameters
+    recorded = (out_x, out_ref, out_u, out_m, out_tool, est) if record else None
     return result, recorded
+
+
+def _adaptation(arm, scenarios, shape) -> tuple[tuple, np.ndarray]:
+    """The loop's ``(targets, gain, floor, estimate)`` of the scenarios' payload adaptation (zeros for a structure
+    without one) and the array of recorded estimates of ``shape`` + (10,)."""
+    S = len(scenarios)
+    gain, estimate, floor = np.zeros((S, PARAMETERS)), np.zeros((S, PARAMETERS)), np.zeros(S)
+    for i, s in enumerate(scenarios):
+        ad = s.controller.adaptation
+        if ad is not None:
+            gain[i], estimate[i], floor[i] = ad.gains, ad.initial, ad.floor()
+    return (regressor_targets(arm), gain, floor, estimate), np.full((*shape, PARAMETERS), np.nan)
 
 
 def simulate_arm(scenario: ArmScenario) -> ArmRun:
@@ -453,10 +511,10 @@ def simulate_arm(scenario: ArmScenario) -> ArmRun:
     ArmRun
         Its trajectories (SI units) and metrics.
     """
-    result, (xs, qr, u, m, tool) = run_arm_batch([scenario], record=True, lanes=1)
+    result, (xs, qr, u, m, tool, est) = run_arm_batch([scenario], record=True, lanes=1)
     n = scenario.arm.dof
     t = np.arange(scenario.samples + 1) * scenario.sample_time
-    return ArmRun(t, xs[0, :, :n], xs[0, :, n:], qr[0], u[0], m[0], tool[0], result)
+    return ArmRun(t, xs[0, :, :n], xs[0, :, n:], qr[0], u[0], m[0], tool[0], result, est[0] if est.shape[2] else None)
 
 
 def with_controller(scenario: ArmScenario, controller: ArmController) -> ArmScenario:

@@ -29,6 +29,12 @@ class ArmDesign:
         SMC's switching gain as a fraction of the joint's torque limit, in (0, 1].
     learning_rate_f, learning_rate_g : float
         AFC's adaptation rates, >= 0.
+    sliding_gain : float
+        Adaptive computed torque's damping of the sliding variable over ``J_i w``, > 0 (``K_D,i = sliding_gain J_i
+        w``; its slope is ``Lambda = w``).
+    adaptation_rate : float
+        Adaptive computed torque's rate of the payload's mass estimate, 1/s, >= 0 (the scale of ``Gamma``, see
+        :mod:`payloadctl.controllers.adaptive_ct`; 0: no adaptation).
     """
 
     bandwidth: float
@@ -38,6 +44,8 @@ class ArmDesign:
     gain_fraction: float = 0.5
     learning_rate_f: float = 1e5
     learning_rate_g: float = 0.01
+    sliding_gain: float = 1.0
+    adaptation_rate: float = 5.0
 
     def __post_init__(self) -> None:
         v.positive("bandwidth", self.bandwidth, "rad/s")
@@ -48,6 +56,8 @@ class ArmDesign:
             raise ValueError(f"gain_fraction={self.gain_fraction!r} is not allowed; allowed: a number in (0, 1]")
         v.nonnegative("learning_rate_f", self.learning_rate_f)
         v.nonnegative("learning_rate_g", self.learning_rate_g)
+        v.positive("sliding_gain", self.sliding_gain)
+        v.nonnegative("adaptation_rate", self.adaptation_rate, "1/s")
 
     def tunable(self) -> dict[str, float]:
         """Knob -> value of every knob a search space may tune (all of them), as a law's ``tunable``."""

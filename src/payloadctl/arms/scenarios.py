@@ -16,7 +16,10 @@ few per law), which ``payloadctl tune`` searches:
 - ``afc``: decentralised adaptive fuzzy control (the paper's law per joint, basis over the joint angle,
   ``g`` initialised at ``1 / J_i``);
 - ``ct_oracle``, ``ct_nominal``: centralised computed torque with the true payload and with a fixed nominal one;
-- ``pd_gravity``: PD per joint plus the gravity torque of the model at the nominal payload.
+- ``pd_gravity``: PD per joint plus the gravity torque of the model at the nominal payload;
+- ``adaptive_ct``: adaptive computed torque (Slotine and Li): the links' model at the reference motion plus the
+  payload's 10 inertial parameters, estimated on line from zero (``Lambda = w``, ``K_D,i = sliding_gain J_i w``, the
+  estimate's rate ``adaptation_rate``).
 
 Each is its law's :class:`~payloadctl.lawspec.ArmUse` (``LawSpec.arm``, declared in the law's module): the joint
 laws from the inertias, torque limits and design, and the structure around them. ``pd_gravity`` is an arm
@@ -168,6 +171,8 @@ def arm_controller(name: str, arm: SerialArm, case: ArmCase, design=None) -> Arm
     structure = Structure[use.structure.upper()]
     if structure is Structure.DECENTRALISED:
         return ArmController(laws)
+    if use.adaptation is not None:  # adaptive computed torque: the arm's adaptation law, its model the estimate's
+        return ArmController(laws, structure, None, use.adaptation(arm, _inertias(arm, case), design))
     return ArmController(laws, structure, case.nominal_payload if use.nominal_model else None)
 
 
