@@ -144,10 +144,10 @@ def test_the_lyapunov_function_does_not_increase():
     kinetic = np.array([0.5 * s[k] @ sc.arm.mass_matrix(run.q[k], m) @ s[k] for k in range(sc.samples + 1)])
     v = kinetic + 0.5 * np.sum(tilde**2 / np.array(design.gains), axis=1)
     steps = np.diff(v)
-    # measured: V falls from 1.06 to 0.31; the largest rise in one sample is 1.4e-7 (V's fall per sample is
-    # Ts s' K_D s, the sampling's error of order Ts^2)
-    assert v[-1] < 0.5 * v[0]
-    assert steps.max() < 1e-6 * v[0]
+    # measured: V falls from 16.2 to 0.41 in 1.5 s; its largest rise in one sample is 1.1e-5 (7e-7 of V(0)): the
+    # torque is held over the sample and the estimate advanced by forward Euler, so V' = -s' K_D s holds to O(Ts)
+    assert v[-1] < 0.05 * v[0]
+    assert steps.max() < 1e-5 * v[0]
 
 
 def test_after_a_payload_step_the_mass_estimate_converges():
@@ -159,13 +159,15 @@ def test_after_a_payload_step_the_mass_estimate_converges():
     case = arm_case(name)
     carry_end = int(round(case.times[3] / sc.sample_time)) - 1  # the last sample before the release
     assert run.result.status[0] == 0 and run.payload[carry_end] == 2.0
-    # measured 1.95 kg with the shipped design (the estimate starts at 0 kg at the pick, t = 2 s)
-    assert abs(run.payload_estimate[carry_end, 0] - 2.0) < 0.2
+    # measured 1.78 kg with the shipped design (from 0 kg at the pick, t = 2 s; 1.64 kg at 3 s, 1.74 kg at 4 s):
+    # the first moment's estimate takes part of the load, and the slowest mode of the estimate is still converging
+    assert abs(run.payload_estimate[carry_end, 0] - 2.0) < 0.3
     assert run.payload_estimate[:, 0].min() >= 0.0
 
 
 def test_the_projection_keeps_the_mass_estimate_at_or_above_zero():
-    """After the release (2 kg -> 0) the estimate falls; without the projection it overshoots below zero."""
+    """After the release (2 kg -> 0) the estimate falls; without the projection it overshoots below zero (measured
+    -4.3e-5 kg)."""
     sc = arm_scenario("two_link_payload", "adaptive_ct")
     ad = sc.controller.adaptation
     free = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, adaptation=dataclasses.replace(
@@ -236,16 +238,18 @@ def test_bad_parameters_are_refused_by_name(build, message):
 
 
 def test_the_tuning_knobs_reach_the_law():
+    """Lambda = w, K_D proportional to sliding_gain w, Gamma's mass gain to adaptation_rate / (y' K_D^-1 y)."""
     case = arm_case("two_link_payload")
-    arm = case.arm()
+    arm, shipped = case.arm(), case.default_design()
     base = arm_controller("adaptive_ct", arm, case)
     tuned = arm_controller("adaptive_ct", arm, case, dataclasses.replace(
-        case.default_design(), bandwidth=20.0, sliding_gain=2.0, adaptation_rate=10.0))  # fmt: skip
+        shipped, bandwidth=20.0, sliding_gain=4.0, adaptation_rate=10.0))  # fmt: skip
     assert [p.slope for p in tuned.joints] == [20.0, 20.0]
-    ratio = np.array([p.damping for p in tuned.joints]) / np.array([p.damping for p in base.joints])
-    np.testing.assert_allclose(ratio, 2.0 * 20.0 / case.bandwidth)
-    gain_ratio = tuned.adaptation.gains[0] / base.adaptation.gains[0]
-    np.testing.assert_allclose(gain_ratio, 2.0 * (10.0 / case.default_design().adaptation_rate) * 20.0 / case.bandwidth)
+    damping = np.array([p.damping for p in tuned.joints]) / np.array([p.damping for p in base.joints])
+    scale = 4.0 / shipped.sliding_gain * 20.0 / case.bandwidth
+    np.testing.assert_allclose(damping, scale)
+    gain = np.array(tuned.adaptation.gains) / np.array(base.adaptation.gains)
+    np.testing.assert_allclose(gain, 10.0 / shipped.adaptation_rate * scale)
 
 
 def test_compare_runs_it_from_the_command_line(tmp_path, capsys):

@@ -103,8 +103,9 @@ class ArmUse:
     space : mapping of str to Range
         Default search space of the arm controller's design knobs (``bandwidth``, ...).
     adaptation : callable or None
-        ``adaptation(arm, inertias, design) -> PayloadAdaptation`` (``payloadctl.controllers.adaptive_ct``): the
-        arm's adaptation law, given for ``adaptive_computed_torque`` and only for it.
+        ``adaptation(arm, home, inertias, design) -> PayloadAdaptation`` (``payloadctl.controllers.adaptive_ct``):
+        the arm's adaptation law (``home`` the home pose, rad), given for ``adaptive_computed_torque`` and only for
+        it.
     """
 
     joint_laws: Callable[..., tuple]

@@ -44,8 +44,8 @@ class ArmDesign:
     gain_fraction: float = 0.5
     learning_rate_f: float = 1e5
     learning_rate_g: float = 0.01
-    sliding_gain: float = 1.0
-    adaptation_rate: float = 5.0
+    sliding_gain: float = 2.0
+    adaptation_rate: float = 2.0
 
     def __post_init__(self) -> None:
         v.positive("bandwidth", self.bandwidth, "rad/s")

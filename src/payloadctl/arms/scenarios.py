@@ -172,7 +172,7 @@ def arm_controller(name: str, arm: SerialArm, case: ArmCase, design=None) -> Arm
     if structure is Structure.DECENTRALISED:
         return ArmController(laws)
     if use.adaptation is not None:  # adaptive computed torque: the arm's adaptation law, its model the estimate's
-        return ArmController(laws, structure, None, use.adaptation(arm, _inertias(arm, case), design))
+        return ArmController(laws, structure, None, use.adaptation(arm, case.home, _inertias(arm, case), design))
     return ArmController(laws, structure, case.nominal_payload if use.nominal_model else None)
 
 

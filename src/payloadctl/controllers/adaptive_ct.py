@@ -204,15 +204,21 @@ LENGTH_FRACTION = 0.1
 """The payload size ``l`` of the default ``Gamma`` as a fraction of the arm's reach (0.07 m for the planar arm)."""
 
 
-def _arm_adaptation(arm, inertias, design) -> PayloadAdaptation:
-    """``Gamma_m = adaptation_rate min_j K_D,j / (|g| reach)^2``: the mass estimate's rate (1/s) when a joint of the
-    least damping carries the largest gravity torque of a unit load (``|g| reach`` N m/kg); first moment and
-    inertia at the length ``LENGTH_FRACTION reach``; the estimate starts at zero (the empty gripper)."""
-    damping = min(p.damping for p in _arm_joint_laws(inertias, None, design))
-    torque = float(np.linalg.norm(arm.gravity)) * float(arm.reach)
-    if not torque > 0.0:
+def _arm_adaptation(arm, home, inertias, design) -> PayloadAdaptation:
+    """``Gamma_m = adaptation_rate / (y' K_D^-1 y)``, ``y`` the gravity torque of a unit load at the tool at the home
+    pose (N m/kg, the payload regressor's mass column at rest): with the estimate ``Delta m`` off, the sliding
+    variable settles at ``s = K_D^-1 y Delta m`` and the estimate then moves at ``adaptation_rate`` (1/s). Where the
+    home pose has no gravity torque, ``y_i = |g| reach`` for every joint. First moment and inertia at the length
+    :data:`LENGTH_FRACTION` ``reach``; the estimate starts at zero (the empty gripper)."""
+    damping = np.array([p.damping for p in _arm_joint_laws(inertias, None, design)])
+    q = np.asarray(home, dtype=float)
+    y = arm.payload_regressor(q, np.zeros_like(q), np.zeros_like(q))[:, 0]
+    weight = float(np.sum(y * y / damping))
+    if not weight > 1e-12 * float(np.sum(1.0 / damping)):  # no gravity torque at home: the largest there could be
+        weight = (float(np.linalg.norm(arm.gravity)) * float(arm.reach)) ** 2 * float(np.sum(1.0 / damping))
+    if not weight > 0.0:
         raise ValueError(f"arm.gravity={tuple(arm.gravity)!r}: no gravity torque to scale Gamma by; allowed: g != 0")
-    return PayloadAdaptation.scaled(design.adaptation_rate * damping / torque**2, LENGTH_FRACTION * float(arm.reach))
+    return PayloadAdaptation.scaled(design.adaptation_rate / weight, LENGTH_FRACTION * float(arm.reach))
 
 
 SPEC = LawSpec(
