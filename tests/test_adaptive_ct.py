@@ -199,6 +199,9 @@ def test_other_structures_record_no_estimate():
     assert simulate_arm(s).payload_estimate is None
 
 
+_GAMMA = PayloadAdaptation((1.0,) * 10)
+
+
 @pytest.mark.parametrize(
     ("build", "message"),
     [
@@ -212,17 +215,16 @@ def test_other_structures_record_no_estimate():
         (lambda: PayloadAdaptation.scaled(1.0, 0.0), "length=0.0"),
         (lambda: ArmController((SlotineLi(),) * 2, Structure.ADAPTIVE_COMPUTED_TORQUE), "adaptation=None"),
         (
-            lambda: ArmController((PID(),) * 2, Structure.ADAPTIVE_COMPUTED_TORQUE, None, PayloadAdaptation((1.0,) * 10)),
+            lambda: ArmController((PID(),) * 2, Structure.ADAPTIVE_COMPUTED_TORQUE, None, _GAMMA),
             "joints of PID",
         ),
         (lambda: ArmController((SlotineLi(),) * 2), "joints of SlotineLi"),
         (
-            lambda: ArmController((PID(),) * 2, Structure.COMPUTED_TORQUE, None, PayloadAdaptation((1.0,) * 10)),
+            lambda: ArmController((PID(),) * 2, Structure.COMPUTED_TORQUE, None, _GAMMA),
             "not allowed for COMPUTED_TORQUE",
         ),
         (
-            lambda: ArmController((SlotineLi(),) * 2, Structure.ADAPTIVE_COMPUTED_TORQUE, 1.0,
-                                  PayloadAdaptation((1.0,) * 10)),  # fmt: skip
+            lambda: ArmController((SlotineLi(),) * 2, Structure.ADAPTIVE_COMPUTED_TORQUE, 1.0, _GAMMA),
             "model_payload=1.0",
         ),
         (lambda: ArmDesign(bandwidth=10.0, sliding_gain=0.0), "sliding_gain=0.0"),

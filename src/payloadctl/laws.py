@@ -12,9 +12,9 @@ scenarios' controllers (each law's ``default`` for the scenario's plant), ``payl
 ``payloadctl.arms.ARM_CONTROLLERS`` and ``ARM_SPACES`` (the laws with an ``arm`` use), and so the CLI's choices.
 
 A name is one law: a one-joint law and an arm controller of one name are one spec (``pid``, ``smc``, ``afc``,
-``ct_oracle`` and ``ct_nominal`` have both forms); ``pd_gravity`` and ``adaptive_ct`` are arm controllers only (their
-specs have no ``default``). Two specs of one name are refused (ValueError naming both), here at import for the package's own
-and in :func:`all_laws` for an entry point's.
+``ct_oracle`` and ``ct_nominal`` have both forms); ``pd_gravity`` and ``adaptive_ct`` are arm controllers only
+(their specs have no ``default``). Two specs of one name are refused (ValueError naming both), here at import for
+the package's own and in :func:`all_laws` for an entry point's.
 """
 
 from __future__ import annotations

@@ -48,8 +48,12 @@ from ..simulation.engine import (
 from ._kernels import arm_inverse_dynamics_lanes, scratch_size
 from ._lanes import BLOCK, HEAD, sincos, up
 from ._rk4 import arm_rk4_lanes, rk4_scratch_size
-from ._slotine_li import arm_reference_dynamics_lanes, arm_reference_payload_regressor_lanes
-from ._slotine_li import reference_dynamics_scratch_size, reference_regressor_scratch_size
+from ._slotine_li import (
+    arm_reference_dynamics_lanes,
+    arm_reference_payload_regressor_lanes,
+    reference_dynamics_scratch_size,
+    reference_regressor_scratch_size,
+)
 
 DECENTRALISED = 0
 COMPUTED_TORQUE = 1

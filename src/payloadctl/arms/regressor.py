@@ -29,8 +29,12 @@ import numpy as np
 from ._kernels import arm_inverse_dynamics_lanes, scratch_size
 from ._pack import kernel_frames
 from ._regressor import arm_payload_regressor_lanes, arm_regressor_lanes, regressor_scratch_size
-from ._slotine_li import arm_reference_dynamics_lanes, arm_reference_payload_regressor_lanes
-from ._slotine_li import reference_dynamics_scratch_size, reference_regressor_scratch_size
+from ._slotine_li import (
+    arm_reference_dynamics_lanes,
+    arm_reference_payload_regressor_lanes,
+    reference_dynamics_scratch_size,
+    reference_regressor_scratch_size,
+)
 
 
 def regressor_targets(arm) -> np.ndarray:
