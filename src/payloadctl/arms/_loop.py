@@ -64,6 +64,11 @@ P = 10  # the payload's inertial parameters, adapted by ADAPTIVE_COMPUTED_TORQUE
 law = None
 """The joint law's kernel module; ``run_arm_lanes`` is compiled against each law in turn (``_arm_kernels``)."""
 
+ADAPTS_PAYLOAD = True
+"""Whether the law runs under ``ADAPTIVE_COMPUTED_TORQUE`` (its joint laws are ``SlotineLi``): set per law in the
+loop's compiled copy (``control._kernel``), so that the adaptive structure's code is compiled into that law's loop
+only (numba drops a branch on a constant before typing it)."""
+
 _BLOWUP = 1e9
 _CHANNEL_ROWS = (0.0,) * len(CHANNELS)
 _PARAMETER_ROWS = (0.0,) * P
@@ -258,7 +263,6 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
     E = np.empty((n, n))
     dyn = np.empty(rk4_scratch_size(J) * La)
     dyn2 = np.empty(scratch_size(J) * La)
-    adaptive = structure == ADAPTIVE_COMPUTED_TORQUE
     est, gain, floor = stack(_PARAMETER_ROWS, lanes), stack(_PARAMETER_ROWS, lanes), stack(row, lanes)
     vr, ar, mzero = stack(joints, lanes), stack(joints, lanes), stack(row, lanes)
     yreg = np.empty(P * J * La)
@@ -335,7 +339,7 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
                         out_x[s, k, i] = x[i * La + a]
                     for j in range(J):
                         out_ref[s, k, j] = ref[j * La + a]
-                    if adaptive:
+                    if ADAPTS_PAYLOAD:
                         for i in range(P):
                             out_est[s, k, i] = est[i * La + a]
             for a in range(La):
@@ -355,7 +359,7 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
                                 out_u[sida[a], k, j] = uu[j * La + a]
                 break
             law.command(cpl, bpl, csl, work, sums, xm, ref, model, ucmd, L, n)
-            if adaptive:
+            if ADAPTS_PAYLOAD:  # the structure is ADAPTIVE_COMPUTED_TORQUE (ArmController: SlotineLi laws)
                 _adaptive_torques(params, targets, xm, work, est, ucmd, tau, vr, ar, mzero, yreg, dyn3, rsc, La, J, L)
             else:
                 for a in range(La):
@@ -378,7 +382,7 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
             _integrate_arms(params, x, uu, mvec, t, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xsave,
                             split, dyn, La, J, L)  # fmt: skip
             law.update(cpl, csl, work, sums, xm, ref, model, ulaw, Ts, L, n)
-            if adaptive:
+            if ADAPTS_PAYLOAD:
                 _adapt(work, yreg, gain, floor, est, Ts, La, J, L)
                 for a in range(La):
                     if live[a]:  # the estimate as it is now: the state written back, also if the arm diverges later

@@ -3,7 +3,8 @@
 The arms' counterpart of ``simulation/_callees.py``: ``warmup.precompile`` compiles these before an arm's loop,
 shared out between its processes, and the loop then loads them from numba's disk cache. A callee missing here, or
 listed with other types, is still compiled by the loop itself, so the list decides only where the time goes, never
-what runs (``tests/test_warmup_arms.py`` checks every entry against the types a run compiles).
+what runs (``tests/test_warmup_arms.py`` checks every entry against the types a run compiles). The adaptive
+computed torque's leaves (``_loop._adaptive_torques``, ``_loop._adapt``) are compiled by its own loop only.
 """
 
 from __future__ import annotations
@@ -40,8 +41,6 @@ def shared(joints: int, lanes: int) -> list[tuple]:
             (*(_A1,) * 4, _F8, _F8, _I8, _A3, _A3, _I1, _I2, _A1, _A2, _F8, _A1, _BOOL1, _A1, La, J, _I8),
         ),  # fmt: skip
         (_loop._torques, (_I8, *(_A1,) * 7, La, J, _I8)),
-        (_loop._adaptive_torques, (*(_A1,) * 13, La, J, _I8)),
-        (_loop._adapt, (*(_A1,) * 5, _F8, La, J, _I8)),
         (_loop._retire_arm, (*(_I8,) * 6, _A1, _A2, _A2, _A2, _I1, _I1)),
         *engine_common(),
         (mt.accumulator, (_I8,)),

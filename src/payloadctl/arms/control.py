@@ -23,6 +23,7 @@ import numpy as np
 from .. import _validate as v
 from .. import metrics as mt
 from .._exact import exact, exact_module
+from ..controllers import adaptive_ct
 from ..controllers.adaptive_ct import PARAMETERS, PayloadAdaptation, SlotineLi
 from ..schedules import Schedule, pack
 from ..simulation.batch import run_ranges
@@ -342,7 +343,8 @@ def joint_law(law) -> ModuleType:
 def _kernel(law):
     """``run_arm_lanes`` compiled against ``law`` (cached on disk under a digest of the sources it inlines)."""
     if law not in _LOOPS:
-        _LOOPS[law] = exact(_loop.run_arm_lanes, {"law": joint_law(law)}, tag=_tag(law))
+        adapts = law is adaptive_ct  # the adaptive structure's law: its loop alone holds that structure's code
+        _LOOPS[law] = exact(_loop.run_arm_lanes, {"law": joint_law(law), "ADAPTS_PAYLOAD": adapts}, tag=_tag(law))
     return _LOOPS[law]
 
 
