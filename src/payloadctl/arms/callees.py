@@ -3,7 +3,8 @@
 The arms' counterpart of ``simulation/_callees.py``: ``warmup.precompile`` compiles these before an arm's loop,
 shared out between its processes, and the loop then loads them from numba's disk cache. A callee missing here, or
 listed with other types, is still compiled by the loop itself, so the list decides only where the time goes, never
-what runs (``tests/test_warmup_arms.py`` checks every entry against the types a run compiles).
+what runs (``tests/test_warmup_arms.py`` checks every entry against the types a run compiles). The adaptive
+computed torque's leaves (``_loop._adaptive_torques``, ``_loop._adapt``) are compiled by its own loop only.
 """
 
 from __future__ import annotations
