@@ -26,6 +26,7 @@ from .controllers import (
     adaptive_fuzzy,
     adaptive_gain_smc,
     computed_torque,
+    dual,
     payload_estimation,
     pid,
     policy,
@@ -47,6 +48,7 @@ LAWS: tuple[LawSpec, ...] = (
     payload_estimation.SPEC,
     pid.PD_GRAVITY,
     policy.SPEC,
+    dual.SPEC,
 )
 """The package's laws, in the order of every table derived from them (the paper's two first)."""
 

@@ -24,6 +24,15 @@ ARM_FULL = 1
 SERVO = 2
 GENERIC = 3
 
+TORQUE_LIMIT = 4
+"""Row of a two-input plant's parameter vector (``inputs = 2``: :class:`DelftArmFull`) holding the limit of its
+second input, the micro-actuator torque (N m): the loop clips the law's second output to +- that value."""
+
+MICRO_TORQUE_LIMIT = 1.5
+"""Default micro-actuator peak torque of :class:`DelftArmFull`, N m. The paper gives no micro-actuator data: this
+is an assumption, a small direct-drive motor, a fifth of the 7.8 N m gravity torque of 2 kg at 0.4 m, so that the
+micro-actuator alone cannot hold the payload range and the macro-actuator must."""
+
 
 @jit_inline
 def plant_fg(kind, p, x, l, lanes, m):
@@ -77,6 +86,9 @@ class _PlantBase:
     input_max: float
     default_payload: float
     payload_range: tuple[float, float] | None = None
+    inputs: int = 1
+    """Inputs the plant takes: 1 (u), or 2 for a plant with a second input, a torque (N m) limited by parameter
+    row :data:`TORQUE_LIMIT` (:class:`DelftArmFull`)."""
 
     def parameters(self) -> np.ndarray:  # pragma: no cover - overridden
         raise NotImplementedError
@@ -205,9 +217,10 @@ class DelftArm(_PlantBase):
 class DelftArmFull(DelftArm):
     """The full joint, eq. (1): ``m L^2 phi'' + (K u r - m g L) sin(phi) = tau``.
 
-    Same states, input u (m) and payload as :class:`DelftArm`, plus the micro-actuator torque
-    ``tau`` (N m), a scheduled signal (``simulate(..., torque=...)``), zero by default.
-    With ``tau = 0`` it is :class:`DelftArm`.
+    Same states, input u (m) and payload as :class:`DelftArm`, plus the torque ``tau`` (N m) on the link: a
+    scheduled signal (``simulate(..., torque=...)``, zero by default) plus the micro-actuator's torque, the plant's
+    second input, which a two-input law (:class:`payloadctl.controllers.Dual`) commands and the loop limits to
+    ``[-torque_limit, torque_limit]``. With ``tau = 0`` it is :class:`DelftArm`.
 
     Parameters
     ----------
@@ -221,9 +234,24 @@ class DelftArmFull(DelftArm):
         g, m/s^2.
     input_min, input_max : float
         Actuator limits on u, m (the paper's [2, 20] cm).
+    torque_limit : float
+        The micro-actuator's peak torque, N m, >= 0 (inf: unlimited). The paper gives no micro-actuator data: the
+        default :data:`MICRO_TORQUE_LIMIT` is an assumption.
     """
 
+    torque_limit: float = MICRO_TORQUE_LIMIT
     kind: int = field(default=ARM_FULL, init=False, repr=False)
+    inputs: int = field(default=2, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        t = self.torque_limit
+        if isinstance(t, bool) or not isinstance(t, int | float) or math.isnan(t) or t < 0:
+            raise ValueError(f"torque_limit={t!r} is not allowed; allowed: a number >= 0 (N m) or inf")
+
+    def parameters(self) -> np.ndarray:
+        """Kernel parameter vector ``[K, L, r, g, torque_limit]`` (the limit at row :data:`TORQUE_LIMIT`)."""
+        return np.array([self.spring_constant, self.link_length, self.spring_arm, self.gravity, self.torque_limit])
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,8 @@
 
 The paper's laws are :class:`AdaptiveFuzzy` (Section III) and :class:`SlidingMode` (Section IV); the baselines
 (docs/guide/laws.rst) are :class:`PID`, :class:`ComputedTorque` (payload known or fixed), :class:`SuperTwisting`,
-:class:`AdaptiveGainSMC`, :class:`RobustFuzzy` and :class:`PayloadEstimator`.
+:class:`AdaptiveGainSMC`, :class:`RobustFuzzy` and :class:`PayloadEstimator`; :class:`Dual` pairs a macro law
+with a micro law on the full joint's two actuators.
 """
 
 from ._base import MODEL_ROWS as MODEL_ROWS
@@ -12,6 +13,7 @@ from .adaptive_fuzzy import feedback_from_poles as feedback_from_poles
 from .adaptive_fuzzy import lyapunov_p as lyapunov_p
 from .adaptive_gain_smc import AdaptiveGainSMC as AdaptiveGainSMC
 from .computed_torque import ComputedTorque as ComputedTorque
+from .dual import Dual as Dual
 from .payload_estimation import PayloadEstimator as PayloadEstimator
 from .pid import PID as PID
 from .robust_fuzzy import RobustFuzzy as RobustFuzzy

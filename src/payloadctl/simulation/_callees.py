@@ -37,10 +37,7 @@ def shared(order: int, lanes: int) -> list[tuple]:
     park = (*(_I8,) * 4, _A1, _A1, _A1, _A2, _A1, _A2, _I2, _A1, _A2, _I2)
     regroup = [(_park, park), (_unpark, park)] if lanes > 1 else []  # one lane never regroups
     return [
-        (
-            _loop._integrate,
-            (_I8, n_t, l_t, *(_A1,) * 3, _F8, _F8, _I8, _A3, _A3, _I1, _I2, _A1, _A2, _F8, *(_A1,) * 5, _BOOL1),
-        ),  # fmt: skip
+        (_loop._integrate, integrate_signature(order, lanes, 1)),
         *engine_common(),
         (_retire, (*(_I8,) * 5, _A1, _A2, _A2, _I1, _I1, _B1, _B1, outs)),
         (_load_group, load),
@@ -48,6 +45,13 @@ def shared(order: int, lanes: int) -> list[tuple]:
         (_prefilter_transition, (_A3, _F8, _F8, _A2)),  # called by setup.prepare before every loop
         *regroup,
     ]
+
+
+def integrate_signature(order: int, lanes: int, inputs: int) -> tuple:
+    """Argument types of the plant's integration over every lane (``_integration._integrate``) for a plant of
+    ``order``, ``lanes`` lanes and a law of ``inputs`` inputs."""
+    n_t, l_t, i_t = types.UniTuple(_F8, order), types.UniTuple(_F8, lanes), types.UniTuple(_F8, inputs)
+    return (_I8, n_t, l_t, i_t, *(_A1,) * 3, _F8, _F8, _I8, _A3, _A3, _I1, _I2, _A1, _A2, _F8, *(_A1,) * 5, _BOOL1)
 
 
 def engine_common() -> list[tuple]:
@@ -77,6 +81,9 @@ def law_specific(kernels, law, order: int, lanes: int) -> list[tuple]:
         out.append((law.update, (*(_A1,) * 8, _F8, *lit)))
     if getattr(law, "USES_MODEL", True):
         out.append((kernels._model, (_I8, types.UniTuple(_F8, lanes), *(_A1,) * 6)))
+    inputs = getattr(law, "INPUTS", 1)
+    if inputs > 1:  # the plant's integration with a second input: compiled for the two-input laws only
+        out.append((kernels._integrate, integrate_signature(order, lanes, inputs)))
     return out
 
 

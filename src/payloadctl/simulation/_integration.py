@@ -18,20 +18,27 @@ from ..plants import plant_accel
 from ..schedules import PAYLOAD, STATE_DISTURBANCE, TORQUE
 from ._channels import _PLANT_CHANNELS, _advance, _next_plant_switch
 
+_ONE_INPUT = (0.0,)
+"""The inputs token of a single-input plant step (see :func:`_rk4`)."""
+
 
 @_inline
-def _rk4(kind, pp, x, u, cur, hh, xs, k, ks, lo, hi, L, n):
+def _rk4(kind, pp, x, u, cur, hh, xs, k, ks, lo, hi, L, n, inputs):
     """One classical RK4 step of size ``hh[l]`` (s) for lanes ``lo <= l < hi`` of ``L``, in place.
 
     ``x`` is flat (component ``i`` of lane ``l`` at ``i * L + l``: LLVM then knows that the components of a lane
-    do not overlap, and vectorises the loop over lanes); ``u`` (input) and ``hh`` have shape (L,); the payload,
-    torque and disturbance are ``cur``'s; ``xs`` and ``k`` (the stage's point and derivative) are scratch of the
+    do not overlap, and vectorises the loop over lanes); ``hh`` has shape (L,); ``u`` holds one row of L lanes
+    per plant input (``inputs`` is a token, a tuple of one entry per input: its length is a constant, so a
+    single-input loop has no trace of the second); the payload, torque and disturbance are ``cur``'s, the
+    second input (a torque, N m) adds to the scheduled torque; ``xs`` and ``k`` (the stage's point and derivative) are scratch of the
     shape of ``x``, ``ks`` accumulates k1 + 2 k2 + 2 k3 + k4. The four stages are one loop, so the plant is
     inlined once. ``kind``, ``L`` and ``n`` are compile-time constants in the loop (see ``run_lanes``): the
     loops over components unroll, and the loop over lanes has a straight body, which LLVM vectorises.
     """
     for l in range(lo, hi):
         m, tau, d, h = cur[PAYLOAD * L + l], cur[TORQUE * L + l], cur[STATE_DISTURBANCE * L + l], hh[l]
+        if len(inputs) > 1:  # eq. (1)'s tau: the scheduled torque plus the micro-actuator's
+            tau += u[L + l]
         for i in range(n):
             xs[i * L + l] = x[i * L + l]
             ks[i * L + l] = 0.0
@@ -56,12 +63,14 @@ def _rk4_step(kind, pp, x, u, m, tau, d, h):
     cur = np.zeros(5)  # the schedule channels of schedules.py; the plant reads three
     cur[PAYLOAD], cur[STATE_DISTURBANCE], cur[TORQUE] = m, d, tau
     uh = np.array([u, h])
-    _rk4(kind, pp, x, uh[0:1], cur, uh[1:2], ws[0], ws[1], ws[2], 0, 1, 1, x.shape[0])
+    _rk4(kind, pp, x, uh[0:1], cur, uh[1:2], ws[0], ws[1], ws[2], 0, 1, 1, x.shape[0], _ONE_INPUT)
 
 
 @jit
-def _integrate_lane(kind, pp, x, u, t0, t1, substeps, sch_t, sch_v, s, idx, cur, nxt, tol, xs, k, ks, hh, l, L, n):
-    """Integrate lane ``l`` of ``L`` from ``t0`` to ``t1`` with input ``u[l]`` held, splitting steps at switching times.
+def _integrate_lane(kind, pp, x, u, t0, t1, substeps, sch_t, sch_v, s, idx, cur, nxt, tol, xs, k, ks, hh, l, L, n,
+                    inputs):  # fmt: skip
+    """Integrate lane ``l`` of ``L`` from ``t0`` to ``t1`` with its inputs (``u[l]``, and ``u[L + l]`` for a second
+    input, see :func:`_rk4`) held, splitting steps at switching times.
 
     The plant channels are advanced only when their next switch ``nxt`` is due (one comparison per step).
     """
@@ -77,16 +86,17 @@ def _integrate_lane(kind, pp, x, u, t0, t1, substeps, sch_t, sch_v, s, idx, cur,
                 t_sw = _next_plant_switch(nxt, l)
             stop = t_sw if t_sw < t_end - tol else t_end  # a switch inside the step splits it
             hh[l] = stop - t
-            _rk4(kind, pp, x, u, cur, hh, xs, k, ks, l, l + 1, L, n)
+            _rk4(kind, pp, x, u, cur, hh, xs, k, ks, l, l + 1, L, n, inputs)
             t = stop
             if stop == t_end:
                 break
 
 
 @_loop_leaf
-def _integrate(kind, order, lanes, pp, x, u, t0, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xs, k, ks,
-               hh, xsave, split):  # fmt: skip
-    """Integrate every lane from ``t0`` to ``t1`` with its input ``u[l]`` held.
+def _integrate(kind, order, lanes, inputs, pp, x, u, t0, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xs, k,
+               ks, hh, xsave, split):  # fmt: skip
+    """Integrate every lane from ``t0`` to ``t1`` with its inputs held (``u``: one row of lanes per entry of the
+    token ``inputs``, see :func:`_rk4`).
 
     All lanes take the same RK4 steps, a loop over lanes; a lane with a plant switch before ``t1`` is then
     integrated again from its saved state on its own, its steps split at the switching times.
@@ -105,7 +115,7 @@ def _integrate(kind, order, lanes, pp, x, u, t0, t1, substeps, sch_t, sch_v, sid
         t_end = t1 if j == substeps - 1 else t0 + (j + 1) * h
         for l in range(L):
             hh[l] = t_end - t
-        _rk4(kind, pp, x, u, cur, hh, xs, k, ks, 0, L, L, n)
+        _rk4(kind, pp, x, u, cur, hh, xs, k, ks, 0, L, L, n, inputs)
         t = t_end
     if any_split:
         for l in range(L):
@@ -113,8 +123,9 @@ def _integrate(kind, order, lanes, pp, x, u, t0, t1, substeps, sch_t, sch_v, sid
                 for j in range(l, x.shape[0], L):
                     x[j] = xsave[j]
                 _integrate_lane(
-                    kind, pp, x, u, t0, t1, substeps, sch_t, sch_v, sid[l], idx, cur, nxt, tol, xs, k, ks, hh, l, L, n
-                )
+                    kind, pp, x, u, t0, t1, substeps, sch_t, sch_v, sid[l], idx, cur, nxt, tol, xs, k, ks, hh, l, L, n,
+                    inputs,
+                )  # fmt: skip
 
 
 @jit
@@ -131,5 +142,5 @@ def integrate_sample(kind, pp, x, u, t0, t1, substeps, sch_t, sch_v, idx, cur, n
     _integrate_lane(
         kind, pp, x, uu, t0, t1, substeps,
         sch_t.reshape((1, C, sch_t.shape[1])), sch_v.reshape((1, C, sch_v.shape[1])), 0,
-        idx.reshape((C, 1)), cur, nxt.reshape((C, 1)), tol, w[0], w[1], w[2], hh, 0, 1, x.shape[0],
+        idx.reshape((C, 1)), cur, nxt.reshape((C, 1)), tol, w[0], w[1], w[2], hh, 0, 1, x.shape[0], _ONE_INPUT,
     )  # fmt: skip

@@ -142,6 +142,11 @@ def _law_tag(law) -> str:
         return f"{name}_nosource"
     package = Path(__file__).resolve().parents[1]
     files = law_sources(path)
+    for part in getattr(law, "PARTS", ()):  # a composite law's sub-laws, whose kernels its own call
+        part_path = getattr(part, "__file__", None)
+        if not part_path:
+            return f"{name}_nosource"
+        files += law_sources(part_path)
     files += [package / f for f in ("fuzzy.py", "_elementary.py", "_jit.py", "plants.py", "metrics.py", "schedules.py")]
     # the loop's own pieces in modules of their own (``_loop`` imports them; numba checks only ``_loop.py``)
     # (and this module: a user plant's functions are wrapped here)
@@ -156,13 +161,39 @@ def _law_tag(law) -> str:
 
 def _law_globals(law) -> dict:
     """The loop's globals bound to one law: its module, whether it reads the model's payload sensitivities
-    (``MODEL_SENSITIVITY``, default False) and whether it can have a model plant at all (``USES_MODEL``,
-    default True; False drops the model rows from its loop when numba compiles it)."""
+    (``MODEL_SENSITIVITY``, default False), whether it can have a model plant at all (``USES_MODEL``,
+    default True; False drops the model rows from its loop when numba compiles it) and the inputs it commands
+    (``INPUTS``, default 1; the loop's token ``_INPUTS``)."""
     return {
         "law": law,
         "_SENSITIVITY": bool(getattr(law, "MODEL_SENSITIVITY", False)),
         "_USES_MODEL": bool(getattr(law, "USES_MODEL", True)),
+        "_INPUTS": (0.0,) * law_inputs(law),
     }
+
+
+def law_inputs(law) -> int:
+    """The number of plant inputs a law's kernel module commands: its ``INPUTS``, 1 when it declares none.
+
+    Parameters
+    ----------
+    law : module
+        A control law's kernel module (``controller.kernels``).
+
+    Returns
+    -------
+    int
+        1 or 2.
+
+    Raises
+    ------
+    ValueError
+        For another value (the loop knows a first input u and a second one, a torque).
+    """
+    inputs = getattr(law, "INPUTS", 1)
+    if isinstance(inputs, bool) or inputs not in (1, 2):
+        raise ValueError(f"law {law.__name__}: INPUTS={inputs!r} is not allowed; allowed: 1 or 2")
+    return int(inputs)
 
 
 def kernels_for(plant, law) -> SimpleNamespace:

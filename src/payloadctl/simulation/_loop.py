@@ -33,7 +33,7 @@ from .._jit import jit_inline as _inline
 from .._jit import jit_loop as _jit_loop
 from .._jit import jit_loop_leaf as _loop_leaf
 from .._jit import python_function
-from ..plants import ARM, GENERIC, SERVO, plant_fg
+from ..plants import ARM, GENERIC, SERVO, TORQUE_LIMIT, plant_fg
 from ..schedules import CHANNELS, OUTPUT_DISTURBANCE, PAYLOAD, SETPOINT
 from ..schedules import STATE_DISTURBANCE as STATE_DISTURBANCE  # read by _integration's copies (user plants)
 from ..schedules import TORQUE as TORQUE
@@ -49,6 +49,7 @@ from ._channels import _advance as _advance
 from ._channels import _advance_all as _advance_all
 from ._channels import _next_plant_switch as _next_plant_switch
 from ._channels import advance_channels as advance_channels
+from ._integration import _ONE_INPUT as _ONE_INPUT
 from ._integration import _integrate as _integrate
 from ._integration import _integrate_lane as _integrate_lane
 from ._integration import _rk4 as _rk4
@@ -102,6 +103,11 @@ _USES_MODEL = True
 """Whether the law can have a model plant (``USES_MODEL`` of its module, default True), rebound with ``law``: a
 constant False lets numba prune the model rows from the loop before it inlines them (measured in BENCHMARKS.md,
 "16 December 2026, 16:00-19:00 UTC": the AFC's loop compiled in 7.5 in place of 12.3 s)."""
+_INPUTS = (0.0,)
+"""The law's inputs token, one entry per plant input it commands (``INPUTS`` of its module, default 1), rebound
+with ``law``: the input arrays hold one row of lanes per input, and a single-input law's loop, its length a
+constant, has no trace of the second input (the micro-actuator torque of a two-input plant, clipped to +- the
+plant's parameter row ``TORQUE_LIMIT``)."""
 
 
 @_jit_loop
@@ -180,8 +186,8 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
     model = _stack(_MODEL_ROWS, lanes)
     # per-lane scalars: applied and commanded input, |e| and e of the measured output, |e| of the state, step
     # size, earliest switch; per-lane settings: actuator limits, quantisation, error bound; state box, noise
-    uu, ucmd, ael, el = _stack(row, lanes), _stack(row, lanes), _stack(row, lanes), _stack(row, lanes)
-    ua = _stack(row, lanes)  # the input the plant receives: uu, or the actuator's output
+    uu, ucmd, ael, el = _stack(_INPUTS, lanes), _stack(_INPUTS, lanes), _stack(row, lanes), _stack(row, lanes)
+    ua = _stack(_INPUTS, lanes)  # the input the plant receives: uu, or the actuator's output (second input: uu's)
     aes, hh, t_any = _stack(row, lanes), _stack(row, lanes), _stack(row, lanes)
     ulol, uhil, quantl, maxel = _stack(row, lanes), _stack(row, lanes), _stack(row, lanes), _stack(row, lanes)
     xlol, xhil, noisel = _stack(order, lanes), _stack(order, lanes), _stack(order, lanes)
@@ -312,6 +318,18 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
                         sid[l], l, _int(L), _int(NONFINITE_INPUT), _int(k), csl, cs, metrics, status, last, record,
                         record_weights, outs,
                     )  # fmt: skip
+            if len(_INPUTS) > 1:  # a constant: the second input, a torque limited by the plant's TORQUE_LIMIT row
+                for l in range(L):
+                    if live[l] and not math.isfinite(ucmd[L + l]):
+                        live[l] = False
+                        _retire(
+                            sid[l], l, _int(L), _int(NONFINITE_INPUT), _int(k), csl, cs, metrics, status, last,
+                            record, record_weights, outs,
+                        )  # fmt: skip
+                for l in range(L):
+                    tl = ppl[TORQUE_LIMIT * L + l]
+                    uu[L + l] = min(max(ucmd[L + l], -tl), tl)
+                    ua[L + l] = uu[L + l]
             for l in range(L):
                 uu[l] = min(max(ucmd[l], ulol[l]), uhil[l])  # the actuator limit, applied here only
             if blocked:
@@ -324,8 +342,8 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
             # plant step it no longer stands between the input and the RK4 chain in the processor's window
             t1 = (k + 1) * Ts
             _integrate(
-                kind, order, lanes, ppl, x, ua, t, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xs, k1, k2,
-                hh, xsave, split,
+                kind, order, lanes, _INPUTS, ppl, x, ua, t, t1, substeps, sch_t, sch_v, sid, idx, cur, nxt, tol, xs,
+                k1, k2, hh, xsave, split,
             )  # fmt: skip
             law.update(cpl, csl, work, sums, xm, ref, model, uu, Ts, L, n)
             for l in range(L):

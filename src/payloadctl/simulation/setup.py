@@ -16,6 +16,7 @@ from ..actuation import pack_blocks
 from ..plants import ARM_FULL, GENERIC
 from ..schedules import Schedule, pack
 from . import _loop
+from ._kernels import law_inputs
 
 
 class Status(IntEnum):
@@ -112,6 +113,17 @@ class Case:
     event_times: np.ndarray
     duration: float
     other_schedules: tuple  # output disturbance, state disturbance, torque (what ``vary`` keeps)
+
+
+def _check_inputs(plant, controller) -> None:
+    """A law of two inputs (u and a torque) needs a plant of two (``plant.inputs``: :class:`DelftArmFull`)."""
+    inputs = law_inputs(controller.kernels)
+    has = int(getattr(plant, "inputs", 1))
+    if inputs > has:
+        raise ValueError(
+            f"{type(controller).__name__} commands {inputs} inputs (u and a torque, N m) but {type(plant).__name__} "
+            f"takes {has}; allowed: a plant with a second input, DelftArmFull (arm_full)"
+        )
 
 
 def _check_nominal_model(plant, controller) -> None:
@@ -237,6 +249,7 @@ def prepare(
     substeps = v.positive_int("substeps", substeps)
     n = plant.order
     _check_nominal_model(plant, controller)
+    _check_inputs(plant, controller)
     if controller.order != n:
         raise ValueError(f"controller order {controller.order} does not match the plant order {n}; allowed: {n}")
     x0 = np.zeros(n) if x0 is None else v.finite_array("x0", x0)
@@ -344,6 +357,7 @@ def with_controller(case: Case, controller) -> Case:
     :func:`prepare` checks it (order, model plant).
     """
     _check_nominal_model(case.plant, controller)
+    _check_inputs(case.plant, controller)
     if controller.order != case.x0.size:
         raise ValueError(
             f"controller order {controller.order} does not match the plant order {case.x0.size}; "
