@@ -11,6 +11,9 @@ from payloadctl.laws import LAWS, all_laws, arm_laws, check_names, law, one_join
 from payloadctl.lawspec import ArmUse, LawSpec, Range
 from payloadctl.tuning import SPACES
 
+TWO_INPUTS = {"dual"}
+"""The laws of two inputs (u and the micro-actuator torque), with a default for the full joint only."""
+
 
 def test_every_table_of_laws_derives_from_the_one_list():
     assert all_laws()[: len(LAWS)] == LAWS
@@ -19,10 +22,15 @@ def test_every_table_of_laws_derives_from_the_one_list():
     assert SPACES == {s.name: dict(s.space) for s in all_laws() if s.space}
     assert ARM_CONTROLLERS == tuple(s.name for s in arm_laws())
     assert ARM_SPACES == {s.name: dict(s.arm.space) for s in arm_laws()}
+    single_input = tuple(s for s in one_joint() if s.name not in TWO_INPUTS)
     for scen in (scenarios.paper_va(), scenarios.paper_vb()):
-        assert scen.controller_names == tuple(s.name for s in one_joint())
-        for s in one_joint():
+        assert scen.controller_names == tuple(s.name for s in single_input)
+        for s in single_input:
             assert scen.controller(s.name) == s.instance(scen.plant)
+    for s in one_joint():  # a two-input law has a default for the full joint only, which every law has
+        full = scenarios.paper_va_dual()
+        assert full.controller(s.name) == s.instance(full.plant)
+        assert (s.name in TWO_INPUTS) == (s.instance(scenarios.paper_va().plant) is None)
 
 
 def test_pd_gravity_is_an_arm_controller_only():

@@ -21,7 +21,8 @@ from payloadctl.schedules import Schedule
 from payloadctl.simulation import simulate, simulate_batch
 
 # every one-joint law of the one list but the paper's two (tested on their own in test_simulation and others)
-LAWS = tuple(s.name for s in one_joint() if s.name not in PAPER_CONTROLLERS)
+# (and but the two-input law, which needs the full joint: tests/test_dual.py)
+LAWS = tuple(s.name for s in one_joint() if s.name not in PAPER_CONTROLLERS and s.name != "dual")
 DURATION = 2.0
 
 

@@ -45,9 +45,13 @@ def test_defaults_come_from_the_plant():
     point = plant_point(joint)
     assert point.g0 == pytest.approx(62.5) and point.gain_sign == 1 and point.angle_range == (-math.pi, math.pi)
     got = dict(controllers_for(joint))
-    # every law has a default for this plant but the learned policy, which is trained for its scenario's plant
-    assert set(got) == {s.name for s in pc.laws.one_joint()} - {"policy"}
-    assert refused(joint) == {"policy": "law 'policy' has no default for InputAffinePlant"}
+    # every law has a default for this plant but the learned policy, which is trained for its scenario's plant,
+    # and the two-input law, which needs the full joint's second input
+    assert set(got) == {s.name for s in pc.laws.one_joint()} - {"policy", "dual"}
+    assert refused(joint) == {
+        "policy": "law 'policy' has no default for InputAffinePlant",
+        "dual": "law 'dual' has no default for InputAffinePlant",
+    }
     afc, smc = got["afc"], got["smc"]
     assert afc.gain_sign == 1 and afc.initial_g_weights == pytest.approx(62.5)
     assert afc.basis.centres[0][0] == -math.pi and afc.basis.centres[0][-1] == math.pi
@@ -60,7 +64,7 @@ def test_defaults_come_from_the_plant():
 def test_contradictions_are_refused_with_the_reason():
     unbounded = _joint(lower=None, upper=None, payload_range=None)
     reasons = refused(unbounded)
-    assert set(reasons) == {"afc", "robust_afc", "payload_est", "policy"}
+    assert set(reasons) == {"afc", "robust_afc", "payload_est", "policy", "dual"}
     assert "fuzzy basis spans the plant's stated x1 range" in reasons["afc"]
     assert "payload_range=(low, high) kg" in reasons["payload_est"]
     with pytest.raises(ValueError, match=r"has not the sign of g0 .* keeps one sign over its stated x1 range"):
@@ -73,7 +77,9 @@ def test_contradictions_are_refused_with_the_reason():
 def test_the_paper_plants_keep_their_defaults():
     arm = dict(controllers_for(pc.DelftArm()))
     assert arm["afc"] == pc.AdaptiveFuzzy() and arm["smc"].nominal_gain == -226.59
-    assert refused(pc.DelftArm()) == {} and refused(pc.DCServo()) == {}
+    for plant in (pc.DelftArm(), pc.DCServo()):  # the two-input law only: the full joint has every law
+        assert refused(plant) == {"dual": f"law 'dual' has no default for {type(plant).__name__}"}
+    assert refused(pc.DelftArmFull()) == {}
 
 
 def test_the_design_rule_takes_the_plants_ranges_in_its_units():

@@ -17,6 +17,8 @@ factory                           what differs from its paper scenario
 :func:`paper_va_actuated`         the arm's macro-actuator as built: a ball-screw drive with speed,
                                   acceleration and position-loop limits (:mod:`payloadctl.drives`)
 :func:`paper_vb_actuated`         servo with its amplifier's bandwidth and slew rate
+:func:`paper_va_dual`             the full joint, eq. (1), with both actuators: the ball-screw drive on u and a
+                                  torque-limited micro-actuator on the link (macro only, micro only, both)
 ================================  =====================================================================
 
 Strings become scenarios only in :mod:`payloadctl.registry`.
@@ -32,11 +34,12 @@ from typing import Any
 import numpy as np
 
 from .actuation import Actuator, Sensor
-from .controllers import Switching
+from .controllers import Dual, Switching
+from .controllers.dual import held_macro, micro_pd, micro_pid
 from .drives import ServoAmplifier, ball_screw_drive
 from .fuzzy import GaussianBasis
 from .laws import controllers_for
-from .plants import DCServo, DelftArm
+from .plants import DCServo, DelftArm, DelftArmFull
 from .schedules import Schedule
 from .simulation import SimulationResult, simulate
 
@@ -361,9 +364,40 @@ def paper_vb_actuated() -> Scenario:
     )
 
 
+def paper_va_dual() -> Scenario:
+    """Section V-A on the full joint, eq. (1), with both actuators: the ball-screw drive of
+    :func:`paper_va_actuated` on the spring preload u and a micro-actuator torque on the link, limited to
+    +- ``DelftArmFull.torque_limit`` (1.5 N m, an assumption: the paper gives no micro-actuator data).
+
+    Controllers: every one-joint law alone on u (macro only, the micro torque zero), ``dual`` (the paper's SMC plus
+    a micro PD of 20 rad/s), ``dual_pid`` (SMC plus a micro PID), ``dual_afc`` (the paper's AFC plus the micro
+    PD), and micro only: ``micro_pd`` and ``micro_pid`` with u held at the holding input of the middle of the
+    payload range, 1.175 kg (``controllers.dual.held_macro``)."""
+    base = paper_va()
+    plant = DelftArmFull()
+    pd, pid = micro_pd(plant), micro_pid(plant)
+    out = replace(
+        base,
+        name="paper_va_dual",
+        description="paper_va on the full joint with the ball-screw macro-actuator and a 1.5 N m micro-actuator",
+        plant=plant,
+        controllers=controllers_for(plant),
+        actuator=ball_screw_drive(plant),
+    )
+    extra = {
+        "dual_pid": Dual(macro=out.controller("smc"), micro=pid),
+        "dual_afc": Dual(macro=out.controller("afc"), micro=pd),
+        "micro_pd": Dual(macro=held_macro(plant), micro=pd),
+        "micro_pid": Dual(macro=held_macro(plant), micro=pid),
+    }
+    for key, controller in extra.items():
+        out = out.with_controller(key, controller)
+    return out
+
+
 PAPER_NAMES = frozenset(
     {"paper_va", "paper_va_sgn", "paper_va_unnormalised", "paper_vb", "paper_vb_s15", "paper_vb_pn_from_q",
-     "paper_vb_experiment", "paper_va_actuated", "paper_vb_actuated"}
+     "paper_vb_experiment", "paper_va_actuated", "paper_vb_actuated", "paper_va_dual"}
 )  # fmt: skip
 """Names of the paper's scenarios above (what ``payloadctl.registry.SCENARIOS`` registers): their laws carry the
 paper's gains (a league table's gains column says "paper" for them, "scenario" for another scenario's own)."""

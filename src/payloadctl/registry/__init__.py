@@ -53,6 +53,7 @@ SCENARIOS: dict[str, Callable[[], sc.Scenario]] = {
     "paper_vb_experiment": sc.paper_vb_experiment,
     "paper_va_actuated": sc.paper_va_actuated,
     "paper_vb_actuated": sc.paper_vb_actuated,
+    "paper_va_dual": sc.paper_va_dual,
 }
 """Scenario name -> factory returning a fresh :class:`~payloadctl.scenarios.Scenario`."""
 
