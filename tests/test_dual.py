@@ -140,8 +140,11 @@ def test_batch_equals_single_runs_bitwise_also_mixed_with_single_input_laws():
 def test_step_is_the_loop_s_first_sample():
     dual = Dual(macro=SMC, micro=micro_pid(FULL))
     run = simulate(FULL, dual, duration=1e-3, x0=(1.5, 0.0), setpoint=1.6, payload=1.0, prefilter_frequency=0.0)
-    applied, state = dual.step((1.5, 0.0), (1.6, 0.0, 0.0), dual.init_state(), sample_time=1e-3,
-                               input_limits=(FULL.input_min, FULL.input_max), torque_limit=FULL.torque_limit)  # fmt: skip
+    limits = (FULL.input_min, FULL.input_max)
+    applied, state = dual.step(
+        (1.5, 0.0), (1.6, 0.0, 0.0), dual.init_state(), sample_time=1e-3, input_limits=limits,
+        torque_limit=FULL.torque_limit,
+    )  # fmt: skip
     assert applied[0] == run.u[0] and abs(applied[1]) <= FULL.torque_limit
     # the loop fuses multiply-adds (payloadctl._jit.CONTRACT), a kernel called from Python does not: 1e-12
     np.testing.assert_allclose(state, run.controller_state, rtol=1e-12, atol=1e-15)

@@ -164,9 +164,7 @@ def pair_kernels(macro_kernels: ModuleType, micro_kernels: ModuleType) -> Module
 
 def _check_macro(law) -> None:
     if not isinstance(law, ControllerBase) or getattr(law.kernels, "INPUTS", 1) != 1:
-        raise ValueError(
-            f"macro={law!r} is not allowed; allowed: a one-joint law of one input (smc, afc, pid, ...)"
-        )
+        raise ValueError(f"macro={law!r} is not allowed; allowed: a one-joint law of one input (smc, afc, pid, ...)")
 
 
 def _check_micro(law) -> None:
@@ -203,9 +201,7 @@ class Dual(ControllerBase):
         _check_macro(self.macro)
         _check_micro(self.micro)
         if self.micro.order != self.macro.order:
-            raise ValueError(
-                f"micro has order {self.micro.order}; allowed: the macro law's order {self.macro.order}"
-            )
+            raise ValueError(f"micro has order {self.micro.order}; allowed: the macro law's order {self.macro.order}")
 
     @property
     def order(self) -> int:

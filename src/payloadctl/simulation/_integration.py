@@ -30,10 +30,11 @@ def _rk4(kind, pp, x, u, cur, hh, xs, k, ks, lo, hi, L, n, inputs):
     do not overlap, and vectorises the loop over lanes); ``hh`` has shape (L,); ``u`` holds one row of L lanes
     per plant input (``inputs`` is a token, a tuple of one entry per input: its length is a constant, so a
     single-input loop has no trace of the second); the payload, torque and disturbance are ``cur``'s, the
-    second input (a torque, N m) adds to the scheduled torque; ``xs`` and ``k`` (the stage's point and derivative) are scratch of the
-    shape of ``x``, ``ks`` accumulates k1 + 2 k2 + 2 k3 + k4. The four stages are one loop, so the plant is
-    inlined once. ``kind``, ``L`` and ``n`` are compile-time constants in the loop (see ``run_lanes``): the
-    loops over components unroll, and the loop over lanes has a straight body, which LLVM vectorises.
+    second input (a torque, N m) adds to the scheduled torque; ``xs`` and ``k`` (the stage's point and
+    derivative) are scratch of the shape of ``x``, ``ks`` accumulates k1 + 2 k2 + 2 k3 + k4. The four stages are
+    one loop, so the plant is inlined once. ``kind``, ``L`` and ``n`` are compile-time constants in the loop (see
+    ``run_lanes``): the loops over components unroll, and the loop over lanes has a straight body, which LLVM
+    vectorises.
     """
     for l in range(lo, hi):
         m, tau, d, h = cur[PAYLOAD * L + l], cur[TORQUE * L + l], cur[STATE_DISTURBANCE * L + l], hh[l]

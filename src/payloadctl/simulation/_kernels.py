@@ -169,6 +169,7 @@ def _law_globals(law) -> dict:
         "_SENSITIVITY": bool(getattr(law, "MODEL_SENSITIVITY", False)),
         "_USES_MODEL": bool(getattr(law, "USES_MODEL", True)),
         "_INPUTS": (0.0,) * law_inputs(law),
+        "_SECOND_INPUT": law_inputs(law) > 1,
     }
 
 

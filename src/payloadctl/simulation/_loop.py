@@ -105,9 +105,11 @@ constant False lets numba prune the model rows from the loop before it inlines t
 "16 December 2026, 16:00-19:00 UTC": the AFC's loop compiled in 7.5 in place of 12.3 s)."""
 _INPUTS = (0.0,)
 """The law's inputs token, one entry per plant input it commands (``INPUTS`` of its module, default 1), rebound
-with ``law``: the input arrays hold one row of lanes per input, and a single-input law's loop, its length a
-constant, has no trace of the second input (the micro-actuator torque of a two-input plant, clipped to +- the
-plant's parameter row ``TORQUE_LIMIT``)."""
+with ``law``: the input arrays hold one row of lanes per input (the second: the micro-actuator torque of a
+two-input plant, clipped to +- the plant's parameter row ``TORQUE_LIMIT``)."""
+_SECOND_INPUT = False
+"""Whether the law commands a second input (``len(_INPUTS) > 1``), rebound with ``law``: a constant False lets
+numba prune the second input's code from a single-input law's loop before it types it, as ``_USES_MODEL``."""
 
 
 @_jit_loop
@@ -318,7 +320,7 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
                         sid[l], l, _int(L), _int(NONFINITE_INPUT), _int(k), csl, cs, metrics, status, last, record,
                         record_weights, outs,
                     )  # fmt: skip
-            if len(_INPUTS) > 1:  # a constant: the second input, a torque limited by the plant's TORQUE_LIMIT row
+            if _SECOND_INPUT:  # a constant (pruned for one input): the torque, limited by the plant's TORQUE_LIMIT row
                 for l in range(L):
                     if live[l] and not math.isfinite(ucmd[L + l]):
                         live[l] = False
