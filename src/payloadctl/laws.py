@@ -27,6 +27,7 @@ from .controllers import (
     adaptive_fuzzy,
     adaptive_gain_smc,
     computed_torque,
+    dual,
     mpc,
     payload_estimation,
     pid,
@@ -51,6 +52,7 @@ LAWS: tuple[LawSpec, ...] = (
     policy.SPEC,
     mpc.SPEC,
     adaptive_ct.SPEC,
+    dual.SPEC,
 )
 """The package's laws, in the order of every table derived from them (the paper's two first)."""
 
