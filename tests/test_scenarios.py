@@ -103,9 +103,10 @@ def test_experiment_variant_has_noise_quantisation_and_inertia_mismatch():
     assert var.plant.g(x, 0.03) == pytest.approx(base.plant.g(x, 0.03) / (1 + 0.03 * 0.042**2 / 1.91e-4), rel=1e-12)
 
 
-LOST_BEHIND_THE_DRIVE = {("paper_va_actuated", "smc")}
+LOST_BEHIND_THE_DRIVE = {("paper_va_actuated", "smc"), ("paper_va_dual", "smc")}
 """The paper's SMC chatters its preload command; behind the ball-screw drive's 20 Hz position loop it loses the arm
-within the first second (docs/guide/actuators.rst): a physical outcome the scenario exists to show."""
+within the first second (docs/guide/actuators.rst): a physical outcome the scenario exists to show. On
+``paper_va_dual`` the SMC alone is its "macro only" entry (no micro torque), the same run on the full joint."""
 
 
 @pytest.mark.parametrize("name", sorted(registry.SCENARIOS))
