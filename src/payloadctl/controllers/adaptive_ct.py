@@ -24,7 +24,7 @@ feedback torque ``-K_D,j s_j``, N m, and its ``work`` rows hold ``q_r'``, ``q_r'
 loop's controller state per arm (``payloadctl.arms.Structure.ADAPTIVE_COMPUTED_TORQUE``).
 
 Parameter layout ``cp``: order, ``Lambda`` (1/s), ``K_D`` (N m s/rad). No controller state; ``work`` rows
-:data:`WORK_ROWS`.
+``WORK_ROWS``.
 """
 
 from __future__ import annotations
@@ -119,7 +119,7 @@ class SlotineLi(ControllerBase):
         return np.array([self.order, self.slope, self.damping], dtype=float)
 
     def work_size(self) -> int:
-        """The rows of :data:`WORK_ROWS`."""
+        """The rows of ``WORK_ROWS``."""
         return len(WORK_ROWS)
 
     def init_state(self) -> np.ndarray:

@@ -255,12 +255,12 @@ class Dual(ControllerBase):
         self, x, reference, state, *, sample_time: float, input_limits=(-np.inf, np.inf), torque_limit=np.inf,
         payload=None,
     ):  # fmt: skip
-        """One sample of both laws (see :meth:`ControllerBase.step`).
+        """One sample of both laws (see the one-joint laws' ``step``).
 
         Parameters
         ----------
         x, reference, state, sample_time, input_limits, payload
-            As :meth:`ControllerBase.step`.
+            As the one-joint laws' ``step``.
         torque_limit : float
             The micro torque's limit, N m (the applied tau is clipped to +- it).
 

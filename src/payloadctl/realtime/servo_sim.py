@@ -65,7 +65,7 @@ class ServoConfig:
         or 1 (a device of version 1, which knows no DESCRIBE).
     actuator : Actuator or None
         The device's own actuator between the received command and the plant (an amplifier's bandwidth and slew
-        rate, :class:`~payloadctl.realtime.amplifier.ActuatorStage`), stepped once per command at
+        rate, ``payloadctl.realtime.amplifier.ActuatorStage``), stepped once per command at
         ``sample_time``; None: the command reaches the plant as received.
     sample_time : float
         The control rate's sample time the actuator's discrete model is computed for, s.
