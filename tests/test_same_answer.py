@@ -41,18 +41,24 @@ pc.simulate(pc.DelftArm(), pc.AdaptiveFuzzy(), duration=0.05, sample_time=1e-3, 
 kernels it shares with the arm loop are then compiled with contraction first, in memory and in the cache."""
 
 
-def _child(tmp_path, name: str, cpu: str | None, prelude: str = "") -> list[str]:
-    """The digests printed by a fresh interpreter compiling for ``cpu`` (None: this machine's) into an empty cache,
-    after running ``prelude``."""
+def _child(tmp_path, name: str, cpu: str | None, prelude: str = "") -> subprocess.Popen:
+    """A fresh interpreter printing the digests, compiling for ``cpu`` (None: this machine's) into an empty cache,
+    after running ``prelude``; started, not waited for (the two sides compile at once)."""
     script = _BATCH + prelude + f"\nfor law, lanes in {CASES!r}:\n    print(digest(law, lanes))\n"
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / name)}
     env.pop("NUMBA_CPU_FEATURES", None)
     env.pop("NUMBA_CPU_NAME", None)
     if cpu is not None:
         env["NUMBA_CPU_NAME"] = cpu
-    child = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, check=False)
-    assert child.returncode == 0, child.stderr
-    return child.stdout.split()
+    return subprocess.Popen(
+        [sys.executable, "-c", script], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+
+
+def _digests(child: subprocess.Popen) -> list[str]:
+    out, err = child.communicate()
+    assert child.returncode == 0, err
+    return out.split()
 
 
 CASES = [("afc", 4)]  # a law inlined by numba whose fuzzy basis is compiled on its own (jit_leaf), 4 lanes
@@ -62,6 +68,6 @@ CASES = [("afc", 4)]  # a law inlined by numba whose fuzzy basis is compiled on 
 def test_an_arm_batch_is_bitwise_the_same_compiled_for_the_generic_x86_64_cpu(tmp_path):
     """Both sides compile afresh, each into an empty cache of its own; the host's side compiles a one-joint AFC loop
     first, whose shared kernels must not carry its fused multiply-adds into the arm's run."""
-    host = _child(tmp_path, "host", None, _ONE_JOINT_FIRST)
-    generic = _child(tmp_path, "generic", "generic")
+    children = _child(tmp_path, "host", None, _ONE_JOINT_FIRST), _child(tmp_path, "generic", "generic")
+    host, generic = (_digests(c) for c in children)
     assert len(host) == len(CASES) and generic == host
