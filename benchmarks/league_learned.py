@@ -15,7 +15,9 @@ completed feasible runs, the failure rate of the feasible runs, the interquartil
 scenario) with a 95 % stratified-bootstrap interval (runs resampled within each stratum; a failed run scores
 ``--fail-score`` rad, the error bound's order, so failures count against a method), the probability that a run of
 the method has a lower score than a run of ``--versus`` on the same stratum (averaged over strata), the infeasible
-runs it completed and the wall time of its runs. With no feasible scenario these statistics are empty (``-``).
+runs it completed (the servo, without state bounds, may sag under a load it cannot hold and still complete within
+the error bound of pi rad; the arm leaves (0, pi) rad and is lost) with their median IAE, and the wall time of its
+runs (with the kernels' compilation on a first run). With no feasible scenario these statistics are empty (``-``).
 
 The table is printed as Markdown; ``--csv FILE`` writes it as CSV too (one row per method, numbers unrounded).
 
@@ -66,6 +68,7 @@ COLUMNS = (
     "versus",
     "p_better",
     "completed_infeasible",
+    "median_iae_infeasible_rad",
     "wall_s",
 )
 """The CSV's columns: one row per method (shares in [0, 1], NaN where no feasible scenario defines them)."""
@@ -177,6 +180,7 @@ def league_rows(scenario, d: Draw, methods: list[Method], versus: str, fail_scor
         iae = np.concatenate([i[d.feasible] for i, _ in m.entries])
         ok = np.concatenate([o[d.feasible] for _, o in m.entries])
         held_rest = np.concatenate([o[~d.feasible] for _, o in m.entries])
+        iae_rest = np.concatenate([i[~d.feasible] for i, _ in m.entries])[held_rest]
         point = lo = hi = p_better = math.nan
         if d.strata:
             point, lo, hi = stratified_bootstrap(scores(m), interquartile_mean, reps=2000, seed=0)
@@ -205,6 +209,7 @@ def league_rows(scenario, d: Draw, methods: list[Method], versus: str, fail_scor
                 "versus": versus,
                 "p_better": p_better,
                 "completed_infeasible": int(held_rest.sum()),
+                "median_iae_infeasible_rad": float(np.median(iae_rest)) if iae_rest.size else math.nan,
                 "wall_s": m.wall,
             }
         )
@@ -228,8 +233,8 @@ def markdown(rows: list[dict], strata: int) -> str:
         head,
         "",
         f"| method | seeds | median IAE (rad) | failed (of {r0['feasible']} feasible) | IQM IAE [95 % CI] (rad) | "
-        f"P(better than {r0['versus']}) | infeasible runs completed | wall (s) |",
-        "|---|---|---|---|---|---|---|---|",
+        f"P(better than {r0['versus']}) | infeasible runs completed | their median IAE (rad) | wall (s) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         failed = "-" if math.isnan(r["failed_share"]) else f"{100 * r['failed_share']:.1f} %"
@@ -239,7 +244,7 @@ def markdown(rows: list[dict], strata: int) -> str:
         lines.append(
             f"| {r['method']} | {r['seeds']} | {_number(r['median_iae_rad'])} | {failed} | {iqm} | "
             f"{_number(r['p_better'], '.2f')} | {r['completed_infeasible']} of {r['infeasible'] * r['seeds']} | "
-            f"{r['wall_s']:.1f} |"
+            f"{_number(r['median_iae_infeasible_rad'])} | {r['wall_s']:.1f} |"
         )
     return "\n".join(lines)
 
