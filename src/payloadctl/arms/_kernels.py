@@ -23,7 +23,7 @@ from .._jit import jit_inline, row_count
 
 from ._lanes import BLOCK, CS, DW, HEAD, IC, MM, RD, RHS, A, F, N, W, at, block, carry, cross, down  # isort: skip
 from ._lanes import add3, frame_of, get3, inertia_of, kernel, set3, set_inertia, sincos, tool_of, up  # isort: skip
-from ._lanes import with_payload  # isort: skip
+from ._lanes import transport, with_payload  # isort: skip
 
 
 @jit_inline
@@ -60,20 +60,16 @@ def _outward(sc, x, ddq, frame, inertia, l, L, n, i):
     d0, d1, d2 = get3(sc, op + DW * L, l, L)
     a0, a1, a2 = get3(sc, op + A * L, l, L)
     # acceleration of the joint origin in the parent frame: a + dw x p + w x (w x p)
-    e0, e1, e2 = cross(w0, w1, w2, px, py, pz)
-    t0, t1, t2 = cross(w0, w1, w2, e0, e1, e2)
-    u0, u1, u2 = cross(d0, d1, d2, px, py, pz)
-    a0, a1, a2 = down(ca, sa, c, s, a0 + u0 + t0, a1 + u1 + t1, a2 + u2 + t2)
+    a0, a1, a2 = transport(a0, a1, a2, (d0, d1, d2), (w0, w1, w2), (w0, w1, w2), (px, py, pz))
+    a0, a1, a2 = down(ca, sa, c, s, a0, a1, a2)
     w0, w1, w2 = down(ca, sa, c, s, w0, w1, w2)
     d0, d1, d2 = down(ca, sa, c, s, d0, d1, d2)
     d0, d1 = d0 + qd * w1, d1 - qd * w0  # + (w_parent x z) dq + z ddq (None: ddq = 0)
     d2 = d2 if ddq is None else d2 + ddq[i * L + l]
     w2 = w2 + qd
     # f = M a + dw x h + w x (w x h);  n = I dw + w x (I w) + h x a
-    e0, e1, e2 = cross(w0, w1, w2, hx, hy, hz)
-    t0, t1, t2 = cross(w0, w1, w2, e0, e1, e2)
-    u0, u1, u2 = cross(d0, d1, d2, hx, hy, hz)
-    set3(sc, o + F * L, l, L, M * a0 + u0 + t0, M * a1 + u1 + t1, M * a2 + u2 + t2)
+    f0, f1, f2 = transport(M * a0, M * a1, M * a2, (d0, d1, d2), (w0, w1, w2), (w0, w1, w2), (hx, hy, hz))
+    set3(sc, o + F * L, l, L, f0, f1, f2)
     j0 = Ixx * w0 + Ixy * w1 + Ixz * w2
     j1 = Ixy * w0 + Iyy * w1 + Iyz * w2
     j2 = Ixz * w0 + Iyz * w1 + Izz * w2

@@ -84,6 +84,19 @@ def cross(a0, a1, a2, b0, b1, b2):
 
 
 @jit_inline
+def transport(a0, a1, a2, d, w, r, p):
+    """``a + d x p + w x (r x p)`` (``d``, ``w``, ``r``, ``p``: 3-tuples), summed in that order: the Newton-Euler
+    step of every recursion here. With ``r = w`` it moves an acceleration ``a`` along a lever ``p`` of a body turning
+    at ``w`` with angular acceleration ``d`` (to a child's origin, to a tool frame), and gives the force ``m a + d x
+    h + w x (w x h)`` for ``a = m a``, ``p = h`` the first moment; with ``r = w_r`` the modified recursion of
+    Niemeyer and Slotine (a reference angular velocity, ``_slotine_li``)."""
+    e0, e1, e2 = cross(r[0], r[1], r[2], p[0], p[1], p[2])
+    t0, t1, t2 = cross(w[0], w[1], w[2], e0, e1, e2)
+    u0, u1, u2 = cross(d[0], d[1], d[2], p[0], p[1], p[2])
+    return a0 + u0 + t0, a1 + u1 + t1, a2 + u2 + t2
+
+
+@jit_inline
 def get3(sc, o, l, L):
     return sc[o + l], sc[o + L + l], sc[o + 2 * L + l]
 

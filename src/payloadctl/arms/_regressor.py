@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from .._jit import row_count
 
-from ._lanes import BLOCK, HEAD, cross, down, frame_of, kernel, sincos  # isort: skip
+from ._lanes import BLOCK, HEAD, cross, down, frame_of, kernel, sincos, transport  # isort: skip
 
 CS, W, DW, A = 0, 2, 5, 8  # cos, sin; w; dw; a (origin, with gravity), in the kernel frame of the link
 TW, TDW, TA = 11, 14, 17  # w, dw, a at the target frame's origin, in its axes
@@ -82,10 +82,8 @@ def _kinematics(params, x, ddq, sc, lo, hi, L, n, j):
             w0, w1, w2 = sc[W * L + l], sc[(W + 1) * L + l], sc[(W + 2) * L + l]
             d0, d1, d2 = sc[DW * L + l], sc[(DW + 1) * L + l], sc[(DW + 2) * L + l]
             a0, a1, a2 = sc[A * L + l], sc[(A + 1) * L + l], sc[(A + 2) * L + l]
-            e0, e1, e2 = cross(w0, w1, w2, px, py, pz)
-            t0, t1, t2 = cross(w0, w1, w2, e0, e1, e2)
-            u0, u1, u2 = cross(d0, d1, d2, px, py, pz)
-            a0, a1, a2 = down(ca, sa, c, s, a0 + u0 + t0, a1 + u1 + t1, a2 + u2 + t2)
+            a0, a1, a2 = transport(a0, a1, a2, (d0, d1, d2), (w0, w1, w2), (w0, w1, w2), (px, py, pz))
+            a0, a1, a2 = down(ca, sa, c, s, a0, a1, a2)
             w0, w1, w2 = down(ca, sa, c, s, w0, w1, w2)
             d0, d1, d2 = down(ca, sa, c, s, d0, d1, d2)
             sc[W * L + l], sc[(W + 1) * L + l], sc[(W + 2) * L + l] = w0, w1, w2 + qd
@@ -127,12 +125,9 @@ def _rows(targets, b, sc, out, lo, hi, L, n, j, cols, k0):
     for l in range(lo, hi):  # the link's motion at the target frame's origin, in its axes (slots TW, TDW, TA)
         w0, w1, w2 = sc[W * L + l], sc[(W + 1) * L + l], sc[(W + 2) * L + l]
         d0, d1, d2 = sc[DW * L + l], sc[(DW + 1) * L + l], sc[(DW + 2) * L + l]
-        e0, e1, e2 = cross(w0, w1, w2, rx, ry, rz)
-        t0, t1, t2 = cross(w0, w1, w2, e0, e1, e2)
-        u0, u1, u2 = cross(d0, d1, d2, rx, ry, rz)
-        a0, a1, a2 = rot(
-            targets, b, sc[A * L + l] + u0 + t0, sc[(A + 1) * L + l] + u1 + t1, sc[(A + 2) * L + l] + u2 + t2
-        )
+        a0, a1, a2 = sc[A * L + l], sc[(A + 1) * L + l], sc[(A + 2) * L + l]
+        a0, a1, a2 = transport(a0, a1, a2, (d0, d1, d2), (w0, w1, w2), (w0, w1, w2), (rx, ry, rz))
+        a0, a1, a2 = rot(targets, b, a0, a1, a2)
         w0, w1, w2 = rot(targets, b, w0, w1, w2)
         d0, d1, d2 = rot(targets, b, d0, d1, d2)
         sc[TW * L + l], sc[(TW + 1) * L + l], sc[(TW + 2) * L + l] = w0, w1, w2

@@ -32,8 +32,18 @@ def shared(order: int, lanes: int) -> list[tuple]:
     ``benchmarks/bench_cold_start.py``: the plant's integration about 2.8 s, the rest under 1 s each)."""
     n_t, l_t = types.UniTuple(_F8, order), types.UniTuple(_F8, lanes)
     outs = types.Tuple((_A3, _A2, _A2, _A2, _A2, _A2, _A2, _A3))  # out_x, out_yref, ... out_w of run_lanes
-    load = (_I1, _I8, _I8, l_t, n_t, _I1, _BOOL1, *(_A2, _A1) * 4, _A1, _I8, _A2, _A1, _A2, _A1, _A1, *(_A2, _A1) * 3,
-            *(_A1,) * 8, _A2, _I2, _A1, _A3, _A3, _A1, _A2, _A1, _F8)  # fmt: skip
+    load = (  # _load_group's groups: see its docstring
+        types.Tuple((_I1, _I8, _I8)),
+        types.Tuple((l_t, n_t)),
+        types.Tuple((_I1, _BOOL1)),
+        types.UniTuple(_A2, 5),
+        types.UniTuple(_A1, 5),
+        types.Tuple((_A2, _A1, _A1)),
+        types.Tuple((*(_A2,) * 3, *(_A1,) * 4)),
+        types.UniTuple(_A1, 7),
+        types.Tuple((_A1, _A2, _A1)),
+        types.Tuple((_A3, _A3, _I2, _A1, _A2, _A1, _F8)),
+    )
     park = (*(_I8,) * 4, _A1, _A1, _A1, _A2, _A1, _A2, _I2, _A1, _A2, _I2)
     regroup = [(_park, park), (_unpark, park)] if lanes > 1 else []  # one lane never regroups
     return [

@@ -108,35 +108,55 @@ def lanes_token(lanes: int) -> tuple:
     return (0.0,) * int(lanes)
 
 
+@_inline
+def _copy_row(table, row, s, l, L):
+    """Row ``s`` of a per-scenario ``table`` into lane ``l`` of ``L`` of its lane array ``row``."""
+    for i in range(table.shape[1]):
+        row[i * L + l] = table[s, i]
+
+
 @_loop_leaf
-def _load_group(pending, g0, used, lanes, order, sid, live, pp, ppl, cp, cpl, bp, bpl, cs, csl, work, work_size, mp,
-                mpl, x0, x, z, xlo, xlol, xhi, xhil, noise_std, noisel, ulo, ulol, uhi, uhil, quant, quantl, max_error,
-                maxel, acc, idx, t_any, sch_t, sch_v, cur, nxt, uu, tol):  # fmt: skip
+def _load_group(group, shape, lane_ids, tables, rows, states, settings, settings_lanes, cleared, schedule):
     """Load scenarios ``pending[g0 .. g0 + used - 1]`` into the lanes (every per-lane array of :func:`run_lanes`),
     each at the start of its run.
+
+    The arguments are the loop's arrays in groups (tuples): ``group = (pending, g0, used)``; ``shape = (lanes,
+    order)``, the tokens; ``lane_ids = (sid, live)``, each lane's scenario and whether it is one of the group's;
+    ``tables = (pp, cp, bp, cs, mp)``, the per-scenario rows of plant, controller, block parameters, controller
+    state and model plant, and ``rows`` their lane arrays; ``states = (x0, x, z)``: the initial states, the lanes'
+    states and prefilter states; ``settings = (xlo, xhi, noise_std, ulo, uhi, quant, max_error)`` per scenario and
+    ``settings_lanes`` their lane arrays; ``cleared = (work, acc, uu)``: the law's scratch, the metric
+    accumulators and the input held, set to zero; ``schedule = (sch_t, sch_v, idx, cur, nxt, t_any, tol)``: the
+    schedules' switching times and values, each lane's position, current values, next switching times and
+    earliest pending switch, and the time tolerance (s).
 
     A leaf (compiled once for every law's loop, inlined by LLVM): it runs once per group of lanes, so it costs no
     run time. The per-sample pieces of the loop stay inlined by numba: as leaves of their own (tried, the same
     bits) the SMC batch ran about 40 % and a single SMC run about 14 % slower (measured in interleaved rounds; the
     commit history gives the figures)."""
+    pending, g0, used = group
+    lanes, order = shape
+    sid, live = lane_ids
+    pp, cp, bp, cs, mp = tables
+    ppl, cpl, bpl, csl, mpl = rows
+    x0, x, z = states
+    xlo, xhi, noise_std, ulo, uhi, quant, max_error = settings
+    xlol, xhil, noisel, ulol, uhil, quantl, maxel = settings_lanes
+    work, acc, uu = cleared
+    sch_t, sch_v, idx, cur, nxt, t_any, tol = schedule
     n, L = len(order), len(lanes)
     for l in range(L):
         # lanes past the last scenario repeat it, and are never written back
         s = pending[g0 + min(l, used - 1)]
         sid[l] = s
         live[l] = l < used
-        for i in range(pp.shape[1]):
-            ppl[i * L + l] = pp[s, i]
-        for i in range(cp.shape[1]):
-            cpl[i * L + l] = cp[s, i]
-        for i in range(bp.shape[1]):
-            bpl[i * L + l] = bp[s, i]
-        for i in range(cs.shape[1]):
-            csl[i * L + l] = cs[s, i]
-        for i in range(work_size):
+        _copy_row(pp, ppl, s, l, L)
+        _copy_row(cp, cpl, s, l, L)
+        _copy_row(bp, bpl, s, l, L)
+        _copy_row(cs, csl, s, l, L)
+        for i in range(work.shape[0] // L):
             work[i * L + l] = 0.0
-        for i in range(mp.shape[1]):
-            mpl[i * L + l] = mp[s, i]
+        _copy_row(mp, mpl, s, l, L)
         for i in range(n):
             x[i * L + l] = x0[s, i]
             z[i * L + l] = x0[s, i]  # prefilter state starts at x(0)

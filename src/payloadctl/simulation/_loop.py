@@ -236,10 +236,17 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
     while g0 < m:
         used = min(L, m - g0)
         _load_group(
-            pending, _int(g0), used, lanes, order, sid, live, pp, ppl, cp, cpl, bp, bpl, cs, csl, work, work_size, mp,
-            mpl, x0, x, z, xlo, xlol, xhi, xhil, noise_std, noisel, ulo, ulol, uhi, uhil, quant, quantl,
-            max_error, maxel, acc, idx, t_any, sch_t, sch_v, cur, nxt, uu, tol,
-        )  # fmt: skip
+            (pending, _int(g0), used),
+            (lanes, order),
+            (sid, live),
+            (pp, cp, bp, cs, mp),
+            (ppl, cpl, bpl, csl, mpl),
+            (x0, x, z),
+            (xlo, xhi, noise_std, ulo, uhi, quant, max_error),
+            (xlol, xhil, noisel, ulol, uhil, quantl, maxel),
+            (work, acc, uu),
+            (sch_t, sch_v, idx, cur, nxt, t_any, tol),
+        )
         if L > 1 and k_begin > 0:  # L a compile-time constant: numba prunes this for one lane
             for l in range(L):
                 _unpark(
