@@ -23,7 +23,7 @@ from .._jit import jit_inline, row_count
 
 from ._lanes import BLOCK, CS, DW, HEAD, IC, MM, RD, RHS, A, F, N, W, at, block, carry, cross, down  # isort: skip
 from ._lanes import add3, frame_of, get3, inertia_of, kernel, set3, set_inertia, sincos, tool_of, up  # isort: skip
-from ._lanes import transport, with_payload  # isort: skip
+from ._lanes import lever_acceleration, with_payload  # isort: skip
 
 
 @jit_inline
@@ -60,7 +60,7 @@ def _outward(sc, x, ddq, frame, inertia, l, L, n, i):
     d0, d1, d2 = get3(sc, op + DW * L, l, L)
     a0, a1, a2 = get3(sc, op + A * L, l, L)
     # acceleration of the joint origin in the parent frame: a + dw x p + w x (w x p)
-    a0, a1, a2 = transport(a0, a1, a2, (d0, d1, d2), (w0, w1, w2), (w0, w1, w2), (px, py, pz))
+    a0, a1, a2 = lever_acceleration(a0, a1, a2, (d0, d1, d2), (w0, w1, w2), (w0, w1, w2), (px, py, pz))
     a0, a1, a2 = down(ca, sa, c, s, a0, a1, a2)
     w0, w1, w2 = down(ca, sa, c, s, w0, w1, w2)
     d0, d1, d2 = down(ca, sa, c, s, d0, d1, d2)
@@ -68,7 +68,7 @@ def _outward(sc, x, ddq, frame, inertia, l, L, n, i):
     d2 = d2 if ddq is None else d2 + ddq[i * L + l]
     w2 = w2 + qd
     # f = M a + dw x h + w x (w x h);  n = I dw + w x (I w) + h x a
-    f0, f1, f2 = transport(M * a0, M * a1, M * a2, (d0, d1, d2), (w0, w1, w2), (w0, w1, w2), (hx, hy, hz))
+    f0, f1, f2 = lever_acceleration(M * a0, M * a1, M * a2, (d0, d1, d2), (w0, w1, w2), (w0, w1, w2), (hx, hy, hz))
     set3(sc, o + F * L, l, L, f0, f1, f2)
     j0 = Ixx * w0 + Ixy * w1 + Ixz * w2
     j1 = Ixy * w0 + Iyy * w1 + Iyz * w2

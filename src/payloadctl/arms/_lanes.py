@@ -84,7 +84,7 @@ def cross(a0, a1, a2, b0, b1, b2):
 
 
 @jit_inline
-def transport(a0, a1, a2, d, w, r, p):
+def lever_acceleration(a0, a1, a2, d, w, r, p):
     """``a + d x p + w x (r x p)`` (``d``, ``w``, ``r``, ``p``: 3-tuples), summed in that order: the Newton-Euler
     step of every recursion here. With ``r = w`` it moves an acceleration ``a`` along a lever ``p`` of a body turning
     at ``w`` with angular acceleration ``d`` (to a child's origin, to a tool frame), and gives the force ``m a + d x

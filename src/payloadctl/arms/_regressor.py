@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from .._jit import row_count
 
-from ._lanes import BLOCK, HEAD, cross, down, frame_of, kernel, sincos, transport  # isort: skip
+from ._lanes import BLOCK, HEAD, cross, down, frame_of, kernel, lever_acceleration, sincos  # isort: skip
 
 CS, W, DW, A = 0, 2, 5, 8  # cos, sin; w; dw; a (origin, with gravity), in the kernel frame of the link
 TW, TDW, TA = 11, 14, 17  # w, dw, a at the target frame's origin, in its axes
@@ -82,7 +82,7 @@ def _kinematics(params, x, ddq, sc, lo, hi, L, n, j):
             w0, w1, w2 = sc[W * L + l], sc[(W + 1) * L + l], sc[(W + 2) * L + l]
             d0, d1, d2 = sc[DW * L + l], sc[(DW + 1) * L + l], sc[(DW + 2) * L + l]
             a0, a1, a2 = sc[A * L + l], sc[(A + 1) * L + l], sc[(A + 2) * L + l]
-            a0, a1, a2 = transport(a0, a1, a2, (d0, d1, d2), (w0, w1, w2), (w0, w1, w2), (px, py, pz))
+            a0, a1, a2 = lever_acceleration(a0, a1, a2, (d0, d1, d2), (w0, w1, w2), (w0, w1, w2), (px, py, pz))
             a0, a1, a2 = down(ca, sa, c, s, a0, a1, a2)
             w0, w1, w2 = down(ca, sa, c, s, w0, w1, w2)
             d0, d1, d2 = down(ca, sa, c, s, d0, d1, d2)
@@ -126,7 +126,7 @@ def _rows(targets, b, sc, out, lo, hi, L, n, j, cols, k0):
         w0, w1, w2 = sc[W * L + l], sc[(W + 1) * L + l], sc[(W + 2) * L + l]
         d0, d1, d2 = sc[DW * L + l], sc[(DW + 1) * L + l], sc[(DW + 2) * L + l]
         a0, a1, a2 = sc[A * L + l], sc[(A + 1) * L + l], sc[(A + 2) * L + l]
-        a0, a1, a2 = transport(a0, a1, a2, (d0, d1, d2), (w0, w1, w2), (w0, w1, w2), (rx, ry, rz))
+        a0, a1, a2 = lever_acceleration(a0, a1, a2, (d0, d1, d2), (w0, w1, w2), (w0, w1, w2), (rx, ry, rz))
         a0, a1, a2 = rot(targets, b, a0, a1, a2)
         w0, w1, w2 = rot(targets, b, w0, w1, w2)
         d0, d1, d2 = rot(targets, b, d0, d1, d2)

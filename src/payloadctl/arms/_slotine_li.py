@@ -32,7 +32,7 @@ from __future__ import annotations
 from .._jit import jit_inline, row_count
 
 from ._lanes import BLOCK, HEAD, F, N, carry, cross, down, frame_of, inertia_of, kernel, sincos  # isort: skip
-from ._lanes import tool_of, transport, with_payload  # isort: skip
+from ._lanes import lever_acceleration, tool_of, with_payload  # isort: skip
 from ._regressor import CS, jacobian, rot, target_twist  # isort: skip
 
 W, WR, DWR, A = 2, 5, 8, 11  # w, w_r, dw_r, a_r of the current link, its kernel frame
@@ -79,7 +79,7 @@ def _motion(params, x, v, a, sc, cs_row, lo, hi, L, n, j):
         d0, d1, d2 = sc[DWR * L + l], sc[(DWR + 1) * L + l], sc[(DWR + 2) * L + l]
         a0, a1, a2 = sc[A * L + l], sc[(A + 1) * L + l], sc[(A + 2) * L + l]
         # a_r + dw_r x p + w x (w_r x p), then into the link's frame
-        a0, a1, a2 = transport(a0, a1, a2, (d0, d1, d2), (w0, w1, w2), (r0, r1, r2), (px, py, pz))
+        a0, a1, a2 = lever_acceleration(a0, a1, a2, (d0, d1, d2), (w0, w1, w2), (r0, r1, r2), (px, py, pz))
         a0, a1, a2 = down(ca, sa, c, s, a0, a1, a2)
         w0, w1, w2 = down(ca, sa, c, s, w0, w1, w2)
         r0, r1, r2 = down(ca, sa, c, s, r0, r1, r2)
@@ -105,7 +105,7 @@ def _wrench(inertia, w, wr, dwr, acc):
     r0, r1, r2 = wr
     d0, d1, d2 = dwr
     a0, a1, a2 = acc
-    f = transport(M * a0, M * a1, M * a2, (d0, d1, d2), (w0, w1, w2), (r0, r1, r2), (hx, hy, hz))
+    f = lever_acceleration(M * a0, M * a1, M * a2, (d0, d1, d2), (w0, w1, w2), (r0, r1, r2), (hx, hy, hz))
     j0, j1, j2 = Ixx * r0 + Ixy * r1 + Ixz * r2, Ixy * r0 + Iyy * r1 + Iyz * r2, Ixz * r0 + Iyz * r1 + Izz * r2
     k0, k1, k2 = Ixx * w0 + Ixy * w1 + Ixz * w2, Ixy * w0 + Iyy * w1 + Iyz * w2, Ixz * w0 + Iyz * w1 + Izz * w2
     c0, c1, c2 = cross(w0, w1, w2, r0, r1, r2)
@@ -189,7 +189,7 @@ def arm_reference_payload_regressor_lanes(params, targets, x, v, a, out, scratch
         r0, r1, r2 = _get(scratch, WR, l, L)
         d0, d1, d2 = _get(scratch, DWR, l, L)
         a0, a1, a2 = _get(scratch, A, l, L)
-        a0, a1, a2 = transport(a0, a1, a2, (d0, d1, d2), (w0, w1, w2), (r0, r1, r2), (rx, ry, rz))
+        a0, a1, a2 = lever_acceleration(a0, a1, a2, (d0, d1, d2), (w0, w1, w2), (r0, r1, r2), (rx, ry, rz))
         a0, a1, a2 = rot(targets, b, a0, a1, a2)
         w0, w1, w2 = rot(targets, b, w0, w1, w2)
         r0, r1, r2 = rot(targets, b, r0, r1, r2)
