@@ -7,7 +7,7 @@ import pytest
 from payloadctl import registry, scenarios
 from payloadctl.arms import ARM_CONTROLLERS, ARM_SPACES
 from payloadctl.controllers import PID
-from payloadctl.laws import LAWS, all_laws, arm_laws, check_names, law, one_joint
+from payloadctl.laws import LAWS, all_laws, arm_laws, behind_actuator, check_names, law, one_joint
 from payloadctl.lawspec import ArmUse, LawSpec, Range
 from payloadctl.tuning import SPACES
 
@@ -27,9 +27,10 @@ def test_every_table_of_laws_derives_from_the_one_list():
         assert scen.controller_names == tuple(s.name for s in single_input)
         for s in single_input:
             assert scen.controller(s.name) == s.instance(scen.plant)
+    full = scenarios.paper_va_dual()
     for s in one_joint():  # a two-input law has a default for the full joint only, which every law has
-        full = scenarios.paper_va_dual()
-        assert full.controller(s.name) == s.instance(full.plant)
+        (_, behind), = behind_actuator(((s.name, s.instance(full.plant)),), full.actuator)
+        assert full.controller(s.name) == behind  # its fields that follow the drive (MPC's rate limit) set
         assert (s.name in TWO_INPUTS) == (s.instance(scenarios.paper_va().plant) is None)
 
 
@@ -54,6 +55,7 @@ def test_a_name_is_one_law():
         (dict(name="pd", cls=PID(), default=None), "cls="),
         (dict(name="pd", cls=PID, default=None), "no default and no arm use"),
         (dict(name="pd", cls=PID, default=lambda p: None, space={"kp": (1, 2)}), "space="),
+        (dict(name="pd", cls=PID, default=lambda p: None, actuated=0.5), "actuated=0.5"),
     ],
 )
 def test_a_spec_is_checked(kwargs, match):

@@ -19,9 +19,11 @@ the package's own and in :func:`all_laws` for an entry point's.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from importlib import metadata
 
+from .actuation import Actuator
 from .controllers import (
     adaptive_ct,
     adaptive_fuzzy,
@@ -178,6 +180,41 @@ def controllers_for(plant) -> tuple:
     tuple of (str, controller)
     """
     return tuple((name, c) for name, c in defaults(plant).items() if not isinstance(c, str))
+
+
+def behind_actuator(controllers, actuator, previous=None) -> tuple:
+    """A scenario's controllers behind ``actuator``: each field a law takes from the actuator (its spec's
+    ``actuated``) follows it, unless the field was set to another value than ``previous`` gave it (an explicit
+    value wins).
+
+    Parameters
+    ----------
+    controllers : tuple of (str, controller)
+        A scenario's controllers; one of a name that is no law's, or not of its law's class, is left as it is.
+    actuator : Actuator or None
+        The scenario's new actuator (None: the ideal one).
+    previous : Actuator or None
+        The actuator the controllers were behind so far (None: the ideal one, as :func:`controllers_for` builds
+        them).
+
+    Returns
+    -------
+    tuple of (str, controller)
+        In the order given; the ideal actuator leaves every default as :func:`controllers_for` gives it (``mpc``:
+        ``rate_limit = inf``).
+    """
+    new = Actuator() if actuator is None else actuator
+    old = Actuator() if previous is None else previous
+    specs = {s.name: s for s in all_laws() if s.actuated is not None}
+    out = []
+    for name, c in controllers:
+        spec = specs.get(name)
+        if spec is not None and isinstance(c, spec.cls):
+            before, after = spec.actuated(old), spec.actuated(new)
+            changes = {k: x for k, x in after.items() if getattr(c, k) == before[k] and x != before[k]}
+            c = dataclasses.replace(c, **changes) if changes else c
+        out.append((name, c))
+    return tuple(out)
 
 
 def defaults(plant) -> dict:

@@ -148,6 +148,11 @@ class LawSpec:
         needs ``--space``).
     arm : ArmUse or None
         How the law runs on every joint of an arm (``payloadctl.arms``); None: not an arm controller.
+    actuated : callable or None
+        ``actuated(actuator) -> {field: value}``: the fields of the law's instance that follow the scenario's
+        actuator (a :class:`payloadctl.Actuator`; the ideal ``Actuator()`` for a scenario without one), set by
+        :func:`payloadctl.laws.behind_actuator` where a scenario gets its actuator (``mpc``: its ``rate_limit``,
+        the actuator's :attr:`~payloadctl.Actuator.command_rate_limit`). None: no field follows the actuator.
     """
 
     name: str
@@ -155,6 +160,7 @@ class LawSpec:
     default: Callable[[Any], Any] | None
     space: Mapping[str, Range] = field(default_factory=dict)
     arm: ArmUse | None = None
+    actuated: Callable[[Any], Mapping[str, Any]] | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not _NAME.match(self.name):
@@ -163,6 +169,10 @@ class LawSpec:
             raise ValueError(f"law {self.name!r}: cls={self.cls!r} is not allowed; allowed: a class")
         if self.default is not None and not callable(self.default):
             raise ValueError(f"law {self.name!r}: default={self.default!r} is not allowed; allowed: a callable")
+        if self.actuated is not None and not callable(self.actuated):
+            raise ValueError(
+                f"law {self.name!r}: actuated={self.actuated!r} is not allowed; allowed: a callable or None"
+            )
         if self.arm is not None and not isinstance(self.arm, ArmUse):
             raise ValueError(f"law {self.name!r}: arm={self.arm!r} is not allowed; allowed: an ArmUse or None")
         if self.default is None and self.arm is None:

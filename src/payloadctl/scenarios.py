@@ -38,7 +38,7 @@ from .controllers import Dual, Switching
 from .controllers.dual import held_macro, micro_pd, micro_pid
 from .drives import ServoAmplifier, ball_screw_drive
 from .fuzzy import GaussianBasis
-from .laws import controllers_for
+from .laws import behind_actuator, controllers_for
 from .plants import DCServo, DelftArm, DelftArmFull
 from .schedules import Schedule
 from .simulation import SimulationResult, simulate
@@ -339,29 +339,33 @@ def paper_vb_experiment() -> Scenario:
     )
 
 
+def _behind(base: Scenario, name: str, description: str, actuator: Actuator) -> Scenario:
+    """``base`` renamed, behind ``actuator``: the fields its laws take from the actuator follow it
+    (:func:`payloadctl.laws.behind_actuator`: MPC's rate limit)."""
+    controllers = behind_actuator(base.controllers, actuator, base.actuator)
+    return replace(base, name=name, description=description, actuator=actuator, controllers=controllers)
+
+
 def paper_va_actuated() -> Scenario:
     """Section V-A with the macro-actuator as built: the ball-screw drive of :func:`payloadctl.drives.ball_screw_drive`
     (a 20 Hz position loop, stroke speed 0.5 m/s and acceleration 47.7 m/s^2 with the assumed defaults) between
     every law and the spring preload u, in place of the paper's instantaneous actuator."""
     base = paper_va()
-    return replace(
-        base,
-        name="paper_va_actuated",
-        description="paper_va with the ball-screw macro-actuator's position loop, speed and acceleration limits",
-        actuator=ball_screw_drive(base.plant),
-    )
+    return _behind(
+        base, "paper_va_actuated",
+        "paper_va with the ball-screw macro-actuator's position loop, speed and acceleration limits",
+        ball_screw_drive(base.plant),
+    )  # fmt: skip
 
 
 def paper_vb_actuated() -> Scenario:
     """Section V-B with the servo's amplifier: :class:`payloadctl.drives.ServoAmplifier` (200 Hz, 2000 V/s with the
     assumed defaults) between every law and the motor voltage, limited to +-10 V as in ``paper_vb``."""
     base = paper_vb()
-    return replace(
-        base,
-        name="paper_vb_actuated",
-        description="paper_vb with the amplifier's 200 Hz bandwidth and 2000 V/s slew rate",
-        actuator=ServoAmplifier().actuator(),
-    )
+    return _behind(
+        base, "paper_vb_actuated", "paper_vb with the amplifier's 200 Hz bandwidth and 2000 V/s slew rate",
+        ServoAmplifier().actuator(),
+    )  # fmt: skip
 
 
 def paper_va_dual() -> Scenario:
@@ -376,14 +380,11 @@ def paper_va_dual() -> Scenario:
     base = paper_va()
     plant = DelftArmFull()
     pd, pid = micro_pd(plant), micro_pid(plant)
-    out = replace(
-        base,
-        name="paper_va_dual",
-        description="paper_va on the full joint with the ball-screw macro-actuator and a 1.5 N m micro-actuator",
-        plant=plant,
-        controllers=controllers_for(plant),
-        actuator=ball_screw_drive(plant),
-    )
+    out = _behind(
+        replace(base, plant=plant, controllers=controllers_for(plant)), "paper_va_dual",
+        "paper_va on the full joint with the ball-screw macro-actuator and a 1.5 N m micro-actuator",
+        ball_screw_drive(plant),
+    )  # fmt: skip
     extra = {
         "dual_pid": Dual(macro=out.controller("smc"), micro=pid),
         "dual_afc": Dual(macro=out.controller("afc"), micro=pd),

@@ -10,6 +10,7 @@ from collections.abc import Callable
 from .. import scenarios as sc
 from ..actuation import Actuator, Sensor
 from ..controllers import AdaptiveFuzzy, Switching
+from ..laws import behind_actuator
 
 SWITCHING: dict[str, Switching] = {"sgn": Switching.SIGN, "sat": Switching.SATURATION, "tanh": Switching.TANH}
 """Switching-function name -> :class:`~payloadctl.controllers.Switching`."""
@@ -174,8 +175,10 @@ def apply(scen: sc.Scenario, key: str, value) -> sc.Scenario:
     prefix, name = key.split(".", 1)
     if prefix == "plant":
         return dataclasses.replace(scen, plant=dataclasses.replace(scen.plant, **{name: value}))
-    if prefix == "actuator":
-        return dataclasses.replace(scen, actuator=dataclasses.replace(scen.actuator or Actuator(), **{name: value}))
+    if prefix == "actuator":  # the laws' fields that follow the actuator follow it, unless set to another value
+        actuator = dataclasses.replace(scen.actuator or Actuator(), **{name: value})
+        controllers = behind_actuator(scen.controllers, actuator, scen.actuator)
+        return dataclasses.replace(scen, actuator=actuator, controllers=controllers)
     if prefix == "sensor":
         return dataclasses.replace(scen, sensor=dataclasses.replace(scen.sensor or Sensor(), **{name: value}))
     controller = scen.controller(prefix)
