@@ -10,6 +10,8 @@ module; :func:`all_laws` adds those other distributions register under the entry
 Derived from the list: ``payloadctl.registry.CONTROLLERS`` (the laws with a one-joint ``default``), the paper
 scenarios' controllers (each law's ``default`` for the scenario's plant), ``payloadctl.tuning.SPACES``,
 ``payloadctl.arms.ARM_CONTROLLERS`` and ``ARM_SPACES`` (the laws with an ``arm`` use), and so the CLI's choices.
+Behind a scenario's actuator, :func:`behind_actuator` sets the fields each law takes from it (its spec's
+``actuated``: MPC's rate limit).
 
 A name is one law: a one-joint law and an arm controller of one name are one spec (``pid``, ``smc``, ``afc``,
 ``ct_oracle`` and ``ct_nominal`` have both forms); ``pd_gravity`` and ``adaptive_ct`` are arm controllers only
