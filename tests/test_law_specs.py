@@ -29,7 +29,7 @@ def test_every_table_of_laws_derives_from_the_one_list():
             assert scen.controller(s.name) == s.instance(scen.plant)
     full = scenarios.paper_va_dual()
     for s in one_joint():  # a two-input law has a default for the full joint only, which every law has
-        (_, behind), = behind_actuator(((s.name, s.instance(full.plant)),), full.actuator)
+        ((_, behind),) = behind_actuator(((s.name, s.instance(full.plant)),), full.actuator)
         assert full.controller(s.name) == behind  # its fields that follow the drive (MPC's rate limit) set
         assert (s.name in TWO_INPUTS) == (s.instance(scenarios.paper_va().plant) is None)
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 from importlib import metadata
+from typing import Any
 
 from .actuation import Actuator
 from .controllers import (
@@ -207,12 +208,13 @@ def behind_actuator(controllers, actuator, previous=None) -> tuple:
     """
     new = Actuator() if actuator is None else actuator
     old = Actuator() if previous is None else previous
-    specs = {s.name: s for s in all_laws() if s.actuated is not None}
-    out = []
+    specs = {s.name: s for s in all_laws()}
+    out: list[tuple[str, Any]] = []
     for name, c in controllers:
         spec = specs.get(name)
-        if spec is not None and isinstance(c, spec.cls):
-            before, after = spec.actuated(old), spec.actuated(new)
+        fields = None if spec is None or not isinstance(c, spec.cls) else spec.actuated
+        if fields is not None:
+            before, after = fields(old), fields(new)
             changes = {k: x for k, x in after.items() if getattr(c, k) == before[k] and x != before[k]}
             c = dataclasses.replace(c, **changes) if changes else c
         out.append((name, c))
