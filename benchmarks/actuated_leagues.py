@@ -9,7 +9,8 @@ S = ``paper_vb`` and ``paper_vb_actuated``, or the V-A pair)::
 
 The ideal-tuned gains are run on the ideal scenario with the actuated scenario's actuator set on it (``--set
 actuator.<field>=...``), so that ``compare --gains`` finds the files tuned on the ideal scenario; the scenarios are
-otherwise the same (the actuated one is the ideal one with its actuator). Writes each league's folder and prints a
+otherwise the same (the actuated one is the ideal one with its actuator; a law's fields that follow the actuator,
+MPC's rate limit, follow the one set). Writes each league's folder and prints a
 Markdown table: median IAE and failed share per law and gain set.
 """
 
