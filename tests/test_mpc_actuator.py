@@ -1,5 +1,5 @@
-"""MPC behind an actuator: its default rate limit is the actuator's, an explicit one wins, and in a run the law's
-commands keep it; without an actuator nothing changes."""
+"""MPC behind an actuator: its default rate limit is the actuator's slew rate, an explicit one wins, and in a run
+the law's commands keep it; without an actuator nothing changes."""
 
 from __future__ import annotations
 
@@ -11,36 +11,34 @@ import pytest
 
 pytest.importorskip("daqp")
 
-import payloadctl as pc  # noqa: E402
 from payloadctl import registry, scenarios  # noqa: E402
 from payloadctl.drives import BallScrewDrive, ServoAmplifier  # noqa: E402
 from payloadctl.laws import behind_actuator, law  # noqa: E402
 
 
-def test_the_command_rate_limit_is_the_slew_limit_or_a_position_loops_speed_limit():
-    assert pc.Actuator().command_rate_limit == math.inf
-    assert pc.Actuator(rate_limit=3.0, time_constant=0.01).command_rate_limit == 3.0
-    assert pc.Actuator(rate_limit=3.0, speed_limit=2.0).command_rate_limit == 3.0  # no loop: its speed limit unused
-    assert pc.Actuator(rate_limit=3.0, bandwidth=10.0, speed_limit=2.0).command_rate_limit == 2.0
-    assert pc.Actuator(rate_limit=1.0, bandwidth=10.0, speed_limit=2.0).command_rate_limit == 1.0
-    assert pc.Actuator(bandwidth=10.0).command_rate_limit == math.inf
-
-
-def test_the_actuated_scenarios_give_mpc_the_actuators_rate_limit_and_change_nothing_else():
+def test_the_actuated_scenarios_give_mpc_the_actuators_slew_rate_and_change_nothing_else():
     pairs = [
         (scenarios.paper_vb(), scenarios.paper_vb_actuated(), ServoAmplifier().slew_rate),  # 2000 V/s
-        (scenarios.paper_va(), scenarios.paper_va_actuated(), BallScrewDrive().speed_limit()),  # 0.5 m/s
+        (scenarios.paper_va(), scenarios.paper_va_actuated(), math.inf),  # the ball-screw drive: no slew limit
     ]
     for ideal, actuated, rate in pairs:
         assert ideal.controller("mpc").rate_limit == math.inf  # the ideal scenario's default is unchanged
         assert ideal.controller("mpc") == law("mpc").instance(ideal.plant)
         mpc = actuated.controller("mpc")
-        assert mpc.rate_limit == rate == actuated.actuator.command_rate_limit
+        assert mpc.rate_limit == rate == actuated.actuator.rate_limit
         assert dataclasses.replace(mpc, rate_limit=math.inf) == ideal.controller("mpc")
         for name in ideal.controller_names:
             if name != "mpc":
                 assert actuated.controller(name) == ideal.controller(name)
-    assert scenarios.paper_va_dual().controller("mpc").rate_limit == BallScrewDrive().speed_limit()
+    assert scenarios.paper_va_dual().controller("mpc").rate_limit == math.inf
+
+
+def test_a_position_loops_speed_limit_is_not_taken_its_slew_limit_is():
+    va = scenarios.paper_va_actuated()
+    assert va.actuator.bandwidth > 0.0 and va.actuator.speed_limit == BallScrewDrive().speed_limit()  # 0.5 m/s
+    slewed = registry.resolve_sets(va, ["actuator.rate_limit=0.3"])
+    assert slewed.controller("mpc").rate_limit == 0.3
+    assert registry.resolve_sets(va, ["actuator.speed_limit=0.2"]).controller("mpc").rate_limit == math.inf
 
 
 def test_an_explicit_rate_limit_wins_in_either_order_and_a_set_actuator_is_followed():

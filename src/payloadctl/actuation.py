@@ -124,14 +124,6 @@ class Actuator:
         """True when the actuator passes its input through unchanged."""
         return self == Actuator()
 
-    @property
-    def command_rate_limit(self) -> float:
-        """The fastest a command can change and the actuator's output follow it, U/s: the slew-rate limit r and,
-        with a position loop (``bandwidth > 0``), its speed limit, whichever is smaller; inf when neither is finite
-        (a model predictive law's default ``rate_limit`` behind this actuator, :mod:`payloadctl.controllers.mpc`)."""
-        drive = self.speed_limit if self.bandwidth > 0.0 else math.inf
-        return float(min(self.rate_limit, drive))
-
 
 @dataclass(frozen=True)
 class Sensor:

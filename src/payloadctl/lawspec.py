@@ -152,7 +152,7 @@ class LawSpec:
         ``actuated(actuator) -> {field: value}``: the fields of the law's instance that follow the scenario's
         actuator (a :class:`payloadctl.Actuator`; the ideal ``Actuator()`` for a scenario without one), set by
         :func:`payloadctl.laws.behind_actuator` where a scenario gets its actuator (``mpc``: its ``rate_limit``,
-        the actuator's :attr:`~payloadctl.Actuator.command_rate_limit`). None: no field follows the actuator.
+        the actuator's slew-rate limit ``rate_limit``). None: no field follows the actuator.
     """
 
     name: str

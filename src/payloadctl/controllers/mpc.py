@@ -105,8 +105,8 @@ class MPC(ControllerBase):
     input_rate_weight : float
         r_du, > 0, per input unit squared (1/m^2 on the arm, 1/V^2 on the servo).
     rate_limit : float
-        rho, input units/s, > 0 or inf (none). A scenario's default behind an actuator is the actuator's
-        :attr:`~payloadctl.Actuator.command_rate_limit` (``SPEC.actuated``), inf without one.
+        rho, input units/s, > 0 or inf (none). A scenario's default behind an actuator is the actuator's slew-rate
+        limit, :attr:`payloadctl.Actuator.rate_limit` (``SPEC.actuated``), inf without one.
     reference_prediction : str
         ``"derivatives"`` or ``"held"``.
     payload : float or None
@@ -272,9 +272,9 @@ SPEC = LawSpec(
     cls=MPC,
     default=paper_plants(arm=lambda arm: MPC(model=arm, estimator=_estimator(arm)), servo=_servo, other=_for_plant),
     space={"velocity_weight": Range(1e-4, 10.0, log=True), "input_rate_weight": Range(1e-5, 1e4, log=True)},
-    actuated=lambda actuator: {"rate_limit": actuator.command_rate_limit},
+    actuated=lambda actuator: {"rate_limit": float(actuator.rate_limit)},
 )
 """Model predictive control, ``mpc``: adaptive, with payload_est's estimator, on the arm (the class defaults) and
 on the servo (:func:`_servo`); on a plant of one's own :func:`_for_plant`. Behind a scenario's actuator its
-``rate_limit`` is the actuator's :attr:`~payloadctl.Actuator.command_rate_limit` (the slew-rate limit, or a
-position loop's speed limit; inf, none, without an actuator)."""
+``rate_limit`` is the actuator's slew-rate limit (inf, none, without one; a position loop's speed limit is not taken:
+behind the ball-screw drive it cost MPC feasible runs, see docs/guide/mpc.rst)."""
