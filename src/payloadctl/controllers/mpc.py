@@ -106,7 +106,7 @@ class MPC(ControllerBase):
         r_du, > 0, per input unit squared (1/m^2 on the arm, 1/V^2 on the servo).
     rate_limit : float
         rho, input units/s, > 0 or inf (none). A scenario's default behind an actuator is the actuator's slew-rate
-        limit, :attr:`payloadctl.Actuator.rate_limit` (``SPEC.actuated``), inf without one.
+        limit, ``Actuator.rate_limit`` (``SPEC.actuated``), inf without one.
     reference_prediction : str
         ``"derivatives"`` or ``"held"``.
     payload : float or None
