@@ -8,6 +8,7 @@ import pytest
 
 from payloadctl import registry
 from payloadctl.cli import main
+from payloadctl.metrics import NAMES
 from payloadctl.montecarlo import bootstrap_median_interval
 from payloadctl.simulation import BatchResult
 from payloadctl.tuning.compare import COLUMNS, League, compare, league_rows, markdown
@@ -17,7 +18,7 @@ SHORT = ["--set", "duration=2"]
 
 def _batch(iae, max_error, effort, tv, status):
     n = len(iae)
-    metrics = np.full((n, 6), np.nan)
+    metrics = np.full((n, len(NAMES)), np.nan)
     metrics[:, 0], metrics[:, 1], metrics[:, 4], metrics[:, 5] = max_error, iae, effort, tv
     status = np.asarray(status, dtype=np.int64)
     return BatchResult(metrics, status, np.where(status == 0, np.nan, 1.0), np.zeros((n, 0)))

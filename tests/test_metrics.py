@@ -35,7 +35,9 @@ def test_windows_between_events():
 
 
 def test_names_and_bad_lengths():
-    assert NAMES[0] == "max_abs_error" and len(NAMES) == 10
-    assert NAMES[6:] == ("max_abs_state_error", "iae_state", "steady_state_error_state", "end_error_state")
+    assert NAMES[0] == "max_abs_error" and len(NAMES) == 11
+    assert NAMES[6:] == (
+        "max_abs_state_error", "iae_state", "steady_state_error_state", "end_error_state", "input_limit_share"
+    )  # fmt: skip
     with pytest.raises(ValueError, match="u has"):
         evaluate(np.zeros(5), np.zeros(5), 0.1)

@@ -10,7 +10,13 @@ With samples ``t_k = k Ts``, ``k = 0..N``, ``T = N Ts``:
 - ``control_effort``: integral u^2 dt = sum u_k^2 Ts, exact for zero-order hold (m^2 s or V^2 s);
 - ``total_variation``: sum |u_k - u_(k-1)|, a chattering measure (m or V);
 - ``max_abs_state_error``, ``iae_state``, ``steady_state_error_state``, ``end_error_state``: the first four for
-  the error of the plant's own output, y_r - x1 (rad).
+  the error of the plant's own output, y_r - x1 (rad);
+- ``input_limit_share``: the share of the samples ``k = 0..N-1`` (0 to 1, dimensionless) at which the input limit
+  clipped the law's command (:func:`clipped`: the command lies outside the limit, so the limit changed it). A
+  one-joint plant's sample counts when its input bounds clipped the command (for a law of two inputs, either
+  input at its bound: the second one's is the plant's ``torque_limit``); an arm's joint row counts the samples at
+  which that joint's torque limit clipped its torque (the arm's league takes the joint that sits there most).
+  A command exactly at the bound (a law that limits itself, e.g. MPC's constraint) is not clipped.
 
 The tracking error ``e = y_r - y`` is that of the **measured** output y, the paper's convention (Tables I and
 III): y carries the sensor noise, the encoder quantisation and the output disturbance, so the paper's max|e| of
@@ -24,7 +30,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ._jit import jit
+from ._jit import jit, jit_inline
 
 NAMES = (
     "max_abs_error",
@@ -37,9 +43,11 @@ NAMES = (
     "iae_state",
     "steady_state_error_state",
     "end_error_state",
+    "input_limit_share",
 )
-# accumulator layout: the measured output's error, the input, then the state's error (sharing the window counts)
-_EMAX, _IAE, _SS, _SSN, _END, _ENDN, _EFF, _TV, _UPREV, _JEV, _SMAX, _SIAE, _SSS, _SEND, _SIZE = range(15)
+# accumulator layout: the measured output's error, the input, then the state's error (sharing the window counts),
+# then the count of samples whose command the input limit clipped
+_EMAX, _IAE, _SS, _SSN, _END, _ENDN, _EFF, _TV, _UPREV, _JEV, _SMAX, _SIAE, _SSS, _SEND, _LIM, _SIZE = range(16)
 
 
 @jit
@@ -60,12 +68,22 @@ def add_error(acc, l, k, N, Ts, ae, aes):
     acc[_SIAE, l] += aes * w
 
 
+@jit_inline
+def clipped(command, lower, upper):
+    """Whether the input limit ``[lower, upper]`` clipped ``command`` (it lies outside): the one definition of a
+    sample at the limit, for ``input_limit_share`` (the one-joint loop, the arms' loop and :func:`evaluate`)."""
+    return command < lower or command > upper
+
+
 @jit
-def add_input(acc, l, k, t, ae, aes, u, Ts, ev_end, ev_ws, end_start, tol):
+def add_input(acc, l, k, t, ae, aes, u, Ts, ev_end, ev_ws, end_start, tol, at_limit):
     """Account for lane ``l``'s input ``u`` held over ``[t_k, t_k+1)`` and the window means at sample ``k < N``.
 
-    ``ev_end``, ``ev_ws`` are the lane's event windows (ends and starts of their last 10 %, s).
+    ``ev_end``, ``ev_ws`` are the lane's event windows (ends and starts of their last 10 %, s); ``at_limit``
+    whether the input limit clipped the law's command at this sample (:func:`clipped`).
     """
+    if at_limit:
+        acc[_LIM, l] += 1.0
     acc[_EFF, l] += u * u * Ts
     if k > 0:
         acc[_TV, l] += abs(u - acc[_UPREV, l])
@@ -98,6 +116,7 @@ def finish(acc, l, N, Ts, out):
     out[7] = acc[_SIAE, l] / (N * Ts)
     out[8] = acc[_SSS, l] / acc[_SSN, l] if acc[_SSN, l] > 0 else np.nan
     out[9] = acc[_SEND, l] / acc[_ENDN, l] if acc[_ENDN, l] > 0 else np.nan
+    out[10] = acc[_LIM, l] / N
 
 
 def windows(event_times, duration: float, fraction: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
@@ -129,6 +148,8 @@ class Metrics:
         sum |u_k - u_(k-1)|, m or V.
     max_abs_state_error, iae_state, steady_state_error_state, end_error_state : float
         The same four of the plant's own error y_r - x1, rad (NaN when not computed).
+    input_limit_share : float
+        Share of the samples (0 to 1) at which the input limit clipped the law's command (NaN when not computed).
     """
 
     max_abs_error: float
@@ -141,6 +162,7 @@ class Metrics:
     iae_state: float = float("nan")
     steady_state_error_state: float = float("nan")
     end_error_state: float = float("nan")
+    input_limit_share: float = float("nan")
 
     @classmethod
     def from_array(cls, a) -> Metrics:
@@ -154,7 +176,9 @@ class Metrics:
         return asdict(self)
 
 
-def evaluate(error, u, sample_time: float, event_times=(), fraction: float = 0.1, state_error=None) -> Metrics:
+def evaluate(
+    error, u, sample_time: float, event_times=(), fraction: float = 0.1, state_error=None, at_limit=None
+) -> Metrics:
     """Metrics of given signals with the kernel's own accumulator.
 
     Parameters
@@ -171,6 +195,9 @@ def evaluate(error, u, sample_time: float, event_times=(), fraction: float = 0.1
         Share of each interval between events over which |e|ss is averaged (the paper: its last 10 %).
     state_error : array, shape (N + 1,) or None
         The error of the plant's own output, y_r - x1 (rad), for the ``*_state`` metrics (NaN when None).
+    at_limit : array of bool, shape (N,), or None
+        Per sample, whether the input limit clipped the law's command (:func:`clipped`), for
+        ``input_limit_share`` (NaN when None).
 
     Returns
     -------
@@ -185,20 +212,25 @@ def evaluate(error, u, sample_time: float, event_times=(), fraction: float = 0.1
     N = e.size - 1
     if uu.size != N or N < 1:
         raise ValueError(f"u has {uu.size} samples; allowed: len(error) - 1 = {N} >= 1")
+    lim = np.zeros(N, dtype=np.bool_) if at_limit is None else np.asarray(at_limit, dtype=np.bool_)
+    if lim.shape != (N,):
+        raise ValueError(f"at_limit has shape {lim.shape}; allowed: the shape of u, ({N},)")
     T = N * sample_time
     ends, starts = windows(event_times, T, fraction)
     out = np.empty(len(NAMES))
-    _evaluate(e, es, uu, float(sample_time), ends, starts, end_start_index(T, sample_time), out)
+    _evaluate(e, es, uu, lim, float(sample_time), ends, starts, end_start_index(T, sample_time), out)
+    if at_limit is None:
+        out[NAMES.index("input_limit_share")] = np.nan
     return Metrics.from_array(out)
 
 
 @jit
-def _evaluate(e, es, u, Ts, ends, starts, end_start, out):
+def _evaluate(e, es, u, lim, Ts, ends, starts, end_start, out):
     acc = accumulator(1)
     N = e.shape[0] - 1
     tol = 1e-9 * Ts
     for k in range(N + 1):
         add_error(acc, 0, k, N, Ts, abs(e[k]), abs(es[k]))
         if k < N:
-            add_input(acc, 0, k, k * Ts, abs(e[k]), abs(es[k]), u[k], Ts, ends, starts, end_start, tol)
+            add_input(acc, 0, k, k * Ts, abs(e[k]), abs(es[k]), u[k], Ts, ends, starts, end_start, tol, lim[k])
     finish(acc, 0, N, Ts, out)

@@ -319,7 +319,8 @@ def feasible(scenario: ArmScenario) -> bool:
 
 class JointSum:
     """An :class:`ArmBatchResult` seen as one-joint results for the league table: each metric summed over the
-    joints (rad, N^2 m^2 s, N m), max|e| the largest joint's (rad)."""
+    joints (rad, N^2 m^2 s, N m), max|e| the largest joint's (rad) and ``input_limit_share`` the joint's that sits
+    at its torque limit most (0 to 1)."""
 
     def __init__(self, result: ArmBatchResult) -> None:
         self.result = result
@@ -337,7 +338,7 @@ class JointSum:
 
     def column(self, name: str) -> np.ndarray:
         x = self.result.column(name)
-        return x.max(axis=1) if name.startswith("max_abs") else x.sum(axis=1)
+        return x.max(axis=1) if name.startswith("max_abs") or name == "input_limit_share" else x.sum(axis=1)
 
 
 def compare_arms(

@@ -168,7 +168,7 @@ def _runs_table(name: str, scen, res, feas) -> dict:
         "tool_mean_error": res.tool_mean_error,
     }  # fmt: skip
     for j in range(res.metrics.shape[1]):
-        for k in ("iae", "max_abs_error", "control_effort", "total_variation"):
+        for k in ("iae", "max_abs_error", "control_effort", "total_variation", "input_limit_share"):
             table[f"{k}_joint{j + 1}"] = res.metrics[:, j, NAMES.index(k)]
     return table
 
@@ -194,6 +194,7 @@ def montecarlo(args) -> int:
     from ..arms.control import run_arm_batch
     from ..arms.scenarios import feasible, random_arm_scenarios
     from ..montecarlo.table import concatenate_tables, write_table
+    from ..tuning.compare import limit_cell
 
     _refuse(args, parameter_spread=None, noise_std=0.0)
     names = _controllers(args.controllers)
@@ -206,9 +207,11 @@ def montecarlo(args) -> int:
         res, _ = run_arm_batch(scen, threads=args.threads)
         tables[c] = _runs_table(c, scen, res, feas)
         iae = res.column("iae").sum(axis=1)
+        pinned = res.column("input_limit_share").max(axis=1)  # the joint that sits at its torque limit most
         ok = res.ok
         summary[c] = {
             "iae_sum_median": float(np.median(iae[ok])) if ok.any() else float("nan"),
+            "input_limit_share_median": float(np.median(pinned[ok])) if ok.any() else float("nan"),
             "tool_mean_error_median": float(np.median(res.tool_mean_error[ok])) if ok.any() else float("nan"),
             "tool_max_error_p95": float(np.percentile(res.tool_max_error[ok], 95)) if ok.any() else float("nan"),
             "failure_rate": float((~ok & feas).mean()), "infeasible_rate": float((~feas).mean()),
@@ -217,7 +220,8 @@ def montecarlo(args) -> int:
         print(
             f"{c:<11} median IAE (sum over joints) {s['iae_sum_median']:.4g} rad, median tool error "
             f"{1e3 * s['tool_mean_error_median']:.4g} mm, p95 max tool error {1e3 * s['tool_max_error_p95']:.4g} mm, "
-            f"failed {100 * s['failure_rate']:.1f} %, infeasible {100 * s['infeasible_rate']:.1f} %"
+            f"at limit {limit_cell(s['input_limit_share_median'])}, failed {100 * s['failure_rate']:.1f} %, "
+            f"infeasible {100 * s['infeasible_rate']:.1f} %"
         )
     try:
         written = [write_table(out / "runs", concatenate_tables(tables.values()), args.format)]
@@ -232,7 +236,10 @@ def montecarlo(args) -> int:
 
 
 def league_markdown(league, title: str) -> str:
-    """The arm league table: the one-joint table's columns on the joints' summed IAE, and the tool's error."""
+    """The arm league table: the one-joint table's columns on the joints' summed IAE, and the tool's error ("at
+    limit": the median share of the samples at which the most clipped joint's torque limit clipped its torque)."""
+    from ..tuning.compare import limit_cell
+
     gains = {r["controller"]: r["gains"] for r in league.rows if r["gains"] != "shipped"}
 
     def f(x):
@@ -240,14 +247,15 @@ def league_markdown(league, title: str) -> str:
 
     head = (
         "| rank | law | cost | median IAE, sum over joints [95 % CI] (rad) | CI overlaps | median tool error (mm) | "
-        "effort (N^2 m^2 s) | TV of u (N m) | failed | infeasible |"
+        "effort (N^2 m^2 s) | TV of u (N m) | at limit | failed | infeasible |"
     )
-    lines = [title, "", head, "|" + "---|" * 10]
+    lines = [title, "", head, "|" + "---|" * 11]
     for r in league.rows:
         lines.append(
             f"| {r['rank']} | {r['controller']} | {f(r['cost'])} | {f(r['median'])} [{f(r['ci_low'])}, "
             f"{f(r['ci_high'])}] | {r['ties'] or '-'} | {f(1e3 * r['tool_mean_error_median'])} | "
-            f"{f(r['control_effort_median'])} | {f(r['total_variation_median'])} | {100 * r['failed_rate']:.1f} % | "
+            f"{f(r['control_effort_median'])} | {f(r['total_variation_median'])} | "
+            f"{limit_cell(r['input_limit_share_median'])} | {100 * r['failed_rate']:.1f} % | "
             f"{100 * r['infeasible_rate']:.1f} % |"
         )
     for law, text in gains.items():

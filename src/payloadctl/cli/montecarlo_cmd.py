@@ -13,7 +13,7 @@ from functools import partial
 from . import UsageError
 from ._common import json_number, output_dir
 
-_SHOWN = ("max_abs_error", "iae", "steady_state_error", "control_effort")
+_SHOWN = ("max_abs_error", "iae", "steady_state_error", "control_effort", "input_limit_share")
 
 
 def add_parser(subparsers) -> None:
@@ -92,12 +92,16 @@ def _check_common(args) -> None:
 
 
 def summary_lines(summaries: dict[str, dict[str, float]]) -> list[str]:
-    """The printed summary table: one row per controller and metric."""
+    """The printed summary table: one row per controller and metric; ``!`` after the ``input_limit_share`` row of a
+    law whose median share at the input limit is above :data:`payloadctl.tuning.compare.INPUT_LIMIT_MARK`."""
+    from ..tuning.compare import INPUT_LIMIT_MARK
+
     lines = [f"{'controller':<10} {'metric':<20} {'median [95% CI]':>34} {'p5':>11} {'p95':>11}"]
     for name, s in summaries.items():
         for m in _SHOWN:
             ci = f"{s[m + '_median']:.4g} [{s[m + '_median_ci_low']:.4g}, {s[m + '_median_ci_high']:.4g}]"
-            lines.append(f"{name:<10} {m:<20} {ci:>34} {s[m + '_p5']:>11.4g} {s[m + '_p95']:>11.4g}")
+            mark = " !" if m == "input_limit_share" and s[m + "_median"] > INPUT_LIMIT_MARK else ""
+            lines.append(f"{name:<10} {m:<20} {ci:>34} {s[m + '_p5']:>11.4g} {s[m + '_p95']:>11.4g}{mark}")
         lines.append(f"{name:<10} {'divergence_rate':<20} {s['divergence_rate']:>34.4f}  ({int(s['diverged'])} runs)")
         failed, infeasible = int(s["failed"]), int(s["infeasible"])
         feasible = int(s["runs"]) - infeasible

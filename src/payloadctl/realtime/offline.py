@@ -93,6 +93,7 @@ def simulate_delayed(scenario, controller: str, *, duration: float, delay: float
     engine.advance_channels(sch_t, sch_v, idx, cur, nxt, 0.0, tol)
     x = np.array(scenario.x0, dtype=float)
     xs, yr, us = np.empty((N + 1, n)), np.empty(N + 1), np.empty(N + 1)
+    clamped = np.zeros(N, dtype=bool)  # where the limits clipped the law's command, for input_limit_share
     pp = plant.parameters()
     u_prev = 0.0
     for k in range(N + 1):
@@ -101,8 +102,9 @@ def simulate_delayed(scenario, controller: str, *, duration: float, delay: float
         yr[k] = reference.step(k)[0]
         if k == N:
             break
-        _, u = stepper.step(x, reference.ref, payload=cur[0])  # an oracle law is told this sample's payload
+        u_cmd, u = stepper.step(x, reference.ref, payload=cur[0])  # an oracle law is told this sample's payload
         us[k] = u
+        clamped[k] = u != u_cmd
         if delay > 0.0:
             K.integrate_sample(plant.kind, pp, x, u_prev, t, t + delay, 1, sch_t, sch_v, idx, cur, nxt, tol)
             K.integrate_sample(plant.kind, pp, x, u, t + delay, t + Ts, 1, sch_t, sch_v, idx, cur, nxt, tol)
@@ -111,7 +113,7 @@ def simulate_delayed(scenario, controller: str, *, duration: float, delay: float
         u_prev = u
     us[N] = us[N - 1]
     e = yr - xs[:, 0]
-    metrics = mt.evaluate(e, us[:N], Ts, event_times(scenario, N * Ts), state_error=e)
+    metrics = mt.evaluate(e, us[:N], Ts, event_times(scenario, N * Ts), state_error=e, at_limit=clamped)
     return DelayedRun(t=np.arange(N + 1) * Ts, x=xs, y_ref=yr, u=us, metrics=metrics)
 
 
@@ -202,6 +204,7 @@ def replay(
     u_held = 0.0  # the loop's last input
     pending: tuple | None = None
     y_out, u_out, yr_out = np.empty(rows), np.empty(rows), np.empty(rows)
+    clamped = np.zeros(rows, dtype=bool)  # as the loop's CLAMPED flag: the limits clipped the law's command
     y_held = float(scenario.x0[0])
     reported = False
     for k in range(rows):
@@ -227,8 +230,9 @@ def replay(
         if k == rows - 1 and not np.isfinite(log.compute_latency[k]):
             u_out[k] = u_held  # the closing sample: nothing written
             break
-        _, u_held = stepper.step(x, ref)
+        u_cmd, u_held = stepper.step(x, ref)
         u_out[k] = u_held
+        clamped[k] = u_held != u_cmd
         if np.isfinite(log.t_applied[k]):
             pending = (float(log.t_applied[k]), u_held)
     zeroed = held.trips > 0
@@ -239,6 +243,7 @@ def replay(
         )
     e = yr_out - y_out
     metrics = mt.evaluate(
-        e, u_out[: rows - 1], sample_time, event_times(scenario, (rows - 1) * sample_time), state_error=e
+        e, u_out[: rows - 1], sample_time, event_times(scenario, (rows - 1) * sample_time), state_error=e,
+        at_limit=clamped[: rows - 1],
     )
     return Replay(y_ref=yr_out, y=y_out, u=u_out, metrics=metrics)

@@ -350,7 +350,12 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
             law.update(cpl, csl, work, sums, xm, ref, model, uu, Ts, L, n)
             for l in range(L):
                 s = sid[l]
-                _add_input(acc, l, k, t, ael[l], aes[l], ua[l], Ts, ev_end[s], ev_ws[s], end_start, tol)
+                # the sample is at the limit where the actuator limit clipped the law's command (either input's)
+                lim = mt.clipped(ucmd[l], ulol[l], uhil[l])
+                if _SECOND_INPUT:
+                    tl = ppl[TORQUE_LIMIT * L + l]
+                    lim = lim or mt.clipped(ucmd[L + l], -tl, tl)
+                _add_input(acc, l, k, t, ael[l], aes[l], ua[l], Ts, ev_end[s], ev_ws[s], end_start, tol, lim)
             if record:
                 for l in range(L):
                     if live[l]:

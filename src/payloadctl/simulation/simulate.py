@@ -83,8 +83,11 @@ class SimulationResult:
 
     @property
     def input_limit_share(self) -> float:
-        """Share of the samples (0 to 1) whose commanded input the actuator limit clipped (``u != u_cmd``), over
-        the samples the run reached."""
+        """Share of the samples (0 to 1) whose commanded input the actuator limit clipped: the in-kernel metric
+        ``input_limit_share`` of a completed run; of a diverged run (whose metrics are NaN), over the samples it
+        reached, where the recorded input differs from the command (``u != u_cmd``)."""
+        if self.ok:
+            return self.metrics.input_limit_share
         u, cmd = self.u[:-1], self.u_cmd[:-1]
         reached = np.isfinite(u) & np.isfinite(cmd)
         n = int(reached.sum())

@@ -3,7 +3,8 @@
 Per law, over the ``runs`` variations of :func:`payloadctl.montecarlo.variations` (common random numbers):
 the median of the objective (IAE by default) over its completed feasible runs with a percentile-bootstrap
 confidence interval, the 95th percentile of max|e|, the median control effort and total variation of u
-(chattering), the *failed* rate (runs that diverged although the true plant could hold their payloads: the law's
+(chattering), the median share of the samples at which the input limit clipped the law's command
+(``input_limit_share``, marked ``!`` above :data:`INPUT_LIMIT_MARK`), the *failed* rate (runs that diverged although the true plant could hold their payloads: the law's
 fault) and the *infeasible* rate (runs no admissible input could hold, see :mod:`payloadctl.feasibility`: physics,
 decided per run before any law runs, so the same for every law).
 Laws are ranked by ``cost = median + penalty * failed / feasible``, the cost :mod:`payloadctl.tuning.objective`
@@ -29,10 +30,17 @@ from .objective import check_objective
 
 COLUMNS = (
     "rank", "controller", "gains", "cost", "median", "ci_low", "ci_high", "ties", "max_abs_error_p95",
-    "control_effort_median", "total_variation_median", "failed_rate", "infeasible_rate", "completed", "feasible",
-    "runs",
+    "control_effort_median", "total_variation_median", "input_limit_share_median", "failed_rate", "infeasible_rate",
+    "completed", "feasible", "runs",
 )  # fmt: skip
 """Columns of a league table (``median``, ``ci_low``, ``ci_high`` are the objective's, its unit)."""
+
+INPUT_LIMIT_MARK = 0.2
+"""Median share of the samples at the input limit (``input_limit_share_median``) above which a league table marks a
+law (``!`` in its "at limit" column): 0.2. A law clipped for a fifth of its samples in a typical run is not the law
+its design describes (its linear or sliding behaviour holds only off the limit), and its result leans on the limit:
+a larger load or error than the league's leaves it no authority. A single run warns only above the stricter
+:data:`payloadctl.simulation.INPUT_LIMIT_SHARE` (0.5): there the law sits at the limit most of the time."""
 
 
 @dataclass(frozen=True)
@@ -124,6 +132,7 @@ def league_rows(
                 "max_abs_error_p95": _quantile(res.column("max_abs_error")[keep], 95),
                 "control_effort_median": _quantile(res.column("control_effort")[keep], 50),
                 "total_variation_median": _quantile(res.column("total_variation")[keep], 50),
+                "input_limit_share_median": _quantile(res.column("input_limit_share")[keep], 50),
                 "failed_rate": failed / feas.size,
                 "infeasible_rate": int((~feas).sum()) / feas.size,
                 "completed": int(ok.sum()),
@@ -202,6 +211,14 @@ def _fmt(x, digits: int = 4) -> str:
     return "n/a" if isinstance(x, float) and math.isnan(x) else f"{x:.{digits}g}"
 
 
+def limit_cell(share: float) -> str:
+    """The "at limit" cell of a league table: the median share at the input limit in per cent, ``!`` after it above
+    :data:`INPUT_LIMIT_MARK` (``n/a`` when no run completed)."""
+    if math.isnan(share):
+        return "n/a"
+    return f"{100 * share:.0f} %" + (" !" if share > INPUT_LIMIT_MARK else "")
+
+
 def markdown(league, title: str = "", unit: str = "rad", objective: str | None = None) -> str:
     """The league table in Markdown: one row per law, best first.
 
@@ -214,20 +231,24 @@ def markdown(league, title: str = "", unit: str = "rad", objective: str | None =
         The objective's unit.
     objective : str or None
         The objective's name in the header (default: the League's, or ``iae`` for rows).
+
+    The "at limit" column is the median share of the samples at which the input limit clipped the law's command,
+    with ``!`` above :data:`INPUT_LIMIT_MARK` (:func:`limit_cell`).
     """
     rows = league.rows if isinstance(league, League) else list(league)
     obj = objective or (league.objective if isinstance(league, League) else "iae")
     head = (
         f"| rank | law | gains | cost | median {obj} [95 % CI] ({unit}) | CI overlaps | p95 max\\|e\\| (rad) | "
-        "effort | TV of u | failed | infeasible | completed |"
+        "effort | TV of u | at limit | failed | infeasible | completed |"
     )
-    lines = [f"{title}\n" if title else "", head, "|" + "---|" * 12]
+    lines = [f"{title}\n" if title else "", head, "|" + "---|" * 13]
     for r in rows:
         ci = f"{_fmt(r['median'])} [{_fmt(r['ci_low'])}, {_fmt(r['ci_high'])}]"
         lines.append(
             f"| {r['rank']} | {r['controller']} | {r['gains']} | {_fmt(r['cost'])} | {ci} | {r['ties'] or '-'} | "
             f"{_fmt(r['max_abs_error_p95'])} | {_fmt(r['control_effort_median'])} | "
-            f"{_fmt(r['total_variation_median'])} | {100 * r['failed_rate']:.1f} % | "
+            f"{_fmt(r['total_variation_median'])} | {limit_cell(r['input_limit_share_median'])} | "
+            f"{100 * r['failed_rate']:.1f} % | "
             f"{100 * r['infeasible_rate']:.1f} % | {r['completed']}/{r['runs']} |"
         )
     return "\n".join(line for line in lines if line) + "\n"

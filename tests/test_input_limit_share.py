@@ -1,0 +1,149 @@
+"""``input_limit_share``: the in-kernel share of the samples at which the input limit clipped the law's command,
+against a plain count on recorded runs (one joint, two inputs, an arm), batch == single bitwise, and the league
+tables' "at limit" column with its mark."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import payloadctl as pc
+from payloadctl.arms import planar_2link
+from payloadctl.arms.control import ArmController, ArmScenario, run_arm_batch, simulate_arm
+from payloadctl.arms.scenarios import JointSum
+from payloadctl.controllers import PID
+from payloadctl.metrics import NAMES, clipped, evaluate
+from payloadctl.schedules import Schedule
+from payloadctl.simulation import BatchResult, simulate_batch
+from payloadctl.simulation.batch import LANES
+from payloadctl.tuning.compare import INPUT_LIMIT_MARK, League, league_rows, limit_cell, markdown
+
+SHARE = NAMES.index("input_limit_share")
+
+
+def _servo_run(limit: float, setpoint: float = 1.0):
+    plant = pc.DCServo(input_min=-limit, input_max=limit)
+    smc = pc.SlidingMode(surface_slope=15.0, gain=10.0, boundary_layer=1.0, nominal_plant=plant, nominal_payload=0.0)
+    return plant, smc, dict(duration=2.0, setpoint=setpoint, payload=0.0, prefilter_frequency=0.0)
+
+
+def _count(command, lower, upper) -> float:
+    """The plain-Python share: samples k = 0..N-1 whose command lies outside [lower, upper]."""
+    c = np.asarray(command, float)[:-1]  # the last row repeats the held command and is no sample
+    return float(np.count_nonzero((c < lower) | (c > upper))) / c.size
+
+
+def test_the_share_counts_the_clipped_commands_of_a_recorded_run():
+    plant, smc, kw = _servo_run(0.5)  # +-0.5 V: the step clips the command at both bounds for a while, not always
+    run = pc.simulate(plant, smc, **kw)
+    want = _count(run.u_cmd, plant.input_min, plant.input_max)
+    assert run.ok and 0.1 < want < 0.9
+    assert np.any(run.u_cmd[:-1] > plant.input_max) and np.any(run.u_cmd[:-1] < plant.input_min)
+    assert run.metrics.input_limit_share == want
+    assert run.input_limit_share == want  # the result's property is the metric of a completed run
+    # the same recorded signals through metrics.evaluate, with the loop's definition of a clipped sample
+    at = [clipped(c, plant.input_min, plant.input_max) for c in run.u_cmd[:-1]]
+    assert evaluate(run.e, run.u[:-1], 1e-3, at_limit=at).input_limit_share == want
+    assert np.isnan(evaluate(run.e, run.u[:-1], 1e-3).input_limit_share)  # not computed without at_limit
+
+
+def test_a_run_within_its_limits_has_no_share():
+    plant, smc, kw = _servo_run(10.0, setpoint=0.2)
+    run = pc.simulate(plant, smc, **kw)
+    assert run.ok and _count(run.u_cmd, plant.input_min, plant.input_max) == 0.0
+    assert run.metrics.input_limit_share == 0.0
+
+
+def test_the_other_metrics_do_not_depend_on_it():
+    """The new accumulator leaves every other metric as it was: evaluate with and without at_limit."""
+    plant, smc, kw = _servo_run(0.5)
+    run = pc.simulate(plant, smc, **kw)
+    a = evaluate(run.e, run.u[:-1], 1e-3, at_limit=np.ones(run.u.size - 1, bool)).as_array()
+    b = evaluate(run.e, run.u[:-1], 1e-3).as_array()
+    assert a[SHARE] == 1.0 and np.array_equal(np.delete(a, SHARE), np.delete(b, SHARE), equal_nan=True)
+    with pytest.raises(ValueError, match=r"at_limit has shape \(3,\); allowed: the shape of u"):
+        evaluate(run.e, run.u[:-1], 1e-3, at_limit=[True] * 3)
+
+
+def test_batch_equals_single_runs_bitwise():
+    """Enough runs for the batch's several lanes (``LANES``), with regrouping, each run's limits its own."""
+    limits = np.linspace(0.3, 1.5, LANES + 3).tolist() + [10.0]
+    runs = [_servo_run(x) for x in limits]
+    singles = [pc.simulate(p, c, **kw) for p, c, kw in runs]
+    plant, smc, kw = runs[0]
+    batch = simulate_batch(plant, smc, [{"plant": p, "controller": c} for p, c, _ in runs], threads=1, **kw)
+    shares = batch.column("input_limit_share")
+    assert shares[-1] == 0.0 and np.all(shares[:-1] > 0.0) and len(set(shares.tolist())) == len(limits)
+    for i, one in enumerate(singles):
+        assert np.array_equal(batch.metrics[i], one.metrics.as_array(), equal_nan=True), i
+
+
+def _arm_scenario(lanes_payload=1.5):
+    arm = planar_2link(tool_offset=(0.05, 0.0, 0.0))
+    weak = dataclasses.replace(arm, torque_limit=(15.0, 4.0))  # the step set-points drive both joints to them
+
+    def pid(j):
+        return PID(proportional_gain=300 * j, integral_gain=900 * j, derivative_gain=30 * j, derivative_filter=0.01,
+                   tracking_time=0.05, initial_integral=0.0)  # fmt: skip
+
+    sp = (Schedule((0.0, 0.05), (0.0, 0.6)), Schedule((0.0, 0.1), (0.0, -0.8)))
+    return ArmScenario(arm=weak, controller=ArmController((pid(1.0), pid(0.15))), setpoints=sp,
+                       payload=Schedule((0.0, 0.2), (0.0, lanes_payload)), duration=0.5,
+                       max_tool_error=np.inf)  # fmt: skip
+
+
+def test_an_arm_counts_each_joint_at_its_torque_limit():
+    sc = _arm_scenario()
+    run = simulate_arm(sc)
+    assert run.result.ok[0]
+    # the applied torque is the joint's clipped to its limit: exactly the limit where the limit clipped it
+    tau = run.torque[:-1]
+    want = (np.abs(tau) >= np.asarray(sc.arm.torque_limit)).mean(axis=0)
+    got = run.result.column("input_limit_share")[0]
+    assert np.array_equal(got, want) and np.all((want > 0.0) & (want < 1.0)) and want[0] != want[1]
+    # the arm's league reads the joint that sits at its limit most
+    assert JointSum(run.result).column("input_limit_share")[0] == want.max()
+    batch, _ = run_arm_batch([_arm_scenario(m) for m in (0.5, 1.5, 3.0)], lanes=4, threads=1)
+    assert np.array_equal(batch.metrics[1], run.result.metrics[0])
+
+
+def _batch(iae, share):
+    n = len(iae)
+    metrics = np.full((n, len(NAMES)), np.nan)
+    metrics[:, NAMES.index("iae")], metrics[:, SHARE] = iae, share
+    return BatchResult(metrics, np.zeros(n, np.int64), np.full(n, np.nan), np.zeros((n, 0)))
+
+
+def test_the_league_shows_the_median_share_and_marks_a_law_pinned_at_its_limit():
+    results = {
+        "pinned": _batch([0.1, 0.2, 0.3], [0.52, 0.1, 0.6]),  # median 0.52 > the mark
+        "free": _batch([0.3, 0.3, 0.4], [0.0, 0.2, 0.05]),  # median 0.05; 0.2 itself would not be marked
+    }
+    rows = league_rows(results, [True] * 3)
+    by = {r["controller"]: r for r in rows}
+    assert by["pinned"]["input_limit_share_median"] == 0.52 and by["free"]["input_limit_share_median"] == 0.05
+    text = markdown(League(rows, {}, "iae", 3, 0))
+    head, _, *lines = text.strip().splitlines()
+    assert "| TV of u | at limit | failed |" in head
+    row = {x.split(" | ")[1]: x for x in lines}  # law -> its row
+    assert "| 52 % ! |" in row["pinned"] and "| 5 % |" in row["free"] and "!" not in row["free"]
+    assert limit_cell(INPUT_LIMIT_MARK) == "20 %" and limit_cell(np.nextafter(INPUT_LIMIT_MARK, 1)) == "20 % !"
+    assert limit_cell(float("nan")) == "n/a"
+
+
+def test_the_arm_league_and_the_montecarlo_summary_mark_it():
+    from payloadctl.cli.arm_cmds import league_markdown
+    from payloadctl.cli.montecarlo_cmd import summary_lines
+    from payloadctl.montecarlo import summarize
+
+    rows = league_rows({"smc": _batch([0.1, 0.2, 0.3], [0.5, 0.52, 0.6])}, [True] * 3)
+    rows[0]["tool_mean_error_median"] = 0.01
+    text = league_markdown(League(rows, {}, "iae", 3, 0), "t")
+    assert "| at limit | failed |" in text and "| 52 % ! |" in text
+    lines = summary_lines({"smc": summarize(_batch([0.1, 0.2, 0.3], [0.5, 0.52, 0.6]))})
+    share = next(x for x in lines if "input_limit_share" in x)
+    assert share.startswith("smc        input_limit_share") and share.endswith(" !")
+    lines = summary_lines({"pid": summarize(_batch([0.1, 0.2, 0.3], [0.0, 0.1, 0.2]))})
+    assert not next(x for x in lines if "input_limit_share" in x).endswith("!")
