@@ -243,7 +243,11 @@ def replay(
         )
     e = yr_out - y_out
     metrics = mt.evaluate(
-        e, u_out[: rows - 1], sample_time, event_times(scenario, (rows - 1) * sample_time), state_error=e,
+        e,
+        u_out[: rows - 1],
+        sample_time,
+        event_times(scenario, (rows - 1) * sample_time),
+        state_error=e,
         at_limit=clamped[: rows - 1],
     )
     return Replay(y_ref=yr_out, y=y_out, u=u_out, metrics=metrics)

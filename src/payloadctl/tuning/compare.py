@@ -4,9 +4,10 @@ Per law, over the ``runs`` variations of :func:`payloadctl.montecarlo.variations
 the median of the objective (IAE by default) over its completed feasible runs with a percentile-bootstrap
 confidence interval, the 95th percentile of max|e|, the median control effort and total variation of u
 (chattering), the median share of the samples at which the input limit clipped the law's command
-(``input_limit_share``, marked ``!`` above :data:`INPUT_LIMIT_MARK`), the *failed* rate (runs that diverged although the true plant could hold their payloads: the law's
-fault) and the *infeasible* rate (runs no admissible input could hold, see :mod:`payloadctl.feasibility`: physics,
-decided per run before any law runs, so the same for every law).
+(``input_limit_share``, marked ``!`` above :data:`INPUT_LIMIT_MARK`), the *failed* rate (runs that diverged
+although the true plant could hold their payloads: the law's fault) and the *infeasible* rate (runs no admissible
+input could hold, see :mod:`payloadctl.feasibility`: physics, decided per run before any law runs, so the same for
+every law).
 Laws are ranked by ``cost = median + penalty * failed / feasible``, the cost :mod:`payloadctl.tuning.objective`
 minimises; ``ties`` lists the laws whose confidence intervals of the median overlap.
 """
