@@ -52,7 +52,7 @@ def test_plots_take_a_monte_carlo_result():
 
 
 def test_the_summary_counts_lost_runs_of_the_feasible_ones():
-    keys = ("max_abs_error", "iae", "steady_state_error", "control_effort")
+    keys = ("max_abs_error", "iae", "steady_state_error", "control_effort", "input_limit_share")
     s = {f"{m}_{q}": 0.1 for m in keys for q in ("median", "median_ci_low", "median_ci_high", "p5", "p95")}
     s.update(runs=10.0, diverged=3.0, divergence_rate=0.3, failed=1.0, infeasible=2.0, failure_rate=0.1,
              infeasible_rate=0.2)  # fmt: skip

@@ -13,10 +13,11 @@ With samples ``t_k = k Ts``, ``k = 0..N``, ``T = N Ts``:
   the error of the plant's own output, y_r - x1 (rad);
 - ``input_limit_share``: the share of the samples ``k = 0..N-1`` (0 to 1, dimensionless) at which the input limit
   clipped the law's command (:func:`clipped`: the command lies outside the limit, so the limit changed it). A
-  one-joint plant's sample counts when its input bounds clipped the command (for a law of two inputs, either
-  input at its bound: the second one's is the plant's ``torque_limit``); an arm's joint row counts the samples at
-  which that joint's torque limit clipped its torque (the arm's league takes the joint that sits there most).
-  A command exactly at the bound (a law that limits itself, e.g. MPC's constraint) is not clipped.
+  one-joint plant's sample counts when its input bounds clipped the command (for a law of two inputs, when
+  either input's bounds clipped it: the second one's are the plant's ``torque_limit``); an arm's joint row
+  counts the samples at which that joint's torque limit clipped its torque (the arm's league takes the joint
+  that sits there most). A command exactly at the bound (a law that limits itself, e.g. MPC's constraint) is not
+  clipped.
 
 The tracking error ``e = y_r - y`` is that of the **measured** output y, the paper's convention (Tables I and
 III): y carries the sensor noise, the encoder quantisation and the output disturbance, so the paper's max|e| of

@@ -49,9 +49,9 @@ def run(args) -> int:
     m = result.metrics.as_dict()
     print(f"{scenario.name} / {args.controller}: {result.message}")
     effort = effort_unit(scenario)
-    units = {"control_effort": effort, "total_variation": effort.split("^")[0]}
+    units = {"control_effort": effort, "total_variation": effort.split("^")[0], "input_limit_share": ""}
     for name, value in m.items():
-        print(f"  {name:<20} {value:.6g} {units.get(name, 'rad')}")
+        print(f"  {name:<20} {value:.6g} {units.get(name, 'rad')}".rstrip())
     share = result.input_limit_share
     if result.at_input_limit:
         print(f"  warning: the input sat at its limit for {100 * share:.1f} % of the samples (more than "

@@ -61,15 +61,16 @@ def observe(e, k, grid, env, noise, xm, ref, acc):
     return engine.ERROR_BOUND if aes > max_error[e] else engine.OK
 
 
-def advance_sample(e, k, u, grid, env, xm, ref, acc, scratch):
-    """Environment ``e`` from sample ``k`` to ``k + 1`` with the applied input ``u`` held; returns the state's
-    status (OK, ``NONFINITE_STATE`` or ``OUT_OF_BOUNDS``)."""
+def advance_sample(e, k, u, at_limit, grid, env, xm, ref, acc, scratch):
+    """Environment ``e`` from sample ``k`` to ``k + 1`` with the applied input ``u`` held (``at_limit``: whether
+    the input limit clipped the policy's command, ``metrics.clipped``); returns the state's status (OK,
+    ``NONFINITE_STATE`` or ``OUT_OF_BOUNDS``)."""
     Ts, N, substeps, pf_on, pf_omega, pf_a, pf_np, E_Ts, end_start, tol, kind = grid
     x, z, pp, xlo, xhi, ulo, uhi, sch_t, sch_v, idx, cur, nxt, noise_std, quant, max_error, ev_end, ev_ws = env
     t, t1 = k * Ts, (k + 1) * Ts
     ae, aes = abs(ref[e, 0] - xm[e, 0]), abs(ref[e, 0] - x[e, 0])  # sample k's errors, before the plant moves
     integrate_sample(kind, pp[e], x[e], u, t, t1, substeps, sch_t[e], sch_v[e], idx[e], cur[e], nxt[e], tol)
-    mt.add_input(acc, e, k, t, ae, aes, u, Ts, ev_end[e], ev_ws[e], end_start, tol)
+    mt.add_input(acc, e, k, t, ae, aes, u, Ts, ev_end[e], ev_ws[e], end_start, tol, at_limit)
     if pf_on:
         n, C = z.shape[1], idx.shape[1]
         E, zt, zsave, sid = scratch
@@ -97,14 +98,16 @@ def _step(a, grid, env, state, out, noise, op, error_scale, smoothness):
     n = xm.shape[1]
     scratch = (np.empty((n, n)), np.empty(n), np.empty(n), np.zeros(1, dtype=np.int64))
     for e in range(a.shape[0]):
-        u = min(max(ob.action_input(op, 0, a[e], 0, 1), ulo[e]), uhi[e])
+        command = ob.action_input(op, 0, a[e], 0, 1)
+        u = min(max(command, ulo[e]), uhi[e])
+        at_limit = mt.clipped(command, ulo[e], uhi[e])
         u_applied[e] = u
         previous = ostate[e, 2] if op[ob.HISTORY] > 0 else (u - op[ob.U_MID]) / op[ob.U_HALF]
         ob.advance(op, 0, ostate[e], 0, xm[e], ref[e], u, 0, 1)
         change = abs((u - op[ob.U_MID]) / op[ob.U_HALF] - previous)
         total, count, st, fin = 0.0, 0, engine.OK, False
         for j in range(hold):
-            st = advance_sample(e, k[e], u, grid, env, xm, ref, acc, scratch)
+            st = advance_sample(e, k[e], u, at_limit, grid, env, xm, ref, acc, scratch)
             k[e] += 1
             if st != engine.OK:
                 break

@@ -14,6 +14,7 @@ LABELS = {
     "end_error": "|e|end (rad)",
     "control_effort": "integral u^2 dt (input unit^2 s)",
     "total_variation": "total variation of u (input unit)",
+    "input_limit_share": "share of samples at the input limit",
 }
 
 
