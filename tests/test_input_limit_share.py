@@ -80,6 +80,24 @@ def test_batch_equals_single_runs_bitwise():
         assert np.array_equal(batch.metrics[i], one.metrics.as_array(), equal_nan=True), i
 
 
+def test_a_two_input_law_counts_the_samples_its_torque_was_clipped():
+    """The dual law on the full joint: the macro input is held inside its limits, the micro torque is clipped at
+    +-0.4 N m; the plain-Python transcription of tests/test_dual.py gives the clipped torques."""
+    from payloadctl.controllers import Dual
+    from payloadctl.controllers.dual import held_macro, micro_pid
+    from test_dual import _eq1_transcription
+
+    plant = pc.DelftArmFull(torque_limit=0.4)
+    macro, micro = held_macro(plant, payload=1.0), micro_pid(plant, bandwidth=15.0)
+    Ts, N, x0, sp, m, tq = 1e-3, 300, (1.4, 0.0), 1.6, 1.0, 0.05
+    run = pc.simulate(plant, Dual(macro=macro, micro=micro), duration=N * Ts, sample_time=Ts, x0=x0, payload=m,
+                      setpoint=sp, torque=tq, prefilter_frequency=0.0)  # fmt: skip
+    _, taus = _eq1_transcription(plant, macro, micro, x0, sp, m, tq, Ts, N)
+    assert _count(run.u_cmd, plant.input_min, plant.input_max) == 0.0  # the macro input never reaches its bounds
+    want = np.count_nonzero(np.abs(taus) == 0.4) / N
+    assert run.ok and 0.0 < want < 1.0 and run.metrics.input_limit_share == want
+
+
 def _arm_scenario(lanes_payload=1.5):
     arm = planar_2link(tool_offset=(0.05, 0.0, 0.0))
     weak = dataclasses.replace(arm, torque_limit=(15.0, 4.0))  # the step set-points drive both joints to them
