@@ -1,6 +1,6 @@
-"""``input_limit_share``: the in-kernel share of the samples at which the input limit clipped the law's command,
-against a plain count on recorded runs (one joint, two inputs, an arm), batch == single bitwise, and the league
-tables' "at limit" column with its mark."""
+"""``input_limit_share``: the in-kernel share of the samples at which the input sat at its limit (the law's command
+reached or passed a bound), against a plain count on recorded runs (one joint, two inputs, an arm, a policy held
+between its decisions), batch == single bitwise, and the league tables' "at limit" column with its mark."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from payloadctl.arms import planar_2link
 from payloadctl.arms.control import ArmController, ArmScenario, run_arm_batch, simulate_arm
 from payloadctl.arms.scenarios import JointSum
 from payloadctl.controllers import PID
-from payloadctl.metrics import NAMES, clipped, evaluate
+from payloadctl.metrics import NAMES, at_input_limit, evaluate
 from payloadctl.schedules import Schedule
 from payloadctl.simulation import BatchResult, simulate_batch
 from payloadctl.simulation.batch import LANES
@@ -30,12 +30,12 @@ def _servo_run(limit: float, setpoint: float = 1.0):
 
 
 def _count(command, lower, upper) -> float:
-    """The plain-Python share: samples k = 0..N-1 whose command lies outside [lower, upper]."""
+    """The plain-Python share: samples k = 0..N-1 whose command reached or passed a bound of [lower, upper]."""
     c = np.asarray(command, float)[:-1]  # the last row repeats the held command and is no sample
-    return float(np.count_nonzero((c < lower) | (c > upper))) / c.size
+    return float(np.count_nonzero((c <= lower) | (c >= upper))) / c.size
 
 
-def test_the_share_counts_the_clipped_commands_of_a_recorded_run():
+def test_the_share_counts_the_commands_at_the_limit_of_a_recorded_run():
     plant, smc, kw = _servo_run(0.5)  # +-0.5 V: the step clips the command at both bounds for a while, not always
     run = pc.simulate(plant, smc, **kw)
     want = _count(run.u_cmd, plant.input_min, plant.input_max)
@@ -43,14 +43,14 @@ def test_the_share_counts_the_clipped_commands_of_a_recorded_run():
     assert np.any(run.u_cmd[:-1] > plant.input_max) and np.any(run.u_cmd[:-1] < plant.input_min)
     assert run.metrics.input_limit_share == want
     assert run.input_limit_share == want  # the result's property is the metric of a completed run
-    # the same recorded signals through metrics.evaluate, with the loop's definition of a clipped sample
-    at = [clipped(c, plant.input_min, plant.input_max) for c in run.u_cmd[:-1]]
+    # the same recorded signals through metrics.evaluate, with the loop's definition of a sample at the limit
+    at = [at_input_limit(c, plant.input_min, plant.input_max) for c in run.u_cmd[:-1]]
     assert evaluate(run.e, run.u[:-1], 1e-3, at_limit=at).input_limit_share == want
     assert np.isnan(evaluate(run.e, run.u[:-1], 1e-3).input_limit_share)  # not computed without at_limit
 
 
 def test_a_run_within_its_limits_has_no_share():
-    plant, smc, kw = _servo_run(10.0, setpoint=0.2)
+    plant, smc, kw = _servo_run(10.0, setpoint=0.05)  # the surface stays inside the boundary layer: u < 10 V
     run = pc.simulate(plant, smc, **kw)
     assert run.ok and _count(run.u_cmd, plant.input_min, plant.input_max) == 0.0
     assert run.metrics.input_limit_share == 0.0
@@ -69,7 +69,7 @@ def test_the_other_metrics_do_not_depend_on_it():
 
 def test_batch_equals_single_runs_bitwise():
     """Enough runs for the batch's several lanes (``LANES``), with regrouping, each run's limits its own."""
-    limits = np.linspace(0.3, 1.5, LANES + 3).tolist() + [10.0]
+    limits = np.linspace(0.3, 1.5, LANES + 3).tolist() + [1e3]
     runs = [_servo_run(x) for x in limits]
     singles = [pc.simulate(p, c, **kw) for p, c, kw in runs]
     plant, smc, kw = runs[0]
@@ -98,6 +98,23 @@ def test_a_two_input_law_counts_the_samples_its_torque_was_clipped():
     assert run.ok and 0.0 < want < 1.0 and run.metrics.input_limit_share == want
 
 
+def test_a_policy_at_its_bound_counts_the_samples_it_holds_there():
+    """A learned policy with a large output gain commands ``u_mid +- u_half`` (0.2 m exactly, 0.02 m less one ulp)
+    and holds the applied input between its decisions (every 10 samples): at the bound, though not beyond it, so
+    counted; a count of the commands beyond the bounds alone would see a tenth of them."""
+    from payloadctl.controllers.policy import LearnedPolicy
+    from test_vector_env import SPEC, VA, pd_network
+
+    plant = VA.plant
+    policy = LearnedPolicy(network=pd_network(), spec=SPEC, output_gain=30.0)
+    run = pc.simulate(plant, policy, **{**VA.simulation_kwargs(), "duration": 3.0})
+    want = _count(run.u_cmd, plant.input_min, plant.input_max)
+    c = run.u_cmd[:-1]
+    beyond = np.count_nonzero((c < plant.input_min) | (c > plant.input_max)) / c.size
+    assert run.ok and 0.5 < want < 1.0 and beyond < 0.2 * want
+    assert run.metrics.input_limit_share == want
+
+
 def _arm_scenario(lanes_payload=1.5):
     arm = planar_2link(tool_offset=(0.05, 0.0, 0.0))
     weak = dataclasses.replace(arm, torque_limit=(15.0, 4.0))  # the step set-points drive both joints to them
@@ -116,7 +133,7 @@ def test_an_arm_counts_each_joint_at_its_torque_limit():
     sc = _arm_scenario()
     run = simulate_arm(sc)
     assert run.result.ok[0]
-    # the applied torque is the joint's clipped to its limit: exactly the limit where the limit clipped it
+    # the applied torque is the joint's clipped to its limit: exactly the limit where it reached or passed it
     tau = run.torque[:-1]
     want = (np.abs(tau) >= np.asarray(sc.arm.torque_limit)).mean(axis=0)
     got = run.result.column("input_limit_share")[0]

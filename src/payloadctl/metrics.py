@@ -11,13 +11,13 @@ With samples ``t_k = k Ts``, ``k = 0..N``, ``T = N Ts``:
 - ``total_variation``: sum |u_k - u_(k-1)|, a chattering measure (m or V);
 - ``max_abs_state_error``, ``iae_state``, ``steady_state_error_state``, ``end_error_state``: the first four for
   the error of the plant's own output, y_r - x1 (rad);
-- ``input_limit_share``: the share of the samples ``k = 0..N-1`` (0 to 1, dimensionless) at which the input limit
-  clipped the law's command (:func:`clipped`: the command lies outside the limit, so the limit changed it). A
-  one-joint plant's sample counts when its input bounds clipped the command (for a law of two inputs, when
-  either input's bounds clipped it: the second one's are the plant's ``torque_limit``); an arm's joint row
-  counts the samples at which that joint's torque limit clipped its torque (the arm's league takes the joint
-  that sits there most). A command exactly at the bound (a law that limits itself, e.g. MPC's constraint) is not
-  clipped.
+- ``input_limit_share``: the share of the samples ``k = 0..N-1`` (0 to 1, dimensionless) at which the input sat
+  at its limit (:func:`at_input_limit`: the law's command reached or passed a bound, so the applied input is the
+  bound). A one-joint plant's sample counts at its input bounds (for a law of two inputs, when either input is at
+  its bounds: the second one's are the plant's ``torque_limit``); an arm's joint row counts the samples at which
+  that joint's torque sat at its torque limit (the arm's league takes the joint that sits there most). A command
+  *at* the bound counts as well as one the limit clipped: a law that limits itself (MPC's constraint) or holds an
+  input it was given clipped (a policy between its decisions) sits there as much.
 
 The tracking error ``e = y_r - y`` is that of the **measured** output y, the paper's convention (Tables I and
 III): y carries the sensor noise, the encoder quantisation and the output disturbance, so the paper's max|e| of
@@ -47,7 +47,7 @@ NAMES = (
     "input_limit_share",
 )
 # accumulator layout: the measured output's error, the input, then the state's error (sharing the window counts),
-# then the count of samples whose command the input limit clipped
+# then the count of samples at the input limit
 _EMAX, _IAE, _SS, _SSN, _END, _ENDN, _EFF, _TV, _UPREV, _JEV, _SMAX, _SIAE, _SSS, _SEND, _LIM, _SIZE = range(16)
 
 
@@ -70,10 +70,11 @@ def add_error(acc, l, k, N, Ts, ae, aes):
 
 
 @jit_inline
-def clipped(command, lower, upper):
-    """Whether the input limit ``[lower, upper]`` clipped ``command`` (it lies outside): the one definition of a
-    sample at the limit, for ``input_limit_share`` (the one-joint loop, the arms' loop and :func:`evaluate`)."""
-    return command < lower or command > upper
+def at_input_limit(command, lower, upper):
+    """Whether the input limit ``[lower, upper]`` holds the input of ``command`` at a bound (the command reached or
+    passed it): the one definition of a sample at the limit, for ``input_limit_share`` (the one-joint loop, the
+    arms' loop, the learning environment and the callers of :func:`evaluate`)."""
+    return command <= lower or command >= upper
 
 
 @jit
@@ -81,7 +82,7 @@ def add_input(acc, l, k, t, ae, aes, u, Ts, ev_end, ev_ws, end_start, tol, at_li
     """Account for lane ``l``'s input ``u`` held over ``[t_k, t_k+1)`` and the window means at sample ``k < N``.
 
     ``ev_end``, ``ev_ws`` are the lane's event windows (ends and starts of their last 10 %, s); ``at_limit``
-    whether the input limit clipped the law's command at this sample (:func:`clipped`).
+    whether the input sat at its limit at this sample (:func:`at_input_limit`).
     """
     if at_limit:
         acc[_LIM, l] += 1.0
@@ -150,7 +151,7 @@ class Metrics:
     max_abs_state_error, iae_state, steady_state_error_state, end_error_state : float
         The same four of the plant's own error y_r - x1, rad (NaN when not computed).
     input_limit_share : float
-        Share of the samples (0 to 1) at which the input limit clipped the law's command (NaN when not computed).
+        Share of the samples (0 to 1) at which the input sat at its limit (NaN when not computed).
     """
 
     max_abs_error: float
@@ -197,7 +198,7 @@ def evaluate(
     state_error : array, shape (N + 1,) or None
         The error of the plant's own output, y_r - x1 (rad), for the ``*_state`` metrics (NaN when None).
     at_limit : array of bool, shape (N,), or None
-        Per sample, whether the input limit clipped the law's command (:func:`clipped`), for
+        Per sample, whether the input sat at its limit (:func:`at_input_limit` of the command), for
         ``input_limit_share`` (NaN when None).
 
     Returns

@@ -391,7 +391,7 @@ def run_arm_lanes(joints, lanes, lo, hi, arm, controller, signals, grid, outputs
             for j in range(J):
                 for a in range(La):
                     kl, s = j * La + a, sida[a]
-                    lim = mt.clipped(tau[kl], -tau_max[j], tau_max[j])  # the joint's torque limit clipped it
+                    lim = mt.at_input_limit(tau[kl], -tau_max[j], tau_max[j])  # at the joint's torque limit
                     add_input(acc, kl, k, t, ael[kl], ael[kl], uu[kl], Ts, ev_end[s], ev_ws[s], end_start, tol, lim)
             if record:
                 for a in range(La):

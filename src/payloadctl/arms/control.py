@@ -246,7 +246,7 @@ class ArmBatchResult:
     ----------
     metrics : ndarray, shape (S, n, len(payloadctl.metrics.NAMES))
         Per joint, the one-joint engine's measures (rad; effort N^2 m^2 s; total variation N m;
-        ``input_limit_share`` the share of the samples at which the joint's torque limit clipped its torque). The
+        ``input_limit_share`` the share of the samples at which the joint's torque sat at its limit). The
         measured and state columns agree: the arm has no sensor model.
     tool_max_error, tool_mean_error : ndarray, shape (S,)
         Maximum and time mean of the tool's distance to the point its reference angles put it at, m.

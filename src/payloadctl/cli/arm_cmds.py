@@ -237,7 +237,7 @@ def montecarlo(args) -> int:
 
 def league_markdown(league, title: str) -> str:
     """The arm league table: the one-joint table's columns on the joints' summed IAE, and the tool's error ("at
-    limit": the median share of the samples at which the most clipped joint's torque limit clipped its torque)."""
+    limit": the median share of the samples at which the joint that sits there most had its torque at its limit)."""
     from ..tuning.compare import limit_cell
 
     gains = {r["controller"]: r["gains"] for r in league.rows if r["gains"] != "shipped"}

@@ -63,7 +63,7 @@ def observe(e, k, grid, env, noise, xm, ref, acc):
 
 def advance_sample(e, k, u, at_limit, grid, env, xm, ref, acc, scratch):
     """Environment ``e`` from sample ``k`` to ``k + 1`` with the applied input ``u`` held (``at_limit``: whether
-    the input limit clipped the policy's command, ``metrics.clipped``); returns the state's status (OK,
+    the input sat at its limit, ``metrics.at_input_limit``); returns the state's status (OK,
     ``NONFINITE_STATE`` or ``OUT_OF_BOUNDS``)."""
     Ts, N, substeps, pf_on, pf_omega, pf_a, pf_np, E_Ts, end_start, tol, kind = grid
     x, z, pp, xlo, xhi, ulo, uhi, sch_t, sch_v, idx, cur, nxt, noise_std, quant, max_error, ev_end, ev_ws = env
@@ -100,7 +100,7 @@ def _step(a, grid, env, state, out, noise, op, error_scale, smoothness):
     for e in range(a.shape[0]):
         command = ob.action_input(op, 0, a[e], 0, 1)
         u = min(max(command, ulo[e]), uhi[e])
-        at_limit = mt.clipped(command, ulo[e], uhi[e])
+        at_limit = mt.at_input_limit(command, ulo[e], uhi[e])
         u_applied[e] = u
         previous = ostate[e, 2] if op[ob.HISTORY] > 0 else (u - op[ob.U_MID]) / op[ob.U_HALF]
         ob.advance(op, 0, ostate[e], 0, xm[e], ref[e], u, 0, 1)

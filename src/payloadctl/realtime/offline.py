@@ -93,7 +93,7 @@ def simulate_delayed(scenario, controller: str, *, duration: float, delay: float
     engine.advance_channels(sch_t, sch_v, idx, cur, nxt, 0.0, tol)
     x = np.array(scenario.x0, dtype=float)
     xs, yr, us = np.empty((N + 1, n)), np.empty(N + 1), np.empty(N + 1)
-    clamped = np.zeros(N, dtype=bool)  # where the limits clipped the law's command, for input_limit_share
+    at_limit = np.zeros(N, dtype=bool)  # where the input sat at its limit, for input_limit_share (as the loop's)
     pp = plant.parameters()
     u_prev = 0.0
     for k in range(N + 1):
@@ -104,7 +104,7 @@ def simulate_delayed(scenario, controller: str, *, duration: float, delay: float
             break
         u_cmd, u = stepper.step(x, reference.ref, payload=cur[0])  # an oracle law is told this sample's payload
         us[k] = u
-        clamped[k] = u != u_cmd
+        at_limit[k] = mt.at_input_limit(u_cmd, plant.input_min, plant.input_max)
         if delay > 0.0:
             K.integrate_sample(plant.kind, pp, x, u_prev, t, t + delay, 1, sch_t, sch_v, idx, cur, nxt, tol)
             K.integrate_sample(plant.kind, pp, x, u, t + delay, t + Ts, 1, sch_t, sch_v, idx, cur, nxt, tol)
@@ -113,7 +113,7 @@ def simulate_delayed(scenario, controller: str, *, duration: float, delay: float
         u_prev = u
     us[N] = us[N - 1]
     e = yr - xs[:, 0]
-    metrics = mt.evaluate(e, us[:N], Ts, event_times(scenario, N * Ts), state_error=e, at_limit=clamped)
+    metrics = mt.evaluate(e, us[:N], Ts, event_times(scenario, N * Ts), state_error=e, at_limit=at_limit)
     return DelayedRun(t=np.arange(N + 1) * Ts, x=xs, y_ref=yr, u=us, metrics=metrics)
 
 
@@ -204,7 +204,7 @@ def replay(
     u_held = 0.0  # the loop's last input
     pending: tuple | None = None
     y_out, u_out, yr_out = np.empty(rows), np.empty(rows), np.empty(rows)
-    clamped = np.zeros(rows, dtype=bool)  # as the loop's CLAMPED flag: the limits clipped the law's command
+    clamped = np.zeros(rows, dtype=bool)  # as the real-time loop's CLAMPED flag: the limits changed the command
     y_held = float(scenario.x0[0])
     reported = False
     for k in range(rows):

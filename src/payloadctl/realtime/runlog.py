@@ -119,7 +119,9 @@ def log_metrics(log: RunLog, sample_time: float, events=()) -> mt.Metrics:
     if K < 1:
         return mt.Metrics.from_array(np.full(len(mt.NAMES), np.nan))
     e = log.y_ref[: K + 1] - log.y[: K + 1]
-    clamped = (log.flags[:K] & CLAMPED) != 0  # input_limit_share: the samples whose command the limits clipped
+    # input_limit_share from the CLAMPED flags: the samples whose command the limits changed (a command exactly at
+    # a bound is not flagged, where the simulation's metrics.at_input_limit counts it)
+    clamped = (log.flags[:K] & CLAMPED) != 0
     return mt.evaluate(
         e, log.u[:K], sample_time, [t for t in events if t < K * sample_time], state_error=e, at_limit=clamped
     )

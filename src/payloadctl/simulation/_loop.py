@@ -350,11 +350,11 @@ def run_lanes(order, lanes, lo, hi, plant, controller, signals, grid, outputs):
             law.update(cpl, csl, work, sums, xm, ref, model, uu, Ts, L, n)
             for l in range(L):
                 s = sid[l]
-                # the sample is at the limit where the actuator limit clipped the law's command (either input's)
-                lim = mt.clipped(ucmd[l], ulol[l], uhil[l])
+                # the sample is at the limit where the law's command reached or passed a bound (either input's)
+                lim = mt.at_input_limit(ucmd[l], ulol[l], uhil[l])
                 if _SECOND_INPUT:
                     tl = ppl[TORQUE_LIMIT * L + l]
-                    lim = lim or mt.clipped(ucmd[L + l], -tl, tl)
+                    lim = lim or mt.at_input_limit(ucmd[L + l], -tl, tl)
                 _add_input(acc, l, k, t, ael[l], aes[l], ua[l], Ts, ev_end[s], ev_ws[s], end_start, tol, lim)
             if record:
                 for l in range(L):

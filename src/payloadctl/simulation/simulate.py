@@ -83,7 +83,7 @@ class SimulationResult:
 
     @property
     def input_limit_share(self) -> float:
-        """Share of the samples (0 to 1) whose commanded input the actuator limit clipped: the in-kernel metric
+        """Share of the samples (0 to 1) at which the input sat at the actuator limit: the in-kernel metric
         ``input_limit_share`` of a completed run; of a diverged run (whose metrics are NaN), over the samples it
         reached, where the recorded input differs from the command (``u != u_cmd``)."""
         if self.ok:

@@ -3,7 +3,7 @@
 Per law, over the ``runs`` variations of :func:`payloadctl.montecarlo.variations` (common random numbers):
 the median of the objective (IAE by default) over its completed feasible runs with a percentile-bootstrap
 confidence interval, the 95th percentile of max|e|, the median control effort and total variation of u
-(chattering), the median share of the samples at which the input limit clipped the law's command
+(chattering), the median share of the samples at which the input sat at its limit
 (``input_limit_share``, marked ``!`` above :data:`INPUT_LIMIT_MARK`), the *failed* rate (runs that diverged
 although the true plant could hold their payloads: the law's fault) and the *infeasible* rate (runs no admissible
 input could hold, see :mod:`payloadctl.feasibility`: physics, decided per run before any law runs, so the same for
@@ -38,7 +38,7 @@ COLUMNS = (
 
 INPUT_LIMIT_MARK = 0.2
 """Median share of the samples at the input limit (``input_limit_share_median``) above which a league table marks a
-law (``!`` in its "at limit" column): 0.2. A law clipped for a fifth of its samples in a typical run is not the law
+law (``!`` in its "at limit" column): 0.2. A law at its limit for a fifth of its samples in a typical run is not the law
 its design describes (its linear or sliding behaviour holds only off the limit), and its result leans on the limit:
 a larger load or error than the league's leaves it no authority. A single run warns only above the stricter
 :data:`payloadctl.simulation.INPUT_LIMIT_SHARE` (0.5): there the law sits at the limit most of the time."""
@@ -233,7 +233,7 @@ def markdown(league, title: str = "", unit: str = "rad", objective: str | None =
     objective : str or None
         The objective's name in the header (default: the League's, or ``iae`` for rows).
 
-    The "at limit" column is the median share of the samples at which the input limit clipped the law's command,
+    The "at limit" column is the median share of the samples at which the input sat at its limit,
     with ``!`` above :data:`INPUT_LIMIT_MARK` (:func:`limit_cell`).
     """
     rows = league.rows if isinstance(league, League) else list(league)
