@@ -165,7 +165,7 @@ def test_the_league_shows_the_median_share_and_marks_a_law_pinned_at_its_limit()
     row = {x.split(" | ")[1]: x for x in lines}  # law -> its row
     assert "| 52 % ! |" in row["pinned"] and "| 5 % |" in row["free"] and "!" not in row["free"]
     assert limit_cell(INPUT_LIMIT_MARK) == "20 %" and limit_cell(np.nextafter(INPUT_LIMIT_MARK, 1)) == "20 % !"
-    assert limit_cell(float("nan")) == "n/a"
+    assert limit_cell(float("nan")) == "n/a" and limit_cell(0.0) == "0 %" and limit_cell(0.0018) == "<1 %"
 
 
 def test_the_arm_league_and_the_montecarlo_summary_mark_it():

@@ -213,11 +213,12 @@ def _fmt(x, digits: int = 4) -> str:
 
 
 def limit_cell(share: float) -> str:
-    """The "at limit" cell of a league table: the median share at the input limit in per cent, ``!`` after it above
-    :data:`INPUT_LIMIT_MARK` (``n/a`` when no run completed)."""
+    """The "at limit" cell of a league table: the median share at the input limit in whole per cent (``<1 %`` for a
+    share above 0 that rounds to 0), ``!`` after it above :data:`INPUT_LIMIT_MARK` (``n/a`` when no run completed)."""
     if math.isnan(share):
         return "n/a"
-    return f"{100 * share:.0f} %" + (" !" if share > INPUT_LIMIT_MARK else "")
+    text = "<1 %" if 0.0 < share < 0.005 else f"{100 * share:.0f} %"
+    return text + (" !" if share > INPUT_LIMIT_MARK else "")
 
 
 def markdown(league, title: str = "", unit: str = "rad", objective: str | None = None) -> str:
