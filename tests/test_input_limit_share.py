@@ -182,3 +182,20 @@ def test_the_arm_league_and_the_montecarlo_summary_mark_it():
     assert share.startswith("smc        input_limit_share") and share.endswith(" !")
     lines = summary_lines({"pid": summarize(_batch([0.1, 0.2, 0.3], [0.0, 0.1, 0.2]))})
     assert not next(x for x in lines if "input_limit_share" in x).endswith("!")
+
+
+def test_a_diverged_run_behind_an_actuator_counts_its_commands_at_the_limit_not_the_actuator_lag():
+    """A diverged run has NaN metrics: its share comes from the recorded commands against the same bounds. Behind
+    a first-order lag ``u`` differs from ``u_cmd`` at nearly every sample, which is no sample at the limit."""
+    plant, smc, _ = _servo_run(10.0)
+    # the prefiltered 1 rad move behind a 0.2 s lag: the error passes the 0.03 rad bound during the move (measured
+    # at 1.418 s), the command mostly inside +-10 V
+    lag = pc.Actuator(time_constant=0.2)
+    run = pc.simulate(plant, smc, duration=2.0, setpoint=1.0, payload=0.0, max_error=0.03, actuator=lag)
+    assert not run.ok and 1.0 < run.diverged_at < 2.0
+    reached = np.isfinite(run.u_cmd[:-1])
+    c = run.u_cmd[:-1][reached]
+    want = float(np.count_nonzero((c <= plant.input_min) | (c >= plant.input_max))) / c.size
+    lagging = float(np.count_nonzero(run.u[:-1][reached] != c)) / c.size
+    assert run.input_limits == (plant.input_min, plant.input_max)
+    assert run.input_limit_share == want and 0.0 < want < 0.1 and lagging > 0.9

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..metrics import NAMES, Metrics
+from ..metrics import NAMES, Metrics, at_input_limit
 from ._kernels import kernels_for, plant_kernels
 from ._loop import lanes_token, order_token
 from ._pack import controller_arguments, grid_arguments, outcome_arrays, plant_arguments, signal_arguments
@@ -49,6 +49,8 @@ class SimulationResult:
         Final controller state (pass it to another run to continue adapting).
     event_times : ndarray
         Switching times of all schedules, s.
+    input_limits : tuple of float
+        The input's bounds ``(lower, upper)`` the loop saturated the command to, plant input units.
 
     Notes
     -----
@@ -71,6 +73,7 @@ class SimulationResult:
     diverged_at: float | None
     controller_state: np.ndarray
     event_times: np.ndarray
+    input_limits: tuple[float, float] = (-np.inf, np.inf)
 
     @property
     def y(self) -> np.ndarray:
@@ -85,13 +88,15 @@ class SimulationResult:
     def input_limit_share(self) -> float:
         """Share of the samples (0 to 1) at which the input sat at the actuator limit: the in-kernel metric
         ``input_limit_share`` of a completed run; of a diverged run (whose metrics are NaN), over the samples it
-        reached, where the recorded input differs from the command (``u != u_cmd``)."""
+        reached, where the command was at or beyond a bound of :attr:`input_limits` (the same test,
+        ``metrics.at_input_limit``; an actuator's lag or slew between the command and ``u`` does not count)."""
         if self.ok:
             return self.metrics.input_limit_share
-        u, cmd = self.u[:-1], self.u_cmd[:-1]
-        reached = np.isfinite(u) & np.isfinite(cmd)
-        n = int(reached.sum())
-        return float((u[reached] != cmd[reached]).sum() / n) if n else float("nan")
+        cmd = self.u_cmd[:-1]
+        reached = cmd[np.isfinite(cmd)]
+        lower, upper = self.input_limits
+        at = [at_input_limit(float(c), lower, upper) for c in reached]
+        return float(sum(at) / len(at)) if at else float("nan")
 
     @property
     def at_input_limit(self) -> bool:
@@ -175,7 +180,7 @@ def run_case(plant, case: Case, record_weights: bool = False) -> SimulationResul
         t=t, x=out_x, y_ref=y_ref, y_measured=y_meas, e=e, u_cmd=u_cmd, u=u,
         payload=payload, weights=out_w if record_weights else None, metrics=Metrics.from_array(metrics),
         status=status, message=msg, diverged_at=None if status is Status.OK else t_stop, controller_state=cs,
-        event_times=case.event_times,
+        event_times=case.event_times, input_limits=(case.ulo, case.uhi),
     )  # fmt: skip
 
 
