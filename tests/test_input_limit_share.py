@@ -199,3 +199,15 @@ def test_a_diverged_run_behind_an_actuator_counts_its_commands_at_the_limit_not_
     lagging = float(np.count_nonzero(run.u[:-1][reached] != c)) / c.size
     assert run.input_limits == (plant.input_min, plant.input_max)
     assert run.input_limit_share == want and 0.0 < want < 0.1 and lagging > 0.9
+
+
+def test_a_command_on_a_bound_to_rounding_is_at_the_limit_and_an_infinite_bound_is_never_reached():
+    """A QP's active constraint puts its input on the bound only to rounding: within LIMIT_TOLERANCE of it counts
+    (compiled and plain-Python paths then count the same MPC decisions); a micrometre inside does not."""
+    from payloadctl.metrics import LIMIT_TOLERANCE
+
+    lo, hi = 0.02, 0.2  # the arm's stroke, m
+    for f in (at_input_limit, at_input_limit.py_func):
+        assert f(hi, lo, hi) and f(lo, lo, hi) and f(hi * (1 + 1e-12), lo, hi) and f(hi - 1e-13, lo, hi)
+        assert f(lo + 0.5 * LIMIT_TOLERANCE, lo, hi) and not f(lo + 1e-6, lo, hi) and not f(hi - 1e-6, lo, hi)
+        assert not f(1e300, -np.inf, np.inf) and not f(-1e300, -np.inf, np.inf) and f(0.0, -np.inf, 0.0)

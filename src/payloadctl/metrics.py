@@ -69,12 +69,21 @@ def add_error(acc, l, k, N, Ts, ae, aes):
     acc[_SIAE, l] += aes * w
 
 
+LIMIT_TOLERANCE = 1e-9
+"""Relative distance to a bound (of ``1 + |bound|``) within which a command counts as at it: a solver whose
+constraint is active puts its input on the bound only to rounding (MPC's QP), so that a last-bit difference
+(another CPU, the plain-Python path) would otherwise move whole decisions in or out of the count."""
+
+
 @jit_inline
 def at_input_limit(command, lower, upper):
     """Whether the input limit ``[lower, upper]`` holds the input of ``command`` at a bound (the command reached or
-    passed it): the one definition of a sample at the limit, for ``input_limit_share`` (the one-joint loop, the
-    arms' loop, the learning environment and the callers of :func:`evaluate`)."""
-    return command <= lower or command >= upper
+    passed it, to :data:`LIMIT_TOLERANCE`; an infinite bound is never reached): the one definition of a sample at
+    the limit, for ``input_limit_share`` (the one-joint loop, the arms' loop, the learning environment and the
+    callers of :func:`evaluate`)."""
+    lo = lower + LIMIT_TOLERANCE * (1.0 + abs(lower)) if lower > -np.inf else lower
+    hi = upper - LIMIT_TOLERANCE * (1.0 + abs(upper)) if upper < np.inf else upper
+    return command <= lo or command >= hi
 
 
 @jit
